@@ -1,1 +1,31 @@
-fn main() {}
+//! `hri-bench`: the command-line front end of the bench.
+
+mod cli;
+
+use std::process::ExitCode;
+
+use clap::Parser;
+
+fn main() -> ExitCode {
+    let args = cli::Cli::parse();
+    env_logger_init(args.verbose);
+    match cli::run(args) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(error) => {
+            eprintln!("error: {error:#}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+/// Library warnings (`log::warn!`) go to stderr; `-v` adds info, `-vv` debug.
+fn env_logger_init(verbosity: u8) {
+    let level = match verbosity {
+        0 => log::LevelFilter::Warn,
+        1 => log::LevelFilter::Info,
+        _ => log::LevelFilter::Debug,
+    };
+    log::set_max_level(level);
+    // A failure here only means a logger was already installed.
+    let _ = log::set_logger(&cli::STDERR_LOGGER);
+}

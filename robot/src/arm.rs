@@ -12,8 +12,8 @@ use std::sync::Arc;
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 use rapier3d::prelude::{
     ColliderBuilder, Group, InteractionGroups, InteractionTestMode, JointAxesMask, JointAxis,
-    MassProperties, Mat3, MotorModel, MultibodyJointHandle, PhysicsWorld, Pose, Rotation,
-    RigidBodyBuilder, RigidBodyHandle, Vec3,
+    MassProperties, Mat3, MotorModel, MultibodyJointHandle, PhysicsWorld, Pose, RigidBodyBuilder,
+    RigidBodyHandle, Rotation, Vec3,
 };
 
 use crate::error::{Result, RobotError};
@@ -113,7 +113,11 @@ pub struct Arm {
 
 impl Arm {
     /// Builds the arm's bodies, colliders and multibody joints in `world`, at joint position 0.
-    pub fn spawn(model: Arc<RobotModel>, world: &mut PhysicsWorld, config: ArmConfig) -> Result<Self> {
+    pub fn spawn(
+        model: Arc<RobotModel>,
+        world: &mut PhysicsWorld,
+        config: ArmConfig,
+    ) -> Result<Self> {
         let zero = vec![0.0; model.dof()];
         let poses = model.forward_kinematics(&zero)?;
         let links = model.links();
@@ -195,10 +199,11 @@ impl Arm {
                 };
                 for collision in &links[link].collisions {
                     let in_body = link_bodies[link].1 * collision.origin;
-                    let collider = collider_for(&collision.geometry, &in_body, model.as_ref(), link)?
-                        .collision_groups(config.collision_groups)
-                        .density(density)
-                        .build();
+                    let collider =
+                        collider_for(&collision.geometry, &in_body, model.as_ref(), link)?
+                            .collision_groups(config.collision_groups)
+                            .density(density)
+                            .build();
                     world
                         .colliders
                         .insert_with_parent(collider, handle, &mut world.bodies);
@@ -214,7 +219,9 @@ impl Arm {
             let (child_body, _) = link_bodies[joint.child];
             // rapier's free axis is the joint frame's x: rotate x onto the URDF axis.
             let align = UnitQuaternion::rotation_between(&Vector3::x(), &joint.axis)
-                .unwrap_or_else(|| UnitQuaternion::from_axis_angle(&Vector3::z_axis(), std::f64::consts::PI));
+                .unwrap_or_else(|| {
+                    UnitQuaternion::from_axis_angle(&Vector3::z_axis(), std::f64::consts::PI)
+                });
             let frame1 = parent_offset * joint.origin * align;
             let frame2 = Isometry3::from_parts(Translation3::identity(), align);
             let (locked, axis, coordinate) = match joint.kind {
@@ -361,10 +368,21 @@ impl Arm {
 
     /// Joint targets that point the camera link at `point_in_world`, starting from the current
     /// reference (see [`RobotModel::look_at`]).
-    pub fn look_at_world(&self, point_in_world: &Point3<f64>, options: &LookAtOptions) -> Result<Vec<f64>> {
-        let point_in_base = self.config.base_pose.inverse_transform_point(point_in_world);
-        self.model
-            .look_at(&self.config.camera_link, &point_in_base, &self.reference, options)
+    pub fn look_at_world(
+        &self,
+        point_in_world: &Point3<f64>,
+        options: &LookAtOptions,
+    ) -> Result<Vec<f64>> {
+        let point_in_base = self
+            .config
+            .base_pose
+            .inverse_transform_point(point_in_world);
+        self.model.look_at(
+            &self.config.camera_link,
+            &point_in_base,
+            &self.reference,
+            options,
+        )
     }
 
     /// Sets the motors toward the trajectory's state at `time + dt` and advances the arm clock.
@@ -372,9 +390,12 @@ impl Arm {
     pub fn prepare_step(&mut self, world: &mut PhysicsWorld, dt: f64) {
         let measured = self.joint_positions(world);
         let limit = self.config.integral_limit;
-        for ((integral, reference), q) in self.integral.iter_mut().zip(&self.reference).zip(&measured) {
+        for ((integral, reference), q) in
+            self.integral.iter_mut().zip(&self.reference).zip(&measured)
+        {
             if q.is_finite() {
-                *integral = (*integral + self.config.integral_gain * dt * (reference - q)).clamp(-limit, limit);
+                *integral = (*integral + self.config.integral_gain * dt * (reference - q))
+                    .clamp(-limit, limit);
             }
         }
         self.time += dt;
@@ -397,7 +418,9 @@ impl Arm {
                     self.config.motor_stiffness,
                     self.config.motor_damping,
                 );
-                link.joint.data.set_motor_max_force(slot.axis, slot.max_force);
+                link.joint
+                    .data
+                    .set_motor_max_force(slot.axis, slot.max_force);
             }
         }
     }
@@ -484,12 +507,13 @@ fn collider_for(
                 .iter()
                 .map(|v| Vec3::new(v[0], v[1], v[2]))
                 .collect();
-            let builder = ColliderBuilder::convex_hull(&points).ok_or_else(|| RobotError::MeshLoad {
-                source_name: model.source_name().to_owned(),
-                link: model.links()[link].name.clone(),
-                path: path.clone(),
-                message: "its vertices are degenerate (no 3-D convex hull)".to_owned(),
-            })?;
+            let builder =
+                ColliderBuilder::convex_hull(&points).ok_or_else(|| RobotError::MeshLoad {
+                    source_name: model.source_name().to_owned(),
+                    link: model.links()[link].name.clone(),
+                    path: path.clone(),
+                    message: "its vertices are degenerate (no 3-D convex hull)".to_owned(),
+                })?;
             (builder, *in_body)
         }
     };

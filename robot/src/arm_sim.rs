@@ -85,7 +85,8 @@ impl ArmSim {
         self.arm.prepare_step(&mut self.world, self.dt);
         self.world.step();
         self.steps += 1;
-        self.previous_positions = std::mem::replace(&mut self.positions, self.arm.joint_positions(&self.world));
+        self.previous_positions =
+            std::mem::replace(&mut self.positions, self.arm.joint_positions(&self.world));
     }
 
     /// Advances `n` steps.

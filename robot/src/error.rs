@@ -67,7 +67,9 @@ pub enum RobotError {
         found: String,
     },
     /// A joint refers to a link that the file does not define.
-    #[error("{source_name}:{line}: joint '{joint}' names {role} link '{link}', which does not exist")]
+    #[error(
+        "{source_name}:{line}: joint '{joint}' names {role} link '{link}', which does not exist"
+    )]
     MissingLink {
         /// File name.
         source_name: String,
@@ -93,7 +95,9 @@ pub enum RobotError {
         name: String,
     },
     /// A link is the child of more than one joint.
-    #[error("{source_name}: link '{link}' is the child of several joints ({joints:?}); a URDF must be a tree")]
+    #[error(
+        "{source_name}: link '{link}' is the child of several joints ({joints:?}); a URDF must be a tree"
+    )]
     MultipleParents {
         /// File name.
         source_name: String,
@@ -111,7 +115,9 @@ pub enum RobotError {
         roots: Vec<String>,
     },
     /// The joints form a loop (every link has a parent, or a chain returns to itself).
-    #[error("{source_name}: the joints form a cycle through links {links:?}; a URDF must be a tree")]
+    #[error(
+        "{source_name}: the joints form a cycle through links {links:?}; a URDF must be a tree"
+    )]
     Cycle {
         /// File name.
         source_name: String,
@@ -125,7 +131,9 @@ pub enum RobotError {
         source_name: String,
     },
     /// An `<inertial>` with a mass that is zero, negative or not finite.
-    #[error("{source_name}:{line}: link '{link}' has mass {mass}; expected a positive, finite mass in kg")]
+    #[error(
+        "{source_name}:{line}: link '{link}' has mass {mass}; expected a positive, finite mass in kg"
+    )]
     NonPositiveMass {
         /// File name.
         source_name: String,
@@ -343,7 +351,10 @@ impl fmt::Display for LoadWarning {
                 write!(f, "joint '{joint}' has no velocity limit; using {value}")
             }
             WarningKind::DefaultAccelerationLimit { joint, value } => {
-                write!(f, "joint '{joint}' has no acceleration limit; using {value}")
+                write!(
+                    f,
+                    "joint '{joint}' has no acceleration limit; using {value}"
+                )
             }
         }
     }

@@ -109,7 +109,8 @@ impl RobotModel {
                 plus[dof] += step_h;
                 minus[dof] -= step_h;
                 let e_plus = self.look_at_error(&plus, camera_index, target, options.keep_level)?;
-                let e_minus = self.look_at_error(&minus, camera_index, target, options.keep_level)?;
+                let e_minus =
+                    self.look_at_error(&minus, camera_index, target, options.keep_level)?;
                 for row in 0..rows {
                     jacobian[(row, column)] = (e_plus[row] - e_minus[row]) / (2.0 * step_h);
                 }

@@ -49,8 +49,8 @@ pub use error::{LinkRole, LoadWarning, Result, RobotError, WarningKind};
 pub use kinematics::{LookAtOptions, optical_axis_angle};
 pub use mesh::{MeshResolver, TriMesh, load_mesh_file};
 pub use model::{
-    ClampedJoint, Collision, Geometry, Inertial, Joint, JointKind, JointLimits, LoadOptions,
-    Link, MYCOBOT_320_URDF, MYCOBOT_CAMERA_LINK, MYCOBOT_FLANGE_LINK, RobotModel, Visual,
+    ClampedJoint, Collision, Geometry, Inertial, Joint, JointKind, JointLimits, Link, LoadOptions,
+    MYCOBOT_320_URDF, MYCOBOT_CAMERA_LINK, MYCOBOT_FLANGE_LINK, RobotModel, Visual,
 };
 pub use trajectory::{JointTrajectory, TrajectorySample};
 

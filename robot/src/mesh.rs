@@ -85,7 +85,11 @@ impl MeshResolver {
     }
 
     /// The first candidate that exists, or every path tried.
-    pub fn resolve(&self, filename: &str, urdf_dir: Option<&Path>) -> Result<PathBuf, Vec<PathBuf>> {
+    pub fn resolve(
+        &self,
+        filename: &str,
+        urdf_dir: Option<&Path>,
+    ) -> Result<PathBuf, Vec<PathBuf>> {
         let candidates = self.candidates(filename, urdf_dir);
         match candidates.iter().find(|p| p.is_file()) {
             Some(found) => Ok(found.clone()),

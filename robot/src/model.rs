@@ -133,9 +133,7 @@ impl Joint {
             JointKind::Revolute | JointKind::Continuous => {
                 self.origin * UnitQuaternion::from_axis_angle(&self.axis, q)
             }
-            JointKind::Prismatic => {
-                self.origin * Translation3::from(self.axis.into_inner() * q)
-            }
+            JointKind::Prismatic => self.origin * Translation3::from(self.axis.into_inner() * q),
         }
     }
 }
@@ -251,7 +249,12 @@ struct ElementFacts {
 impl RobotModel {
     /// The embedded MyCobot 320.
     pub fn mycobot_320() -> Result<Self> {
-        Self::from_urdf_str(MYCOBOT_320_URDF, "<embedded mycobot_320.urdf>", None, &LoadOptions::default())
+        Self::from_urdf_str(
+            MYCOBOT_320_URDF,
+            "<embedded mycobot_320.urdf>",
+            None,
+            &LoadOptions::default(),
+        )
     }
 
     /// Reads a URDF file; meshes are looked up next to it first, then in the search roots.
@@ -279,7 +282,9 @@ impl RobotModel {
             message: e.to_string(),
         })?;
         if robot.links.is_empty() {
-            return Err(RobotError::NoLinks { source_name: source });
+            return Err(RobotError::NoLinks {
+                source_name: source,
+            });
         }
         let materials: HashMap<&str, [f32; 4]> = robot
             .materials
@@ -302,12 +307,24 @@ impl RobotModel {
                 });
             }
             let inertial = if facts.has_inertial {
-                Some(validate_inertial(&link.inertial, &link.name, facts.inertial_line, &source)?)
+                Some(validate_inertial(
+                    &link.inertial,
+                    &link.name,
+                    facts.inertial_line,
+                    &source,
+                )?)
             } else {
                 None
             };
             let mut load_geometry = |geometry: &urdf_rs::Geometry| {
-                convert_geometry(geometry, &link.name, &source, urdf_dir, options, &mut mesh_cache)
+                convert_geometry(
+                    geometry,
+                    &link.name,
+                    &source,
+                    urdf_dir,
+                    options,
+                    &mut mesh_cache,
+                )
             };
             let mut visuals = Vec::with_capacity(link.visual.len());
             for visual in &link.visual {
@@ -355,13 +372,16 @@ impl RobotModel {
                 });
             }
             let find = |name: &str, role: LinkRole| {
-                link_index.get(name).copied().ok_or_else(|| RobotError::MissingLink {
-                    source_name: source.clone(),
-                    line: facts.line,
-                    joint: joint.name.clone(),
-                    role,
-                    link: name.to_owned(),
-                })
+                link_index
+                    .get(name)
+                    .copied()
+                    .ok_or_else(|| RobotError::MissingLink {
+                        source_name: source.clone(),
+                        line: facts.line,
+                        joint: joint.name.clone(),
+                        role,
+                        link: name.to_owned(),
+                    })
             };
             let parent = find(&joint.parent.link, LinkRole::Parent)?;
             let child = find(&joint.child.link, LinkRole::Child)?;
@@ -393,11 +413,21 @@ impl RobotModel {
                 Vector3::x_axis()
             };
             let limits = if kind.is_movable() {
-                Some(convert_limits(joint, kind, facts.has_limit, &source, options, &mut warnings)?)
+                Some(convert_limits(
+                    joint,
+                    kind,
+                    facts.has_limit,
+                    &source,
+                    options,
+                    &mut warnings,
+                )?)
             } else {
                 None
             };
-            parents_of.entry(child).or_default().push(joint.name.clone());
+            parents_of
+                .entry(child)
+                .or_default()
+                .push(joint.name.clone());
             joints.push(Joint {
                 name: joint.name.clone(),
                 kind,
@@ -423,7 +453,9 @@ impl RobotModel {
         for (j, joint) in joints.iter().enumerate() {
             links[joint.child].parent_joint = Some(j);
         }
-        let roots: Vec<usize> = (0..links.len()).filter(|&l| links[l].parent_joint.is_none()).collect();
+        let roots: Vec<usize> = (0..links.len())
+            .filter(|&l| links[l].parent_joint.is_none())
+            .collect();
         if roots.len() > 1 {
             return Err(RobotError::MultipleRoots {
                 source_name: source,
@@ -542,9 +574,7 @@ impl RobotModel {
     /// The limits of every degree of freedom, in joint-space order.
     #[must_use]
     pub fn dof_limits(&self) -> Vec<JointLimits> {
-        self.dof_joints()
-            .filter_map(|j| j.limits)
-            .collect()
+        self.dof_joints().filter_map(|j| j.limits).collect()
     }
 
     /// Warnings collected while loading.
@@ -588,7 +618,10 @@ impl RobotModel {
         if let Some(i) = q.iter().position(|v| !v.is_finite()) {
             return Err(RobotError::InvalidArgument {
                 what: "joint vector",
-                reason: format!("entry {i} ({}) is not finite", self.joints[self.dof_joints[i]].name),
+                reason: format!(
+                    "entry {i} ({}) is not finite",
+                    self.joints[self.dof_joints[i]].name
+                ),
             });
         }
         Ok(())
@@ -874,7 +907,10 @@ fn convert_limits(
         }
     };
     if limit.velocity < 0.0 || limit.velocity.is_nan() {
-        return Err(invalid(format!("velocity {} must not be negative", limit.velocity)));
+        return Err(invalid(format!(
+            "velocity {} must not be negative",
+            limit.velocity
+        )));
     }
     let velocity = if limit.velocity > 0.0 && limit.velocity.is_finite() {
         limit.velocity
@@ -910,10 +946,17 @@ fn convert_limits(
         value
     };
     if limit.effort < 0.0 || limit.effort.is_nan() {
-        return Err(invalid(format!("effort {} must not be negative", limit.effort)));
+        return Err(invalid(format!(
+            "effort {} must not be negative",
+            limit.effort
+        )));
     }
     // Zero effort is what many vendor files write when they do not know: read it as unlimited.
-    let effort = if limit.effort > 0.0 { limit.effort } else { f64::INFINITY };
+    let effort = if limit.effort > 0.0 {
+        limit.effort
+    } else {
+        f64::INFINITY
+    };
     Ok(JointLimits {
         lower,
         upper,

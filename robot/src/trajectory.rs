@@ -114,7 +114,10 @@ impl JointTrajectory {
         if t < ramp {
             (0.5 * a * t * t, a * t)
         } else if t <= self.duration - ramp {
-            (0.5 * a * ramp * ramp + self.cruise_speed * (t - ramp), self.cruise_speed)
+            (
+                0.5 * a * ramp * ramp + self.cruise_speed * (t - ramp),
+                self.cruise_speed,
+            )
         } else {
             let remaining = self.duration - t;
             (1.0 - 0.5 * a * remaining * remaining, a * remaining)
@@ -167,10 +170,13 @@ mod tests {
         let steps = (traj.duration() / dt).ceil() as usize + 10;
         for k in 1..=steps {
             let now = traj.sample(k as f64 * dt);
-            for j in 0..3 {
-                assert!(now.velocity[j].abs() <= lims[j].velocity + 1e-9);
+            for (j, limit) in lims.iter().enumerate() {
+                assert!(now.velocity[j].abs() <= limit.velocity + 1e-9);
                 let acc = (now.velocity[j] - previous.velocity[j]) / dt;
-                assert!(acc.abs() <= lims[j].acceleration * 1.0001 + 1e-6, "joint {j} acc {acc}");
+                assert!(
+                    acc.abs() <= limit.acceleration * 1.0001 + 1e-6,
+                    "joint {j} acc {acc}"
+                );
             }
             previous = now;
         }
@@ -195,7 +201,8 @@ mod tests {
         let half = traj.sample(traj.duration() / 2.0);
         assert!((half.position[0] - 1.0).abs() < 1e-12);
         assert!((half.position[1] - 0.25).abs() < 1e-12);
-        // The 2 rad joint sets the pace: 1 s ramp + 1 s cruise + ... = 1/1 + 2/1 = 3 s.
+        // The 2 rad joint sets the pace: normalised speed 0.5/s and acceleration 1/s², so
+        // 0.5 s up, 1.5 s cruising, 0.5 s down.
         assert!((traj.duration() - 2.5).abs() < 1e-12, "{}", traj.duration());
     }
 

@@ -1,5 +1,7 @@
 //! Joint-space control in rapier: clamping, tracking at rest, determinism.
 
+#![allow(clippy::unwrap_used)] // a panic is how a test reports failure
+
 use std::sync::Arc;
 
 use hri_robot::{ArmSim, ArmSimConfig, RobotModel};
@@ -62,7 +64,7 @@ fn motion_respects_velocity_limits() {
     let mut sim = sim();
     sim.command(&[2.0, -1.0, 1.5, 1.0, 1.0, 2.0]).unwrap();
     let limits = sim.arm().model().dof_limits();
-    let mut fastest = vec![0.0f64; 6];
+    let mut fastest = [0.0f64; 6];
     while sim.is_moving() {
         sim.step();
         for (f, v) in fastest.iter_mut().zip(sim.joint_velocities()) {
@@ -70,7 +72,12 @@ fn motion_respects_velocity_limits() {
         }
     }
     for (j, (f, l)) in fastest.iter().zip(&limits).enumerate() {
-        assert!(*f <= l.velocity * 1.05, "joint{} reached {f} rad/s > {}", j + 1, l.velocity);
+        assert!(
+            *f <= l.velocity * 1.05,
+            "joint{} reached {f} rad/s > {}",
+            j + 1,
+            l.velocity
+        );
         assert!(*f > 0.0);
     }
 }
@@ -78,7 +85,10 @@ fn motion_respects_velocity_limits() {
 fn trajectory_bits() -> Vec<u64> {
     let mut sim = sim();
     let mut bits = Vec::new();
-    for target in [[0.5, -0.4, 0.8, 0.2, -0.3, 0.1], [-0.7, 0.3, -0.5, 0.6, 0.4, -0.9]] {
+    for target in [
+        [0.5, -0.4, 0.8, 0.2, -0.3, 0.1],
+        [-0.7, 0.3, -0.5, 0.6, 0.4, -0.9],
+    ] {
         sim.command(&target).unwrap();
         for _ in 0..300 {
             sim.step();

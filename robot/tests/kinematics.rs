@@ -1,5 +1,7 @@
 //! Forward kinematics from the URDF chain against rapier's multibody, and the look-at solver.
 
+#![allow(clippy::unwrap_used)] // a panic is how a test reports failure
+
 use std::sync::Arc;
 
 use hri_robot::{
@@ -50,7 +52,10 @@ fn urdf_fk_matches_rapier_link_poses_over_random_configurations() {
         }
         assert_eq!(sim.joint_positions(), q);
     }
-    assert!(worst_position < 1e-6, "worst position error {worst_position} m");
+    assert!(
+        worst_position < 1e-6,
+        "worst position error {worst_position} m"
+    );
     assert!(worst_angle < 1e-5, "worst rotation error {worst_angle} rad");
 }
 
@@ -73,7 +78,12 @@ fn look_at_points_the_camera_at_targets_in_front_of_the_arm() {
     ];
     for target in targets {
         let q = model
-            .look_at(MYCOBOT_CAMERA_LINK, &target, &home, &LookAtOptions::default())
+            .look_at(
+                MYCOBOT_CAMERA_LINK,
+                &target,
+                &home,
+                &LookAtOptions::default(),
+            )
             .unwrap_or_else(|e| panic!("{target:?}: {e}"));
         let camera = model.link_pose(&q, MYCOBOT_CAMERA_LINK).unwrap();
         let angle = optical_axis_angle(&camera, &target);

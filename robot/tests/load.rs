@@ -1,5 +1,7 @@
 //! Loading URDFs: the embedded MyCobot, meshes in three formats, and one fixture per bad input.
 
+#![allow(clippy::unwrap_used)] // a panic is how a test reports failure
+
 use std::path::{Path, PathBuf};
 
 use hri_robot::{
@@ -7,7 +9,9 @@ use hri_robot::{
 };
 
 fn fixture(name: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures").join(name)
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/fixtures")
+        .join(name)
 }
 
 fn load(name: &str) -> Result<RobotModel, RobotError> {
@@ -20,7 +24,10 @@ fn embedded_mycobot_has_six_limited_revolute_joints_and_a_camera_frame() {
     assert_eq!(model.name(), "mycobot_320");
     assert_eq!(model.dof(), 6);
     let names: Vec<&str> = model.dof_joints().map(|j| j.name.as_str()).collect();
-    assert_eq!(names, ["joint1", "joint2", "joint3", "joint4", "joint5", "joint6"]);
+    assert_eq!(
+        names,
+        ["joint1", "joint2", "joint3", "joint4", "joint5", "joint6"]
+    );
     for joint in model.dof_joints() {
         assert_eq!(joint.kind, JointKind::Revolute);
         let limits = joint.limits.unwrap();
@@ -33,11 +40,22 @@ fn embedded_mycobot_has_six_limited_revolute_joints_and_a_camera_frame() {
     assert_eq!(parent_joint.kind, JointKind::Fixed);
     assert_eq!(model.links()[parent_joint.parent].name, "link6");
     for link in model.links() {
-        let inertial = link.inertial.unwrap_or_else(|| panic!("{} has no inertial", link.name));
+        let inertial = link
+            .inertial
+            .unwrap_or_else(|| panic!("{} has no inertial", link.name));
         assert!(inertial.mass > 0.0);
-        assert!(!link.visuals.is_empty() && !link.collisions.is_empty(), "{}", link.name);
+        assert!(
+            !link.visuals.is_empty() && !link.collisions.is_empty(),
+            "{}",
+            link.name
+        );
     }
-    let total: f64 = model.links().iter().filter_map(|l| l.inertial).map(|i| i.mass).sum();
+    let total: f64 = model
+        .links()
+        .iter()
+        .filter_map(|l| l.inertial)
+        .map(|i| i.mass)
+        .sum();
     assert!((2.5..4.0).contains(&total), "total mass {total}");
     assert!(model.warnings().is_empty(), "{:?}", model.warnings());
 }
@@ -68,7 +86,10 @@ fn meshes_in_stl_obj_and_collada_load_through_search_roots() {
     assert_eq!(triangles, 4);
     assert!((size - 0.1).abs() < 1e-6, "{size}");
     // Visual meshes are kept for rendering.
-    assert!(matches!(model.links()[0].visuals[0].geometry, Geometry::Mesh { .. }));
+    assert!(matches!(
+        model.links()[0].visuals[0].geometry,
+        Geometry::Mesh { .. }
+    ));
     // And the whole thing simulates: convex hulls for every mesh.
     let mut sim = hri_robot::ArmSim::new(std::sync::Arc::new(model), Default::default()).unwrap();
     sim.step_n(10);
@@ -94,27 +115,39 @@ fn invalid_xml_names_line_and_column() {
 
 #[test]
 fn not_a_robot_document_is_a_schema_error() {
-    let err = RobotModel::from_urdf_str("<sdf/>", "<string>", None, &LoadOptions::default())
-        .unwrap_err();
+    let err =
+        RobotModel::from_urdf_str("<sdf/>", "<string>", None, &LoadOptions::default()).unwrap_err();
     assert!(matches!(err, RobotError::Schema { .. }), "{err:?}");
 }
 
 #[test]
 fn unknown_joint_type_names_joint_type_and_line() {
     let err = load("unknown_joint_type.urdf").unwrap_err();
-    let RobotError::UnknownJointType { joint, found, line, .. } = &err else {
+    let RobotError::UnknownJointType {
+        joint, found, line, ..
+    } = &err
+    else {
         panic!("{err:?}");
     };
-    assert_eq!((joint.as_str(), found.as_str(), *line), ("hinge", "revolut", 7));
+    assert_eq!(
+        (joint.as_str(), found.as_str(), *line),
+        ("hinge", "revolut", 7)
+    );
 }
 
 #[test]
 fn joint_with_missing_parent_link() {
     let err = load("missing_parent.urdf").unwrap_err();
-    let RobotError::MissingLink { joint, role, link, .. } = &err else {
+    let RobotError::MissingLink {
+        joint, role, link, ..
+    } = &err
+    else {
         panic!("{err:?}");
     };
-    assert_eq!((joint.as_str(), *role, link.as_str()), ("hinge", LinkRole::Parent, "bsae"));
+    assert_eq!(
+        (joint.as_str(), *role, link.as_str()),
+        ("hinge", LinkRole::Parent, "bsae")
+    );
 }
 
 #[test]
@@ -149,7 +182,10 @@ fn cycles_are_reported_with_their_links() {
 #[test]
 fn zero_mass_is_refused() {
     let err = load("zero_mass.urdf").unwrap_err();
-    let RobotError::NonPositiveMass { link, mass, line, .. } = &err else {
+    let RobotError::NonPositiveMass {
+        link, mass, line, ..
+    } = &err
+    else {
         panic!("{err:?}");
     };
     assert_eq!((link.as_str(), *mass, *line), ("arm", 0.0, 5));
@@ -185,13 +221,27 @@ fn missing_mesh_names_link_and_every_path_tried() {
         ..LoadOptions::default()
     };
     let err = RobotModel::from_file(&fixture("missing_mesh.urdf"), &options).unwrap_err();
-    let RobotError::MeshNotFound { link, filename, tried, .. } = &err else {
+    let RobotError::MeshNotFound {
+        link,
+        filename,
+        tried,
+        ..
+    } = &err
+    else {
         panic!("{err:?}");
     };
     assert_eq!(link, "arm");
     assert_eq!(filename, "package://nowhere_description/meshes/arm.stl");
-    assert_eq!(tried, &[PathBuf::from("/opt/robots/nowhere_description/meshes/arm.stl")]);
-    assert!(err.to_string().contains("/opt/robots/nowhere_description/meshes/arm.stl"));
+    assert_eq!(
+        tried,
+        &[PathBuf::from(
+            "/opt/robots/nowhere_description/meshes/arm.stl"
+        )]
+    );
+    assert!(
+        err.to_string()
+            .contains("/opt/robots/nowhere_description/meshes/arm.stl")
+    );
 }
 
 #[test]
@@ -218,7 +268,10 @@ fn floating_joints_are_refused_as_unsupported() {
         .unwrap()
         .replace("revolut", "floating");
     let err = RobotModel::from_urdf_str(&text, "x", None, &LoadOptions::default()).unwrap_err();
-    assert!(matches!(err, RobotError::UnsupportedJointType { .. }), "{err:?}");
+    assert!(
+        matches!(err, RobotError::UnsupportedJointType { .. }),
+        "{err:?}"
+    );
 }
 
 #[test]
@@ -226,7 +279,10 @@ fn revolute_without_limit_is_refused() {
     let text = std::fs::read_to_string(fixture("unknown_joint_type.urdf"))
         .unwrap()
         .replace("revolut", "revolute")
-        .replace(r#"<limit lower="-1" upper="1" velocity="1" effort="1"/>"#, "");
+        .replace(
+            r#"<limit lower="-1" upper="1" velocity="1" effort="1"/>"#,
+            "",
+        );
     let err = RobotModel::from_urdf_str(&text, "x", None, &LoadOptions::default()).unwrap_err();
     assert!(matches!(err, RobotError::InvalidLimits { .. }), "{err:?}");
 }

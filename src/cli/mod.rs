@@ -1,0 +1,62 @@
+//! Subcommands. Each module holds one family (`robot`, `bench`) and returns `anyhow::Result`.
+
+mod bench;
+mod robot;
+
+use clap::{Parser, Subcommand};
+
+/// Test bench for human–robot interaction intent detection: a simulated MyCobot 320 arm with
+/// a camera, scripted people, real perception and intent networks, onset scoring.
+#[derive(Debug, Parser)]
+#[command(name = "hri-bench", version, about, long_about = None)]
+pub struct Cli {
+    /// More log output on stderr (-v info, -vv debug).
+    #[arg(short, long, action = clap::ArgAction::Count, global = true)]
+    pub verbose: u8,
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// The simulated arm: inspect a URDF, run the scripted demo.
+    #[command(subcommand)]
+    Robot(robot::RobotCommand),
+    /// Rerunnable speed measurements (physics steps/s, ...).
+    #[command(subcommand)]
+    Bench(bench::BenchCommand),
+}
+
+/// Runs the parsed command line.
+pub fn run(cli: Cli) -> anyhow::Result<()> {
+    match cli.command {
+        Command::Robot(command) => robot::run(command),
+        Command::Bench(command) => bench::run(command),
+    }
+}
+
+/// Prints `log` records to stderr as `warning: ...`.
+pub struct StderrLogger;
+
+/// The process-wide logger instance.
+pub static STDERR_LOGGER: StderrLogger = StderrLogger;
+
+impl log::Log for StderrLogger {
+    fn enabled(&self, metadata: &log::Metadata) -> bool {
+        metadata.level() <= log::max_level()
+    }
+
+    fn log(&self, record: &log::Record) {
+        if self.enabled(record.metadata()) {
+            let level = match record.level() {
+                log::Level::Error => "error",
+                log::Level::Warn => "warning",
+                log::Level::Info => "info",
+                log::Level::Debug | log::Level::Trace => "debug",
+            };
+            eprintln!("{level}: {}", record.args());
+        }
+    }
+
+    fn flush(&self) {}
+}
