@@ -1,0 +1,22 @@
+//! # hri-sim
+//!
+//! The simulated world of hri-bench: a headless wgpu [`Renderer`] (a GPU when there is one,
+//! Mesa's lavapipe or llvmpipe otherwise), a pinhole [`Camera`] taken from the arm's
+//! `camera_link` by forward kinematics (or fixed), the room the arm stands in, and the shapes
+//! the arm is drawn with.
+//!
+//! Conventions: world z-up, metres; camera optical frame z forward, x right, y down; pixel
+//! `(i, j)` covers `[i, i+1) × [j, j+1)`. [`Camera::project`] is the one projection used by the
+//! renderer's matrix and by everything that needs pixels of 3-D points.
+
+mod camera;
+mod error;
+mod render;
+mod shapes;
+mod world;
+
+pub use camera::{Camera, DEFAULT_HFOV_DEG, Intrinsics};
+pub use error::{Result, SimError};
+pub use render::{RenderOptions, RenderedFrame, Renderer, Scene, SceneMesh, Vertex};
+pub use shapes::{MeshBuilder, smooth_normals};
+pub use world::{Prop, Room, arm_camera, arm_mesh, link_poses_in_world};

@@ -1,0 +1,630 @@
+//! Headless rendering with wgpu: Lambert shading with smooth normals, one key light plus
+//! ambient, gamma-correct (sRGB) colour, and optional per-pixel instance ids and depth.
+//!
+//! On a machine without a GPU wgpu picks Mesa's lavapipe (Vulkan) or llvmpipe (GL); the setup
+//! installs them. Every frame is uploaded whole: a scene is a few tens of thousands of
+//! vertices, skinned on the CPU, so one buffer write per frame is simpler than caching.
+
+use bytemuck::{Pod, Zeroable};
+use nalgebra::Vector3;
+use wgpu::util::DeviceExt;
+
+use crate::camera::Camera;
+use crate::error::{Result, SimError};
+
+/// One vertex of a [`SceneMesh`], in world coordinates.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
+pub struct Vertex {
+    /// Position, m.
+    pub position: [f32; 3],
+    /// Unit normal.
+    pub normal: [f32; 3],
+    /// Linear RGB albedo in [0, 1].
+    pub color: [f32; 3],
+}
+
+/// A triangle mesh to draw, already placed in the world.
+#[derive(Debug, Clone, Default)]
+pub struct SceneMesh {
+    /// Vertices.
+    pub vertices: Vec<Vertex>,
+    /// Triangles, counter-clockwise seen from outside (culling is off, so winding only
+    /// matters for normals, which the vertices carry).
+    pub indices: Vec<u32>,
+    /// Written to the instance-id buffer; `0` means background (room, props, the arm).
+    pub instance_id: u32,
+}
+
+/// What to draw and how it is lit.
+#[derive(Debug, Clone)]
+pub struct Scene {
+    /// Meshes.
+    pub meshes: Vec<SceneMesh>,
+    /// Direction the key light travels (towards the scene), world frame.
+    pub light_direction: Vector3<f32>,
+    /// Key light linear RGB intensity.
+    pub light_color: [f32; 3],
+    /// Ambient linear RGB intensity.
+    pub ambient: [f32; 3],
+    /// Linear RGB of pixels nothing covers.
+    pub background: [f32; 3],
+}
+
+impl Default for Scene {
+    fn default() -> Self {
+        Self {
+            meshes: Vec::new(),
+            light_direction: Vector3::new(-0.4, 0.3, -1.0),
+            light_color: [0.85, 0.83, 0.8],
+            ambient: [0.28, 0.29, 0.31],
+            background: [0.55, 0.6, 0.65],
+        }
+    }
+}
+
+/// Which buffers to read back besides colour.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct RenderOptions {
+    /// Read the per-pixel instance ids.
+    pub instance_ids: bool,
+    /// Read the per-pixel depth along the optical axis, m (`f32::INFINITY` where empty).
+    pub depth: bool,
+}
+
+/// A rendered frame.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RenderedFrame {
+    /// Width, px.
+    pub width: u32,
+    /// Height, px.
+    pub height: u32,
+    /// sRGB colour, 3 bytes per pixel, rows top to bottom.
+    pub rgb: Vec<u8>,
+    /// Instance id per pixel, when asked for.
+    pub instance_ids: Option<Vec<u32>>,
+    /// Depth per pixel, m, when asked for.
+    pub depth: Option<Vec<f32>>,
+}
+
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Pod, Zeroable)]
+struct Uniforms {
+    clip_from_world: [[f32; 4]; 4],
+    camera_position: [f32; 4],
+    camera_forward: [f32; 4],
+    light_direction: [f32; 4],
+    light_color: [f32; 4],
+    ambient: [f32; 4],
+}
+
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Pod, Zeroable)]
+struct DrawConstants {
+    instance_id: u32,
+    padding: [u32; 3],
+}
+
+const SHADER: &str = r"
+struct Uniforms {
+    clip_from_world: mat4x4<f32>,
+    camera_position: vec4<f32>,
+    camera_forward: vec4<f32>,
+    light_direction: vec4<f32>,
+    light_color: vec4<f32>,
+    ambient: vec4<f32>,
+};
+struct Draw { instance_id: u32, p0: u32, p1: u32, p2: u32 };
+@group(0) @binding(0) var<uniform> u: Uniforms;
+@group(1) @binding(0) var<uniform> draw: Draw;
+
+struct VsOut {
+    @builtin(position) clip: vec4<f32>,
+    @location(0) normal: vec3<f32>,
+    @location(1) color: vec3<f32>,
+    @location(2) depth: f32,
+};
+
+@vertex
+fn vs_main(@location(0) position: vec3<f32>, @location(1) normal: vec3<f32>, @location(2) color: vec3<f32>) -> VsOut {
+    var out: VsOut;
+    out.clip = u.clip_from_world * vec4<f32>(position, 1.0);
+    out.normal = normal;
+    out.color = color;
+    out.depth = dot(position - u.camera_position.xyz, u.camera_forward.xyz);
+    return out;
+}
+
+struct FsOut {
+    @location(0) color: vec4<f32>,
+    @location(1) id: u32,
+    @location(2) depth: f32,
+};
+
+@fragment
+fn fs_main(in: VsOut, @builtin(front_facing) front: bool) -> FsOut {
+    var n = normalize(in.normal);
+    if (!front) { n = -n; }
+    let lambert = max(dot(n, -normalize(u.light_direction.xyz)), 0.0);
+    let shade = u.ambient.rgb + u.light_color.rgb * lambert;
+    var out: FsOut;
+    out.color = vec4<f32>(clamp(in.color * shade, vec3<f32>(0.0), vec3<f32>(1.0)), 1.0);
+    out.id = draw.instance_id;
+    out.depth = in.depth;
+    return out;
+}
+";
+
+const COLOR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8UnormSrgb;
+const ID_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::R32Uint;
+const DEPTH_OUT_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::R32Float;
+const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
+/// Depth-target clear value standing for "no surface".
+const EMPTY_DEPTH: f64 = 1.0e30;
+
+/// Render targets of one size, kept between frames.
+struct Targets {
+    width: u32,
+    height: u32,
+    color: wgpu::Texture,
+    ids: wgpu::Texture,
+    depth_out: wgpu::Texture,
+    depth: wgpu::Texture,
+    readback: wgpu::Buffer,
+    padded_row: u32,
+}
+
+/// A headless renderer on one wgpu device.
+pub struct Renderer {
+    device: wgpu::Device,
+    queue: wgpu::Queue,
+    pipeline: wgpu::RenderPipeline,
+    frame_layout: wgpu::BindGroupLayout,
+    draw_layout: wgpu::BindGroupLayout,
+    adapter: wgpu::AdapterInfo,
+    targets: Option<Targets>,
+}
+
+impl Renderer {
+    /// Opens the first adapter wgpu finds (`WGPU_BACKEND`, `WGPU_ADAPTER_NAME` are honoured):
+    /// a GPU when there is one, else Mesa's lavapipe or llvmpipe.
+    pub fn new() -> Result<Self> {
+        let instance =
+            wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
+        let adapter = pollster::block_on(wgpu::util::initialize_adapter_from_env_or_default(
+            &instance, None,
+        ))
+        .map_err(|e| SimError::NoAdapter(e.to_string()))?;
+        let info = adapter.get_info();
+        let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
+            label: Some("hri-sim"),
+            required_limits: wgpu::Limits::downlevel_defaults().using_resolution(adapter.limits()),
+            ..wgpu::DeviceDescriptor::default()
+        }))
+        .map_err(|e| SimError::Device(e.to_string()))?;
+
+        let shader = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+            label: Some("lambert"),
+            source: wgpu::ShaderSource::Wgsl(SHADER.into()),
+        });
+        let uniform_entry = |visibility| wgpu::BindGroupLayoutEntry {
+            binding: 0,
+            visibility,
+            ty: wgpu::BindingType::Buffer {
+                ty: wgpu::BufferBindingType::Uniform,
+                has_dynamic_offset: false,
+                min_binding_size: None,
+            },
+            count: None,
+        };
+        let frame_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("frame"),
+            entries: &[uniform_entry(wgpu::ShaderStages::VERTEX_FRAGMENT)],
+        });
+        let draw_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("draw"),
+            entries: &[uniform_entry(wgpu::ShaderStages::FRAGMENT)],
+        });
+        let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("lambert"),
+            bind_group_layouts: &[Some(&frame_layout), Some(&draw_layout)],
+            immediate_size: 0,
+        });
+        let attributes = wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3, 2 => Float32x3];
+        let pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+            label: Some("lambert"),
+            layout: Some(&layout),
+            vertex: wgpu::VertexState {
+                module: &shader,
+                entry_point: Some("vs_main"),
+                compilation_options: wgpu::PipelineCompilationOptions::default(),
+                buffers: &[Some(wgpu::VertexBufferLayout {
+                    array_stride: std::mem::size_of::<Vertex>() as u64,
+                    step_mode: wgpu::VertexStepMode::Vertex,
+                    attributes: &attributes,
+                })],
+            },
+            primitive: wgpu::PrimitiveState {
+                topology: wgpu::PrimitiveTopology::TriangleList,
+                cull_mode: None,
+                ..wgpu::PrimitiveState::default()
+            },
+            depth_stencil: Some(wgpu::DepthStencilState {
+                format: DEPTH_FORMAT,
+                depth_write_enabled: Some(true),
+                depth_compare: Some(wgpu::CompareFunction::Less),
+                stencil: wgpu::StencilState::default(),
+                bias: wgpu::DepthBiasState::default(),
+            }),
+            multisample: wgpu::MultisampleState::default(),
+            fragment: Some(wgpu::FragmentState {
+                module: &shader,
+                entry_point: Some("fs_main"),
+                compilation_options: wgpu::PipelineCompilationOptions::default(),
+                targets: &[
+                    Some(COLOR_FORMAT.into()),
+                    Some(ID_FORMAT.into()),
+                    Some(DEPTH_OUT_FORMAT.into()),
+                ],
+            }),
+            multiview_mask: None,
+            cache: None,
+        });
+        Ok(Self {
+            device,
+            queue,
+            pipeline,
+            frame_layout,
+            draw_layout,
+            adapter: info,
+            targets: None,
+        })
+    }
+
+    /// Name and backend of the adapter in use, e.g. `llvmpipe (LLVM 15.0.6, 256 bits) / Vulkan`.
+    #[must_use]
+    pub fn adapter_description(&self) -> String {
+        format!(
+            "{} / {:?} ({:?})",
+            self.adapter.name, self.adapter.backend, self.adapter.device_type
+        )
+    }
+
+    fn targets(&mut self, width: u32, height: u32) -> &Targets {
+        let stale = self
+            .targets
+            .as_ref()
+            .is_none_or(|t| t.width != width || t.height != height);
+        if stale {
+            let texture = |label, format, usage| {
+                self.device.create_texture(&wgpu::TextureDescriptor {
+                    label: Some(label),
+                    size: wgpu::Extent3d {
+                        width,
+                        height,
+                        depth_or_array_layers: 1,
+                    },
+                    mip_level_count: 1,
+                    sample_count: 1,
+                    dimension: wgpu::TextureDimension::D2,
+                    format,
+                    usage,
+                    view_formats: &[],
+                })
+            };
+            let readable = wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC;
+            // Every readable target has 4 bytes per pixel; rows are padded to 256 bytes.
+            let padded_row = (width * 4).div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT)
+                * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
+            let readback = self.device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some("readback"),
+                size: u64::from(padded_row) * u64::from(height) * 3,
+                usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
+                mapped_at_creation: false,
+            });
+            self.targets = Some(Targets {
+                width,
+                height,
+                color: texture("color", COLOR_FORMAT, readable),
+                ids: texture("ids", ID_FORMAT, readable),
+                depth_out: texture("depth-out", DEPTH_OUT_FORMAT, readable),
+                depth: texture(
+                    "depth",
+                    DEPTH_FORMAT,
+                    wgpu::TextureUsages::RENDER_ATTACHMENT,
+                ),
+                readback,
+                padded_row,
+            });
+        }
+        // Just filled when missing.
+        self.targets.as_ref().expect("render targets exist")
+    }
+
+    /// Renders `scene` as seen by `camera`.
+    pub fn render(
+        &mut self,
+        scene: &Scene,
+        camera: &Camera,
+        options: RenderOptions,
+    ) -> Result<RenderedFrame> {
+        let (width, height) = (camera.intrinsics.width, camera.intrinsics.height);
+        if width == 0 || height == 0 {
+            return Err(SimError::InvalidArgument {
+                what: "image size",
+                reason: format!("{width}×{height}; both sides must be at least 1 px"),
+            });
+        }
+        let max = self.device.limits().max_texture_dimension_2d;
+        if width > max || height > max {
+            return Err(SimError::InvalidArgument {
+                what: "image size",
+                reason: format!("{width}×{height} exceeds this adapter's {max} px limit"),
+            });
+        }
+        let clip = camera.clip_from_world().cast::<f32>();
+        let eye = camera.world_from_camera.translation.vector.cast::<f32>();
+        let forward = (camera.world_from_camera.rotation * Vector3::z()).cast::<f32>();
+        let light = scene.light_direction.normalize();
+        let uniforms = Uniforms {
+            clip_from_world: clip.into(),
+            camera_position: [eye.x, eye.y, eye.z, 1.0],
+            camera_forward: [forward.x, forward.y, forward.z, 0.0],
+            light_direction: [light.x, light.y, light.z, 0.0],
+            light_color: [
+                scene.light_color[0],
+                scene.light_color[1],
+                scene.light_color[2],
+                0.0,
+            ],
+            ambient: [scene.ambient[0], scene.ambient[1], scene.ambient[2], 0.0],
+        };
+        let device = self.device.clone();
+        let frame_buffer = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("frame uniforms"),
+            contents: bytemuck::bytes_of(&uniforms),
+            usage: wgpu::BufferUsages::UNIFORM,
+        });
+        let frame_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("frame"),
+            layout: &self.frame_layout,
+            entries: &[wgpu::BindGroupEntry {
+                binding: 0,
+                resource: frame_buffer.as_entire_binding(),
+            }],
+        });
+        struct Draw {
+            vertices: wgpu::Buffer,
+            indices: wgpu::Buffer,
+            count: u32,
+            group: wgpu::BindGroup,
+        }
+        let mut draws = Vec::with_capacity(scene.meshes.len());
+        for mesh in scene.meshes.iter().filter(|m| !m.indices.is_empty()) {
+            let count =
+                u32::try_from(mesh.indices.len()).map_err(|_| SimError::InvalidArgument {
+                    what: "mesh",
+                    reason: "more than 2^32 indices".to_owned(),
+                })?;
+            let constants = DrawConstants {
+                instance_id: mesh.instance_id,
+                padding: [0; 3],
+            };
+            let constants = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some("draw uniforms"),
+                contents: bytemuck::bytes_of(&constants),
+                usage: wgpu::BufferUsages::UNIFORM,
+            });
+            draws.push(Draw {
+                vertices: device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                    label: Some("vertices"),
+                    contents: bytemuck::cast_slice(&mesh.vertices),
+                    usage: wgpu::BufferUsages::VERTEX,
+                }),
+                indices: device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                    label: Some("indices"),
+                    contents: bytemuck::cast_slice(&mesh.indices),
+                    usage: wgpu::BufferUsages::INDEX,
+                }),
+                count,
+                group: device.create_bind_group(&wgpu::BindGroupDescriptor {
+                    label: Some("draw"),
+                    layout: &self.draw_layout,
+                    entries: &[wgpu::BindGroupEntry {
+                        binding: 0,
+                        resource: constants.as_entire_binding(),
+                    }],
+                }),
+            });
+        }
+
+        let pipeline = self.pipeline.clone();
+        let queue = self.queue.clone();
+        let targets = self.targets(width, height);
+        let views = [&targets.color, &targets.ids, &targets.depth_out]
+            .map(|t| t.create_view(&wgpu::TextureViewDescriptor::default()));
+        let depth_view = targets
+            .depth
+            .create_view(&wgpu::TextureViewDescriptor::default());
+        let bg = scene.background.map(f64::from);
+        let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
+            label: Some("frame"),
+        });
+        {
+            let clear = |color: wgpu::Color| wgpu::Operations {
+                load: wgpu::LoadOp::Clear(color),
+                store: wgpu::StoreOp::Store,
+            };
+            let attachments = [
+                Some(wgpu::RenderPassColorAttachment {
+                    view: &views[0],
+                    depth_slice: None,
+                    resolve_target: None,
+                    ops: clear(wgpu::Color {
+                        r: bg[0],
+                        g: bg[1],
+                        b: bg[2],
+                        a: 1.0,
+                    }),
+                }),
+                Some(wgpu::RenderPassColorAttachment {
+                    view: &views[1],
+                    depth_slice: None,
+                    resolve_target: None,
+                    ops: clear(wgpu::Color::TRANSPARENT),
+                }),
+                Some(wgpu::RenderPassColorAttachment {
+                    view: &views[2],
+                    depth_slice: None,
+                    resolve_target: None,
+                    // "Nothing here": read back as infinity (a clear to inf is not portable).
+                    ops: clear(wgpu::Color {
+                        r: EMPTY_DEPTH,
+                        g: 0.0,
+                        b: 0.0,
+                        a: 0.0,
+                    }),
+                }),
+            ];
+            let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+                label: Some("scene"),
+                color_attachments: &attachments,
+                depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
+                    view: &depth_view,
+                    depth_ops: Some(wgpu::Operations {
+                        load: wgpu::LoadOp::Clear(1.0),
+                        store: wgpu::StoreOp::Discard,
+                    }),
+                    stencil_ops: None,
+                }),
+                timestamp_writes: None,
+                occlusion_query_set: None,
+                multiview_mask: None,
+            });
+            pass.set_pipeline(&pipeline);
+            pass.set_bind_group(0, &frame_group, &[]);
+            for draw in &draws {
+                pass.set_bind_group(1, &draw.group, &[]);
+                pass.set_vertex_buffer(0, draw.vertices.slice(..));
+                pass.set_index_buffer(draw.indices.slice(..), wgpu::IndexFormat::Uint32);
+                pass.draw_indexed(0..draw.count, 0, 0..1);
+            }
+        }
+        let plane = u64::from(targets.padded_row) * u64::from(height);
+        for (i, texture) in [&targets.color, &targets.ids, &targets.depth_out]
+            .into_iter()
+            .enumerate()
+        {
+            encoder.copy_texture_to_buffer(
+                wgpu::TexelCopyTextureInfo {
+                    texture,
+                    mip_level: 0,
+                    origin: wgpu::Origin3d::ZERO,
+                    aspect: wgpu::TextureAspect::All,
+                },
+                wgpu::TexelCopyBufferInfo {
+                    buffer: &targets.readback,
+                    layout: wgpu::TexelCopyBufferLayout {
+                        offset: plane * i as u64,
+                        bytes_per_row: Some(targets.padded_row),
+                        rows_per_image: Some(height),
+                    },
+                },
+                wgpu::Extent3d {
+                    width,
+                    height,
+                    depth_or_array_layers: 1,
+                },
+            );
+        }
+        queue.submit([encoder.finish()]);
+
+        let readback = targets.readback.clone();
+        let padded_row = targets.padded_row as usize;
+        let (sender, receiver) = std::sync::mpsc::channel();
+        readback
+            .slice(..)
+            .map_async(wgpu::MapMode::Read, move |result| {
+                // The receiver lives until `recv` below returns.
+                let _ = sender.send(result);
+            });
+        device
+            .poll(wgpu::PollType::wait_indefinitely())
+            .map_err(|e| SimError::Device(format!("waiting for the frame: {e}")))?;
+        receiver
+            .recv()
+            .map_err(|e| SimError::Device(format!("readback callback lost: {e}")))?
+            .map_err(|e| SimError::Device(format!("mapping the readback buffer: {e}")))?;
+        let frame = {
+            let mapped = readback
+                .slice(..)
+                .get_mapped_range()
+                .map_err(|e| SimError::Device(format!("reading the readback buffer: {e}")))?;
+            let bytes: &[u8] = &mapped;
+            let (w, h) = (width as usize, height as usize);
+            let plane = padded_row * h;
+            let rows = |index: usize| (0..h).map(move |y| index * plane + y * padded_row);
+            let mut rgb = Vec::with_capacity(w * h * 3);
+            for start in rows(0) {
+                for px in bytes[start..start + w * 4].chunks_exact(4) {
+                    rgb.extend_from_slice(&px[..3]);
+                }
+            }
+            let words = |index: usize| {
+                let mut out = Vec::with_capacity(w * h);
+                for start in rows(index) {
+                    out.extend(
+                        bytes[start..start + w * 4]
+                            .chunks_exact(4)
+                            .map(|b| [b[0], b[1], b[2], b[3]]),
+                    );
+                }
+                out
+            };
+            RenderedFrame {
+                width,
+                height,
+                rgb,
+                instance_ids: options
+                    .instance_ids
+                    .then(|| words(1).into_iter().map(u32::from_le_bytes).collect()),
+                depth: options.depth.then(|| {
+                    words(2)
+                        .into_iter()
+                        .map(f32::from_le_bytes)
+                        .map(|d| {
+                            if f64::from(d) >= EMPTY_DEPTH {
+                                f32::INFINITY
+                            } else {
+                                d
+                            }
+                        })
+                        .collect()
+                }),
+            }
+        };
+        readback.unmap();
+        Ok(frame)
+    }
+}
+
+impl RenderedFrame {
+    /// Writes the colour image as an 8-bit RGB PNG.
+    pub fn write_png(&self, path: &std::path::Path) -> Result<()> {
+        let io = |source| SimError::Write {
+            path: path.to_path_buf(),
+            source,
+        };
+        let file = std::fs::File::create(path).map_err(io)?;
+        let mut encoder = png::Encoder::new(std::io::BufWriter::new(file), self.width, self.height);
+        encoder.set_color(png::ColorType::Rgb);
+        encoder.set_depth(png::BitDepth::Eight);
+        let mut writer = encoder
+            .write_header()
+            .map_err(|e| io(std::io::Error::other(e)))?;
+        writer
+            .write_image_data(&self.rgb)
+            .map_err(|e| io(std::io::Error::other(e)))?;
+        writer.finish().map_err(|e| io(std::io::Error::other(e)))
+    }
+}
