@@ -5,18 +5,25 @@
 //! `camera_link` by forward kinematics (or fixed), the room the arm stands in, and the shapes
 //! the arm is drawn with.
 //!
+//! People are MakeHuman bodies ([`human`]) skinned on the CPU and drawn with instance id
+//! `person id + 1`; [`person_truth`] derives COCO-17 keypoints, boxes and face boxes from the
+//! same skinned pose.
+//!
 //! Conventions: world z-up, metres; camera optical frame z forward, x right, y down; pixel
 //! `(i, j)` covers `[i, i+1) × [j, j+1)`. [`Camera::project`] is the one projection used by the
 //! renderer's matrix and by everything that needs pixels of 3-D points.
 
 mod camera;
 mod error;
+pub mod human;
 mod render;
 mod shapes;
+mod truth;
 mod world;
 
 pub use camera::{Camera, DEFAULT_HFOV_DEG, Intrinsics};
 pub use error::{Result, SimError};
 pub use render::{RenderOptions, RenderedFrame, Renderer, Scene, SceneMesh, Vertex};
 pub use shapes::{MeshBuilder, smooth_normals};
+pub use truth::{OCCLUDED, OUTSIDE, PersonTruth, VISIBILITY_DEPTH_MARGIN, VISIBLE, person_truth};
 pub use world::{Prop, Room, arm_camera, arm_mesh, link_poses_in_world};

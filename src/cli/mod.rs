@@ -1,6 +1,7 @@
 //! Subcommands. Each module holds one family (`robot`, `bench`) and returns `anyhow::Result`.
 
 mod bench;
+mod render;
 mod robot;
 
 use clap::{Parser, Subcommand};
@@ -22,6 +23,8 @@ enum Command {
     /// The simulated arm: inspect a URDF, run the scripted demo.
     #[command(subcommand)]
     Robot(robot::RobotCommand),
+    /// Render one frame from the arm's camera with N people in front of it, plus its truth.
+    Render(render::RenderArgs),
     /// Rerunnable speed measurements (physics steps/s, ...).
     #[command(subcommand)]
     Bench(bench::BenchCommand),
@@ -31,6 +34,7 @@ enum Command {
 pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         Command::Robot(command) => robot::run(command),
+        Command::Render(args) => render::run(&args),
         Command::Bench(command) => bench::run(command),
     }
 }

@@ -1,0 +1,787 @@
+//! MakeHuman people: body variety from macro targets, clothes painted by body region,
+//! linear-blend skinning with the `default` rig, expression morphs, and the COCO-17 keypoints
+//! defined on the same mesh (one table: [`COCO_KEYPOINTS`]).
+//!
+//! Body frame (metres): origin on the ground between the feet, +x forward (where the face
+//! looks), +y the person's left, +z up. From MakeHuman's files (decimetres, y up, facing +z,
+//! left at +x): `body = 0.1 · (z, x, y − y_ground)`.
+
+pub mod assets;
+pub mod motion;
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
+use serde::{Deserialize, Serialize};
+
+use crate::error::{Result, SimError};
+use crate::render::{SceneMesh, Vertex};
+use crate::shapes::smooth_normals;
+use assets::{BaseMesh, BoneAnchor, RigBone, Target, load_rig, load_target, load_weights};
+
+/// Skinning influences kept per vertex (the largest, renormalised).
+const MAX_INFLUENCES: usize = 4;
+
+/// Groups of `base.obj` that are drawn, and with which material.
+const DRAWN_GROUPS: [(&str, Material); 6] = [
+    ("body", Material::Body),
+    ("helper-l-eye", Material::Eye),
+    ("helper-r-eye", Material::Eye),
+    ("helper-upper-teeth", Material::Teeth),
+    ("helper-lower-teeth", Material::Teeth),
+    ("helper-tongue", Material::MouthInterior),
+];
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Material {
+    Body,
+    Eye,
+    Teeth,
+    MouthInterior,
+}
+
+/// Where each COCO-17 keypoint comes from, in COCO order. `Cube(name)`: the centroid of a
+/// `joint-*` cube (a joint centre); the face points are found on the mesh at load time (see
+/// [`HumanAssets::load`]). Every anchor is skinned like the mesh, so truth follows the pose.
+pub const COCO_KEYPOINTS: [(&str, KeypointSource); 17] = [
+    ("nose", KeypointSource::NoseTip),
+    ("left_eye", KeypointSource::Cube("joint-l-eye")),
+    ("right_eye", KeypointSource::Cube("joint-r-eye")),
+    ("left_ear", KeypointSource::Ear { left: true }),
+    ("right_ear", KeypointSource::Ear { left: false }),
+    ("left_shoulder", KeypointSource::Cube("joint-l-shoulder")),
+    ("right_shoulder", KeypointSource::Cube("joint-r-shoulder")),
+    ("left_elbow", KeypointSource::Cube("joint-l-elbow")),
+    ("right_elbow", KeypointSource::Cube("joint-r-elbow")),
+    ("left_wrist", KeypointSource::Cube("joint-l-hand")),
+    ("right_wrist", KeypointSource::Cube("joint-r-hand")),
+    ("left_hip", KeypointSource::Cube("joint-l-upper-leg")),
+    ("right_hip", KeypointSource::Cube("joint-r-upper-leg")),
+    ("left_knee", KeypointSource::Cube("joint-l-knee")),
+    ("right_knee", KeypointSource::Cube("joint-r-knee")),
+    ("left_ankle", KeypointSource::Cube("joint-l-ankle")),
+    ("right_ankle", KeypointSource::Cube("joint-r-ankle")),
+];
+
+/// How a COCO keypoint is placed on the MakeHuman mesh.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum KeypointSource {
+    /// Centroid of the named `joint-*` cube.
+    Cube(&'static str),
+    /// The most forward body vertex near the midline between eye and mouth height.
+    NoseTip,
+    /// The body vertex farthest out sideways at ear height (left or right).
+    Ear {
+        /// Left (+x in MakeHuman) or right ear.
+        left: bool,
+    },
+}
+
+/// Expression units of MakeHuman (`targets/expression/units/caucasian/<name>.target.gz`) that
+/// make up the named expressions, with weights at intensity 1. Chosen for what the 7-class
+/// emotion network reads (see the shared note): happy is an open grin with teeth showing.
+pub const EXPRESSIONS: [(&str, &[(&str, f64)]); 7] = [
+    ("neutral", &[]),
+    (
+        "happy",
+        &[
+            ("mouth-upward-retraction", 1.5),
+            ("mouth-corner-puller", 1.0),
+            ("nose-left-elevation", 1.0),
+            ("nose-right-elevation", 1.0),
+            ("mouth-open", 0.35),
+        ],
+    ),
+    (
+        "surprise",
+        &[
+            ("mouth-open", 1.0),
+            ("eyebrows-left-up", 1.0),
+            ("eyebrows-right-up", 1.0),
+            ("eye-left-opened-up", 0.6),
+            ("eye-right-opened-up", 0.6),
+        ],
+    ),
+    (
+        "sad",
+        &[
+            ("eyebrows-left-inner-up", 1.5),
+            ("eyebrows-right-inner-up", 1.5),
+            ("mouth-depression", 1.5),
+        ],
+    ),
+    (
+        "angry",
+        &[
+            ("eyebrows-left-down", 1.2),
+            ("eyebrows-right-down", 1.2),
+            ("mouth-compression", 1.0),
+            ("nose-left-dilatation", 0.8),
+            ("nose-right-dilatation", 0.8),
+        ],
+    ),
+    (
+        "fear",
+        &[
+            ("eyebrows-left-inner-up", 1.0),
+            ("eyebrows-right-inner-up", 1.0),
+            ("eye-left-opened-up", 1.0),
+            ("eye-right-opened-up", 1.0),
+            ("mouth-retraction", 1.0),
+        ],
+    ),
+    (
+        "disgust",
+        &[
+            ("nose-left-elevation", 1.2),
+            ("nose-right-elevation", 1.2),
+            ("mouth-depression-retraction", 1.0),
+            ("eyebrows-left-down", 0.6),
+            ("eyebrows-right-down", 0.6),
+        ],
+    ),
+];
+
+/// Everything read from the asset folder once and shared by all people.
+#[derive(Debug)]
+pub struct HumanAssets {
+    dir: PathBuf,
+    base: BaseMesh,
+    rig: Vec<RigBone>,
+    weights: BTreeMap<String, Vec<(u32, f32)>>,
+}
+
+/// Body shape and appearance of one person. Numbers are MakeHuman macro values in [0, 1].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct BodyParams {
+    /// 0 female … 1 male (default 0.5).
+    pub gender: f64,
+    /// 0 young adult (25) … 1 old (90) (default 0.1).
+    pub age: f64,
+    /// 0 short … 1 tall (default 0.5).
+    pub height: f64,
+    /// 0 thin … 1 heavy (default 0.5). The wheel's `universal-*` weight targets are empty, so
+    /// weight is built from the waist, hip and bust circumference targets.
+    pub weight: f64,
+    /// Skin linear RGB.
+    pub skin: [f32; 3],
+    /// Shirt linear RGB (torso and upper arms).
+    pub shirt: [f32; 3],
+    /// Trousers linear RGB (pelvis and legs).
+    pub trousers: [f32; 3],
+    /// Shoes linear RGB.
+    pub shoes: [f32; 3],
+}
+
+impl Default for BodyParams {
+    fn default() -> Self {
+        Self {
+            gender: 0.5,
+            age: 0.1,
+            height: 0.5,
+            weight: 0.5,
+            skin: [0.72, 0.5, 0.38],
+            shirt: [0.12, 0.25, 0.55],
+            trousers: [0.15, 0.15, 0.17],
+            shoes: [0.06, 0.05, 0.05],
+        }
+    }
+}
+
+impl HumanAssets {
+    /// Reads the base mesh, the `default` rig and its weights from an `mpfb2` folder.
+    pub fn load(dir: &Path) -> Result<Self> {
+        if !dir.is_dir() {
+            return Err(SimError::MissingAsset {
+                path: dir.to_path_buf(),
+                what: "MakeHuman asset folder",
+                hint: " (run scripts/setup, or point HRI_BENCH_ASSETS at the extracted anny/data/mpfb2 folder)".to_owned(),
+            });
+        }
+        let base = BaseMesh::load(&dir.join("3dobjs/base.obj"))?;
+        let rig = load_rig(&dir.join("rigs/standard/rig.default.json"))?;
+        let weights = load_weights(&dir.join("rigs/standard/weights.default.json"))?;
+        Ok(Self {
+            dir: dir.to_path_buf(),
+            base,
+            rig,
+            weights,
+        })
+    }
+
+    /// The asset folder.
+    #[must_use]
+    pub fn dir(&self) -> &Path {
+        &self.dir
+    }
+
+    fn target(&self, relative: &str) -> Result<Target> {
+        load_target(
+            &self.dir.join("targets").join(relative),
+            self.base.positions.len(),
+        )
+    }
+
+    /// Offsets of an expression unit, e.g. `mouth-open`; errors name the known units.
+    pub fn expression_unit(&self, unit: &str) -> Result<Target> {
+        let dir = self.dir.join("targets/expression/units/caucasian");
+        let path = dir.join(format!("{unit}.target.gz"));
+        if !path.is_file() {
+            let mut known: Vec<String> = std::fs::read_dir(&dir)
+                .map(|entries| {
+                    entries
+                        .filter_map(|e| e.ok())
+                        .filter_map(|e| {
+                            e.file_name()
+                                .to_str()
+                                .map(|n| n.trim_end_matches(".target.gz").to_owned())
+                        })
+                        .collect()
+                })
+                .unwrap_or_default();
+            known.sort();
+            return Err(SimError::UnknownName {
+                kind: "expression unit",
+                name: unit.to_owned(),
+                known: known.join(", "),
+            });
+        }
+        load_target(&path, self.base.positions.len())
+    }
+}
+
+/// One skinned bone: pivot (head) in the body frame and its parent.
+#[derive(Debug, Clone)]
+struct Bone {
+    name: String,
+    parent: Option<usize>,
+    head: Vector3<f64>,
+}
+
+/// A person's body built from [`BodyParams`]: rest mesh in the body frame, rig, colours.
+#[derive(Debug, Clone)]
+pub struct HumanBody {
+    params: BodyParams,
+    rest: Vec<Vector3<f64>>,
+    /// Triangles drawn (indices into `rest`).
+    triangles: Vec<[u32; 3]>,
+    colors: Vec<[f32; 3]>,
+    bones: Vec<Bone>,
+    /// Per vertex: up to [`MAX_INFLUENCES`] (bone, weight), weights summing to 1.
+    influences: Vec<Vec<(usize, f32)>>,
+    /// COCO anchors: vertex sets whose skinned centroid is the keypoint.
+    keypoints: Vec<Vec<u32>>,
+    /// Face vertices (front of the head), for the face box.
+    face: Vec<u32>,
+    /// Expression offsets loaded so far, body frame, metres.
+    expressions: BTreeMap<String, Arc<Vec<(u32, Vector3<f64>)>>>,
+    head_bone: usize,
+}
+
+/// The state of a person at one instant.
+#[derive(Debug, Clone, Default)]
+pub struct HumanPose {
+    /// Body frame in the world.
+    pub root: Isometry3<f64>,
+    /// Rotation of each named bone about its head, in its parent's (posed) frame with the body
+    /// frame's axes (x forward, y left, z up). Bones not named keep their rest orientation.
+    pub bones: BTreeMap<String, UnitQuaternion<f64>>,
+    /// Expression units and weights (see [`EXPRESSIONS`] for named expressions).
+    pub expression: Vec<(String, f64)>,
+}
+
+/// A posed person: world-space vertices and keypoints.
+#[derive(Debug, Clone)]
+pub struct PosedHuman {
+    /// The mesh to draw.
+    pub mesh: SceneMesh,
+    /// World positions of the 17 COCO keypoints.
+    pub keypoints: [Point3<f64>; 17],
+    /// World positions of the face vertices.
+    pub face: Vec<Point3<f64>>,
+    /// Head position and forward direction in the world (for facing tests).
+    pub head: (Point3<f64>, Vector3<f64>),
+    /// World positions of the skeleton joints, by bone name (bone heads).
+    pub joints: BTreeMap<String, Point3<f64>>,
+}
+
+fn to_body(p: &[f64; 3], ground: f64) -> Vector3<f64> {
+    Vector3::new(0.1 * p[2], 0.1 * p[0], 0.1 * (p[1] - ground))
+}
+
+fn offset_to_body(d: &[f64; 3]) -> Vector3<f64> {
+    Vector3::new(0.1 * d[2], 0.1 * d[0], 0.1 * d[1])
+}
+
+/// Region of the body a bone belongs to, for painting clothes.
+fn region(bone: &str) -> usize {
+    const SHIRT: usize = 1;
+    const TROUSERS: usize = 2;
+    const SHOES: usize = 3;
+    if bone.starts_with("foot") || bone.starts_with("toe") {
+        SHOES
+    } else if bone.starts_with("upperleg")
+        || bone.starts_with("lowerleg")
+        || bone.starts_with("pelvis")
+        || bone == "root"
+        || bone == "spine05"
+    {
+        TROUSERS
+    } else if bone.starts_with("spine")
+        || bone.starts_with("breast")
+        || bone.starts_with("clavicle")
+        || bone.starts_with("shoulder")
+        || bone.starts_with("upperarm")
+    {
+        SHIRT
+    } else {
+        0 // skin: head, neck, face, forearms, hands
+    }
+}
+
+impl HumanBody {
+    /// Builds a body: macro morphs, rig fitted to the morphed mesh, clothes painted by region.
+    pub fn build(assets: &HumanAssets, params: &BodyParams) -> Result<Self> {
+        for (name, value) in [
+            ("gender", params.gender),
+            ("age", params.age),
+            ("height", params.height),
+            ("weight", params.weight),
+        ] {
+            if !(0.0..=1.0).contains(&value) {
+                return Err(SimError::InvalidArgument {
+                    what: "body parameter",
+                    reason: format!("{name} = {value}; expected a value in [0, 1]"),
+                });
+            }
+        }
+        let base = &assets.base;
+        let mut positions = base.positions.clone();
+        let mut apply = |target: &Target, weight: f64| {
+            if weight.abs() > 1e-9 {
+                for (i, d) in target {
+                    let p = &mut positions[*i as usize];
+                    for k in 0..3 {
+                        p[k] += d[k] * weight;
+                    }
+                }
+            }
+        };
+        // Gender × age: the four caucasian corner targets, bilinear weights.
+        let (g, a) = (params.gender, params.age);
+        for (file, weight) in [
+            ("caucasian-female-young", (1.0 - g) * (1.0 - a)),
+            ("caucasian-male-young", g * (1.0 - a)),
+            ("caucasian-female-old", (1.0 - g) * a),
+            ("caucasian-male-old", g * a),
+        ] {
+            apply(
+                &assets.target(&format!("macrodetails/{file}.target.gz"))?,
+                weight,
+            );
+        }
+        // Height: min/max height targets of each gender, around the average (0.5).
+        let (height_file, height_weight) = if params.height < 0.5 {
+            ("minheight", (0.5 - params.height) * 2.0)
+        } else {
+            ("maxheight", (params.height - 0.5) * 2.0)
+        };
+        if height_weight > 0.0 {
+            for (sex, w) in [("female", 1.0 - g), ("male", g)] {
+                let file = format!(
+                    "macrodetails/height/{sex}-young-averagemuscle-averageweight-{height_file}.target.gz"
+                );
+                apply(&assets.target(&file)?, height_weight * w);
+            }
+        }
+        // Weight from circumference targets (the universal weight targets are empty).
+        let (direction, weight_amount) = if params.weight < 0.5 {
+            ("decr", (0.5 - params.weight) * 2.0)
+        } else {
+            ("incr", (params.weight - 0.5) * 2.0)
+        };
+        if weight_amount > 0.0 {
+            for measure in ["waist", "hips", "bust"] {
+                apply(
+                    &assets.target(&format!(
+                        "torso/measure-{measure}-circ-{direction}.target.gz"
+                    ))?,
+                    weight_amount,
+                );
+            }
+        }
+
+        let cube = |name: &str| -> Result<[f64; 3]> {
+            let vertices = base.group_vertices(name)?;
+            let n = vertices.len() as f64;
+            let mut c = [0.0; 3];
+            for &v in &vertices {
+                for k in 0..3 {
+                    c[k] += positions[v as usize][k] / n;
+                }
+            }
+            Ok(c)
+        };
+        let ground = cube("joint-ground")?[1];
+        let rest: Vec<Vector3<f64>> = positions.iter().map(|p| to_body(p, ground)).collect();
+
+        // Bones, parents before children.
+        let index_of: BTreeMap<&str, usize> = assets
+            .rig
+            .iter()
+            .enumerate()
+            .map(|(i, b)| (b.name.as_str(), i))
+            .collect();
+        let anchor_position = |anchor: &BoneAnchor| -> Result<Vector3<f64>> {
+            Ok(match anchor {
+                BoneAnchor::Cube(name) => to_body(&cube(name)?, ground),
+                BoneAnchor::Vertex(v) => rest.get(*v as usize).copied().unwrap_or_default(),
+                BoneAnchor::Mean(vs) => {
+                    let sum: Vector3<f64> = vs.iter().filter_map(|v| rest.get(*v as usize)).sum();
+                    sum / vs.len().max(1) as f64
+                }
+            })
+        };
+        let mut order: Vec<usize> = Vec::with_capacity(assets.rig.len());
+        let mut placed = vec![false; assets.rig.len()];
+        while order.len() < assets.rig.len() {
+            let before = order.len();
+            for (i, bone) in assets.rig.iter().enumerate() {
+                let parent_ready = bone.parent.is_empty()
+                    || index_of
+                        .get(bone.parent.as_str())
+                        .is_some_and(|&p| placed[p]);
+                if !placed[i] && parent_ready {
+                    placed[i] = true;
+                    order.push(i);
+                }
+            }
+            if order.len() == before {
+                return Err(SimError::Asset {
+                    path: assets.dir.join("rigs/standard/rig.default.json"),
+                    line: 0,
+                    message: "bones with missing parents or a parent cycle".to_owned(),
+                });
+            }
+        }
+        let mut rig_to_bone = vec![0usize; assets.rig.len()];
+        let mut bones = Vec::with_capacity(order.len());
+        for &i in &order {
+            let rig_bone = &assets.rig[i];
+            rig_to_bone[i] = bones.len();
+            bones.push(Bone {
+                name: rig_bone.name.clone(),
+                parent: index_of
+                    .get(rig_bone.parent.as_str())
+                    .map(|&p| rig_to_bone[p]),
+                head: anchor_position(&rig_bone.head)?,
+            });
+        }
+        let bone_index: BTreeMap<String, usize> = bones
+            .iter()
+            .enumerate()
+            .map(|(i, b)| (b.name.clone(), i))
+            .collect();
+
+        // Skinning influences: the largest few per vertex, renormalised.
+        let mut all: Vec<Vec<(usize, f32)>> = vec![Vec::new(); rest.len()];
+        for (bone, pairs) in &assets.weights {
+            let Some(&b) = bone_index.get(bone) else {
+                continue;
+            };
+            for &(v, w) in pairs {
+                if let Some(list) = all.get_mut(v as usize) {
+                    list.push((b, w));
+                }
+            }
+        }
+        let root = bone_index.get("root").copied().unwrap_or(0);
+        let influences: Vec<Vec<(usize, f32)>> = all
+            .into_iter()
+            .map(|mut list| {
+                list.sort_by(|a, b| b.1.total_cmp(&a.1).then(a.0.cmp(&b.0)));
+                list.truncate(MAX_INFLUENCES);
+                let total: f32 = list.iter().map(|(_, w)| w).sum();
+                if total > 0.0 {
+                    list.iter_mut().for_each(|(_, w)| *w /= total);
+                    list
+                } else {
+                    vec![(root, 1.0)]
+                }
+            })
+            .collect();
+
+        // Drawn triangles and their colours.
+        let mut triangles = Vec::new();
+        let mut colors = vec![params.skin; rest.len()];
+        for (group, material) in DRAWN_GROUPS {
+            let Some(faces) = base.groups.get(group) else {
+                continue;
+            };
+            for face in faces {
+                for k in 1..face.len() - 1 {
+                    triangles.push([face[0], face[k], face[k + 1]]);
+                }
+                for &v in face {
+                    colors[v as usize] = match material {
+                        Material::Body => {
+                            let main = influences[v as usize].iter().fold(
+                                [0.0f32; 4],
+                                |mut acc, (b, w)| {
+                                    acc[region(&bones[*b].name)] += w;
+                                    acc
+                                },
+                            );
+                            let best = (0..4)
+                                .max_by(|&a, &b| main[a].total_cmp(&main[b]))
+                                .unwrap_or(0);
+                            [params.skin, params.shirt, params.trousers, params.shoes][best]
+                        }
+                        Material::Eye => [0.85, 0.85, 0.82],
+                        Material::Teeth => [0.9, 0.88, 0.8],
+                        Material::MouthInterior => [0.25, 0.05, 0.06],
+                    };
+                }
+            }
+        }
+
+        // COCO anchors and the face region.
+        let body_vertices = base.group_vertices("body")?;
+        let eye_height = (cube("joint-l-eye")?[1] + cube("joint-r-eye")?[1]) / 2.0;
+        let head_depth = cube("joint-head")?[2];
+        let mut keypoints = Vec::with_capacity(17);
+        for (name, source) in COCO_KEYPOINTS {
+            let anchor = match source {
+                KeypointSource::Cube(group) => base.group_vertices(group)?,
+                KeypointSource::NoseTip => body_vertices
+                    .iter()
+                    .copied()
+                    .filter(|&v| {
+                        let p = positions[v as usize];
+                        p[0].abs() < 0.05 && p[1] < eye_height && p[1] > eye_height - 1.0
+                    })
+                    .max_by(|&a, &b| positions[a as usize][2].total_cmp(&positions[b as usize][2]))
+                    .map(|v| vec![v])
+                    .unwrap_or_default(),
+                KeypointSource::Ear { left } => body_vertices
+                    .iter()
+                    .copied()
+                    .filter(|&v| {
+                        let p = positions[v as usize];
+                        (p[1] - (eye_height - 0.2)).abs() < 0.35 && (p[0] > 0.0) == left
+                    })
+                    .max_by(|&a, &b| {
+                        positions[a as usize][0]
+                            .abs()
+                            .total_cmp(&positions[b as usize][0].abs())
+                    })
+                    .map(|v| vec![v])
+                    .unwrap_or_default(),
+            };
+            if anchor.is_empty() {
+                return Err(SimError::Asset {
+                    path: assets.dir.join("3dobjs/base.obj"),
+                    line: 0,
+                    message: format!("found no vertices for the COCO keypoint '{name}'"),
+                });
+            }
+            keypoints.push(anchor);
+        }
+        let face: Vec<u32> = body_vertices
+            .iter()
+            .copied()
+            .filter(|&v| {
+                let p = positions[v as usize];
+                p[1] > eye_height - 1.3
+                    && p[1] < eye_height + 0.9
+                    && p[2] > head_depth + 0.3
+                    && p[0].abs() < 0.75
+            })
+            .collect();
+        let head_bone = bone_index.get("head").copied().unwrap_or(0);
+        Ok(Self {
+            params: params.clone(),
+            rest,
+            triangles,
+            colors,
+            bones,
+            influences,
+            keypoints,
+            face,
+            expressions: BTreeMap::new(),
+            head_bone,
+        })
+    }
+
+    /// The parameters it was built from.
+    #[must_use]
+    pub fn params(&self) -> &BodyParams {
+        &self.params
+    }
+
+    /// Number of mesh vertices (drawn and helper geometry).
+    #[must_use]
+    pub fn vertex_count(&self) -> usize {
+        self.rest.len()
+    }
+
+    /// Rest position of a bone's head (pivot) in the body frame.
+    pub fn bone_head(&self, name: &str) -> Result<Vector3<f64>> {
+        Ok(self.bones[self.bone(name)?].head)
+    }
+
+    fn bone(&self, name: &str) -> Result<usize> {
+        self.bones.iter().position(|b| b.name == name).ok_or_else(|| SimError::UnknownName {
+            kind: "bone",
+            name: name.to_owned(),
+            known: "root, spine01..05, neck01..03, head, upperarm01.L, lowerarm01.L, upperleg01.L, lowerleg01.L, foot.L, ... (rig.default.json)".to_owned(),
+        })
+    }
+
+    /// Loads the expression units `pose` uses that are not loaded yet.
+    pub fn prepare_expressions(
+        &mut self,
+        assets: &HumanAssets,
+        units: &[(String, f64)],
+    ) -> Result<()> {
+        for (unit, _) in units {
+            if !self.expressions.contains_key(unit) {
+                let offsets = assets
+                    .expression_unit(unit)?
+                    .into_iter()
+                    .map(|(i, d)| (i, offset_to_body(&d)))
+                    .collect();
+                self.expressions.insert(unit.clone(), Arc::new(offsets));
+            }
+        }
+        Ok(())
+    }
+
+    /// Skins the body into the world. Expression units must have been prepared.
+    pub fn pose(&self, pose: &HumanPose, instance_id: u32) -> Result<PosedHuman> {
+        // Morphs first (in the rest frame), then the skeleton.
+        let mut shaped = self.rest.clone();
+        for (unit, weight) in &pose.expression {
+            let offsets = self
+                .expressions
+                .get(unit)
+                .ok_or_else(|| SimError::UnknownName {
+                    kind: "expression unit (not prepared)",
+                    name: unit.clone(),
+                    known: self
+                        .expressions
+                        .keys()
+                        .cloned()
+                        .collect::<Vec<_>>()
+                        .join(", "),
+                })?;
+            for (i, d) in offsets.iter() {
+                shaped[*i as usize] += d * *weight;
+            }
+        }
+        let mut local = vec![UnitQuaternion::identity(); self.bones.len()];
+        for (name, rotation) in &pose.bones {
+            local[self.bone(name)?] = *rotation;
+        }
+        // Global bone transforms (body frame): G = G_parent · T(head) · R · T(−head).
+        let mut global: Vec<Isometry3<f64>> = Vec::with_capacity(self.bones.len());
+        for (bone, rotation) in self.bones.iter().zip(&local) {
+            let about_head =
+                Translation3::from(bone.head) * *rotation * Translation3::from(-bone.head);
+            let transform = match bone.parent {
+                Some(p) => global[p] * about_head,
+                None => about_head,
+            };
+            global.push(transform);
+        }
+        let to_world: Vec<Isometry3<f64>> = global.iter().map(|g| pose.root * g).collect();
+        let skinned: Vec<Point3<f64>> = shaped
+            .iter()
+            .zip(&self.influences)
+            .map(|(p, influences)| {
+                let point = Point3::from(*p);
+                let mut out = Vector3::zeros();
+                for (b, w) in influences {
+                    out += (to_world[*b] * point).coords * f64::from(*w);
+                }
+                Point3::from(out)
+            })
+            .collect();
+
+        let positions: Vec<[f32; 3]> = skinned
+            .iter()
+            .map(|p| [p.x as f32, p.y as f32, p.z as f32])
+            .collect();
+        let normals = smooth_normals(&positions, &self.triangles);
+        let vertices = positions
+            .iter()
+            .zip(&normals)
+            .zip(&self.colors)
+            .map(|((p, n), c)| Vertex {
+                position: *p,
+                normal: *n,
+                color: *c,
+            })
+            .collect();
+        let mesh = SceneMesh {
+            vertices,
+            indices: self.triangles.iter().flatten().copied().collect(),
+            instance_id,
+        };
+        let centroid = |set: &[u32]| {
+            let sum: Vector3<f64> = set.iter().map(|&v| skinned[v as usize].coords).sum();
+            Point3::from(sum / set.len() as f64)
+        };
+        let mut keypoints = [Point3::origin(); 17];
+        for (slot, anchor) in keypoints.iter_mut().zip(&self.keypoints) {
+            *slot = centroid(anchor);
+        }
+        let head_transform = to_world[self.head_bone];
+        let head = (
+            head_transform * Point3::from(self.bones[self.head_bone].head),
+            head_transform.rotation * Vector3::x(),
+        );
+        let joints = self
+            .bones
+            .iter()
+            .zip(&to_world)
+            .map(|(b, t)| (b.name.clone(), t * Point3::from(b.head)))
+            .collect();
+        Ok(PosedHuman {
+            mesh,
+            keypoints,
+            face: self.face.iter().map(|&v| skinned[v as usize]).collect(),
+            head,
+            joints,
+        })
+    }
+
+    /// The rest-pose mesh in the body frame with the expression-free shape (for tests).
+    #[must_use]
+    pub fn rest_positions(&self) -> &[Vector3<f64>] {
+        &self.rest
+    }
+}
+
+/// The weights of a named expression at `intensity` (0 = none, 1 = full), as unit weights.
+pub fn expression_units(name: &str, intensity: f64) -> Result<Vec<(String, f64)>> {
+    let (_, units) = EXPRESSIONS
+        .iter()
+        .find(|(n, _)| *n == name)
+        .ok_or_else(|| SimError::UnknownName {
+            kind: "expression",
+            name: name.to_owned(),
+            known: EXPRESSIONS
+                .iter()
+                .map(|(n, _)| *n)
+                .collect::<Vec<_>>()
+                .join(", "),
+        })?;
+    Ok(units
+        .iter()
+        .map(|(u, w)| ((*u).to_owned(), w * intensity))
+        .collect())
+}

@@ -1,0 +1,117 @@
+//! Per-frame ground truth from the same skinned pose that is rendered: COCO-17 keypoints in
+//! pixels with visibility, the person's box from the instance-id mask, the face box.
+
+use serde::{Deserialize, Serialize};
+
+use crate::camera::Camera;
+use crate::human::PosedHuman;
+use crate::render::RenderedFrame;
+
+/// COCO visibility: outside the image.
+pub const OUTSIDE: u8 = 0;
+/// COCO visibility: in the image but hidden (by the person's own body or something else).
+pub const OCCLUDED: u8 = 1;
+/// COCO visibility: seen.
+pub const VISIBLE: u8 = 2;
+
+/// How far in front of a keypoint (m) the rendered surface of the same person may be and the
+/// keypoint still count as seen: joints sit inside the body, about a limb's radius behind the
+/// skin. A forearm or another person crossing in front is nearer than this and hides it.
+pub const VISIBILITY_DEPTH_MARGIN: f64 = 0.2;
+
+/// Truth for one person in one frame.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PersonTruth {
+    /// The person's id (their instance id in the render is `id + 1`).
+    pub id: u32,
+    /// `[x, y, w, h]` px of the visible mask; `None` when no pixel shows the person.
+    #[serde(rename = "box")]
+    pub bbox: Option<[f64; 4]>,
+    /// `[x, y, w, h]` px of the face when it faces the camera and is in the image.
+    pub face_box: Option<[f64; 4]>,
+    /// `[x, y, visibility]` × 17 in COCO order (pixels; visibility 0 outside, 1 occluded, 2 visible).
+    pub keypoints: Vec<[f64; 3]>,
+    /// World positions of the COCO keypoints, m.
+    pub keypoints_3d: Vec<[f64; 3]>,
+}
+
+/// Truth for `person` (instance id `id + 1`) seen by `camera` in `frame`, which must carry
+/// instance ids and depth.
+#[must_use]
+pub fn person_truth(
+    id: u32,
+    person: &PosedHuman,
+    camera: &Camera,
+    frame: &RenderedFrame,
+) -> PersonTruth {
+    let instance = id + 1;
+    let (w, h) = (frame.width as usize, frame.height as usize);
+    let ids = frame.instance_ids.as_deref().unwrap_or(&[]);
+    let depth = frame.depth.as_deref().unwrap_or(&[]);
+    let keypoints = person
+        .keypoints
+        .iter()
+        .map(|p| match camera.project(p) {
+            Some(([u, v], z)) if u >= 0.0 && v >= 0.0 && u < w as f64 && v < h as f64 => {
+                let pixel = (v as usize) * w + u as usize;
+                let seen = ids.get(pixel) == Some(&instance)
+                    && depth
+                        .get(pixel)
+                        .is_some_and(|&d| f64::from(d) >= z - VISIBILITY_DEPTH_MARGIN);
+                [u, v, f64::from(if seen { VISIBLE } else { OCCLUDED })]
+            }
+            Some(([u, v], _)) => [u, v, f64::from(OUTSIDE)],
+            None => [0.0, 0.0, f64::from(OUTSIDE)],
+        })
+        .collect();
+    let mut bounds: Option<[usize; 4]> = None;
+    for (i, &pixel_id) in ids.iter().enumerate() {
+        if pixel_id == instance {
+            let (x, y) = (i % w, i / w);
+            let b = bounds.get_or_insert([x, y, x, y]);
+            b[0] = b[0].min(x);
+            b[1] = b[1].min(y);
+            b[2] = b[2].max(x);
+            b[3] = b[3].max(y);
+        }
+    }
+    let bbox = bounds.map(|[x0, y0, x1, y1]| {
+        [
+            x0 as f64,
+            y0 as f64,
+            (x1 - x0 + 1) as f64,
+            (y1 - y0 + 1) as f64,
+        ]
+    });
+    let (head, forward) = person.head;
+    let to_camera = camera.world_from_camera.translation.vector - head.coords;
+    let facing = forward.dot(&to_camera) > 0.0;
+    let face_box = if facing {
+        let projected: Vec<[f64; 2]> = person
+            .face
+            .iter()
+            .filter_map(|p| camera.project(p).map(|(px, _)| px))
+            .collect();
+        let min_u = projected.iter().map(|p| p[0]).fold(f64::INFINITY, f64::min);
+        let max_u = projected
+            .iter()
+            .map(|p| p[0])
+            .fold(f64::NEG_INFINITY, f64::max);
+        let min_v = projected.iter().map(|p| p[1]).fold(f64::INFINITY, f64::min);
+        let max_v = projected
+            .iter()
+            .map(|p| p[1])
+            .fold(f64::NEG_INFINITY, f64::max);
+        let inside = min_u >= 0.0 && min_v >= 0.0 && max_u <= w as f64 && max_v <= h as f64;
+        (inside && !projected.is_empty()).then(|| [min_u, min_v, max_u - min_u, max_v - min_v])
+    } else {
+        None
+    };
+    PersonTruth {
+        id,
+        bbox,
+        face_box,
+        keypoints,
+        keypoints_3d: person.keypoints.iter().map(|p| [p.x, p.y, p.z]).collect(),
+    }
+}

@@ -1,0 +1,182 @@
+//! `hri-bench render`: one frame from the arm's camera with N people standing in front of it,
+//! and its ground truth.
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use anyhow::{Context, bail};
+use clap::Args;
+use hri_robot::{LookAtOptions, MYCOBOT_CAMERA_LINK, RobotModel};
+use hri_sim::human::motion::{MotionState, Proportions, bone_rotations, placement};
+use hri_sim::human::{
+    BodyParams, HumanAssets, HumanBody, HumanPose, assets::default_asset_dir, expression_units,
+};
+use hri_sim::{
+    Intrinsics, RenderOptions, Renderer, Room, Scene, arm_camera, arm_mesh, link_poses_in_world,
+    person_truth,
+};
+use nalgebra::{Isometry3, Point3};
+use serde::Serialize;
+
+#[derive(Debug, Args)]
+pub struct RenderArgs {
+    /// People standing side by side in front of the camera.
+    #[arg(long, default_value_t = 1)]
+    people: usize,
+    /// Their distance from the camera, m.
+    #[arg(long, default_value_t = 2.5)]
+    distance: f64,
+    /// Output PNG.
+    #[arg(long, default_value = "frame.png")]
+    out: PathBuf,
+    /// Ground truth JSON (keypoints, boxes, face boxes).
+    #[arg(long)]
+    truth: Option<PathBuf>,
+    /// Image width, px.
+    #[arg(long, default_value_t = 640)]
+    width: u32,
+    /// Image height, px.
+    #[arg(long, default_value_t = 480)]
+    height: u32,
+    /// Horizontal field of view, degrees.
+    #[arg(long, default_value_t = hri_sim::DEFAULT_HFOV_DEG)]
+    fov: f64,
+    /// Facial expression of everyone (neutral, happy, surprise, sad, angry, fear, disgust).
+    #[arg(long, default_value = "neutral")]
+    expression: String,
+    /// Turn the people to face this way, degrees (0 = toward the camera, 90 = their left side).
+    #[arg(long, default_value_t = 0.0)]
+    turn: f64,
+    /// MakeHuman asset folder (default: what scripts/setup extracted).
+    #[arg(long)]
+    assets: Option<PathBuf>,
+}
+
+#[derive(Debug, Serialize)]
+struct TruthFile {
+    width: u32,
+    height: u32,
+    people: Vec<hri_sim::PersonTruth>,
+}
+
+/// Body variety for the default people: alternate genders, a few skin tones and clothes.
+fn default_body(index: usize) -> BodyParams {
+    const SKINS: [[f32; 3]; 4] = [
+        [0.72, 0.5, 0.38],
+        [0.45, 0.3, 0.2],
+        [0.85, 0.66, 0.55],
+        [0.3, 0.2, 0.14],
+    ];
+    const SHIRTS: [[f32; 3]; 4] = [
+        [0.12, 0.25, 0.55],
+        [0.55, 0.12, 0.1],
+        [0.2, 0.45, 0.2],
+        [0.6, 0.55, 0.2],
+    ];
+    const TROUSERS: [[f32; 3]; 3] = [[0.15, 0.15, 0.17], [0.1, 0.12, 0.3], [0.35, 0.3, 0.25]];
+    BodyParams {
+        gender: if index % 2 == 0 { 0.8 } else { 0.2 },
+        height: 0.4 + 0.1 * (index % 3) as f64,
+        skin: SKINS[index % SKINS.len()],
+        shirt: SHIRTS[index % SHIRTS.len()],
+        trousers: TROUSERS[index % TROUSERS.len()],
+        ..BodyParams::default()
+    }
+}
+
+pub fn run(args: &RenderArgs) -> anyhow::Result<()> {
+    if !(args.distance.is_finite() && args.distance > 0.3) {
+        bail!("--distance {}: expected more than 0.3 m", args.distance);
+    }
+    if !(10.0..=170.0).contains(&args.fov) {
+        bail!("--fov {}: expected 10–170 degrees", args.fov);
+    }
+    let started = Instant::now();
+    let model = RobotModel::mycobot_320()?;
+    let room = Room::default();
+    let base = Isometry3::identity();
+    // Point the camera level and straight ahead at chest height of people `distance` away.
+    let home = [0.0, -0.6, 1.2, 0.9, 0.0, 0.0];
+    let camera_height = model.link_pose(&home, MYCOBOT_CAMERA_LINK)?.translation.z;
+    let ahead = Point3::new(args.distance + 0.1, 0.0, camera_height);
+    let q = model.look_at(
+        MYCOBOT_CAMERA_LINK,
+        &ahead,
+        &home,
+        &LookAtOptions::default(),
+    )?;
+    let intrinsics = Intrinsics::from_fov(args.width, args.height, args.fov);
+    let camera = arm_camera(&model, &base, &q, MYCOBOT_CAMERA_LINK, intrinsics)?;
+    let eye = camera.world_from_camera.translation.vector;
+
+    let mut scene = Scene {
+        meshes: vec![
+            room.mesh(),
+            arm_mesh(&model, &link_poses_in_world(&model, &base, &q)?),
+        ],
+        ..Scene::default()
+    };
+    let assets_dir = args.assets.clone().unwrap_or_else(default_asset_dir);
+    let mut posed = Vec::with_capacity(args.people);
+    if args.people > 0 {
+        let assets = HumanAssets::load(&assets_dir)?;
+        let expression = expression_units(&args.expression, 1.0)?;
+        let spacing = 0.8;
+        for i in 0..args.people {
+            let mut body = HumanBody::build(&assets, &default_body(i))?;
+            body.prepare_expressions(&assets, &expression)?;
+            let y = (i as f64 - (args.people as f64 - 1.0) / 2.0) * spacing;
+            let x = eye.x + args.distance;
+            let facing_camera = (eye.y - y).atan2(eye.x - x);
+            let root = placement(x, y, room.floor_z, facing_camera + args.turn.to_radians());
+            let state = MotionState {
+                look_at: (args.turn == 0.0).then(|| Point3::from(eye)),
+                ..MotionState::default()
+            };
+            let pose = HumanPose {
+                root,
+                bones: bone_rotations(&Proportions::of(&body)?, &root, &state),
+                expression: expression.clone(),
+            };
+            let person = body.pose(&pose, i as u32 + 1)?;
+            scene.meshes.push(person.mesh.clone());
+            posed.push(person);
+        }
+    }
+    let mut renderer = Renderer::new()?;
+    let frame = renderer.render(
+        &scene,
+        &camera,
+        RenderOptions {
+            instance_ids: true,
+            depth: true,
+        },
+    )?;
+    frame.write_png(&args.out)?;
+    let people: Vec<_> = posed
+        .iter()
+        .enumerate()
+        .map(|(i, p)| person_truth(i as u32, p, &camera, &frame))
+        .collect();
+    if let Some(path) = &args.truth {
+        let truth = TruthFile {
+            width: args.width,
+            height: args.height,
+            people,
+        };
+        let text = serde_json::to_string_pretty(&truth)?;
+        std::fs::write(path, text)
+            .with_context(|| format!("{}: cannot write the truth file", path.display()))?;
+    }
+    println!(
+        "rendered {}×{} with {} people at {:.2} m on {} in {:.2} s → {}",
+        args.width,
+        args.height,
+        args.people,
+        args.distance,
+        renderer.adapter_description(),
+        started.elapsed().as_secs_f64(),
+        args.out.display()
+    );
+    Ok(())
+}
