@@ -32,13 +32,13 @@ pub struct MotionState {
     pub idle_phase: f64,
 }
 
-/// Geometry of a body that the motion needs (leg length for the stride).
+/// Geometry of a body that the motion needs (leg length for the stride, rest arm directions).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Proportions {
     /// Hip joint to ankle, m.
     pub leg_length: f64,
-    /// Rest elevation of the left upper arm above straight down, rad.
-    pub arm_rest_elevation: f64,
+    /// Rest directions (body frame, unit) of the upper arm and forearm, left then right.
+    pub arms: [(Vector3<f64>, Vector3<f64>); 2],
 }
 
 impl Proportions {
@@ -47,13 +47,15 @@ impl Proportions {
         let hip = body.bone_head("upperleg01.L")?;
         let knee = body.bone_head("lowerleg01.L")?;
         let ankle = body.bone_head("foot.L")?;
-        let shoulder = body.bone_head("upperarm01.L")?;
-        let elbow = body.bone_head("lowerarm01.L")?;
-        let arm = elbow - shoulder;
+        let arm = |side: &str| -> Result<(Vector3<f64>, Vector3<f64>)> {
+            let shoulder = body.bone_head(&format!("upperarm01.{side}"))?;
+            let elbow = body.bone_head(&format!("lowerarm01.{side}"))?;
+            let wrist = body.bone_head(&format!("wrist.{side}"))?;
+            Ok(((elbow - shoulder).normalize(), (wrist - elbow).normalize()))
+        };
         Ok(Self {
             leg_length: (knee - hip).norm() + (ankle - knee).norm(),
-            // Angle of the arm from straight down, in the frontal (y–z) plane.
-            arm_rest_elevation: arm.y.abs().atan2(-arm.z),
+            arms: [arm("L")?, arm("R")?],
         })
     }
 
@@ -99,8 +101,6 @@ pub fn bone_rotations(
     let x = Vector3::x();
     let y = Vector3::y();
     let z = Vector3::z();
-    // Arms down to the sides, 8° out.
-    let down = proportions.arm_rest_elevation - 8f64.to_radians();
     let walking = state.speed > 0.0;
     let phase = state.gait_phase * tau;
     let hip = if walking {
@@ -109,21 +109,27 @@ pub fn bone_rotations(
         0.0
     };
     let arm_swing = 0.6 * hip;
-    // Left arm: rotate down about +x (forward); swing about y opposite to the left leg.
-    bones.insert(
-        "upperarm01.L".to_owned(),
-        about(y, arm_swing * phase.sin()) * about(x, -down),
-    );
-    let mut right_arm = about(y, -arm_swing * phase.sin()) * about(x, down);
-    let mut right_forearm = about(y, -0.15 - 0.2 * arm_swing);
-    if let Some(wave) = state.wave_phase {
-        // Raise the right arm to the side and above the shoulder; swing the forearm.
-        right_arm = about(x, -0.4);
-        right_forearm = about(x, -0.9 + 0.35 * (wave * tau).sin());
+    // Arms hang 8° out from the sides, swinging opposite to the legs; elbows slightly bent.
+    let abduction = 8f64.to_radians();
+    for (index, (side, sign)) in [("L", 1.0), ("R", -1.0)].into_iter().enumerate() {
+        let (upper_rest, fore_rest) = proportions.arms[index];
+        let swing = about(y, -sign * arm_swing * phase.sin());
+        let mut upper_target = swing * Vector3::new(0.0, sign * abduction.sin(), -abduction.cos());
+        let flex = 0.2 + 0.3 * arm_swing;
+        let mut fore_target = swing * Vector3::new(flex.sin(), sign * abduction.sin(), -flex.cos());
+        if let (Some(wave), "R") = (state.wave_phase, side) {
+            // Upper arm out and up, forearm up, swinging side to side.
+            upper_target = Vector3::new(0.15, -0.8, 0.45);
+            let a = 0.35 * (wave * tau).sin();
+            fore_target = Vector3::new(0.15, -a.sin(), a.cos());
+        }
+        let upper =
+            UnitQuaternion::rotation_between(&upper_rest, &upper_target).unwrap_or_default();
+        let fore = UnitQuaternion::rotation_between(&fore_rest, &(upper.inverse() * fore_target))
+            .unwrap_or_default();
+        bones.insert(format!("upperarm01.{side}"), upper);
+        bones.insert(format!("lowerarm01.{side}"), fore);
     }
-    bones.insert("upperarm01.R".to_owned(), right_arm);
-    bones.insert("lowerarm01.L".to_owned(), about(y, -0.15 - 0.2 * arm_swing));
-    bones.insert("lowerarm01.R".to_owned(), right_forearm);
     if walking {
         // Hips swing about y (pitch: positive y rotation moves a leg backwards? forward is +x,
         // so a rotation of −θ about y swings the foot forward).

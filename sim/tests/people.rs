@@ -1,0 +1,269 @@
+//! MakeHuman people: skinning, ground truth against the rendered mask, bad assets.
+//! Needs the assets that `scripts/setup` extracts (HRI_BENCH_ASSETS or the default cache).
+
+#![allow(clippy::unwrap_used)] // a panic is how a test reports failure
+
+use std::collections::BTreeMap;
+use std::sync::OnceLock;
+
+use hri_sim::human::assets::default_asset_dir;
+use hri_sim::human::motion::{MotionState, Proportions, bone_rotations, placement};
+use hri_sim::human::{BodyParams, HumanAssets, HumanBody, HumanPose, expression_units};
+use hri_sim::{
+    Camera, Intrinsics, RenderOptions, Renderer, Room, Scene, SimError, VISIBLE, person_truth,
+};
+use nalgebra::Point3;
+
+fn assets() -> &'static HumanAssets {
+    static ASSETS: OnceLock<HumanAssets> = OnceLock::new();
+    ASSETS.get_or_init(|| HumanAssets::load(&default_asset_dir()).expect("run scripts/setup first"))
+}
+
+#[test]
+fn rest_pose_skinning_reproduces_the_rest_mesh() {
+    let body = HumanBody::build(assets(), &BodyParams::default()).unwrap();
+    let posed = body.pose(&HumanPose::default(), 1).unwrap();
+    let mut worst = 0.0f64;
+    // Drawn vertices are a subset of all; compare every drawn vertex with its rest position.
+    let rest = body.rest_positions();
+    let mut checked = 0;
+    for (v, i) in posed.mesh.vertices.iter().zip(0..) {
+        let r = rest[i];
+        worst = worst.max((nalgebra::Vector3::from(v.position).cast::<f64>() - r).norm());
+        checked += 1;
+    }
+    assert_eq!(checked, body.vertex_count());
+    assert!(worst < 1e-5, "rest pose moved a vertex by {worst} m");
+    // Stands on the ground, about 1.6–1.9 m tall, facing +x.
+    let top = rest.iter().map(|p| p.z).fold(f64::MIN, f64::max);
+    let bottom = rest.iter().map(|p| p.z).fold(f64::MAX, f64::min);
+    assert!(
+        bottom.abs() < 0.05 && (1.5..2.0).contains(&top),
+        "{bottom}..{top}"
+    );
+    assert!(
+        posed.keypoints[0].x > posed.keypoints[5].x,
+        "the nose is in front of the shoulders"
+    );
+    assert!(
+        posed.keypoints[5].y > posed.keypoints[6].y,
+        "left shoulder is on the left (+y)"
+    );
+}
+
+#[test]
+fn macro_targets_change_the_body() {
+    let tall = HumanBody::build(
+        assets(),
+        &BodyParams {
+            height: 1.0,
+            ..BodyParams::default()
+        },
+    )
+    .unwrap();
+    let short = HumanBody::build(
+        assets(),
+        &BodyParams {
+            height: 0.0,
+            ..BodyParams::default()
+        },
+    )
+    .unwrap();
+    let top = |b: &HumanBody| {
+        b.rest_positions()
+            .iter()
+            .map(|p| p.z)
+            .fold(f64::MIN, f64::max)
+    };
+    assert!(
+        top(&tall) > top(&short) + 0.1,
+        "{} vs {}",
+        top(&tall),
+        top(&short)
+    );
+    let bad = HumanBody::build(
+        assets(),
+        &BodyParams {
+            gender: 1.5,
+            ..BodyParams::default()
+        },
+    );
+    assert!(matches!(bad, Err(SimError::InvalidArgument { .. })));
+}
+
+fn truth_fraction_inside_mask(distance: f64, turn_deg: f64) -> (usize, usize) {
+    let intrinsics = Intrinsics::from_fov(640, 480, 67.0);
+    let eye = Point3::new(0.0, 0.0, 1.2 - 0.75);
+    let room = Room::default();
+    let camera = Camera::look_at(intrinsics, eye, Point3::new(distance, 0.0, eye.z));
+    let body = HumanBody::build(assets(), &BodyParams::default()).unwrap();
+    let root = placement(
+        distance,
+        0.0,
+        room.floor_z,
+        std::f64::consts::PI + turn_deg.to_radians(),
+    );
+    let pose = HumanPose {
+        root,
+        bones: bone_rotations(
+            &Proportions::of(&body).unwrap(),
+            &root,
+            &MotionState::default(),
+        ),
+        expression: Vec::new(),
+    };
+    let person = body.pose(&pose, 1).unwrap();
+    let scene = Scene {
+        meshes: vec![room.mesh(), person.mesh.clone()],
+        ..Scene::default()
+    };
+    let frame = Renderer::new()
+        .unwrap()
+        .render(
+            &scene,
+            &camera,
+            RenderOptions {
+                instance_ids: true,
+                depth: true,
+            },
+        )
+        .unwrap();
+    let truth = person_truth(0, &person, &camera, &frame);
+    let ids = frame.instance_ids.as_ref().unwrap();
+    let visible: Vec<&[f64; 3]> = truth
+        .keypoints
+        .iter()
+        .filter(|k| k[2] == f64::from(VISIBLE))
+        .collect();
+    // Within 2 px of a mask pixel counts as inside (keypoints near a silhouette edge).
+    let inside = visible
+        .iter()
+        .filter(|k| {
+            let (u, v) = (k[0] as i64, k[1] as i64);
+            (-2..=2).any(|dy| {
+                (-2..=2).any(|dx| {
+                    let (x, y) = (u + dx, v + dy);
+                    (0..640).contains(&x)
+                        && (0..480).contains(&y)
+                        && ids[(y * 640 + x) as usize] == 1
+                })
+            })
+        })
+        .count();
+    assert!(truth.bbox.is_some());
+    (inside, visible.len())
+}
+
+#[test]
+fn visible_truth_keypoints_fall_inside_the_rendered_mask() {
+    let mut results = BTreeMap::new();
+    for distance in [1.5, 3.0, 5.0] {
+        for turn in [0.0, 90.0] {
+            let (inside, visible) = truth_fraction_inside_mask(distance, turn);
+            assert!(
+                visible >= 8,
+                "{distance} m, {turn}°: only {visible} keypoints visible"
+            );
+            results.insert(format!("{distance}m/{turn}deg"), (inside, visible));
+        }
+    }
+    let inside: usize = results.values().map(|r| r.0).sum();
+    let visible: usize = results.values().map(|r| r.1).sum();
+    assert!(inside as f64 >= 0.95 * visible as f64, "{results:?}");
+}
+
+#[test]
+fn expressions_move_the_face_and_unknown_names_are_refused() {
+    let mut body = HumanBody::build(assets(), &BodyParams::default()).unwrap();
+    let happy = expression_units("happy", 1.0).unwrap();
+    body.prepare_expressions(assets(), &happy).unwrap();
+    let neutral = body.pose(&HumanPose::default(), 1).unwrap();
+    let smiling = body
+        .pose(
+            &HumanPose {
+                expression: happy,
+                ..HumanPose::default()
+            },
+            1,
+        )
+        .unwrap();
+    let moved = neutral
+        .mesh
+        .vertices
+        .iter()
+        .zip(&smiling.mesh.vertices)
+        .filter(|(a, b)| a.position != b.position)
+        .count();
+    assert!(moved > 50, "{moved} vertices moved");
+    let err = expression_units("smug", 1.0).unwrap_err();
+    assert!(err.to_string().contains("happy"), "{err}");
+    let err = body
+        .prepare_expressions(assets(), &[("mouth-wiggle".to_owned(), 1.0)])
+        .unwrap_err();
+    assert!(
+        matches!(err, SimError::UnknownName { .. }) && err.to_string().contains("mouth-open"),
+        "{err}"
+    );
+}
+
+#[test]
+fn missing_asset_folder_and_corrupt_obj_give_clear_errors() {
+    let err = HumanAssets::load(std::path::Path::new("/nonexistent/mpfb2")).unwrap_err();
+    assert!(err.to_string().contains("scripts/setup"), "{err}");
+    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("corrupt-mpfb2");
+    std::fs::create_dir_all(dir.join("3dobjs")).unwrap();
+    std::fs::write(
+        dir.join("3dobjs/base.obj"),
+        "v 0 0 0\nv 1 0\ng body\nf 1 2 3\n",
+    )
+    .unwrap();
+    let err = HumanAssets::load(&dir).unwrap_err();
+    let SimError::Asset { line, .. } = &err else {
+        panic!("{err:?}")
+    };
+    assert_eq!(*line, 2, "{err}");
+    std::fs::write(
+        dir.join("3dobjs/base.obj"),
+        "v 0 0 0\nv 1 0 0\nv 0 1 0\ng body\nf 1 2 9\n",
+    )
+    .unwrap();
+    let err = HumanAssets::load(&dir).unwrap_err();
+    assert!(
+        err.to_string().contains(":5:") && err.to_string().contains("vertex 9"),
+        "{err}"
+    );
+}
+
+#[test]
+fn frames_with_people_are_deterministic() {
+    let body = HumanBody::build(assets(), &BodyParams::default()).unwrap();
+    let root = placement(2.5, 0.2, -0.75, 3.0);
+    let state = MotionState {
+        speed: 1.2,
+        gait_phase: 0.3,
+        ..MotionState::default()
+    };
+    let pose = HumanPose {
+        root,
+        bones: bone_rotations(&Proportions::of(&body).unwrap(), &root, &state),
+        expression: Vec::new(),
+    };
+    let camera = Camera::look_at(
+        Intrinsics::from_fov(320, 240, 67.0),
+        Point3::new(0.0, 0.0, 0.45),
+        Point3::new(2.5, 0.0, 0.2),
+    );
+    let render = || {
+        let person = body.pose(&pose, 1).unwrap();
+        let scene = Scene {
+            meshes: vec![Room::default().mesh(), person.mesh],
+            ..Scene::default()
+        };
+        Renderer::new()
+            .unwrap()
+            .render(&scene, &camera, RenderOptions::default())
+            .unwrap()
+            .rgb
+    };
+    assert!(render() == render());
+}
