@@ -138,29 +138,31 @@ fn vs_main(@location(0) position: vec3<f32>, @location(1) normal: vec3<f32>, @lo
 struct FsOut {
     @location(0) color: vec4<f32>,
     @location(1) id: u32,
-    @location(2) depth: f32,
+    // f32 bits in a u32 target: R32Float is not renderable on every backend (GL), R32Uint is.
+    @location(2) depth: u32,
 };
 
 @fragment
 fn fs_main(in: VsOut, @builtin(front_facing) front: bool) -> FsOut {
     var n = normalize(in.normal);
-    if (!front) { n = -n; }
+    // Back faces are the inside of a surface (an open mouth, a sleeve): keep them dark, as a
+    // cavity is, rather than lit like the outside.
+    var cavity = 1.0;
+    if (!front) { n = -n; cavity = 0.2; }
     let lambert = max(dot(n, -normalize(u.light_direction.xyz)), 0.0);
-    let shade = u.ambient.rgb + u.light_color.rgb * lambert;
+    let shade = (u.ambient.rgb + u.light_color.rgb * lambert) * cavity;
     var out: FsOut;
     out.color = vec4<f32>(clamp(in.color * shade, vec3<f32>(0.0), vec3<f32>(1.0)), 1.0);
     out.id = draw.instance_id;
-    out.depth = in.depth;
+    out.depth = bitcast<u32>(in.depth);
     return out;
 }
 ";
 
 const COLOR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8UnormSrgb;
 const ID_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::R32Uint;
-const DEPTH_OUT_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::R32Float;
+const DEPTH_OUT_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::R32Uint;
 const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
-/// Depth-target clear value standing for "no surface".
-const EMPTY_DEPTH: f64 = 1.0e30;
 
 /// Render targets of one size, kept between frames.
 struct Targets {
@@ -203,6 +205,7 @@ impl Renderer {
         }))
         .map_err(|e| SimError::Device(e.to_string()))?;
 
+        let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
         let shader = device.create_shader_module(wgpu::ShaderModuleDescriptor {
             label: Some("lambert"),
             source: wgpu::ShaderSource::Wgsl(SHADER.into()),
@@ -270,6 +273,12 @@ impl Renderer {
             multiview_mask: None,
             cache: None,
         });
+        if let Some(error) = pollster::block_on(scope.pop()) {
+            return Err(SimError::Device(format!(
+                "the adapter '{}' ({:?}) cannot build the render pipeline: {error}",
+                info.name, info.backend
+            )));
+        }
         Ok(Self {
             device,
             queue,
@@ -380,6 +389,7 @@ impl Renderer {
             ambient: [scene.ambient[0], scene.ambient[1], scene.ambient[2], 0.0],
         };
         let device = self.device.clone();
+        let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
         let frame_buffer = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
             label: Some("frame uniforms"),
             contents: bytemuck::bytes_of(&uniforms),
@@ -477,9 +487,9 @@ impl Renderer {
                     view: &views[2],
                     depth_slice: None,
                     resolve_target: None,
-                    // "Nothing here": read back as infinity (a clear to inf is not portable).
+                    // "Nothing here": the bits of +inf (integer clear values are exact).
                     ops: clear(wgpu::Color {
-                        r: EMPTY_DEPTH,
+                        r: f64::from(f32::INFINITY.to_bits()),
                         g: 0.0,
                         b: 0.0,
                         a: 0.0,
@@ -538,6 +548,11 @@ impl Renderer {
             );
         }
         queue.submit([encoder.finish()]);
+        if let Some(error) = pollster::block_on(scope.pop()) {
+            return Err(SimError::Device(format!(
+                "rendering the frame failed: {error}"
+            )));
+        }
 
         let readback = targets.readback.clone();
         let padded_row = targets.padded_row as usize;
@@ -588,19 +603,9 @@ impl Renderer {
                 instance_ids: options
                     .instance_ids
                     .then(|| words(1).into_iter().map(u32::from_le_bytes).collect()),
-                depth: options.depth.then(|| {
-                    words(2)
-                        .into_iter()
-                        .map(f32::from_le_bytes)
-                        .map(|d| {
-                            if f64::from(d) >= EMPTY_DEPTH {
-                                f32::INFINITY
-                            } else {
-                                d
-                            }
-                        })
-                        .collect()
-                }),
+                depth: options
+                    .depth
+                    .then(|| words(2).into_iter().map(f32::from_le_bytes).collect()),
             }
         };
         readback.unmap();

@@ -103,7 +103,7 @@ pub fn person_truth(
             .map(|p| p[1])
             .fold(f64::NEG_INFINITY, f64::max);
         let inside = min_u >= 0.0 && min_v >= 0.0 && max_u <= w as f64 && max_v <= h as f64;
-        (inside && !projected.is_empty()).then(|| [min_u, min_v, max_u - min_u, max_v - min_v])
+        (inside && !projected.is_empty()).then_some([min_u, min_v, max_u - min_u, max_v - min_v])
     } else {
         None
     };

@@ -17,6 +17,9 @@ use serde::Serialize;
 pub enum BenchCommand {
     /// Physics steps/s of the arm alone and with 3 kinematic human-sized bodies walking nearby.
     Physics(PhysicsArgs),
+    /// Frames/s of skinning + render + readback at 640×480 with 1 and 3 walking people,
+    /// and the same scene drawn by pyrender (the peer) when it is installed.
+    Render(crate::cli::bench_render::RenderBenchArgs),
 }
 
 #[derive(Debug, Args)]
@@ -35,6 +38,7 @@ pub struct PhysicsArgs {
 pub fn run(command: BenchCommand) -> anyhow::Result<()> {
     match command {
         BenchCommand::Physics(args) => physics(&args),
+        BenchCommand::Render(args) => crate::cli::bench_render::run(&args),
     }
 }
 

@@ -1,6 +1,7 @@
 //! Subcommands. Each module holds one family (`robot`, `bench`) and returns `anyhow::Result`.
 
 mod bench;
+mod bench_render;
 mod render;
 mod robot;
 

@@ -47,6 +47,18 @@ pub struct RenderArgs {
     /// Turn the people to face this way, degrees (0 = toward the camera, 90 = their left side).
     #[arg(long, default_value_t = 0.0)]
     turn: f64,
+    /// Height above the floor the camera aims at, m, at the people's distance.
+    #[arg(long, default_value_t = 1.2)]
+    look_height: f64,
+    /// Walking speed, m/s (0: standing). The legs and arms take the gait pose for --phase.
+    #[arg(long, default_value_t = 0.0)]
+    speed: f64,
+    /// Gait phase, cycles (0–1: one cycle is two steps).
+    #[arg(long, default_value_t = 0.25)]
+    phase: f64,
+    /// Raise the right hand and wave (at wave phase --phase).
+    #[arg(long)]
+    wave: bool,
     /// MakeHuman asset folder (default: what scripts/setup extracted).
     #[arg(long)]
     assets: Option<PathBuf>,
@@ -75,7 +87,7 @@ fn default_body(index: usize) -> BodyParams {
     ];
     const TROUSERS: [[f32; 3]; 3] = [[0.15, 0.15, 0.17], [0.1, 0.12, 0.3], [0.35, 0.3, 0.25]];
     BodyParams {
-        gender: if index % 2 == 0 { 0.8 } else { 0.2 },
+        gender: if index.is_multiple_of(2) { 0.8 } else { 0.2 },
         height: 0.4 + 0.1 * (index % 3) as f64,
         skin: SKINS[index % SKINS.len()],
         shirt: SHIRTS[index % SHIRTS.len()],
@@ -88,6 +100,9 @@ pub fn run(args: &RenderArgs) -> anyhow::Result<()> {
     if !(args.distance.is_finite() && args.distance > 0.3) {
         bail!("--distance {}: expected more than 0.3 m", args.distance);
     }
+    if !(args.speed.is_finite() && (0.0..=3.0).contains(&args.speed)) {
+        bail!("--speed {}: expected 0–3 m/s", args.speed);
+    }
     if !(10.0..=170.0).contains(&args.fov) {
         bail!("--fov {}: expected 10–170 degrees", args.fov);
     }
@@ -95,10 +110,9 @@ pub fn run(args: &RenderArgs) -> anyhow::Result<()> {
     let model = RobotModel::mycobot_320()?;
     let room = Room::default();
     let base = Isometry3::identity();
-    // Point the camera level and straight ahead at chest height of people `distance` away.
+    // Point the camera straight ahead at --look-height above the floor, `distance` away.
     let home = [0.0, -0.6, 1.2, 0.9, 0.0, 0.0];
-    let camera_height = model.link_pose(&home, MYCOBOT_CAMERA_LINK)?.translation.z;
-    let ahead = Point3::new(args.distance + 0.1, 0.0, camera_height);
+    let ahead = Point3::new(args.distance + 0.1, 0.0, room.floor_z + args.look_height);
     let q = model.look_at(
         MYCOBOT_CAMERA_LINK,
         &ahead,
@@ -130,8 +144,11 @@ pub fn run(args: &RenderArgs) -> anyhow::Result<()> {
             let facing_camera = (eye.y - y).atan2(eye.x - x);
             let root = placement(x, y, room.floor_z, facing_camera + args.turn.to_radians());
             let state = MotionState {
+                speed: args.speed,
+                gait_phase: args.phase,
                 look_at: (args.turn == 0.0).then(|| Point3::from(eye)),
-                ..MotionState::default()
+                wave_phase: args.wave.then_some(args.phase),
+                idle_phase: 0.0,
             };
             let pose = HumanPose {
                 root,

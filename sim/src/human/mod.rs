@@ -253,6 +253,9 @@ impl HumanAssets {
     }
 }
 
+/// Sparse per-vertex offsets in the body frame, metres.
+type BodyOffsets = Vec<(u32, Vector3<f64>)>;
+
 /// One skinned bone: pivot (head) in the body frame and its parent.
 #[derive(Debug, Clone)]
 struct Bone {
@@ -277,7 +280,7 @@ pub struct HumanBody {
     /// Face vertices (front of the head), for the face box.
     face: Vec<u32>,
     /// Expression offsets loaded so far, body frame, metres.
-    expressions: BTreeMap<String, Arc<Vec<(u32, Vector3<f64>)>>>,
+    expressions: BTreeMap<String, Arc<BodyOffsets>>,
     head_bone: usize,
 }
 
@@ -543,6 +546,31 @@ impl HumanBody {
                         Material::Eye => [0.85, 0.85, 0.82],
                         Material::Teeth => [0.9, 0.88, 0.8],
                         Material::MouthInterior => [0.25, 0.05, 0.06],
+                    };
+                }
+            }
+        }
+
+        // Irises: the front cap of each eyeball.
+        for (group, cube_name) in [
+            ("helper-l-eye", "joint-l-eye"),
+            ("helper-r-eye", "joint-r-eye"),
+        ] {
+            let Ok(vertices) = base.group_vertices(group) else {
+                continue;
+            };
+            let centre = to_body(&cube(cube_name)?, ground);
+            let radius = vertices
+                .iter()
+                .map(|&v| (rest[v as usize] - centre).norm())
+                .fold(0.0, f64::max);
+            for &v in &vertices {
+                let offset = rest[v as usize] - centre;
+                if offset.x > 0.75 * radius {
+                    colors[v as usize] = if offset.x > 0.93 * radius {
+                        [0.02, 0.02, 0.02]
+                    } else {
+                        [0.22, 0.13, 0.07]
                     };
                 }
             }

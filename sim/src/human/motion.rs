@@ -192,3 +192,179 @@ pub fn placement(x: f64, y: f64, floor_z: f64, yaw: f64) -> Isometry3<f64> {
         UnitQuaternion::from_axis_angle(&Vector3::z_axis(), yaw),
     )
 }
+
+/// A point of a scripted floor path.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Waypoint {
+    /// Floor position, m.
+    pub position: [f64; 2],
+    /// Speed while walking toward this point, m/s.
+    pub speed: f64,
+}
+
+/// Walks a person along waypoints on the floor: straight legs between points at each leg's
+/// speed, heading turned toward the next point at a limited rate (smooth turns), gait phase
+/// advanced so that the stride matches the speed. Stepped with a fixed `dt`: deterministic.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PathFollower {
+    position: [f64; 2],
+    heading: f64,
+    waypoints: Vec<Waypoint>,
+    next: usize,
+    speed: f64,
+    gait_phase: f64,
+    /// Largest turn rate, rad/s (default 2.5).
+    pub max_turn_rate: f64,
+    /// Acceleration toward the leg's speed, m/s² (default 1.5).
+    pub acceleration: f64,
+}
+
+impl PathFollower {
+    /// Starts at `position` facing `heading`, at rest.
+    #[must_use]
+    pub fn new(position: [f64; 2], heading: f64, waypoints: Vec<Waypoint>) -> Self {
+        Self {
+            position,
+            heading,
+            waypoints,
+            next: 0,
+            speed: 0.0,
+            gait_phase: 0.0,
+            max_turn_rate: 2.5,
+            acceleration: 1.5,
+        }
+    }
+
+    /// Advances by `dt` seconds.
+    pub fn step(&mut self, dt: f64, proportions: &Proportions) {
+        let Some(target) = self.waypoints.get(self.next).copied() else {
+            // Path done: slow to a stop.
+            self.speed = (self.speed - self.acceleration * dt).max(0.0);
+            self.advance(dt, proportions);
+            return;
+        };
+        let dx = target.position[0] - self.position[0];
+        let dy = target.position[1] - self.position[1];
+        let distance = (dx * dx + dy * dy).sqrt();
+        // Brake for the last waypoint, so the person stops on it.
+        let last = self.next + 1 == self.waypoints.len();
+        let wanted = if last {
+            target
+                .speed
+                .min((2.0 * self.acceleration * distance).sqrt())
+        } else {
+            target.speed
+        };
+        if distance < 0.05 || (last && distance < 0.02) {
+            self.next += 1;
+        }
+        let desired = dy.atan2(dx);
+        let turn = (desired - self.heading + std::f64::consts::PI)
+            .rem_euclid(std::f64::consts::TAU)
+            - std::f64::consts::PI;
+        let max_turn = self.max_turn_rate * dt;
+        self.heading += turn.clamp(-max_turn, max_turn);
+        let delta = (wanted - self.speed).clamp(-self.acceleration * dt, self.acceleration * dt);
+        self.speed += delta;
+        // Turning on the spot while far off course: walk slowly.
+        if turn.abs() > 1.0 {
+            self.speed = self.speed.min(0.3);
+        }
+        self.advance(dt, proportions);
+    }
+
+    fn advance(&mut self, dt: f64, proportions: &Proportions) {
+        self.position[0] += self.speed * self.heading.cos() * dt;
+        self.position[1] += self.speed * self.heading.sin() * dt;
+        self.gait_phase += gait_rate(proportions, self.speed) * dt;
+    }
+
+    /// Floor position, m.
+    #[must_use]
+    pub fn position(&self) -> [f64; 2] {
+        self.position
+    }
+
+    /// Heading, rad (0 = world +x).
+    #[must_use]
+    pub fn heading(&self) -> f64 {
+        self.heading
+    }
+
+    /// Current speed, m/s.
+    #[must_use]
+    pub fn speed(&self) -> f64 {
+        self.speed
+    }
+
+    /// Gait phase in cycles.
+    #[must_use]
+    pub fn gait_phase(&self) -> f64 {
+        self.gait_phase
+    }
+
+    /// Whether every waypoint was reached and the person stands still.
+    #[must_use]
+    pub fn is_done(&self) -> bool {
+        self.next >= self.waypoints.len() && self.speed == 0.0
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn proportions() -> Proportions {
+        Proportions {
+            leg_length: 0.9,
+            arms: [(Vector3::y(), Vector3::y()), (-Vector3::y(), -Vector3::y())],
+        }
+    }
+
+    #[test]
+    fn stride_matches_speed_so_feet_do_not_slide() {
+        let p = proportions();
+        for speed in [0.5, 1.0, 1.4, 1.8] {
+            // Distance per gait cycle equals two step lengths.
+            let per_cycle = speed / gait_rate(&p, speed);
+            assert!((per_cycle - 2.0 * p.step_length(speed)).abs() < 1e-12);
+            // And the hip swing produces that step: 2·L·sin(θ) = step.
+            let step = 2.0 * p.leg_length * p.hip_amplitude(speed).sin();
+            assert!((step - p.step_length(speed)).abs() < 1e-9);
+        }
+        assert_eq!(gait_rate(&p, 0.0), 0.0);
+    }
+
+    #[test]
+    fn path_follower_reaches_its_waypoints_and_stops() {
+        let p = proportions();
+        let mut walker = PathFollower::new(
+            [5.0, 2.0],
+            std::f64::consts::PI,
+            vec![
+                Waypoint {
+                    position: [3.0, 0.5],
+                    speed: 1.3,
+                },
+                Waypoint {
+                    position: [1.0, 0.0],
+                    speed: 1.0,
+                },
+            ],
+        );
+        let dt = 1.0 / 240.0;
+        let mut steps = 0;
+        while !walker.is_done() && steps < 240 * 30 {
+            walker.step(dt, &p);
+            assert!(walker.speed() <= 1.3 + 1e-9);
+            steps += 1;
+        }
+        assert!(walker.is_done(), "still walking after 30 s");
+        let [x, y] = walker.position();
+        assert!(
+            (x - 1.0).abs() < 0.1 && y.abs() < 0.1,
+            "stopped at ({x}, {y})"
+        );
+        assert!(walker.gait_phase() > 1.0);
+    }
+}
