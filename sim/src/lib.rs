@@ -25,5 +25,7 @@ pub use camera::{Camera, DEFAULT_HFOV_DEG, Intrinsics};
 pub use error::{Result, SimError};
 pub use render::{RenderOptions, RenderedFrame, Renderer, Scene, SceneMesh, Vertex};
 pub use shapes::{MeshBuilder, smooth_normals};
-pub use truth::{OCCLUDED, OUTSIDE, PersonTruth, VISIBILITY_DEPTH_MARGIN, VISIBLE, person_truth};
+pub use truth::{
+    KEY_JOINTS, OCCLUDED, OUTSIDE, PersonTruth, VISIBILITY_DEPTH_MARGIN, VISIBLE, person_truth,
+};
 pub use world::{Prop, Room, arm_camera, arm_mesh, link_poses_in_world};

@@ -19,6 +19,36 @@ pub const VISIBLE: u8 = 2;
 /// skin. A forearm or another person crossing in front is nearer than this and hides it.
 pub const VISIBILITY_DEPTH_MARGIN: f64 = 0.2;
 
+/// The skeleton joints reported in [`PersonTruth::joints_3d`] (the rig's body bones; face and
+/// finger bones left out).
+pub const KEY_JOINTS: [&str; 25] = [
+    "root",
+    "spine05",
+    "spine03",
+    "spine01",
+    "neck01",
+    "head",
+    "clavicle.L",
+    "upperarm01.L",
+    "lowerarm01.L",
+    "wrist.L",
+    "clavicle.R",
+    "upperarm01.R",
+    "lowerarm01.R",
+    "wrist.R",
+    "pelvis.L",
+    "upperleg01.L",
+    "lowerleg01.L",
+    "foot.L",
+    "pelvis.R",
+    "upperleg01.R",
+    "lowerleg01.R",
+    "foot.R",
+    "eye.L",
+    "eye.R",
+    "jaw",
+];
+
 /// Truth for one person in one frame.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct PersonTruth {
@@ -33,16 +63,21 @@ pub struct PersonTruth {
     pub keypoints: Vec<[f64; 3]>,
     /// World positions of the COCO keypoints, m.
     pub keypoints_3d: Vec<[f64; 3]>,
+    /// World positions of the skeleton's joints (bone heads), m, by bone name.
+    pub joints_3d: std::collections::BTreeMap<String, [f64; 3]>,
+    /// The scripted expression, if any, and its intensity in [0, 1].
+    pub expression: Option<(String, f64)>,
 }
 
 /// Truth for `person` (instance id `id + 1`) seen by `camera` in `frame`, which must carry
-/// instance ids and depth.
+/// instance ids and depth. `expression` is the scripted expression and intensity, if any.
 #[must_use]
 pub fn person_truth(
     id: u32,
     person: &PosedHuman,
     camera: &Camera,
     frame: &RenderedFrame,
+    expression: Option<(String, f64)>,
 ) -> PersonTruth {
     let instance = id + 1;
     let (w, h) = (frame.width as usize, frame.height as usize);
@@ -113,5 +148,12 @@ pub fn person_truth(
         face_box,
         keypoints,
         keypoints_3d: person.keypoints.iter().map(|p| [p.x, p.y, p.z]).collect(),
+        joints_3d: person
+            .joints
+            .iter()
+            .filter(|(name, _)| KEY_JOINTS.contains(&name.as_str()))
+            .map(|(name, p)| (name.clone(), [p.x, p.y, p.z]))
+            .collect(),
+        expression,
     }
 }

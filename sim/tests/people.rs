@@ -128,7 +128,10 @@ fn truth_fraction_inside_mask(distance: f64, turn_deg: f64) -> (usize, usize) {
             },
         )
         .unwrap();
-    let truth = person_truth(0, &person, &camera, &frame);
+    let truth = person_truth(0, &person, &camera, &frame, None);
+    assert!(
+        truth.joints_3d.contains_key("head") && truth.joints_3d.len() == hri_sim::KEY_JOINTS.len()
+    );
     let ids = frame.instance_ids.as_ref().unwrap();
     let visible: Vec<&[f64; 3]> = truth
         .keypoints

@@ -50,6 +50,9 @@ pub struct RenderArgs {
     /// Height above the floor the camera aims at, m, at the people's distance.
     #[arg(long, default_value_t = 1.2)]
     look_height: f64,
+    /// Where heads and eyes turn: toward the camera, or straight ahead.
+    #[arg(long, value_enum, default_value = "camera")]
+    gaze: Gaze,
     /// Walking speed, m/s (0: standing). The legs and arms take the gait pose for --phase.
     #[arg(long, default_value_t = 0.0)]
     speed: f64,
@@ -62,6 +65,14 @@ pub struct RenderArgs {
     /// MakeHuman asset folder (default: what scripts/setup extracted).
     #[arg(long)]
     assets: Option<PathBuf>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+enum Gaze {
+    /// Head and eyes toward the camera, within their limits.
+    Camera,
+    /// Head straight ahead.
+    Ahead,
 }
 
 #[derive(Debug, Serialize)]
@@ -146,7 +157,7 @@ pub fn run(args: &RenderArgs) -> anyhow::Result<()> {
             let state = MotionState {
                 speed: args.speed,
                 gait_phase: args.phase,
-                look_at: (args.turn == 0.0).then(|| Point3::from(eye)),
+                look_at: (args.gaze == Gaze::Camera).then(|| Point3::from(eye)),
                 wave_phase: args.wave.then_some(args.phase),
                 idle_phase: 0.0,
             };
@@ -173,7 +184,10 @@ pub fn run(args: &RenderArgs) -> anyhow::Result<()> {
     let people: Vec<_> = posed
         .iter()
         .enumerate()
-        .map(|(i, p)| person_truth(i as u32, p, &camera, &frame))
+        .map(|(i, p)| {
+            let expression = (args.expression != "neutral").then(|| (args.expression.clone(), 1.0));
+            person_truth(i as u32, p, &camera, &frame, expression)
+        })
         .collect();
     if let Some(path) = &args.truth {
         let truth = TruthFile {

@@ -17,6 +17,9 @@ pub const HEAD_YAW_LIMIT: f64 = 1.2;
 /// See [`HEAD_YAW_LIMIT`].
 pub const HEAD_PITCH_LIMIT: f64 = 0.6;
 
+/// Eye rotation limit beyond the head's, rad.
+pub const EYE_LIMIT: f64 = 0.5;
+
 /// What the body does at one instant, besides where it stands.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct MotionState {
