@@ -1,0 +1,24 @@
+//! # hri-intent
+//!
+//! Everything the MINT-RVAE paper does after perception, on per-frame feature rows:
+//! the 58-value feature layout ([`features`]), the on-disk row format with CSV import/export
+//! ([`data`]), z-normalisation with training statistics ([`Normalizer`]), 15-frame windows
+//! ([`windows()`]), the paper's metrics at frame and sequence level ([`metrics`]) and the online
+//! decision rule the intent node runs ([`OnlineDetector`]).
+//!
+//! Where the paper gives a number it is the default here: T = 15, k_run = 7, a window truly
+//! positive from 7 positive frames (§IV-A); coordinates z-normalised, confidences and emotions
+//! untouched (§II-A).
+
+pub mod data;
+mod detector;
+mod error;
+pub mod features;
+pub mod metrics;
+mod normalize;
+mod windows;
+
+pub use detector::{DetectorConfig, DetectorState, OnlineDetector};
+pub use error::{IntentError, Result};
+pub use normalize::{MIN_STD, Normalizer};
+pub use windows::{Window, windows};
