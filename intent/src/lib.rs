@@ -15,10 +15,16 @@ mod detector;
 mod error;
 pub mod features;
 pub mod metrics;
+mod model;
 mod normalize;
+mod train;
 mod windows;
 
 pub use detector::{DetectorConfig, DetectorState, OnlineDetector};
 pub use error::{IntentError, Result};
+pub use model::{Architecture, IntentNet, ModelConfig};
 pub use normalize::{MIN_STD, Normalizer};
+pub use train::{
+    IntentStream, MODEL_FORMAT, MODEL_VERSION, TrainOptions, TrainedModel, TrainingRecord, train,
+};
 pub use windows::{Window, windows};

@@ -1,0 +1,356 @@
+//! Training a backbone on windows (binary cross-entropy on every frame, Adam with L2 weight
+//! decay), the trained model's file, per-window prediction and the streaming API.
+//!
+//! ## Model files
+//! A model is a folder: `intent-model.json` (`{"format": "hri-bench-intent-model", "version": 1,
+//! "config": …, "normalizer": …, "training": …}`) and `weights.safetensors` (burn's tensor names).
+
+use std::collections::VecDeque;
+use std::path::Path;
+
+use burn::module::Module;
+use burn::optim::decay::WeightDecayConfig;
+use burn::optim::{AdamConfig, GradientsParams};
+use burn::store::{ModuleSnapshot, SafetensorsStore};
+use burn::tensor::{Device, Tensor, TensorData, activation::sigmoid};
+use rand::SeedableRng;
+use rand::seq::SliceRandom;
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+
+use crate::error::{IntentError, Result};
+use crate::features::FEATURE_DIM;
+use crate::model::{IntentNet, ModelConfig};
+use crate::normalize::Normalizer;
+use crate::windows::Window;
+
+/// Header of `intent-model.json`.
+pub const MODEL_FORMAT: &str = "hri-bench-intent-model";
+/// Version written by this crate.
+pub const MODEL_VERSION: u32 = 1;
+
+/// Serialises training runs in one process (see [`train`]).
+static TRAINING_LOCK: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+/// Optimisation settings.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TrainOptions {
+    /// Passes over the windows (default 30).
+    pub epochs: usize,
+    /// Windows per step (default 64, as the paper's MINT-RVAE training).
+    pub batch: usize,
+    /// Adam learning rate (default 1e-3).
+    pub learning_rate: f64,
+    /// L2 weight decay (default 1e-5).
+    pub weight_decay: f64,
+    /// Seed of weight initialisation and shuffling (default 42).
+    pub seed: u64,
+}
+
+impl Default for TrainOptions {
+    fn default() -> Self {
+        Self {
+            epochs: 30,
+            batch: 64,
+            learning_rate: 1e-3,
+            weight_decay: 1e-5,
+            seed: 42,
+        }
+    }
+}
+
+/// A trained backbone with everything needed to run it on raw features.
+#[derive(Debug)]
+pub struct TrainedModel {
+    /// Architecture and sizes.
+    pub config: ModelConfig,
+    /// Training-split statistics for the coordinates.
+    pub normalizer: Normalizer,
+    /// How it was trained, and the mean loss of each epoch.
+    pub training: TrainingRecord,
+    net: IntentNet,
+}
+
+/// What is stored about the training run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TrainingRecord {
+    /// The options used.
+    pub options: TrainOptions,
+    /// Mean loss per epoch.
+    pub epoch_losses: Vec<f64>,
+    /// Windows trained on.
+    pub windows: usize,
+}
+
+#[derive(Serialize, Deserialize)]
+struct ModelFile {
+    format: String,
+    version: u32,
+    config: ModelConfig,
+    normalizer: Normalizer,
+    training: TrainingRecord,
+}
+
+fn batch_tensor(
+    config: &ModelConfig,
+    windows: &[&[[f32; FEATURE_DIM]]],
+    device: &Device,
+) -> Tensor<3> {
+    let length = windows.first().map_or(0, |w| w.len());
+    let dim = config.input.dim();
+    let mut values = Vec::with_capacity(windows.len() * length * dim);
+    for window in windows {
+        for frame in *window {
+            values.extend_from_slice(config.input.select(frame));
+        }
+    }
+    Tensor::from_data(
+        TensorData::new(values, [windows.len(), length, dim]),
+        device,
+    )
+}
+
+/// Mean binary cross-entropy of logits against 0/1 targets, in the stable form
+/// max(x, 0) − x·y + log(1 + e^(−|x|)).
+fn bce_with_logits(logits: Tensor<2>, targets: Tensor<2>) -> Tensor<1> {
+    let loss =
+        logits.clone().clamp_min(0.0) - logits.clone() * targets + logits.abs().neg().exp().log1p();
+    loss.mean()
+}
+
+/// Trains `config` on `windows` (already normalised with `normalizer`, all of one length).
+/// `on_epoch(epoch, mean_loss)` is called after each epoch (for progress bars).
+///
+/// The same seed gives the same weights, in one process and across processes; concurrent
+/// calls in one process run one after the other, because burn's random generator is global.
+pub fn train(
+    config: &ModelConfig,
+    normalizer: Normalizer,
+    windows: &[Window],
+    options: &TrainOptions,
+    mut on_epoch: impl FnMut(usize, f64),
+) -> Result<TrainedModel> {
+    if windows.is_empty() {
+        return Err(IntentError::InvalidArgument {
+            what: "training windows",
+            reason: "none".to_owned(),
+        });
+    }
+    if windows.iter().any(|w| w.features.len() != config.window) {
+        return Err(IntentError::InvalidArgument {
+            what: "training windows",
+            reason: format!("every window must have {} frames", config.window),
+        });
+    }
+    if options.batch == 0 || options.epochs == 0 {
+        return Err(IntentError::InvalidArgument {
+            what: "train options",
+            reason: "batch and epochs must be positive".to_owned(),
+        });
+    }
+    // burn's random generator is one per backend, shared by every thread: hold this lock for
+    // the whole run so that initialisation and dropout draw the same numbers every time.
+    let _serialised = TRAINING_LOCK
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner);
+    let device = Device::flex().autodiff();
+    device.seed(options.seed);
+    let mut net = config.init(&device)?;
+    let mut optimizer = AdamConfig::new()
+        .with_weight_decay(Some(WeightDecayConfig::new(options.weight_decay as f32)))
+        .init();
+    let mut rng = ChaCha8Rng::seed_from_u64(options.seed);
+    let mut order: Vec<usize> = (0..windows.len()).collect();
+    let mut epoch_losses = Vec::with_capacity(options.epochs);
+    for epoch in 0..options.epochs {
+        order.shuffle(&mut rng);
+        let mut total = 0.0;
+        let mut batches = 0usize;
+        for chunk in order.chunks(options.batch) {
+            let features: Vec<&[[f32; FEATURE_DIM]]> = chunk
+                .iter()
+                .map(|&i| windows[i].features.as_slice())
+                .collect();
+            let labels: Vec<f32> = chunk
+                .iter()
+                .flat_map(|&i| windows[i].labels.iter().map(|&l| f32::from(l)))
+                .collect();
+            let input = batch_tensor(config, &features, &device);
+            let targets = Tensor::<2>::from_data(
+                TensorData::new(labels, [chunk.len(), config.window]),
+                &device,
+            );
+            let loss = bce_with_logits(net.forward(input), targets);
+            total += f64::from(loss.clone().into_scalar::<f32>());
+            batches += 1;
+            let grads = GradientsParams::from_grads(loss.backward(), &net);
+            net = optimizer.step(options.learning_rate, net, grads);
+        }
+        let mean = total / batches.max(1) as f64;
+        epoch_losses.push(mean);
+        on_epoch(epoch, mean);
+    }
+    Ok(TrainedModel {
+        config: config.clone(),
+        normalizer,
+        training: TrainingRecord {
+            options: options.clone(),
+            epoch_losses,
+            windows: windows.len(),
+        },
+        net: net.valid(),
+    })
+}
+
+impl TrainedModel {
+    /// Per-frame probabilities of windows of normalised features.
+    pub fn predict_normalised(&self, windows: &[&[[f32; FEATURE_DIM]]]) -> Result<Vec<Vec<f32>>> {
+        let Some(first) = windows.first() else {
+            return Ok(Vec::new());
+        };
+        let length = first.len();
+        if length == 0 || length > self.config.window || windows.iter().any(|w| w.len() != length) {
+            return Err(IntentError::InvalidArgument {
+                what: "prediction windows",
+                reason: format!(
+                    "all windows need the same length, 1..={} frames",
+                    self.config.window
+                ),
+            });
+        }
+        let device = Device::flex();
+        let input = batch_tensor(&self.config, windows, &device);
+        let probabilities = sigmoid(self.net.forward(input));
+        let values: Vec<f32> = probabilities.into_data().try_to_vec::<f32>().map_err(|e| {
+            IntentError::InvalidArgument {
+                what: "model output",
+                reason: format!("{e:?}"),
+            }
+        })?;
+        Ok(values.chunks(length).map(<[f32]>::to_vec).collect())
+    }
+
+    /// Saves the model folder (created if missing).
+    pub fn save(&self, dir: &Path) -> Result<()> {
+        let io = |source| IntentError::Io {
+            path: dir.to_path_buf(),
+            source,
+        };
+        std::fs::create_dir_all(dir).map_err(io)?;
+        let file = ModelFile {
+            format: MODEL_FORMAT.to_owned(),
+            version: MODEL_VERSION,
+            config: self.config.clone(),
+            normalizer: self.normalizer.clone(),
+            training: self.training.clone(),
+        };
+        let text = serde_json::to_string_pretty(&file).map_err(|e| io(std::io::Error::other(e)))?;
+        std::fs::write(dir.join("intent-model.json"), text).map_err(io)?;
+        let mut store = SafetensorsStore::from_file(dir.join("weights.safetensors"));
+        self.net
+            .save_into(&mut store)
+            .map_err(|e| io(std::io::Error::other(format!("{e:?}"))))
+    }
+
+    /// Loads a model folder written by [`Self::save`].
+    pub fn load(dir: &Path) -> Result<Self> {
+        let json = dir.join("intent-model.json");
+        let text = std::fs::read_to_string(&json).map_err(|source| IntentError::Io {
+            path: json.clone(),
+            source,
+        })?;
+        let bad = |line: usize, message: String| IntentError::Data {
+            path: json.clone(),
+            line,
+            message,
+        };
+        let file: ModelFile =
+            serde_json::from_str(&text).map_err(|e| bad(e.line(), e.to_string()))?;
+        if file.format != MODEL_FORMAT || file.version != MODEL_VERSION {
+            return Err(bad(
+                1,
+                format!(
+                    "format {} v{}; expected {MODEL_FORMAT} v{MODEL_VERSION}",
+                    file.format, file.version
+                ),
+            ));
+        }
+        let device = Device::flex();
+        let mut net = file.config.init(&device)?;
+        let weights = dir.join("weights.safetensors");
+        if !weights.is_file() {
+            return Err(IntentError::Io {
+                path: weights,
+                source: std::io::Error::new(std::io::ErrorKind::NotFound, "model weights missing"),
+            });
+        }
+        let mut store = SafetensorsStore::from_file(weights.clone());
+        let applied = net.load_from(&mut store).map_err(|e| IntentError::Data {
+            path: weights.clone(),
+            line: 0,
+            message: format!("cannot load the weights: {e:?}"),
+        })?;
+        if !applied.missing.is_empty() {
+            return Err(IntentError::Data {
+                path: weights,
+                line: 0,
+                message: format!(
+                    "weights missing for {:?} (a model of another architecture?)",
+                    applied.missing
+                ),
+            });
+        }
+        Ok(Self {
+            config: file.config,
+            normalizer: file.normalizer,
+            training: file.training,
+            net,
+        })
+    }
+}
+
+/// One track's live intent estimate: keeps the last T normalised frames and returns the
+/// probability of the newest frame each time one arrives.
+#[derive(Debug, Clone)]
+pub struct IntentStream {
+    frames: VecDeque<[f32; FEATURE_DIM]>,
+    window: usize,
+}
+
+impl IntentStream {
+    /// An empty stream for `model`'s window.
+    #[must_use]
+    pub fn new(model: &TrainedModel) -> Self {
+        Self {
+            frames: VecDeque::with_capacity(model.config.window),
+            window: model.config.window,
+        }
+    }
+
+    /// Adds one frame of raw (not yet normalised) features; returns the newest frame's probability.
+    pub fn push(&mut self, model: &TrainedModel, features: &[f32; FEATURE_DIM]) -> Result<f32> {
+        if self.frames.len() == self.window {
+            self.frames.pop_front();
+        }
+        self.frames.push_back(model.normalizer.apply(features));
+        let window: Vec<[f32; FEATURE_DIM]> = self.frames.iter().copied().collect();
+        let probabilities = model.predict_normalised(&[window.as_slice()])?;
+        Ok(probabilities
+            .first()
+            .and_then(|p| p.last())
+            .copied()
+            .unwrap_or(0.0))
+    }
+
+    /// Frames held (≤ T).
+    #[must_use]
+    pub fn len(&self) -> usize {
+        self.frames.len()
+    }
+
+    /// Whether no frame has arrived.
+    #[must_use]
+    pub fn is_empty(&self) -> bool {
+        self.frames.is_empty()
+    }
+}
