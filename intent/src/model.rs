@@ -79,7 +79,7 @@ impl ModelConfig {
             return Err(bad("hidden and window must be positive".to_owned()));
         }
         if self.architecture == Architecture::Transformer
-            && (self.heads == 0 || self.hidden % self.heads != 0)
+            && (self.heads == 0 || !self.hidden.is_multiple_of(self.heads))
         {
             return Err(bad(format!(
                 "hidden {} must be a multiple of heads {}",

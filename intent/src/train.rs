@@ -246,7 +246,9 @@ impl TrainedModel {
         };
         let text = serde_json::to_string_pretty(&file).map_err(|e| io(std::io::Error::other(e)))?;
         std::fs::write(dir.join("intent-model.json"), text).map_err(io)?;
-        let mut store = SafetensorsStore::from_file(dir.join("weights.safetensors"));
+        // Retraining into the same folder replaces the model.
+        let mut store =
+            SafetensorsStore::from_file(dir.join("weights.safetensors")).overwrite(true);
         self.net
             .save_into(&mut store)
             .map_err(|e| io(std::io::Error::other(format!("{e:?}"))))

@@ -20,6 +20,8 @@ pub enum BenchCommand {
     /// Frames/s of skinning + render + readback at 640×480 with 1 and 3 walking people,
     /// and the same scene drawn by pyrender (the peer) when it is installed.
     Render(crate::cli::bench_render::RenderBenchArgs),
+    /// Training windows/s of each backbone at the paper's sizes and streaming µs per frame.
+    Intent(crate::cli::bench_intent::IntentBenchArgs),
 }
 
 #[derive(Debug, Args)]
@@ -39,6 +41,7 @@ pub fn run(command: BenchCommand) -> anyhow::Result<()> {
     match command {
         BenchCommand::Physics(args) => physics(&args),
         BenchCommand::Render(args) => crate::cli::bench_render::run(&args),
+        BenchCommand::Intent(args) => crate::cli::bench_intent::run(&args),
     }
 }
 

@@ -1,7 +1,9 @@
 //! Subcommands. Each module holds one family (`robot`, `bench`) and returns `anyhow::Result`.
 
 mod bench;
+mod bench_intent;
 mod bench_render;
+mod intent;
 mod render;
 mod robot;
 
@@ -24,6 +26,9 @@ enum Command {
     /// The simulated arm: inspect a URDF, run the scripted demo.
     #[command(subcommand)]
     Robot(robot::RobotCommand),
+    /// Intent models on feature rows: train, evaluate.
+    #[command(subcommand)]
+    Intent(intent::IntentCommand),
     /// Render one frame from the arm's camera with N people in front of it, plus its truth.
     Render(render::RenderArgs),
     /// Rerunnable speed measurements (physics steps/s, ...).
@@ -36,6 +41,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         Command::Robot(command) => robot::run(command),
         Command::Render(args) => render::run(&args),
+        Command::Intent(command) => intent::run(command),
         Command::Bench(command) => bench::run(command),
     }
 }
