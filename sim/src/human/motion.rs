@@ -216,6 +216,7 @@ pub struct PathFollower {
     next: usize,
     speed: f64,
     gait_phase: f64,
+    pending_turn: Option<f64>,
     /// Largest turn rate, rad/s (default 2.5).
     pub max_turn_rate: f64,
     /// Acceleration toward the leg's speed, m/s² (default 1.5).
@@ -233,13 +234,36 @@ impl PathFollower {
             next: 0,
             speed: 0.0,
             gait_phase: 0.0,
+            pending_turn: None,
             max_turn_rate: 2.5,
             acceleration: 1.5,
         }
     }
 
+    /// Stops, then turns on the spot to face `heading` (rad) before walking on.
+    pub fn turn_in_place(&mut self, heading: f64) {
+        self.pending_turn = Some(heading);
+    }
+
     /// Advances by `dt` seconds.
     pub fn step(&mut self, dt: f64, proportions: &Proportions) {
+        if let Some(goal) = self.pending_turn {
+            self.speed = (self.speed - self.acceleration * dt).max(0.0);
+            if self.speed == 0.0 {
+                let turn = wrap(goal - self.heading);
+                let max_turn = self.max_turn_rate * dt;
+                self.heading += turn.clamp(-max_turn, max_turn);
+                // Small steps on the spot while turning.
+                self.gait_phase +=
+                    0.8 * dt * turn.signum() * f64::from(u8::from(turn.abs() > 1e-3));
+                if turn.abs() <= max_turn {
+                    self.heading = goal;
+                    self.pending_turn = None;
+                }
+            }
+            self.advance(dt, proportions);
+            return;
+        }
         let Some(target) = self.waypoints.get(self.next).copied() else {
             // Path done: slow to a stop.
             self.speed = (self.speed - self.acceleration * dt).max(0.0);
@@ -306,10 +330,27 @@ impl PathFollower {
         self.gait_phase
     }
 
-    /// Whether every waypoint was reached and the person stands still.
+    /// Whether every waypoint was reached, no turn is pending and the person stands still.
     #[must_use]
     pub fn is_done(&self) -> bool {
-        self.next >= self.waypoints.len() && self.speed == 0.0
+        self.next >= self.waypoints.len() && self.speed == 0.0 && self.pending_turn.is_none()
+    }
+}
+
+fn wrap(angle: f64) -> f64 {
+    (angle + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI
+}
+
+/// Intensity of an expression ramped linearly from `from` to `to` over `duration` s starting at
+/// `start` s, at time `t` (held before and after).
+#[must_use]
+pub fn ramp(t: f64, start: f64, duration: f64, from: f64, to: f64) -> f64 {
+    if duration <= 0.0 || t >= start + duration {
+        if t >= start { to } else { from }
+    } else if t <= start {
+        from
+    } else {
+        from + (to - from) * (t - start) / duration
     }
 }
 
@@ -336,6 +377,27 @@ mod tests {
             assert!((step - p.step_length(speed)).abs() < 1e-9);
         }
         assert_eq!(gait_rate(&p, 0.0), 0.0);
+    }
+
+    #[test]
+    fn turning_in_place_does_not_move_the_person() {
+        let p = proportions();
+        let mut walker = PathFollower::new([1.0, 2.0], 0.0, Vec::new());
+        walker.turn_in_place(std::f64::consts::PI / 2.0);
+        for _ in 0..240 {
+            walker.step(1.0 / 240.0, &p);
+        }
+        assert_eq!(walker.position(), [1.0, 2.0]);
+        assert!((walker.heading() - std::f64::consts::FRAC_PI_2).abs() < 1e-12);
+        assert!(walker.is_done());
+    }
+
+    #[test]
+    fn ramps_hold_then_interpolate() {
+        assert_eq!(ramp(0.5, 1.0, 2.0, 0.0, 1.0), 0.0);
+        assert!((ramp(2.0, 1.0, 2.0, 0.0, 1.0) - 0.5).abs() < 1e-12);
+        assert_eq!(ramp(5.0, 1.0, 2.0, 0.0, 1.0), 1.0);
+        assert_eq!(ramp(1.0, 1.0, 0.0, 0.2, 0.9), 0.9);
     }
 
     #[test]
