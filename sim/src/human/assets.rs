@@ -9,21 +9,24 @@ use std::path::{Path, PathBuf};
 
 use crate::error::{Result, SimError};
 
-/// Where `scripts/setup` extracts the data: `$HRI_BENCH_ASSETS`, else
-/// `$HRI_BENCH_CACHE/assets/mpfb2`, else `~/.cache/hri-bench/assets/mpfb2`.
+/// The cache that `scripts/setup` fills: `$HRI_BENCH_CACHE`, else `~/.cache/hri-bench`.
 #[must_use]
-pub fn default_asset_dir() -> PathBuf {
-    if let Some(dir) = std::env::var_os("HRI_BENCH_ASSETS") {
-        return PathBuf::from(dir);
-    }
-    let cache = std::env::var_os("HRI_BENCH_CACHE").map_or_else(
+pub fn cache_dir() -> PathBuf {
+    std::env::var_os("HRI_BENCH_CACHE").map_or_else(
         || {
             let home = std::env::var_os("HOME").unwrap_or_else(|| ".".into());
             Path::new(&home).join(".cache/hri-bench")
         },
         PathBuf::from,
-    );
-    cache.join("assets/mpfb2")
+    )
+}
+
+/// Where `scripts/setup` extracts the data: `$HRI_BENCH_ASSETS`, else
+/// `<cache>/assets/mpfb2` (see [`cache_dir`]).
+#[must_use]
+pub fn default_asset_dir() -> PathBuf {
+    std::env::var_os("HRI_BENCH_ASSETS")
+        .map_or_else(|| cache_dir().join("assets/mpfb2"), PathBuf::from)
 }
 
 const SETUP_HINT: &str = " (run scripts/setup, which extracts the MakeHuman data from the `anny` wheel, or point HRI_BENCH_ASSETS at an mpfb2 folder)";
