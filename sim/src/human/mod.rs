@@ -151,6 +151,9 @@ pub struct HumanAssets {
     base: BaseMesh,
     rig: Vec<RigBone>,
     weights: BTreeMap<String, Vec<(u32, f32)>>,
+    /// Morph targets read so far: every body built from these assets reads the same few files,
+    /// so each is parsed once.
+    targets: std::sync::Mutex<BTreeMap<String, Arc<Target>>>,
 }
 
 /// Body shape and appearance of one person. Numbers are MakeHuman macro values in [0, 1].
@@ -209,6 +212,7 @@ impl HumanAssets {
             base,
             rig,
             weights,
+            targets: std::sync::Mutex::new(BTreeMap::new()),
         })
     }
 
@@ -218,11 +222,21 @@ impl HumanAssets {
         &self.dir
     }
 
-    fn target(&self, relative: &str) -> Result<Target> {
-        load_target(
+    fn target(&self, relative: &str) -> Result<Arc<Target>> {
+        // A poisoned lock only means another thread panicked mid-insert; the map stays valid.
+        let mut cache = self
+            .targets
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
+        if let Some(target) = cache.get(relative) {
+            return Ok(Arc::clone(target));
+        }
+        let target = Arc::new(load_target(
             &self.dir.join("targets").join(relative),
             self.base.positions.len(),
-        )
+        )?);
+        cache.insert(relative.to_owned(), Arc::clone(&target));
+        Ok(target)
     }
 
     /// Offsets of an expression unit, e.g. `mouth-open`; errors name the known units.
@@ -382,7 +396,7 @@ impl HumanBody {
             ("caucasian-male-old", g * a),
         ] {
             apply(
-                &assets.target(&format!("macrodetails/{file}.target.gz"))?,
+                &*assets.target(&format!("macrodetails/{file}.target.gz"))?,
                 weight,
             );
         }
@@ -397,7 +411,7 @@ impl HumanBody {
                 let file = format!(
                     "macrodetails/height/{sex}-young-averagemuscle-averageweight-{height_file}.target.gz"
                 );
-                apply(&assets.target(&file)?, height_weight * w);
+                apply(&*assets.target(&file)?, height_weight * w);
             }
         }
         // Weight from circumference targets (the universal weight targets are empty).
@@ -409,7 +423,7 @@ impl HumanBody {
         if weight_amount > 0.0 {
             for measure in ["waist", "hips", "bust"] {
                 apply(
-                    &assets.target(&format!(
+                    &*assets.target(&format!(
                         "torso/measure-{measure}-circ-{direction}.target.gz"
                     ))?,
                     weight_amount,
