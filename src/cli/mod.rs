@@ -4,6 +4,7 @@ mod bench;
 mod bench_intent;
 mod bench_render;
 mod intent;
+mod perceive;
 mod render;
 mod robot;
 
@@ -31,6 +32,8 @@ enum Command {
     Intent(intent::IntentCommand),
     /// Render one frame from the arm's camera with N people in front of it, plus its truth.
     Render(render::RenderArgs),
+    /// People, keypoints, faces and emotions in one image (ONNX Runtime).
+    Perceive(perceive::PerceiveArgs),
     /// Rerunnable speed measurements (physics steps/s, ...).
     #[command(subcommand)]
     Bench(bench::BenchCommand),
@@ -42,6 +45,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Robot(command) => robot::run(command),
         Command::Render(args) => render::run(&args),
         Command::Intent(command) => intent::run(command),
+        Command::Perceive(args) => perceive::run(&args),
         Command::Bench(command) => bench::run(command),
     }
 }

@@ -1,0 +1,239 @@
+//! Frames and the few image operations the networks need (letterbox, crops, grey).
+
+use crate::{PerceptionError, Result};
+
+/// An RGB8 image, rows top to bottom, no padding.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Frame {
+    /// Width in pixels.
+    pub width: u32,
+    /// Height in pixels.
+    pub height: u32,
+    /// `width × height × 3` bytes.
+    pub rgb: Vec<u8>,
+}
+
+impl Frame {
+    /// Wraps RGB8 bytes, checking the length.
+    pub fn from_rgb(width: u32, height: u32, rgb: Vec<u8>) -> Result<Self> {
+        if rgb.len() != width as usize * height as usize * 3 || width == 0 || height == 0 {
+            return Err(PerceptionError::InvalidConfig {
+                what: "frame",
+                reason: format!(
+                    "{width}×{height} RGB needs {} bytes, got {}",
+                    width as usize * height as usize * 3,
+                    rgb.len()
+                ),
+            });
+        }
+        Ok(Self { width, height, rgb })
+    }
+
+    /// Converts RGBA8 bytes (the renderer's output) to a frame.
+    pub fn from_rgba(width: u32, height: u32, rgba: &[u8]) -> Result<Self> {
+        let rgb = rgba
+            .chunks_exact(4)
+            .flat_map(|p| [p[0], p[1], p[2]])
+            .collect();
+        Self::from_rgb(width, height, rgb)
+    }
+
+    /// Reads a PNG (RGB, RGBA, grey or grey + alpha; 8 or 16 bits) as RGB8.
+    pub fn read_png(path: &std::path::Path) -> Result<Self> {
+        let io = |reason: String| PerceptionError::Io {
+            path: path.to_path_buf(),
+            reason,
+        };
+        let file = std::fs::File::open(path).map_err(|e| io(e.to_string()))?;
+        let mut decoder = png::Decoder::new(std::io::BufReader::new(file));
+        decoder.set_transformations(png::Transformations::EXPAND | png::Transformations::STRIP_16);
+        let mut reader = decoder
+            .read_info()
+            .map_err(|e| io(format!("not a readable PNG: {e}")))?;
+        let mut buffer = vec![0; reader.output_buffer_size()];
+        let info = reader
+            .next_frame(&mut buffer)
+            .map_err(|e| io(format!("not a readable PNG: {e}")))?;
+        let pixels = &buffer[..info.buffer_size()];
+        let rgb: Vec<u8> = match info.color_type {
+            png::ColorType::Rgb => pixels.to_vec(),
+            png::ColorType::Rgba => pixels
+                .chunks_exact(4)
+                .flat_map(|p| [p[0], p[1], p[2]])
+                .collect(),
+            png::ColorType::Grayscale => pixels.iter().flat_map(|&g| [g, g, g]).collect(),
+            png::ColorType::GrayscaleAlpha => pixels
+                .chunks_exact(2)
+                .flat_map(|p| [p[0], p[0], p[0]])
+                .collect(),
+            png::ColorType::Indexed => {
+                return Err(io("indexed PNG left unexpanded".to_owned()));
+            }
+        };
+        Self::from_rgb(info.width, info.height, rgb)
+    }
+
+    /// Writes the frame as an RGB PNG.
+    pub fn write_png(&self, path: &std::path::Path) -> Result<()> {
+        let io = |reason: String| PerceptionError::Io {
+            path: path.to_path_buf(),
+            reason,
+        };
+        let file = std::fs::File::create(path).map_err(|e| io(e.to_string()))?;
+        let mut encoder = png::Encoder::new(std::io::BufWriter::new(file), self.width, self.height);
+        encoder.set_color(png::ColorType::Rgb);
+        encoder.set_depth(png::BitDepth::Eight);
+        let mut writer = encoder.write_header().map_err(|e| io(e.to_string()))?;
+        writer
+            .write_image_data(&self.rgb)
+            .map_err(|e| io(e.to_string()))?;
+        writer.finish().map_err(|e| io(e.to_string()))
+    }
+
+    /// Bilinear sample of channel `c` at continuous pixel coordinates (pixel centres at +0.5),
+    /// clamped at the border.
+    fn sample(&self, x: f32, y: f32, c: usize) -> f32 {
+        let (w, h) = (self.width as i64, self.height as i64);
+        let fx = (x - 0.5).clamp(0.0, (w - 1) as f32);
+        let fy = (y - 0.5).clamp(0.0, (h - 1) as f32);
+        let (x0, y0) = (fx.floor() as i64, fy.floor() as i64);
+        let (x1, y1) = ((x0 + 1).min(w - 1), (y0 + 1).min(h - 1));
+        let (tx, ty) = (fx - x0 as f32, fy - y0 as f32);
+        let at = |xx: i64, yy: i64| f32::from(self.rgb[((yy * w + xx) * 3) as usize + c]);
+        let top = at(x0, y0) * (1.0 - tx) + at(x1, y0) * tx;
+        let bottom = at(x0, y1) * (1.0 - tx) + at(x1, y1) * tx;
+        top * (1.0 - ty) + bottom * ty
+    }
+
+    /// Resamples the square region `[x, x + side) × [y, y + side)` (pixels, may extend past the
+    /// border, which reads as black) to `size × size` RGB values in 0..255.
+    #[must_use]
+    pub fn crop_square(&self, x: f32, y: f32, side: f32, size: usize) -> Vec<f32> {
+        let mut out = vec![0.0; size * size * 3];
+        let step = side / size as f32;
+        for row in 0..size {
+            let sy = y + (row as f32 + 0.5) * step;
+            for col in 0..size {
+                let sx = x + (col as f32 + 0.5) * step;
+                if sx < 0.0 || sy < 0.0 || sx >= self.width as f32 || sy >= self.height as f32 {
+                    continue;
+                }
+                for c in 0..3 {
+                    out[(row * size + col) * 3 + c] = self.sample(sx, sy, c);
+                }
+            }
+        }
+        out
+    }
+}
+
+/// How an image was fitted into a square network input: `input = image × scale + pad`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Letterbox {
+    /// Input side in pixels.
+    pub size: usize,
+    /// Input pixels per image pixel.
+    pub scale: f32,
+    /// Left padding in input pixels.
+    pub pad_x: f32,
+    /// Top padding in input pixels.
+    pub pad_y: f32,
+}
+
+impl Letterbox {
+    /// Fits `width × height` into a `size × size` square, centred, aspect kept.
+    #[must_use]
+    pub fn fit(width: u32, height: u32, size: usize) -> Self {
+        let scale = size as f32 / width.max(height) as f32;
+        Self {
+            size,
+            scale,
+            pad_x: (size as f32 - width as f32 * scale) / 2.0,
+            pad_y: (size as f32 - height as f32 * scale) / 2.0,
+        }
+    }
+
+    /// Input pixel → image pixel.
+    #[must_use]
+    pub fn to_image(&self, x: f32, y: f32) -> (f32, f32) {
+        ((x - self.pad_x) / self.scale, (y - self.pad_y) / self.scale)
+    }
+
+    /// The letterboxed input as interleaved RGB values 0..255 (`size × size × 3`, HWC), padding
+    /// black.
+    #[must_use]
+    pub fn apply(&self, frame: &Frame) -> Vec<f32> {
+        let side = self.size as f32 / self.scale;
+        frame.crop_square(
+            -self.pad_x / self.scale,
+            -self.pad_y / self.scale,
+            side,
+            self.size,
+        )
+    }
+}
+
+/// Intersection over union of two `[x, y, w, h]` boxes.
+#[must_use]
+pub fn iou(a: [f32; 4], b: [f32; 4]) -> f32 {
+    let ix = (a[0] + a[2]).min(b[0] + b[2]) - a[0].max(b[0]);
+    let iy = (a[1] + a[3]).min(b[1] + b[3]) - a[1].max(b[1]);
+    if ix <= 0.0 || iy <= 0.0 {
+        return 0.0;
+    }
+    let inter = ix * iy;
+    inter / (a[2] * a[3] + b[2] * b[3] - inter).max(f32::EPSILON)
+}
+
+/// Greedy non-maximum suppression: indices of `scores` kept, best first.
+#[must_use]
+pub fn nms(boxes: &[[f32; 4]], scores: &[f32], iou_threshold: f32) -> Vec<usize> {
+    let mut order: Vec<usize> = (0..boxes.len()).collect();
+    order.sort_by(|&a, &b| scores[b].total_cmp(&scores[a]).then(a.cmp(&b)));
+    let mut kept: Vec<usize> = Vec::new();
+    for candidate in order {
+        if kept
+            .iter()
+            .all(|&k| iou(boxes[k], boxes[candidate]) <= iou_threshold)
+        {
+            kept.push(candidate);
+        }
+    }
+    kept
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn letterbox_round_trips_coordinates() {
+        let lb = Letterbox::fit(640, 480, 256);
+        assert!((lb.scale - 0.4).abs() < 1e-6);
+        assert!((lb.pad_y - 32.0).abs() < 1e-4 && lb.pad_x.abs() < 1e-4);
+        let (x, y) = lb.to_image(128.0, 128.0);
+        assert!((x - 320.0).abs() < 1e-3 && (y - 240.0).abs() < 1e-3);
+    }
+
+    #[test]
+    fn iou_and_nms() {
+        assert!((iou([0.0, 0.0, 2.0, 2.0], [1.0, 0.0, 2.0, 2.0]) - 1.0 / 3.0).abs() < 1e-6);
+        assert_eq!(iou([0.0, 0.0, 1.0, 1.0], [5.0, 5.0, 1.0, 1.0]), 0.0);
+        let boxes = [
+            [0.0, 0.0, 2.0, 2.0],
+            [0.1, 0.0, 2.0, 2.0],
+            [5.0, 5.0, 1.0, 1.0],
+        ];
+        assert_eq!(nms(&boxes, &[0.5, 0.9, 0.7], 0.5), vec![1, 2]);
+    }
+
+    #[test]
+    fn crop_reads_pixels_and_black_outside() {
+        let frame = Frame::from_rgb(2, 1, vec![10, 20, 30, 200, 100, 50]).unwrap();
+        let crop = frame.crop_square(0.0, 0.0, 1.0, 1);
+        assert_eq!(&crop[..3], &[10.0, 20.0, 30.0]);
+        let outside = frame.crop_square(-5.0, -5.0, 1.0, 1);
+        assert_eq!(&outside[..3], &[0.0, 0.0, 0.0]);
+        assert!(Frame::from_rgb(2, 2, vec![0; 3]).is_err());
+    }
+}

@@ -1,0 +1,33 @@
+//! # hri-perception
+//!
+//! Image in, people out, over ONNX Runtime: multi-person COCO-17 pose (MoveNet MultiPose, or a
+//! user's YOLOv8-pose export), faces (BlazeFace), 7-class emotion (mini-Xception), the paper's
+//! 58-value feature vector and stable track ids. Knows nothing of the simulator: it works on a
+//! real camera's frames too.
+//!
+//! The runtime is loaded at run time (`ort` with `load-dynamic`) from `ORT_DYLIB_PATH` or the
+//! setup's cache; the networks are converted by `scripts/setup` into `~/.cache/hri-bench/models`.
+
+mod error;
+mod face;
+mod image;
+mod pipeline;
+mod pose;
+mod runtime;
+mod track;
+
+pub use error::{PerceptionError, Result};
+pub use face::{EMOTION_CROP_SCALE, EmotionNet, Face, FaceDetector, emotion_crop};
+pub use image::{Frame, Letterbox, iou, nms};
+pub use pipeline::{
+    FaceStatus, NO_FACE_EMOTION, Perception, PerceptionConfig, PersonObservation, StageTimings,
+    head_region,
+};
+pub use pose::{
+    MoveNet, PoseDetection, PoseEstimator, PoseFormat, YoloPose, decode_movenet, decode_yolov8,
+};
+pub use runtime::{
+    InputTensor, Network, OutputTensor, RuntimeConfig, cache_dir, default_library,
+    default_models_dir, runtime_version,
+};
+pub use track::{Tracker, TrackerConfig};
