@@ -1,6 +1,13 @@
 //! `hri-bench`: the command-line front end of the bench.
 
+mod bus;
 mod cli;
+mod nodes;
+mod runner;
+mod score;
+mod topics;
+mod trace;
+mod world;
 
 use std::process::ExitCode;
 
@@ -9,6 +16,10 @@ use clap::Parser;
 fn main() -> ExitCode {
     let args = cli::Cli::parse();
     env_logger_init(args.verbose);
+    // Ctrl-C: stop at the next frame, write the report and finish the trace (indexed, valid).
+    let _ = ctrlc::set_handler(|| {
+        runner::INTERRUPTED.store(true, std::sync::atomic::Ordering::Relaxed);
+    });
     match cli::run(args) {
         Ok(()) => ExitCode::SUCCESS,
         Err(error) => {

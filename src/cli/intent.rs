@@ -22,14 +22,14 @@ pub enum IntentCommand {
 }
 
 #[derive(Debug, Clone, Copy, ValueEnum)]
-enum Arch {
+pub(crate) enum Arch {
     Gru,
     Lstm,
     Transformer,
 }
 
 #[derive(Debug, Clone, Copy, ValueEnum)]
-enum Input {
+pub(crate) enum Input {
     Pose,
     Emotion,
     Multimodal,
@@ -39,25 +39,25 @@ enum Input {
 pub struct TrainArgs {
     /// Feature rows: the native .jsonl format or CSV (see hri_intent::data).
     #[arg(long)]
-    data: PathBuf,
+    pub(crate) data: PathBuf,
     /// Backbone.
     #[arg(long, value_enum, default_value = "gru")]
-    arch: Arch,
+    pub(crate) arch: Arch,
     /// Features the model reads.
     #[arg(long, value_enum, default_value = "multimodal")]
-    input: Input,
+    pub(crate) input: Input,
     /// Hidden size (default: the paper's for this backbone and input).
     #[arg(long)]
-    hidden: Option<usize>,
+    pub(crate) hidden: Option<usize>,
     /// Epochs.
     #[arg(long, default_value_t = 30)]
-    epochs: usize,
+    pub(crate) epochs: usize,
     /// Seed of initialisation and shuffling.
     #[arg(long, default_value_t = 42)]
-    seed: u64,
+    pub(crate) seed: u64,
     /// Model folder to write.
     #[arg(long)]
-    out: PathBuf,
+    pub(crate) out: PathBuf,
 }
 
 #[derive(Debug, Args)]
@@ -86,7 +86,7 @@ pub fn run(command: IntentCommand) -> anyhow::Result<()> {
     }
 }
 
-fn train_command(args: &TrainArgs) -> anyhow::Result<()> {
+pub(crate) fn train_command(args: &TrainArgs) -> anyhow::Result<()> {
     let rows = read_rows(&args.data)?;
     if rows.is_empty() {
         bail!("{}: no rows", args.data.display());

@@ -7,6 +7,7 @@ mod intent;
 mod perceive;
 mod render;
 mod robot;
+mod scenario;
 
 use clap::{Parser, Subcommand};
 
@@ -34,6 +35,18 @@ enum Command {
     Render(render::RenderArgs),
     /// People, keypoints, faces and emotions in one image (ONNX Runtime).
     Perceive(perceive::PerceiveArgs),
+    /// Run a scenario file or suite through the nodes over Zenoh; score, report, trace.
+    Run(scenario::RunArgs),
+    /// The shipped regression suite (first variant of every scenario) as a CI gate.
+    Test(scenario::TestArgs),
+    /// The README's main job: a library scenario end to end; report and trace.
+    Demo(scenario::DemoArgs),
+    /// Export per-frame features and labels of a suite (oracle mode: truth + noise).
+    Dataset(scenario::DatasetArgs),
+    /// Run one node (perception, intent, arm) as its own process on a runner's bus.
+    Node(scenario::NodeArgs),
+    /// The bus's topics and message types (for writing your own node).
+    Topics,
     /// Rerunnable speed measurements (physics steps/s, ...).
     #[command(subcommand)]
     Bench(bench::BenchCommand),
@@ -46,6 +59,18 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Render(args) => render::run(&args),
         Command::Intent(command) => intent::run(command),
         Command::Perceive(args) => perceive::run(&args),
+        Command::Run(args) => scenario::run(&args),
+        Command::Test(args) => scenario::test(&args),
+        Command::Demo(args) => scenario::demo(&args),
+        Command::Dataset(args) => scenario::dataset(&args),
+        Command::Node(args) => scenario::node(&args),
+        Command::Topics => {
+            println!("keys are hri/<run-id>/<topic>; see src/topics.rs for the wire format");
+            for (topic, flow, message) in crate::topics::TOPICS {
+                println!("{topic:<20} {flow:<38} {message}");
+            }
+            Ok(())
+        }
         Command::Bench(command) => bench::run(command),
     }
 }

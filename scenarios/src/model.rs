@@ -1,0 +1,748 @@
+//! Scenario files (what a person writes) and cases (one concrete, seeded variant of a file).
+
+use std::path::{Path, PathBuf};
+
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+use toml::Spanned;
+
+use crate::error::{Result, ScenarioError, line_column};
+use crate::num::Num;
+
+type N = Spanned<Num>;
+
+/// Expression names the simulated faces know (the sim's presets).
+const EXPRESSIONS: [&str; 7] = [
+    "neutral", "happy", "surprise", "sad", "angry", "fear", "disgust",
+];
+
+/// One scenario file.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scenario {
+    /// Short name, unique in its suite.
+    pub name: String,
+    /// What the scenario shows.
+    #[serde(default)]
+    pub description: String,
+    /// Seed of every random draw (with the variant index).
+    #[serde(default)]
+    pub seed: u64,
+    /// Number of concrete cases this file expands into.
+    #[serde(default = "one")]
+    pub variants: Spanned<u32>,
+    /// Length of the run, s of sim time.
+    pub duration: N,
+    /// Camera settings.
+    #[serde(default = "spanned_default")]
+    pub camera: Spanned<Camera>,
+    /// Robot start pose.
+    #[serde(default = "spanned_default")]
+    pub robot: Spanned<RobotSpec>,
+    /// Room.
+    #[serde(default)]
+    pub room: RoomSpec,
+    /// Pass criteria.
+    #[serde(default = "spanned_default")]
+    pub criteria: Spanned<Criteria>,
+    /// The people and their scripts.
+    #[serde(default)]
+    pub person: Vec<PersonSpec>,
+    #[serde(skip)]
+    path: PathBuf,
+}
+
+fn spanned_default<T: Default>() -> Spanned<T> {
+    Spanned::new(0..0, T::default())
+}
+
+fn one() -> Spanned<u32> {
+    Spanned::new(0..0, 1)
+}
+
+/// Camera settings.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Camera {
+    /// Image width, px.
+    pub width: u32,
+    /// Image height, px.
+    pub height: u32,
+    /// Horizontal field of view, degrees.
+    pub fov: f64,
+    /// Frames per second of sim time.
+    pub rate: f64,
+    /// On the arm's `camera_link`, or fixed.
+    pub mount: CameraMount,
+    /// Fixed mount: camera position in the world, m.
+    pub position: [f64; 3],
+    /// Fixed mount: the point it looks at, m.
+    pub look_at: [f64; 3],
+}
+
+impl Default for Camera {
+    fn default() -> Self {
+        Self {
+            width: 640,
+            height: 480,
+            fov: 65.0,
+            rate: 15.0,
+            mount: CameraMount::Arm,
+            position: [0.0, 0.0, 1.2],
+            look_at: [3.0, 0.0, 1.2],
+        }
+    }
+}
+
+/// Where the camera sits.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum CameraMount {
+    /// On the arm's flange (`camera_link`), moving with it.
+    Arm,
+    /// At `position`, looking at `look_at`.
+    Fixed,
+}
+
+/// Robot start pose.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RobotSpec {
+    /// Joint positions at t = 0, rad (joint1 … joint6); absent: the camera looks level down
+    /// the room (at 1.3 m above the floor, 3 m ahead).
+    pub start: Option<Vec<f64>>,
+}
+
+/// Room presets.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum RoomPreset {
+    /// Walls, floor and a few shelves (the paper's Env 1).
+    Library,
+    /// A long, narrow room (Env 2).
+    Corridor,
+    /// Walls and floor only.
+    Empty,
+}
+
+/// Room settings.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RoomSpec {
+    /// The preset.
+    pub preset: RoomPreset,
+}
+
+impl Default for RoomSpec {
+    fn default() -> Self {
+        Self {
+            preset: RoomPreset::Library,
+        }
+    }
+}
+
+/// What a scenario must achieve to pass.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Criteria {
+    /// Detection must fall within `[early, late]` s of the truth onset.
+    pub onset_window: [f64; 2],
+    /// Whether a decision on a person without intent is tolerated.
+    pub allow_false_alarms: bool,
+    /// The arm must start moving toward the person within this many s of the onset.
+    pub response_within: f64,
+}
+
+impl Default for Criteria {
+    fn default() -> Self {
+        Self {
+            onset_window: [-1.0, 0.5],
+            allow_false_alarms: false,
+            response_within: 1.5,
+        }
+    }
+}
+
+/// A person's body.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BodySpec {
+    /// 0 = female … 1 = male.
+    #[serde(default = "half")]
+    pub gender: N,
+    /// 0 … 1 (MakeHuman macro).
+    #[serde(default = "half")]
+    pub age: N,
+    /// 0 … 1 (MakeHuman macro).
+    #[serde(default = "half")]
+    pub height: N,
+    /// 0 … 1 (MakeHuman macro).
+    #[serde(default = "half")]
+    pub weight: N,
+    /// Palette index of the skin tone (any integer; wraps).
+    #[serde(default)]
+    pub skin: u32,
+    /// Palette index of the shirt colour.
+    #[serde(default)]
+    pub shirt: u32,
+    /// Palette index of the trousers colour.
+    #[serde(default)]
+    pub trousers: u32,
+}
+
+fn half() -> N {
+    Spanned::new(0..0, Num::Fixed(0.5))
+}
+
+impl Default for BodySpec {
+    fn default() -> Self {
+        Self {
+            gender: half(),
+            age: half(),
+            height: half(),
+            weight: half(),
+            skin: 0,
+            shirt: 0,
+            trousers: 0,
+        }
+    }
+}
+
+/// A start pose on the floor.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StartPose {
+    /// World x, m (the robot stands at the origin looking along +x).
+    pub x: N,
+    /// World y, m.
+    pub y: N,
+    /// Heading, degrees (0 = +x, 90 = +y).
+    #[serde(default = "zero")]
+    pub heading: N,
+}
+
+fn zero() -> N {
+    Spanned::new(0..0, Num::Fixed(0.0))
+}
+
+/// Where a person looks.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum Gaze {
+    /// `"robot"` (the camera) or `"ahead"`.
+    Named(String),
+    /// A world point, m.
+    Point([f64; 3]),
+}
+
+/// One scripted action, as written.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(rename_all = "snake_case", deny_unknown_fields)]
+pub enum ActionSpec {
+    /// Walk through floor points at a speed.
+    Walk {
+        /// Floor points `[x, y]`, m.
+        to: Vec<[N; 2]>,
+        /// m/s.
+        speed: N,
+    },
+    /// Stand (idle sway) for a while.
+    Idle {
+        /// s.
+        duration: N,
+    },
+    /// Same as idle: stop and stand.
+    Stop {
+        /// s.
+        duration: N,
+    },
+    /// Turn on the spot to a heading.
+    Turn {
+        /// Degrees.
+        heading: N,
+    },
+    /// Look at the robot, ahead, or a point (instant; holds until the next look).
+    Look {
+        /// Target.
+        at: Gaze,
+    },
+    /// Raise the right hand and wave for a while.
+    Wave {
+        /// s.
+        duration: N,
+    },
+    /// Ramp a facial expression (instant; the ramp runs alongside the next actions).
+    Expression {
+        /// Preset name.
+        name: String,
+        /// 0 … 1.5.
+        #[serde(default = "unit")]
+        intensity: N,
+        /// Ramp time, s.
+        #[serde(default = "zero")]
+        ramp: N,
+    },
+    /// Walk to a point and leave the scene there (removed from the world on arrival).
+    Leave {
+        /// Floor point `[x, y]`, m.
+        to: [N; 2],
+        /// m/s.
+        #[serde(default = "walk_speed")]
+        speed: N,
+    },
+}
+
+fn unit() -> N {
+    Spanned::new(0..0, Num::Fixed(1.0))
+}
+
+fn walk_speed() -> N {
+    Spanned::new(0..0, Num::Fixed(1.2))
+}
+
+/// A person, as written.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PersonSpec {
+    /// Body parameters.
+    #[serde(default)]
+    pub body: BodySpec,
+    /// Start pose.
+    pub start: StartPose,
+    /// Delay before the first action, s.
+    #[serde(default = "zero")]
+    pub delay: N,
+    /// 1-based index of the action from whose start the person intends to interact; absent
+    /// for someone who never does.
+    pub intent_from: Option<Spanned<usize>>,
+    /// The script.
+    #[serde(default)]
+    pub action: Vec<Spanned<ActionSpec>>,
+}
+
+/// One concrete action (every number drawn).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Action {
+    /// Walk through floor points.
+    Walk {
+        /// Points, m.
+        to: Vec<[f64; 2]>,
+        /// m/s.
+        speed: f64,
+    },
+    /// Stand for a while.
+    Idle {
+        /// s.
+        duration: f64,
+    },
+    /// Turn on the spot.
+    Turn {
+        /// rad.
+        heading: f64,
+    },
+    /// Set the gaze target.
+    Look {
+        /// Target.
+        at: Gaze,
+    },
+    /// Wave.
+    Wave {
+        /// s.
+        duration: f64,
+    },
+    /// Ramp an expression.
+    Expression {
+        /// Preset.
+        name: String,
+        /// Target intensity.
+        intensity: f64,
+        /// Ramp, s.
+        ramp: f64,
+    },
+    /// Walk out and disappear.
+    Leave {
+        /// Point, m.
+        to: [f64; 2],
+        /// m/s.
+        speed: f64,
+    },
+}
+
+/// Concrete body parameters.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct BodyCase {
+    /// 0 … 1.
+    pub gender: f64,
+    /// 0 … 1.
+    pub age: f64,
+    /// 0 … 1.
+    pub height: f64,
+    /// 0 … 1.
+    pub weight: f64,
+    /// Palette indices.
+    pub skin: u32,
+    /// Palette index.
+    pub shirt: u32,
+    /// Palette index.
+    pub trousers: u32,
+}
+
+/// One concrete person.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PersonCase {
+    /// 0-based person index (the id in truth and scores).
+    pub id: u32,
+    /// Body.
+    pub body: BodyCase,
+    /// Start position, m.
+    pub start: [f64; 2],
+    /// Start heading, rad.
+    pub heading: f64,
+    /// Delay before the first action, s.
+    pub delay: f64,
+    /// 0-based index of the action that starts the intent, if any.
+    pub intent_from: Option<usize>,
+    /// The script.
+    pub actions: Vec<Action>,
+}
+
+/// One concrete, seeded run of a scenario.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Case {
+    /// `name` or `name#variant` when the file has several variants.
+    pub name: String,
+    /// The file it came from.
+    pub source: PathBuf,
+    /// Variant index.
+    pub variant: u32,
+    /// Seed used for this variant's draws (and any run-time randomness).
+    pub seed: u64,
+    /// s.
+    pub duration: f64,
+    /// Camera.
+    pub camera: Camera,
+    /// Robot start, rad (absent: looking down the room).
+    pub robot_start: Option<Vec<f64>>,
+    /// Room preset.
+    pub room: RoomPreset,
+    /// Pass criteria.
+    pub criteria: Criteria,
+    /// People.
+    pub people: Vec<PersonCase>,
+}
+
+/// Reads and validates one scenario file.
+pub fn load(path: &Path) -> Result<Scenario> {
+    let source = std::fs::read_to_string(path).map_err(|e| ScenarioError::Io {
+        path: path.to_path_buf(),
+        reason: e.to_string(),
+    })?;
+    load_str(&source, path)
+}
+
+/// Parses and validates scenario text; `path` names it in errors.
+pub fn load_str(source: &str, path: &Path) -> Result<Scenario> {
+    let at = |span: std::ops::Range<usize>, message: String| {
+        let (line, column) = line_column(source, span.start);
+        ScenarioError::Invalid {
+            path: path.to_path_buf(),
+            line,
+            column,
+            message,
+        }
+    };
+    let mut scenario: Scenario = toml::from_str(source).map_err(|e| {
+        at(
+            e.span().unwrap_or(0..0),
+            e.message().trim().replace('\n', " "),
+        )
+    })?;
+    scenario.path = path.to_path_buf();
+    scenario
+        .validate()
+        .map_err(|(span, message)| at(span, message))?;
+    Ok(scenario)
+}
+
+/// Reads every `*.toml` in a folder (sorted by file name), or one file.
+pub fn load_suite(path: &Path) -> Result<Vec<Scenario>> {
+    if path.is_file() {
+        return Ok(vec![load(path)?]);
+    }
+    let entries = std::fs::read_dir(path).map_err(|e| ScenarioError::Io {
+        path: path.to_path_buf(),
+        reason: format!("{e} (expected a scenario file or a folder of them)"),
+    })?;
+    let mut files: Vec<PathBuf> = entries
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+        .collect();
+    files.sort();
+    if files.is_empty() {
+        return Err(ScenarioError::Io {
+            path: path.to_path_buf(),
+            reason: "no *.toml scenario files in this folder".to_owned(),
+        });
+    }
+    files.iter().map(|f| load(f)).collect()
+}
+
+type Problem = (std::ops::Range<usize>, String);
+
+fn check(value: &N, what: &str, low: f64, high: f64) -> std::result::Result<(), Problem> {
+    let num = value.get_ref();
+    if let Some(problem) = num.problem() {
+        return Err((value.span(), format!("{what}: {problem}")));
+    }
+    let (a, b) = num.bounds();
+    if a < low || b > high {
+        return Err((
+            value.span(),
+            format!("{what}: values reach [{a}, {b}], expected within [{low}, {high}]"),
+        ));
+    }
+    Ok(())
+}
+
+impl Scenario {
+    /// The file this scenario was read from.
+    #[must_use]
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    fn validate(&self) -> std::result::Result<(), Problem> {
+        if self.name.trim().is_empty() {
+            return Err((0..0, "name: expected a non-empty string".to_owned()));
+        }
+        if !(1..=10_000).contains(self.variants.get_ref()) {
+            return Err((
+                self.variants.span(),
+                format!("variants = {}: expected 1..=10000", self.variants.get_ref()),
+            ));
+        }
+        check(&self.duration, "duration (s)", 0.5, 600.0)?;
+        let c = self.camera.get_ref();
+        let whole = self.camera.span();
+        if !(32..=4096).contains(&c.width) || !(32..=4096).contains(&c.height) {
+            return Err((
+                whole,
+                format!(
+                    "camera: {}×{} px, expected 32..=4096 each",
+                    c.width, c.height
+                ),
+            ));
+        }
+        if !(10.0..=170.0).contains(&c.fov) {
+            return Err((
+                whole,
+                format!("camera.fov = {}: expected 10–170 degrees", c.fov),
+            ));
+        }
+        if !(1.0..=60.0).contains(&c.rate) {
+            return Err((
+                whole,
+                format!("camera.rate = {}: expected 1–60 frames/s", c.rate),
+            ));
+        }
+        let robot = self.robot.get_ref();
+        if let Some(start) = &robot.start
+            && (start.len() != 6 || start.iter().any(|q| !q.is_finite()))
+        {
+            return Err((
+                self.robot.span(),
+                format!("robot.start: expected 6 finite joint angles (rad), got {start:?}"),
+            ));
+        }
+        let criteria = self.criteria.get_ref();
+        let whole = self.criteria.span();
+        let [early, late] = criteria.onset_window;
+        if !(early <= late && early.is_finite() && late.is_finite()) {
+            return Err((
+                whole,
+                format!("criteria.onset_window = [{early}, {late}]: expected early <= late"),
+            ));
+        }
+        if criteria.response_within.is_nan() || criteria.response_within <= 0.0 {
+            return Err((whole, "criteria.response_within: expected > 0 s".to_owned()));
+        }
+        for person in &self.person {
+            let b = &person.body;
+            for (value, what) in [
+                (&b.gender, "body.gender"),
+                (&b.age, "body.age"),
+                (&b.height, "body.height"),
+                (&b.weight, "body.weight"),
+            ] {
+                check(value, what, 0.0, 1.0)?;
+            }
+            check(&person.start.x, "start.x (m)", -50.0, 50.0)?;
+            check(&person.start.y, "start.y (m)", -50.0, 50.0)?;
+            check(&person.start.heading, "start.heading (deg)", -720.0, 720.0)?;
+            check(&person.delay, "delay (s)", 0.0, 600.0)?;
+            if let Some(index) = &person.intent_from
+                && (*index.get_ref() == 0 || *index.get_ref() > person.action.len())
+            {
+                return Err((
+                    index.span(),
+                    format!(
+                        "intent_from = {}: expected an action number 1..={} (1-based)",
+                        index.get_ref(),
+                        person.action.len()
+                    ),
+                ));
+            }
+            for action in &person.action {
+                validate_action(action)?;
+            }
+        }
+        Ok(())
+    }
+
+    /// Every concrete case of this file, in variant order.
+    #[must_use]
+    pub fn expand(&self) -> Vec<Case> {
+        (0..*self.variants.get_ref())
+            .map(|v| self.case(v))
+            .collect()
+    }
+
+    /// Variant `variant` (draws from a ChaCha8 stream seeded by the file's seed and the variant).
+    #[must_use]
+    pub fn case(&self, variant: u32) -> Case {
+        let seed = self
+            .seed
+            .wrapping_mul(1_000_003)
+            .wrapping_add(u64::from(variant));
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let mut draw = |n: &N| n.get_ref().draw(&mut rng);
+        let mut people = Vec::with_capacity(self.person.len());
+        for (id, p) in self.person.iter().enumerate() {
+            let body = BodyCase {
+                gender: draw(&p.body.gender),
+                age: draw(&p.body.age),
+                height: draw(&p.body.height),
+                weight: draw(&p.body.weight),
+                skin: p.body.skin,
+                shirt: p.body.shirt,
+                trousers: p.body.trousers,
+            };
+            let start = [draw(&p.start.x), draw(&p.start.y)];
+            let heading = draw(&p.start.heading).to_radians();
+            let delay = draw(&p.delay);
+            let actions = p
+                .action
+                .iter()
+                .map(|a| match a.get_ref() {
+                    ActionSpec::Walk { to, speed } => Action::Walk {
+                        to: to.iter().map(|[x, y]| [draw(x), draw(y)]).collect(),
+                        speed: draw(speed),
+                    },
+                    ActionSpec::Idle { duration } | ActionSpec::Stop { duration } => Action::Idle {
+                        duration: draw(duration),
+                    },
+                    ActionSpec::Turn { heading } => Action::Turn {
+                        heading: draw(heading).to_radians(),
+                    },
+                    ActionSpec::Look { at } => Action::Look { at: at.clone() },
+                    ActionSpec::Wave { duration } => Action::Wave {
+                        duration: draw(duration),
+                    },
+                    ActionSpec::Expression {
+                        name,
+                        intensity,
+                        ramp,
+                    } => Action::Expression {
+                        name: name.clone(),
+                        intensity: draw(intensity),
+                        ramp: draw(ramp),
+                    },
+                    ActionSpec::Leave { to: [x, y], speed } => Action::Leave {
+                        to: [draw(x), draw(y)],
+                        speed: draw(speed),
+                    },
+                })
+                .collect();
+            people.push(PersonCase {
+                id: id as u32,
+                body,
+                start,
+                heading,
+                delay,
+                intent_from: p.intent_from.as_ref().map(|i| *i.get_ref() - 1),
+                actions,
+            });
+        }
+        let duration = draw(&self.duration);
+        Case {
+            name: if *self.variants.get_ref() > 1 {
+                format!("{}#{variant}", self.name)
+            } else {
+                self.name.clone()
+            },
+            source: self.path.clone(),
+            variant,
+            seed,
+            duration,
+            camera: self.camera.get_ref().clone(),
+            robot_start: self.robot.get_ref().start.clone(),
+            room: self.room.preset,
+            criteria: self.criteria.get_ref().clone(),
+            people,
+        }
+    }
+}
+
+fn validate_action(action: &Spanned<ActionSpec>) -> std::result::Result<(), Problem> {
+    match action.get_ref() {
+        ActionSpec::Walk { to, speed } => {
+            if to.is_empty() {
+                return Err((
+                    action.span(),
+                    "walk.to: expected at least one [x, y] point".to_owned(),
+                ));
+            }
+            for [x, y] in to {
+                check(x, "walk.to x (m)", -50.0, 50.0)?;
+                check(y, "walk.to y (m)", -50.0, 50.0)?;
+            }
+            check(speed, "walk.speed (m/s)", 0.05, 3.0)
+        }
+        ActionSpec::Idle { duration } | ActionSpec::Stop { duration } => {
+            check(duration, "duration (s)", 0.0, 600.0)
+        }
+        ActionSpec::Wave { duration } => check(duration, "wave.duration (s)", 0.0, 600.0),
+        ActionSpec::Turn { heading } => check(heading, "turn.heading (deg)", -720.0, 720.0),
+        ActionSpec::Look { at } => match at {
+            Gaze::Named(name) if name != "robot" && name != "ahead" => Err((
+                action.span(),
+                format!("look.at = {name:?}: expected \"robot\", \"ahead\" or [x, y, z]"),
+            )),
+            _ => Ok(()),
+        },
+        ActionSpec::Expression {
+            name,
+            intensity,
+            ramp,
+        } => {
+            if !EXPRESSIONS.contains(&name.as_str()) {
+                return Err((
+                    action.span(),
+                    format!(
+                        "expression.name = {name:?}: expected one of {}",
+                        EXPRESSIONS.join(", ")
+                    ),
+                ));
+            }
+            check(intensity, "expression.intensity", 0.0, 1.5)?;
+            check(ramp, "expression.ramp (s)", 0.0, 60.0)
+        }
+        ActionSpec::Leave { to: [x, y], speed } => {
+            check(x, "leave.to x (m)", -50.0, 50.0)?;
+            check(y, "leave.to y (m)", -50.0, 50.0)?;
+            check(speed, "leave.speed (m/s)", 0.05, 3.0)
+        }
+    }
+}

@@ -1,0 +1,186 @@
+//! Scenario files: the shipped suites load and expand; malformed files give line-accurate
+//! errors; variants are seeded and reproducible.
+
+#![allow(clippy::unwrap_used)] // a panic is how a test reports failure
+
+use std::path::{Path, PathBuf};
+
+use hri_scenarios::{Action, ScenarioError, load_str, load_suite};
+
+const GOOD: &str = r#"name = "ok"
+duration = 5.0
+
+[[person]]
+start = { x = 4.0, y = 0.0, heading = 180 }
+intent_from = 1
+
+[[person.action]]
+walk = { to = [[1.5, 0.0]], speed = 1.0 }
+"#;
+
+fn error_at(source: &str) -> (usize, usize, String) {
+    match load_str(source, Path::new("bad.toml")).unwrap_err() {
+        ScenarioError::Invalid {
+            line,
+            column,
+            message,
+            path,
+        } => {
+            assert_eq!(path, PathBuf::from("bad.toml"));
+            (line, column, message)
+        }
+        other => panic!("unexpected {other}"),
+    }
+}
+
+#[test]
+fn a_good_file_expands() {
+    let scenario = load_str(GOOD, Path::new("good.toml")).unwrap();
+    let cases = scenario.expand();
+    assert_eq!(cases.len(), 1);
+    assert_eq!(cases[0].people[0].intent_from, Some(0));
+    assert!(matches!(cases[0].people[0].actions[0], Action::Walk { .. }));
+    assert_eq!(cases[0].camera.rate, 15.0);
+}
+
+#[test]
+fn malformed_files_name_the_line_and_column() {
+    let unknown_action = format!("{GOOD}[[person.action]]\njump = {{ height = 2 }}\n");
+    let cases: Vec<(&str, usize, &str)> = vec![
+        // 1. TOML syntax
+        ("name = \"x\"\nduration = = 5\n", 2, "expected"),
+        // 2. unknown top-level field
+        (
+            "name = \"x\"\nduration = 5.0\ncolour = 3\n",
+            3,
+            "unknown field",
+        ),
+        // 3. wrong type
+        ("name = \"x\"\nduration = \"long\"\n", 2, "did not match"),
+        // 4. missing required field
+        (
+            "name = \"x\"\n[[person]]\nstart = { x = 1.0, y = 0.0 }\n",
+            1,
+            "duration",
+        ),
+        // 5. unknown action
+        (
+            &unknown_action,
+            11,
+            "unknown variant",
+        ),
+        // 6. speed out of range
+        (
+            "name = \"x\"\nduration = 5.0\n[[person]]\nstart = { x = 1.0, y = 0.0 }\n[[person.action]]\nwalk = { to = [[1.0, 1.0]], speed = 9.0 }\n",
+            6,
+            "walk.speed",
+        ),
+        // 7. intent_from beyond the script
+        (
+            "name = \"x\"\nduration = 5.0\n[[person]]\nstart = { x = 1.0, y = 0.0 }\nintent_from = 4\n[[person.action]]\nidle = { duration = 1.0 }\n",
+            5,
+            "intent_from = 4",
+        ),
+        // 8. bad distribution
+        (
+            "name = \"x\"\nduration = { uniform = [5.0, 2.0] }\n",
+            2,
+            "low <= high",
+        ),
+        // 9. unknown expression
+        (
+            "name = \"x\"\nduration = 5.0\n[[person]]\nstart = { x = 1.0, y = 0.0 }\n[[person.action]]\nexpression = { name = \"smug\" }\n",
+            5,
+            "smug",
+        ),
+        // 10. camera rate out of range
+        (
+            "name = \"x\"\nduration = 5.0\n[camera]\nrate = 500.0\n",
+            3,
+            "camera.rate",
+        ),
+        // 11. robot start with the wrong joint count
+        (
+            "name = \"x\"\nduration = 5.0\n[robot]\nstart = [0.0, 1.0]\n",
+            3,
+            "6 finite joint angles",
+        ),
+        // 12. body parameter out of 0..1
+        (
+            "name = \"x\"\nduration = 5.0\n[[person]]\nbody = { gender = 2.0 }\nstart = { x = 1.0, y = 0.0 }\n",
+            4,
+            "body.gender",
+        ),
+        // 13. bad look target
+        (
+            "name = \"x\"\nduration = 5.0\n[[person]]\nstart = { x = 1.0, y = 0.0 }\n[[person.action]]\nlook = { at = \"moon\" }\n",
+            5,
+            "look.at",
+        ),
+        // 14. unknown mount
+        (
+            "name = \"x\"\nduration = 5.0\n[camera]\nmount = \"ceiling\"\n",
+            4,
+            "unknown variant",
+        ),
+    ];
+    for (i, (source, line, needle)) in cases.iter().enumerate() {
+        let (got_line, column, message) = error_at(source);
+        assert_eq!(got_line, *line, "case {}: {message}", i + 1);
+        assert!(column >= 1);
+        assert!(
+            message.contains(needle),
+            "case {}: {message:?} lacks {needle:?}",
+            i + 1
+        );
+    }
+}
+
+#[test]
+fn variants_are_seeded_and_differ() {
+    let source = r#"name = "v"
+seed = 9
+variants = 5
+duration = { uniform = [4.0, 8.0] }
+"#;
+    let scenario = load_str(source, Path::new("v.toml")).unwrap();
+    let a = scenario.expand();
+    let b = scenario.expand();
+    assert_eq!(a, b, "same seed, same cases");
+    assert_eq!(a.len(), 5);
+    assert_eq!(a[3].name, "v#3");
+    let durations: Vec<f64> = a.iter().map(|c| c.duration).collect();
+    assert!(durations.iter().all(|d| (4.0..=8.0).contains(d)));
+    assert!(durations.windows(2).any(|w| w[0] != w[1]), "{durations:?}");
+}
+
+#[test]
+fn the_shipped_suites_load_and_hold_hundreds_of_sequences() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("suites");
+    let mut total = 0;
+    let mut with_intent = 0;
+    for suite in ["library", "corridor", "two-person", "negatives"] {
+        let scenarios = load_suite(&root.join(suite)).unwrap();
+        assert!(!scenarios.is_empty(), "{suite}");
+        for scenario in scenarios {
+            for case in scenario.expand() {
+                total += 1;
+                if case.people.iter().any(|p| p.intent_from.is_some()) {
+                    with_intent += 1;
+                }
+                if suite == "negatives" {
+                    assert!(
+                        case.people.iter().all(|p| p.intent_from.is_none()),
+                        "{}",
+                        case.name
+                    );
+                }
+            }
+        }
+    }
+    assert!(total >= 200, "{total} sequences");
+    assert!(
+        with_intent >= 80 && with_intent < total,
+        "{with_intent} of {total} with intent"
+    );
+}

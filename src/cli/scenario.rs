@@ -1,0 +1,598 @@
+//! `run`, `test`, `demo`, `dataset` and `node`: scenarios through the nodes over Zenoh.
+
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+use anyhow::{Context, bail};
+use clap::Args;
+use hri_intent::DetectorConfig;
+use hri_intent::data::FrameRow;
+use hri_intent::features::{EMOTION_DIM, FEATURE_DIM, POSE_DIM, pose_features};
+use hri_perception::{NO_FACE_EMOTION, PerceptionConfig, RuntimeConfig, cache_dir};
+use hri_scenarios::Case;
+use hri_sim::human::HumanAssets;
+use hri_sim::human::assets::default_asset_dir;
+use indicatif::{ProgressBar, ProgressStyle};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+use crate::bus::BusConfig;
+use crate::nodes::{
+    ArmBehaviour, NODE_NAMES, NodeContext, spawn_arm, spawn_intent, spawn_perception,
+};
+use crate::runner::{Mode, Runner, run_id, stop_flag};
+use crate::score::Report;
+use crate::trace::Trace;
+use crate::world::World;
+
+/// Options shared by `run`, `test` and `demo`.
+#[derive(Debug, Args, Clone)]
+pub struct RunOptions {
+    /// Folder for report.json, report.md and junit.xml.
+    #[arg(long)]
+    report: Option<PathBuf>,
+    /// MCAP trace of every topic (default: failed scenarios get `<report>/failed-<name>.mcap`).
+    #[arg(long)]
+    record: Option<PathBuf>,
+    /// Lockstep (deterministic) or real time.
+    #[arg(long, value_enum, default_value = "lockstep")]
+    mode: Mode,
+    /// Intent model folder (default: the bench's default model, trained on first use).
+    #[arg(long)]
+    model: Option<PathBuf>,
+    /// Decision threshold τ.
+    #[arg(long, default_value_t = 0.5)]
+    tau: f64,
+    /// Consecutive frames ≥ τ for a decision (paper: 7).
+    #[arg(long, default_value_t = 7)]
+    k_run: usize,
+    /// Run only the first N variants of each file.
+    #[arg(long)]
+    variants: Option<u32>,
+    /// Seconds to wait for a node's answer to one frame before failing the scenario.
+    #[arg(long, default_value_t = 20.0)]
+    timeout: f64,
+    /// Extra pipeline latency in frames of sim time (emulates the robot's compute).
+    #[arg(long, default_value_t = 0)]
+    latency_frames: u64,
+    /// Nodes NOT started in this process (run them with `hri-bench node NAME --connect ...`).
+    #[arg(long, value_delimiter = ',')]
+    external: Vec<String>,
+    /// Zenoh endpoint to listen on (for external nodes), e.g. tcp/127.0.0.1:7447.
+    #[arg(long)]
+    listen: Option<String>,
+    /// ONNX Runtime threads for perception.
+    #[arg(long, default_value_t = 1)]
+    threads: usize,
+    /// Run id (key prefix on the bus; default: from the process id). External nodes need it.
+    #[arg(long)]
+    run_id: Option<String>,
+}
+
+#[derive(Debug, Args)]
+pub struct RunArgs {
+    /// A scenario file or a folder of them (searched recursively one level).
+    target: PathBuf,
+    #[command(flatten)]
+    options: RunOptions,
+}
+
+#[derive(Debug, Args)]
+pub struct TestArgs {
+    #[command(flatten)]
+    options: RunOptions,
+}
+
+#[derive(Debug, Args)]
+pub struct DemoArgs {
+    /// Folder for the report and the trace.
+    #[arg(long, default_value = "demo-report")]
+    report: PathBuf,
+}
+
+#[derive(Debug, Args)]
+pub struct DatasetArgs {
+    /// A scenario file or folder.
+    #[arg(long)]
+    suite: PathBuf,
+    /// Output folder (rows.jsonl).
+    #[arg(long)]
+    out: PathBuf,
+    /// Oracle mode: the sim's truth keypoints plus noise instead of rendering and perception.
+    #[arg(long)]
+    oracle: bool,
+    /// Keypoint noise, as a fraction of the box height (oracle mode).
+    #[arg(long, default_value_t = 0.01)]
+    noise: f64,
+    /// Only the first N variants of each file.
+    #[arg(long)]
+    variants: Option<u32>,
+}
+
+#[derive(Debug, Args)]
+pub struct NodeArgs {
+    /// perception, intent or arm.
+    name: String,
+    /// Zenoh endpoint of the runner, e.g. tcp/127.0.0.1:7447.
+    #[arg(long)]
+    connect: String,
+    /// Run id of the runner (printed by `run --listen`).
+    #[arg(long)]
+    run_id: String,
+    /// Intent model folder (intent node).
+    #[arg(long)]
+    model: Option<PathBuf>,
+    /// τ (intent node).
+    #[arg(long, default_value_t = 0.5)]
+    tau: f64,
+    /// k_run (intent node).
+    #[arg(long, default_value_t = 7)]
+    k_run: usize,
+}
+
+/// The repository's scenario folder (next to the binary's sources, or ./scenarios).
+fn scenarios_dir() -> PathBuf {
+    let local = PathBuf::from("scenarios");
+    if local.is_dir() {
+        return local;
+    }
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenarios")
+}
+
+/// Every case under `target`: a file, a folder of files, or a folder of suite folders.
+fn cases(target: &Path, variants: Option<u32>) -> anyhow::Result<Vec<Case>> {
+    let mut files = Vec::new();
+    if target.is_dir() {
+        let mut entries: Vec<PathBuf> = std::fs::read_dir(target)
+            .with_context(|| format!("{}: cannot read", target.display()))?
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .collect();
+        entries.sort();
+        for entry in entries {
+            if entry.is_dir() {
+                files.extend(hri_scenarios::load_suite(&entry)?);
+            } else if entry.extension().is_some_and(|x| x == "toml") {
+                files.push(hri_scenarios::load(&entry)?);
+            }
+        }
+        if files.is_empty() {
+            bail!(
+                "{}: no scenario files (*.toml) here or one folder down",
+                target.display()
+            );
+        }
+    } else {
+        files.push(hri_scenarios::load(target)?);
+    }
+    let mut out = Vec::new();
+    for scenario in &files {
+        let mut expanded = scenario.expand();
+        if let Some(n) = variants {
+            expanded.truncate(n as usize);
+        }
+        out.extend(expanded);
+    }
+    Ok(out)
+}
+
+fn progress_bar(len: u64, what: &str) -> ProgressBar {
+    let bar = ProgressBar::new(len);
+    bar.set_style(
+        ProgressStyle::with_template(&format!(
+            "{{spinner}} {what} [{{bar:30}}] {{pos}}/{{len}} {{msg}} ({{eta}})"
+        ))
+        .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    bar
+}
+
+/// Where the default intent model lives.
+fn default_model_dir() -> PathBuf {
+    cache_dir().join("intent-model").join("default-gru-pose-v3")
+}
+
+/// The default intent model, trained on first use by the bench's own commands: an oracle
+/// dataset of the shipped suites (first 6 variants of each file), then a seeded pose-only GRU
+/// (hidden 256, the paper's size for pose input).
+fn ensure_default_model() -> anyhow::Result<PathBuf> {
+    let dir = default_model_dir();
+    if dir.join("intent-model.json").is_file() {
+        return Ok(dir);
+    }
+    eprintln!(
+        "training the default intent model (once; cached in {})",
+        dir.display()
+    );
+    let data = cache_dir().join("intent-model").join("oracle-suites");
+    dataset(&DatasetArgs {
+        suite: scenarios_dir().join("suites"),
+        out: data.clone(),
+        oracle: true,
+        noise: 0.01,
+        variants: Some(6),
+    })?;
+    super::intent::train_command(&super::intent::TrainArgs {
+        data: data.join("rows.jsonl"),
+        arch: super::intent::Arch::Gru,
+        // Pose only (the paper's 51-value ablation): the emotion net reads rendered faces
+        // unreliably (mostly fear/surprise, see the models note), so an emotion-trained default
+        // would learn the oracle's clean emotions and not transfer.
+        input: super::intent::Input::Pose,
+        hidden: None,
+        epochs: 12,
+        seed: 42,
+        out: dir.clone(),
+    })?;
+    Ok(dir)
+}
+
+/// Runs `cases` and writes the report; returns it.
+fn run_cases(label: &str, cases: &[Case], options: &RunOptions) -> anyhow::Result<Report> {
+    if cases.is_empty() {
+        bail!("{label}: no scenario to run");
+    }
+    for name in &options.external {
+        if !NODE_NAMES.contains(&name.as_str()) {
+            bail!(
+                "--external {name}: expected one of {}",
+                NODE_NAMES.join(", ")
+            );
+        }
+    }
+    let model = match &options.model {
+        Some(path) => path.clone(),
+        None => ensure_default_model()?,
+    };
+    let detector = DetectorConfig {
+        tau: options.tau,
+        k_run: options.k_run,
+        ..DetectorConfig::default()
+    };
+    detector.validate()?;
+    let assets = HumanAssets::load(&default_asset_dir())?;
+    let bus = match &options.listen {
+        Some(endpoint) => BusConfig {
+            listen: vec![endpoint.clone()],
+            connect: Vec::new(),
+        },
+        None => BusConfig::default(),
+    };
+    let session = bus.open()?;
+    let run = options.run_id.clone().unwrap_or_else(run_id);
+    if options.listen.is_some() {
+        eprintln!(
+            "run id {run}; external nodes: hri-bench node NAME --connect {} --run-id {run}",
+            options.listen.clone().unwrap_or_default()
+        );
+    }
+    let stop = stop_flag();
+    let context = NodeContext {
+        session: session.clone(),
+        run: run.clone(),
+        stop: stop.clone(),
+    };
+    let mut handles = Vec::new();
+    if !options.external.iter().any(|n| n == "perception") {
+        let config = PerceptionConfig {
+            runtime: RuntimeConfig {
+                threads: options.threads,
+                ..RuntimeConfig::default()
+            },
+            ..PerceptionConfig::default()
+        };
+        handles.push(spawn_perception(context.clone(), config));
+    }
+    if !options.external.iter().any(|n| n == "intent") {
+        handles.push(spawn_intent(context.clone(), model.clone(), detector));
+    }
+    if !options.external.iter().any(|n| n == "arm") {
+        handles.push(spawn_arm(context.clone(), ArmBehaviour::default()));
+    }
+    let mut runner = Runner::new(
+        session.clone(),
+        &run,
+        options.mode,
+        Duration::from_secs_f64(options.timeout),
+    )?;
+    runner.latency_frames = options.latency_frames;
+    let total: u64 = cases
+        .iter()
+        .map(|c| (c.duration * c.camera.rate).floor() as u64)
+        .sum();
+    let progress = progress_bar(total, label);
+    let mut scores = Vec::new();
+    let mut latencies = Vec::new();
+    let mut trace = match &options.record {
+        Some(path) => Some(Trace::create(path)?),
+        None => None,
+    };
+    let mut result = Ok(());
+    for case in cases {
+        progress.set_message(case.name.clone());
+        // Failed scenarios get a trace of their own when no --record was asked for.
+        let mut own = None;
+        if trace.is_none()
+            && let Some(dir) = &options.report
+        {
+            let path = dir.join(format!("trace-{}.mcap", case.name.replace(['#', '/'], "-")));
+            own = Some((Trace::create(&path)?, path));
+        }
+        let tracer = trace.as_mut().or(own.as_mut().map(|(t, _)| t));
+        match runner.run_case(case, &assets, tracer, &progress) {
+            Ok(outcome) => {
+                if let Some((mut t, path)) = own {
+                    t.finish()?;
+                    if outcome.score.passed {
+                        let _ = std::fs::remove_file(&path);
+                    } else {
+                        let failed = path.with_file_name(format!(
+                            "failed-{}",
+                            path.file_name()
+                                .map(|n| n.to_string_lossy().into_owned())
+                                .unwrap_or_default()
+                        ));
+                        let _ = std::fs::rename(&path, failed);
+                    }
+                }
+                latencies.extend(outcome.latencies_ms);
+                scores.push(outcome.score);
+            }
+            Err(e) => {
+                result = Err(e.context(format!("scenario {}", case.name)));
+                break;
+            }
+        }
+        if crate::runner::INTERRUPTED.load(std::sync::atomic::Ordering::Relaxed) {
+            break;
+        }
+    }
+    progress.finish_and_clear();
+    stop.store(true, std::sync::atomic::Ordering::Relaxed);
+    let _ = runner.stop_nodes();
+    for handle in handles {
+        let _ = handle.join();
+    }
+    if let Some(t) = trace.as_mut() {
+        t.finish()?;
+    }
+    let mode = match options.mode {
+        Mode::Lockstep => "lockstep",
+        Mode::Realtime => "realtime",
+    };
+    let report = Report::new(label, mode, options.tau, options.k_run, scores);
+    if let Some(dir) = &options.report {
+        report.write(dir)?;
+    }
+    print!("{}", report.markdown());
+    if options.mode == Mode::Realtime && !latencies.is_empty() {
+        latencies.sort_by(f64::total_cmp);
+        println!(
+            "\nend-to-end latency (image → intent state): median {:.1} ms, p99 {:.1} ms over {} frames",
+            latencies[latencies.len() / 2],
+            latencies[(latencies.len() * 99 / 100).min(latencies.len() - 1)],
+            latencies.len()
+        );
+    }
+    result?;
+    Ok(report)
+}
+
+fn finish(report: &Report) -> anyhow::Result<()> {
+    if report.summary.passed < report.summary.scenarios {
+        bail!(
+            "{} of {} scenarios failed",
+            report.summary.scenarios - report.summary.passed,
+            report.summary.scenarios
+        );
+    }
+    Ok(())
+}
+
+pub fn run(args: &RunArgs) -> anyhow::Result<()> {
+    let cases = cases(&args.target, args.options.variants)?;
+    let report = run_cases(&args.target.display().to_string(), &cases, &args.options)?;
+    finish(&report)
+}
+
+pub fn test(args: &TestArgs) -> anyhow::Result<()> {
+    // The shipped regression suite: the first variant of every scenario file.
+    let mut options = args.options.clone();
+    options.variants = Some(options.variants.unwrap_or(1));
+    let cases = cases(&scenarios_dir().join("suites"), options.variants)?;
+    let report = run_cases("regression", &cases, &options)?;
+    finish(&report)
+}
+
+pub fn demo(args: &DemoArgs) -> anyhow::Result<()> {
+    let file = scenarios_dir()
+        .join("suites")
+        .join("library")
+        .join("direct-approach.toml");
+    let cases = cases(&file, Some(1))?;
+    let trace = args.report.join("demo.mcap");
+    let options = RunOptions {
+        report: Some(args.report.clone()),
+        record: Some(trace.clone()),
+        mode: Mode::Lockstep,
+        model: None,
+        tau: 0.5,
+        k_run: 7,
+        variants: Some(1),
+        timeout: 30.0,
+        latency_frames: 0,
+        external: Vec::new(),
+        listen: None,
+        threads: 1,
+        run_id: None,
+    };
+    let report = run_cases("demo (library direct approach)", &cases, &options)?;
+    println!(
+        "\nreport: {} (report.json, report.md, junit.xml); trace: {} (open it in Foxglove Studio)",
+        args.report.display(),
+        trace.display()
+    );
+    finish(&report)
+}
+
+/// Oracle features of one truth person: keypoints with Gaussian pixel noise (σ = `noise` × box
+/// height); confidence where visible falls with the person's size in pixels the way MoveNet's
+/// did on rendered people (about 0.45 at 100 px tall, 0.8 from 300 px; ± 0.1), 0.05 elsewhere; emotion from the scripted
+/// expression when the face is visible (blended with neutral by intensity, plus noise),
+/// otherwise the no-face vector.
+fn oracle_features(
+    truth: &hri_sim::PersonTruth,
+    noise: f64,
+    rng: &mut ChaCha8Rng,
+) -> Option<[f32; FEATURE_DIM]> {
+    let bbox = truth.bbox?;
+    let sigma = noise * bbox[3];
+    let gauss = |rng: &mut ChaCha8Rng| {
+        let u1: f64 = rng.random_range(f64::EPSILON..1.0);
+        let u2: f64 = rng.random();
+        (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+    };
+    let mut keypoints = [[0.0f32; 3]; 17];
+    for (k, point) in truth.keypoints.iter().enumerate().take(17) {
+        let visible = point[2] >= 2.0;
+        let base = (0.28 + 0.0017 * bbox[3]).clamp(0.3, 0.8);
+        let confidence = if visible {
+            (base + 0.1 * gauss(rng)).clamp(0.1, 1.0)
+        } else {
+            0.05
+        };
+        keypoints[k] = [
+            (point[0] + sigma * gauss(rng)) as f32,
+            (point[1] + sigma * gauss(rng)) as f32,
+            confidence as f32,
+        ];
+    }
+    let mut features = [0.0f32; FEATURE_DIM];
+    features[..POSE_DIM].copy_from_slice(&pose_features(&keypoints, bbox.map(|v| v as f32)));
+    let emotion: [f32; EMOTION_DIM] = if truth.face_box.is_some() {
+        let mut e = [0.02f32; EMOTION_DIM];
+        e[6] = 0.7;
+        if let Some((name, intensity)) = &truth.expression
+            && let Some(i) = hri_intent::features::EMOTIONS
+                .iter()
+                .position(|n| n == name)
+        {
+            let w = (*intensity as f32).clamp(0.0, 1.0) * 0.8;
+            e[i] += w;
+            e[6] -= w.min(0.6);
+        }
+        for v in &mut e {
+            *v = (*v + 0.05 * gauss(rng) as f32).max(0.001);
+        }
+        let sum: f32 = e.iter().sum();
+        e.map(|v| v / sum)
+    } else {
+        NO_FACE_EMOTION
+    };
+    features[POSE_DIM..].copy_from_slice(&emotion);
+    Some(features)
+}
+
+pub fn dataset(args: &DatasetArgs) -> anyhow::Result<()> {
+    if !args.oracle {
+        bail!(
+            "dataset: only --oracle is available in this version (real-perception export goes through `run`)"
+        );
+    }
+    if !(0.0..=0.5).contains(&args.noise) {
+        bail!(
+            "--noise {}: expected 0–0.5 (fraction of the box height)",
+            args.noise
+        );
+    }
+    let cases = cases(&args.suite, args.variants)?;
+    let assets = HumanAssets::load(&default_asset_dir())?;
+    let total: u64 = cases
+        .iter()
+        .map(|c| (c.duration * c.camera.rate).floor() as u64)
+        .sum();
+    let progress = progress_bar(total, "oracle dataset");
+    let mut rows = Vec::new();
+    for case in &cases {
+        progress.set_message(case.name.clone());
+        let mut world = World::new(case, &assets, false)?;
+        let mut rng = ChaCha8Rng::seed_from_u64(case.seed ^ 0x0a11_ce5e);
+        let environment = case
+            .source
+            .parent()
+            .and_then(|p| p.file_name())
+            .map_or_else(
+                || "unknown".to_owned(),
+                |n| n.to_string_lossy().into_owned(),
+            );
+        for _ in 0..world.frame_count() {
+            let observation = world.observe()?;
+            for person in &observation.truth {
+                if let Some(features) = oracle_features(&person.truth, args.noise, &mut rng) {
+                    rows.push(FrameRow {
+                        sequence: case.name.clone(),
+                        environment: environment.clone(),
+                        track: person.id,
+                        frame: observation.frame as u32,
+                        time: observation.time,
+                        features,
+                        label: person.label,
+                    });
+                }
+            }
+            world.advance_frame();
+            progress.inc(1);
+        }
+    }
+    progress.finish_and_clear();
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("{}: cannot create", args.out.display()))?;
+    let path = args.out.join("rows.jsonl");
+    hri_intent::data::write_jsonl(&path, &rows)?;
+    let positives = rows.iter().filter(|r| r.label == 1).count();
+    println!(
+        "{} rows from {} cases ({} positive) → {}",
+        rows.len(),
+        cases.len(),
+        positives,
+        path.display()
+    );
+    Ok(())
+}
+
+pub fn node(args: &NodeArgs) -> anyhow::Result<()> {
+    let bus = BusConfig {
+        listen: Vec::new(),
+        connect: vec![args.connect.clone()],
+    };
+    let session = bus.open()?;
+    let context = NodeContext {
+        session,
+        run: args.run_id.clone(),
+        stop: stop_flag(),
+    };
+    let handle = match args.name.as_str() {
+        "perception" => spawn_perception(context, PerceptionConfig::default()),
+        "intent" => {
+            let model = match &args.model {
+                Some(m) => m.clone(),
+                None => ensure_default_model()?,
+            };
+            let detector = DetectorConfig {
+                tau: args.tau,
+                k_run: args.k_run,
+                ..DetectorConfig::default()
+            };
+            detector.validate()?;
+            spawn_intent(context, model, detector)
+        }
+        "arm" => spawn_arm(context, ArmBehaviour::default()),
+        other => bail!("node {other:?}: expected one of {}", NODE_NAMES.join(", ")),
+    };
+    eprintln!(
+        "node {} connected to {} (run {})",
+        args.name, args.connect, args.run_id
+    );
+    handle
+        .join()
+        .map_err(|_| anyhow::anyhow!("node {} panicked", args.name))?
+}

@@ -1,0 +1,312 @@
+//! Runs scenario cases through the nodes over Zenoh. Lockstep (default): the sim publishes
+//! frame k and advances only when the arm command for frame k has arrived (or a timeout, which
+//! fails the case and names the node that did not answer). Real time: the sim is paced by the
+//! wall clock and applies whatever command arrived last; latencies are measured.
+
+use std::collections::BTreeMap;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+use anyhow::Context;
+use hri_scenarios::Case;
+use hri_sim::human::HumanAssets;
+use nalgebra::UnitQuaternion;
+use zenoh::Wait;
+
+use crate::score::{FrameRecord, ScenarioScore, score_case};
+use crate::topics::{
+    self, ARM_COMMAND, ARM_STATE, ArmCommand, ArmState, CAMERA_IMAGE, CAMERA_INFO, CameraInfo,
+    Control, FrameHeader, INTENT_STATE, IntentMessage, NODE_STATUS, NodeStatus, PERCEPTION_PEOPLE,
+    RUN_CONTROL, TRUTH_PEOPLE, TruthMessage, WIRE_VERSION,
+};
+use crate::trace::Trace;
+use crate::world::World;
+
+/// Lockstep or real time.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Mode {
+    /// Deterministic: the sim waits for each frame's answers.
+    Lockstep,
+    /// Paced by the wall clock; the pipeline runs asynchronously.
+    Realtime,
+}
+
+/// Set by Ctrl-C: the runner stops at the next frame and writes what it has.
+pub static INTERRUPTED: AtomicBool = AtomicBool::new(false);
+
+/// A runner on one session.
+pub struct Runner {
+    /// The session.
+    pub session: zenoh::Session,
+    /// Run id.
+    pub run: String,
+    /// Mode.
+    pub mode: Mode,
+    /// How long to wait for a node's answer to one frame.
+    pub timeout: Duration,
+    /// Extra processing latency of the pipeline in sim frames (emulates a slower robot).
+    pub latency_frames: u64,
+    subscriber:
+        zenoh::pubsub::Subscriber<zenoh::handlers::FifoChannelHandler<zenoh::sample::Sample>>,
+}
+
+/// Result of one case.
+pub struct CaseRun {
+    /// Score.
+    pub score: ScenarioScore,
+    /// Real-time mode: image → intent state latencies, ms.
+    pub latencies_ms: Vec<f64>,
+}
+
+impl Runner {
+    /// Subscribes to everything of run `run`.
+    pub fn new(
+        session: zenoh::Session,
+        run: &str,
+        mode: Mode,
+        timeout: Duration,
+    ) -> anyhow::Result<Self> {
+        let subscriber = session
+            .declare_subscriber(format!("hri/{run}/**"))
+            .wait()
+            .map_err(|e| anyhow::anyhow!("subscribing to hri/{run}/**: {e}"))?;
+        Ok(Self {
+            session,
+            run: run.to_owned(),
+            mode,
+            timeout,
+            latency_frames: 0,
+            subscriber,
+        })
+    }
+
+    fn put(&self, topic: &str, payload: Vec<u8>) -> anyhow::Result<()> {
+        self.session
+            .put(topics::key(&self.run, topic), payload)
+            .wait()
+            .map_err(|e| anyhow::anyhow!("zenoh put on {topic}: {e}"))
+    }
+
+    /// Tells the nodes to stop.
+    pub fn stop_nodes(&self) -> anyhow::Result<()> {
+        self.put(RUN_CONTROL, serde_json::to_vec(&Control::Stop)?)
+    }
+
+    /// Runs one case; `trace` records every message.
+    pub fn run_case(
+        &self,
+        case: &Case,
+        assets: &HumanAssets,
+        mut trace: Option<&mut Trace>,
+        progress: &indicatif::ProgressBar,
+    ) -> anyhow::Result<CaseRun> {
+        let started = Instant::now();
+        let mut world = World::new(case, assets, true)?;
+        self.put(
+            RUN_CONTROL,
+            serde_json::to_vec(&Control::Start {
+                case: case.name.clone(),
+            })?,
+        )?;
+        // Drain anything left from a previous case.
+        while let Ok(Some(_)) = self.subscriber.try_recv() {}
+        let frames = world.frame_count();
+        let period = world.frame_period();
+        let mut records: Vec<FrameRecord> = Vec::with_capacity(frames as usize);
+        let mut failure: Option<String> = None;
+        let mut pending_commands: BTreeMap<u64, ArmCommand> = BTreeMap::new();
+        let mut published_at: BTreeMap<u64, Instant> = BTreeMap::new();
+        let mut latencies = Vec::new();
+        let prefix = format!("hri/{}/", self.run);
+        let wall_start = Instant::now();
+        for k in 0..frames {
+            if INTERRUPTED.load(Ordering::Relaxed) {
+                failure = Some(format!("interrupted at frame {k}"));
+                break;
+            }
+            let observation = world.observe()?;
+            let time_ns = (observation.time * 1e9).round() as u64;
+            let pose = observation.camera.world_from_camera;
+            let q = pose.rotation.coords;
+            let info = CameraInfo {
+                version: WIRE_VERSION,
+                frame: k,
+                width: observation.camera.intrinsics.width,
+                height: observation.camera.intrinsics.height,
+                fx: observation.camera.intrinsics.fx,
+                fy: observation.camera.intrinsics.fy,
+                cx: observation.camera.intrinsics.cx,
+                cy: observation.camera.intrinsics.cy,
+                translation: pose.translation.vector.into(),
+                rotation: [q.x, q.y, q.z, q.w],
+            };
+            let links = hri_sim::link_poses_in_world(
+                world.model(),
+                &nalgebra::Isometry3::identity(),
+                &observation.joints,
+            )?
+            .into_iter()
+            .enumerate()
+            .map(|(i, p)| {
+                let r: UnitQuaternion<f64> = p.rotation;
+                (
+                    world.model().links()[i].name.clone(),
+                    p.translation.vector.into(),
+                    [r.i, r.j, r.k, r.w],
+                )
+            })
+            .collect();
+            let arm_state = ArmState {
+                version: WIRE_VERSION,
+                frame: k,
+                time: observation.time,
+                joints: observation.joints.clone(),
+                moving: observation.arm_moving,
+                links,
+            };
+            let truth = TruthMessage {
+                version: WIRE_VERSION,
+                frame: k,
+                time: observation.time,
+                people: observation.truth.clone(),
+            };
+            self.put(CAMERA_INFO, serde_json::to_vec(&info)?)?;
+            self.put(ARM_STATE, serde_json::to_vec(&arm_state)?)?;
+            self.put(TRUTH_PEOPLE, serde_json::to_vec(&truth)?)?;
+            let image = observation
+                .image
+                .as_ref()
+                .context("the world did not render")?;
+            let header = FrameHeader {
+                frame: k,
+                time_ns,
+                width: image.width,
+                height: image.height,
+            };
+            self.put(CAMERA_IMAGE, topics::encode_frame(&header, &image.rgb))?;
+            published_at.insert(k, Instant::now());
+            let mut record = FrameRecord {
+                frame: k,
+                time: observation.time,
+                truth: observation.truth,
+                intent: None,
+                command: None,
+                arm_moving: observation.arm_moving,
+            };
+            // Collect answers: in lockstep until this frame's arm command; in real time until
+            // the wall clock reaches the next frame.
+            let deadline = match self.mode {
+                Mode::Lockstep => Instant::now() + self.timeout,
+                Mode::Realtime => wall_start + Duration::from_secs_f64((k + 1) as f64 * period),
+            };
+            let mut seen_people = false;
+            let mut intents: BTreeMap<u64, IntentMessage> = BTreeMap::new();
+            loop {
+                if self.mode == Mode::Lockstep && pending_commands.contains_key(&k) {
+                    break;
+                }
+                let now = Instant::now();
+                if now >= deadline {
+                    if self.mode == Mode::Lockstep {
+                        let node = if !seen_people {
+                            "perception"
+                        } else if !intents.contains_key(&k) {
+                            "intent"
+                        } else {
+                            "arm"
+                        };
+                        failure = Some(format!(
+                            "{node} node: no answer for frame {k} within {:.1} s",
+                            self.timeout.as_secs_f64()
+                        ));
+                    }
+                    break;
+                }
+                let Ok(Some(sample)) = self.subscriber.recv_timeout(deadline - now) else {
+                    continue;
+                };
+                let key = sample.key_expr().as_str().to_owned();
+                let topic = key.strip_prefix(&prefix).unwrap_or(&key).to_owned();
+                let payload = sample.payload().to_bytes();
+                if let Some(trace) = trace.as_deref_mut() {
+                    trace.record(&topic, &payload, time_ns)?;
+                }
+                match topic.as_str() {
+                    PERCEPTION_PEOPLE => {
+                        let frame: serde_json::Value = serde_json::from_slice(&payload)?;
+                        seen_people |= frame["frame"].as_u64() == Some(k);
+                    }
+                    INTENT_STATE => {
+                        let message: IntentMessage = serde_json::from_slice(&payload)?;
+                        if let Some(at) = published_at.get(&message.frame) {
+                            latencies.push(at.elapsed().as_secs_f64() * 1e3);
+                        }
+                        intents.insert(message.frame, message);
+                    }
+                    ARM_COMMAND => {
+                        let command: ArmCommand = serde_json::from_slice(&payload)?;
+                        pending_commands.insert(command.frame, command);
+                    }
+                    NODE_STATUS => {
+                        let status: NodeStatus = serde_json::from_slice(&payload)?;
+                        failure = Some(format!("{} node failed: {}", status.node, status.error));
+                        break;
+                    }
+                    _ => {}
+                }
+            }
+            if failure.is_some() {
+                records.push(record);
+                break;
+            }
+            record.intent = intents.remove(&k).or_else(|| intents.into_values().last());
+            // The command decided on frame k − latency is applied now.
+            let apply = k.checked_sub(self.latency_frames);
+            let command = match self.mode {
+                Mode::Lockstep => apply.and_then(|f| pending_commands.get(&f).cloned()),
+                Mode::Realtime => pending_commands.values().last().cloned(),
+            };
+            if let Some(command) = &command {
+                if let Some(targets) = &command.targets {
+                    world.command_arm(targets)?;
+                }
+                pending_commands.retain(|f, _| *f > command.frame);
+            }
+            record.command = command.or_else(|| pending_commands.get(&k).cloned());
+            records.push(record);
+            world.advance_frame();
+            progress.inc(1);
+        }
+        if let Some(trace) = trace {
+            trace.flush()?;
+        }
+        let mut score = score_case(case, &records, period);
+        score.wall_s = started.elapsed().as_secs_f64();
+        if let Some(reason) = failure {
+            score.passed = false;
+            score.reasons.insert(0, reason);
+        }
+        Ok(CaseRun {
+            score,
+            latencies_ms: latencies,
+        })
+    }
+}
+
+/// A fresh run id (process id and a counter): keeps concurrent runs apart on one bus.
+#[must_use]
+pub fn run_id() -> String {
+    static COUNTER: std::sync::atomic::AtomicU32 = std::sync::atomic::AtomicU32::new(0);
+    format!(
+        "run{}-{}",
+        std::process::id(),
+        COUNTER.fetch_add(1, Ordering::Relaxed)
+    )
+}
+
+/// The stop flag nodes share with the runner.
+#[must_use]
+pub fn stop_flag() -> Arc<AtomicBool> {
+    Arc::new(AtomicBool::new(false))
+}

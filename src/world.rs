@@ -1,0 +1,530 @@
+//! The simulated world of one scenario case: the arm in rapier, the camera on it (or fixed),
+//! MakeHuman people following their scripts, the renderer, and the per-frame truth with the
+//! intent label. Deterministic: the same case gives the same frames and truth.
+
+use std::sync::Arc;
+
+use anyhow::Context;
+use hri_robot::{ArmSim, ArmSimConfig, LookAtOptions, MYCOBOT_CAMERA_LINK, RobotModel};
+use hri_scenarios::{Action, Case, Gaze, PersonCase, RoomPreset};
+use hri_sim::human::motion::{
+    MotionState, PathFollower, Proportions, Waypoint, bone_rotations, placement, ramp,
+};
+use hri_sim::human::{BodyParams, HumanAssets, HumanBody, HumanPose, PosedHuman, expression_units};
+use hri_sim::{
+    Camera, Intrinsics, OUTSIDE, PersonTruth, Prop, RenderOptions, RenderedFrame, Renderer, Room,
+    Scene, VISIBLE, arm_mesh, link_poses_in_world, person_truth,
+};
+use nalgebra::{Isometry3, Point3};
+use serde::{Deserialize, Serialize};
+
+/// Physics rate, Hz.
+pub const PHYSICS_HZ: f64 = 240.0;
+
+const SKINS: [[f32; 3]; 4] = [
+    [0.72, 0.5, 0.38],
+    [0.45, 0.3, 0.2],
+    [0.85, 0.66, 0.55],
+    [0.3, 0.2, 0.14],
+];
+const SHIRTS: [[f32; 3]; 4] = [
+    [0.12, 0.25, 0.55],
+    [0.55, 0.12, 0.1],
+    [0.2, 0.45, 0.2],
+    [0.6, 0.55, 0.2],
+];
+const TROUSERS: [[f32; 3]; 3] = [[0.15, 0.15, 0.17], [0.1, 0.12, 0.3], [0.35, 0.3, 0.25]];
+
+/// The room of a preset.
+#[must_use]
+pub fn room_for(preset: RoomPreset) -> Room {
+    let mut room = Room::default();
+    match preset {
+        RoomPreset::Empty => {}
+        RoomPreset::Library => {
+            for (i, y) in [-3.7, 3.7].into_iter().enumerate() {
+                for x in [3.0, 6.0] {
+                    room.props.push(Prop {
+                        center: [x, y, room.floor_z + 0.9],
+                        yaw: 0.0,
+                        size: [1.6, 0.4, 1.8],
+                        color: if i == 0 {
+                            [0.3, 0.2, 0.12]
+                        } else {
+                            [0.28, 0.18, 0.1]
+                        },
+                    });
+                }
+            }
+        }
+        RoomPreset::Corridor => {
+            room.wall_color = [0.7, 0.72, 0.75];
+            room.floor_color = [0.25, 0.25, 0.28];
+        }
+    }
+    room
+}
+
+/// Body parameters of a scenario body.
+#[must_use]
+pub fn body_params(case: &hri_scenarios::BodyCase) -> BodyParams {
+    BodyParams {
+        gender: case.gender,
+        age: case.age,
+        height: case.height,
+        weight: case.weight,
+        skin: SKINS[case.skin as usize % SKINS.len()],
+        shirt: SHIRTS[case.shirt as usize % SHIRTS.len()],
+        trousers: TROUSERS[case.trousers as usize % TROUSERS.len()],
+        ..BodyParams::default()
+    }
+}
+
+/// Truth for one person in one frame, with the intent label.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct LabelledTruth {
+    /// Person id (index in the scenario).
+    pub id: u32,
+    /// 1 from the truth onset on.
+    pub label: u8,
+    /// Truth onset, s of sim time, once it has happened.
+    pub onset: Option<f64>,
+    /// Whether the scenario gives this person an intent at all.
+    pub intends: bool,
+    /// Boxes, keypoints, expression.
+    pub truth: PersonTruth,
+    /// Floor position, m.
+    pub position: [f64; 2],
+}
+
+struct PersonRuntime {
+    case: PersonCase,
+    body: HumanBody,
+    proportions: Proportions,
+    follower: PathFollower,
+    action: usize,
+    action_started: Option<f64>,
+    gaze: Option<Gaze>,
+    wave: Option<(f64, f64)>,
+    expression: Option<(String, f64, f64, f64, f64)>,
+    onset: Option<f64>,
+    gone: bool,
+    idle_phase: f64,
+}
+
+impl PersonRuntime {
+    fn step(&mut self, t: f64, dt: f64) {
+        if self.gone {
+            return;
+        }
+        if t >= self.case.delay {
+            self.advance_script(t);
+        }
+        self.follower.step(dt, &self.proportions);
+        self.idle_phase += dt * 0.25;
+    }
+
+    fn advance_script(&mut self, t: f64) {
+        while let Some(action) = self.case.actions.get(self.action).cloned() {
+            let start = if let Some(start) = self.action_started {
+                start
+            } else {
+                self.action_started = Some(t);
+                if self.case.intent_from == Some(self.action) {
+                    self.onset = Some(t);
+                }
+                let position = self.follower.position();
+                let heading = self.follower.heading();
+                match &action {
+                    Action::Walk { to, speed } => {
+                        let waypoints = to
+                            .iter()
+                            .map(|&p| Waypoint {
+                                position: p,
+                                speed: *speed,
+                            })
+                            .collect();
+                        self.follower = PathFollower::new(position, heading, waypoints);
+                    }
+                    Action::Leave { to, speed } => {
+                        self.follower = PathFollower::new(
+                            position,
+                            heading,
+                            vec![Waypoint {
+                                position: *to,
+                                speed: *speed,
+                            }],
+                        );
+                    }
+                    Action::Turn { heading } => self.follower.turn_in_place(*heading),
+                    Action::Look { at } => self.gaze = Some(at.clone()),
+                    Action::Wave { duration } => self.wave = Some((t, t + duration)),
+                    Action::Expression {
+                        name,
+                        intensity,
+                        ramp,
+                    } => {
+                        let from = self.current_expression(t).map_or(0.0, |(_, v)| v);
+                        self.expression = Some((name.clone(), from, *intensity, t, *ramp));
+                    }
+                    Action::Idle { .. } => {}
+                }
+                t
+            };
+            let done = match &action {
+                Action::Walk { .. } | Action::Turn { .. } => self.follower.is_done(),
+                Action::Leave { .. } => {
+                    let done = self.follower.is_done();
+                    self.gone |= done;
+                    done
+                }
+                Action::Idle { duration } | Action::Wave { duration } => t - start >= *duration,
+                Action::Look { .. } | Action::Expression { .. } => true,
+            };
+            if !done {
+                break;
+            }
+            self.action += 1;
+            self.action_started = None;
+        }
+    }
+
+    fn current_expression(&self, t: f64) -> Option<(String, f64)> {
+        self.expression
+            .as_ref()
+            .map(|(name, from, to, start, duration)| {
+                (name.clone(), ramp(t, *start, *duration, *from, *to))
+            })
+    }
+
+    fn pose(&self, t: f64, floor_z: f64, camera_eye: Point3<f64>) -> anyhow::Result<PosedHuman> {
+        let [x, y] = self.follower.position();
+        let root = placement(x, y, floor_z, self.follower.heading());
+        let look_at = match &self.gaze {
+            Some(Gaze::Named(name)) if name == "robot" => Some(camera_eye),
+            Some(Gaze::Point(p)) => Some(Point3::new(p[0], p[1], p[2])),
+            _ => None,
+        };
+        let wave_phase = self
+            .wave
+            .filter(|(start, end)| t >= *start && t < *end)
+            .map(|(start, _)| (t - start) * 1.5);
+        let state = MotionState {
+            speed: self.follower.speed(),
+            gait_phase: self.follower.gait_phase(),
+            look_at,
+            wave_phase,
+            idle_phase: self.idle_phase,
+        };
+        let expression = match self.current_expression(t) {
+            Some((name, intensity)) if intensity > 0.0 => expression_units(&name, intensity)?,
+            _ => Vec::new(),
+        };
+        let pose = HumanPose {
+            root,
+            bones: bone_rotations(&self.proportions, &root, &state),
+            expression,
+        };
+        Ok(self.body.pose(&pose, self.case.id + 1)?)
+    }
+}
+
+/// One frame's observation of the world.
+pub struct Observation {
+    /// Frame index.
+    pub frame: u64,
+    /// Sim time, s.
+    pub time: f64,
+    /// The camera this frame was taken with.
+    pub camera: Camera,
+    /// The rendered frame, when rendering.
+    pub image: Option<RenderedFrame>,
+    /// Truth per person still in the scene.
+    pub truth: Vec<LabelledTruth>,
+    /// Joint positions, rad.
+    pub joints: Vec<f64>,
+    /// Whether the arm is executing a move.
+    pub arm_moving: bool,
+}
+
+/// The world of one case.
+pub struct World {
+    case: Case,
+    model: Arc<RobotModel>,
+    arm: ArmSim,
+    room: Room,
+    people: Vec<PersonRuntime>,
+    intrinsics: Intrinsics,
+    renderer: Option<Renderer>,
+    time: f64,
+    frame: u64,
+    steps_per_frame: u64,
+}
+
+impl World {
+    /// Builds the world; `render` opens a renderer (oracle mode does not).
+    pub fn new(case: &Case, assets: &HumanAssets, render: bool) -> anyhow::Result<Self> {
+        let model = Arc::new(RobotModel::mycobot_320()?);
+        let mut arm = ArmSim::new(model.clone(), ArmSimConfig::default())?;
+        let room = room_for(case.room);
+        let start = match &case.robot_start {
+            Some(q) => q.clone(),
+            None => model.look_at(
+                MYCOBOT_CAMERA_LINK,
+                &Point3::new(3.0, 0.0, room.floor_z + 1.3),
+                &[0.0, -0.6, 1.2, 0.9, 0.0, 0.0],
+                &LookAtOptions::default(),
+            )?,
+        };
+        arm.teleport(&start)
+            .with_context(|| format!("{}: robot.start", case.source.display()))?;
+        let mut people = Vec::with_capacity(case.people.len());
+        for person in &case.people {
+            let mut body = HumanBody::build(assets, &body_params(&person.body))?;
+            let mut units = Vec::new();
+            for action in &person.actions {
+                if let Action::Expression { name, .. } = action {
+                    units.extend(expression_units(name, 1.0)?);
+                }
+            }
+            body.prepare_expressions(assets, &units)?;
+            let proportions = Proportions::of(&body)?;
+            people.push(PersonRuntime {
+                follower: PathFollower::new(person.start, person.heading, Vec::new()),
+                case: person.clone(),
+                body,
+                proportions,
+                action: 0,
+                action_started: None,
+                gaze: None,
+                wave: None,
+                expression: None,
+                onset: None,
+                gone: false,
+                idle_phase: f64::from(person.id) * 0.37,
+            });
+        }
+        let steps_per_frame = (PHYSICS_HZ / case.camera.rate).round().max(1.0) as u64;
+        Ok(Self {
+            intrinsics: Intrinsics::from_fov(
+                case.camera.width,
+                case.camera.height,
+                case.camera.fov,
+            ),
+            renderer: if render { Some(Renderer::new()?) } else { None },
+            case: case.clone(),
+            model,
+            arm,
+            room,
+            people,
+            time: 0.0,
+            frame: 0,
+            steps_per_frame,
+        })
+    }
+
+    /// The robot model.
+    pub fn model(&self) -> &Arc<RobotModel> {
+        &self.model
+    }
+
+    /// Frames in the whole case.
+    #[must_use]
+    pub fn frame_count(&self) -> u64 {
+        (self.case.duration * self.case.camera.rate).floor() as u64
+    }
+
+    /// Frame period, s.
+    #[must_use]
+    pub fn frame_period(&self) -> f64 {
+        self.steps_per_frame as f64 / PHYSICS_HZ
+    }
+
+    /// The camera at the current arm pose.
+    pub fn camera(&self) -> anyhow::Result<Camera> {
+        Ok(match self.case.camera.mount {
+            hri_scenarios::CameraMount::Arm => {
+                let pose = self.arm.link_pose_world(MYCOBOT_CAMERA_LINK)?;
+                Camera::new(self.intrinsics, pose)
+            }
+            hri_scenarios::CameraMount::Fixed => {
+                let [x, y, z] = self.case.camera.position;
+                let [a, b, c] = self.case.camera.look_at;
+                Camera::look_at(self.intrinsics, Point3::new(x, y, z), Point3::new(a, b, c))
+            }
+        })
+    }
+
+    /// Joint targets for the arm (a planned move replacing any under way).
+    pub fn command_arm(&mut self, targets: &[f64]) -> anyhow::Result<()> {
+        self.arm.command(targets)?;
+        Ok(())
+    }
+
+    /// Renders (if rendering) and takes the truth of the current instant.
+    pub fn observe(&mut self) -> anyhow::Result<Observation> {
+        let camera = self.camera()?;
+        let eye = Point3::from(camera.world_from_camera.translation.vector);
+        let mut posed = Vec::new();
+        for person in &self.people {
+            if !person.gone {
+                posed.push((
+                    person.case.id,
+                    person.pose(self.time, self.room.floor_z, eye)?,
+                ));
+            }
+        }
+        let joints = self.arm.joint_positions();
+        let image = match &mut self.renderer {
+            Some(renderer) => {
+                let base = Isometry3::identity();
+                let mut scene = Scene {
+                    meshes: vec![
+                        self.room.mesh(),
+                        arm_mesh(
+                            &self.model,
+                            &link_poses_in_world(&self.model, &base, &joints)?,
+                        ),
+                    ],
+                    ..Scene::default()
+                };
+                scene
+                    .meshes
+                    .extend(posed.iter().map(|(_, p)| p.mesh.clone()));
+                Some(renderer.render(
+                    &scene,
+                    &camera,
+                    RenderOptions {
+                        instance_ids: true,
+                        depth: true,
+                    },
+                )?)
+            }
+            None => None,
+        };
+        let mut truth = Vec::with_capacity(posed.len());
+        for (id, person) in &posed {
+            let runtime = &self.people[*id as usize];
+            let expression = runtime
+                .current_expression(self.time)
+                .filter(|(_, v)| *v > 0.0);
+            let person_truth = match &image {
+                Some(frame) => person_truth(*id, person, &camera, frame, expression),
+                None => unrendered_truth(*id, person, &camera, expression),
+            };
+            let label = u8::from(runtime.onset.is_some_and(|onset| self.time >= onset));
+            truth.push(LabelledTruth {
+                id: *id,
+                label,
+                onset: runtime.onset,
+                intends: runtime.case.intent_from.is_some(),
+                truth: person_truth,
+                position: runtime.follower.position(),
+            });
+        }
+        Ok(Observation {
+            frame: self.frame,
+            time: self.time,
+            camera,
+            image,
+            truth,
+            joints,
+            arm_moving: self.arm.is_moving(),
+        })
+    }
+
+    /// Advances physics and people by one frame period.
+    pub fn advance_frame(&mut self) {
+        let dt = 1.0 / PHYSICS_HZ;
+        for _ in 0..self.steps_per_frame {
+            self.arm.step();
+            for person in &mut self.people {
+                person.step(self.time, dt);
+            }
+            self.time += dt;
+        }
+        self.frame += 1;
+    }
+}
+
+/// Truth without a rendered frame (oracle mode): no occlusion test, so keypoints are visible or
+/// outside; the box is the projected mesh's extent clipped to the image.
+fn unrendered_truth(
+    id: u32,
+    person: &PosedHuman,
+    camera: &Camera,
+    expression: Option<(String, f64)>,
+) -> PersonTruth {
+    let (w, h) = (
+        f64::from(camera.intrinsics.width),
+        f64::from(camera.intrinsics.height),
+    );
+    let keypoints = person
+        .keypoints
+        .iter()
+        .map(|p| match camera.project(p) {
+            Some(([u, v], _)) if u >= 0.0 && v >= 0.0 && u < w && v < h => {
+                [u, v, f64::from(VISIBLE)]
+            }
+            Some(([u, v], _)) => [u, v, f64::from(OUTSIDE)],
+            None => [0.0, 0.0, f64::from(OUTSIDE)],
+        })
+        .collect();
+    let (mut x0, mut y0, mut x1, mut y1) = (
+        f64::INFINITY,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::NEG_INFINITY,
+    );
+    for vertex in person.mesh.vertices.iter().step_by(7) {
+        let p = Point3::new(
+            f64::from(vertex.position[0]),
+            f64::from(vertex.position[1]),
+            f64::from(vertex.position[2]),
+        );
+        if let Some(([u, v], _)) = camera.project(&p) {
+            x0 = x0.min(u.clamp(0.0, w));
+            y0 = y0.min(v.clamp(0.0, h));
+            x1 = x1.max(u.clamp(0.0, w));
+            y1 = y1.max(v.clamp(0.0, h));
+        }
+    }
+    let bbox = (x1 > x0 + 1.0 && y1 > y0 + 1.0).then_some([x0, y0, x1 - x0, y1 - y0]);
+    let (head, forward) = person.head;
+    let facing = forward.dot(&(camera.world_from_camera.translation.vector - head.coords)) > 0.0;
+    let face_box =
+        facing
+            .then(|| {
+                let projected: Vec<[f64; 2]> = person
+                    .face
+                    .iter()
+                    .filter_map(|p| camera.project(p).map(|(px, _)| px))
+                    .collect();
+                let fx0 = projected.iter().map(|p| p[0]).fold(f64::INFINITY, f64::min);
+                let fy0 = projected.iter().map(|p| p[1]).fold(f64::INFINITY, f64::min);
+                let fx1 = projected
+                    .iter()
+                    .map(|p| p[0])
+                    .fold(f64::NEG_INFINITY, f64::max);
+                let fy1 = projected
+                    .iter()
+                    .map(|p| p[1])
+                    .fold(f64::NEG_INFINITY, f64::max);
+                (fx0 >= 0.0 && fy0 >= 0.0 && fx1 <= w && fy1 <= h && !projected.is_empty())
+                    .then_some([fx0, fy0, fx1 - fx0, fy1 - fy0])
+            })
+            .flatten();
+    PersonTruth {
+        id,
+        bbox,
+        face_box,
+        keypoints,
+        keypoints_3d: person.keypoints.iter().map(|p| [p.x, p.y, p.z]).collect(),
+        joints_3d: person
+            .joints
+            .iter()
+            .map(|(name, p)| (name.clone(), [p.x, p.y, p.z]))
+            .collect(),
+        expression,
+    }
+}
