@@ -19,8 +19,8 @@ use zenoh::Wait;
 
 use crate::topics::{
     self, ARM_COMMAND, ARM_STATE, ArmCommand, ArmState, CAMERA_IMAGE, CAMERA_INFO, CameraInfo,
-    Control, INTENT_STATE, IntentMessage, NODE_STATUS, NodeStatus, PERCEPTION_PEOPLE,
-    PeopleMessage, RUN_CONTROL, TrackIntent, WIRE_VERSION,
+    Control, INTENT_STATE, IntentMessage, NODE_READY, NODE_STATUS, NodeReady, NodeStatus,
+    PERCEPTION_PEOPLE, PeopleMessage, RUN_CONTROL, TrackIntent, WIRE_VERSION,
 };
 
 /// Names accepted by `hri-bench node`.
@@ -81,10 +81,24 @@ fn serve(
         .declare_subscriber(context.key(RUN_CONTROL))
         .wait()
         .map_err(|e| anyhow::anyhow!("{node}: subscribing to run/control: {e}"))?;
+    // The runner repeats `start` until every node answers: reset once per case label.
+    let mut current_case: Option<String> = None;
     while !context.stop.load(Ordering::Relaxed) {
         while let Ok(Some(sample)) = control.try_recv() {
             match serde_json::from_slice::<Control>(&sample.payload().to_bytes()) {
-                Ok(Control::Start { .. }) => on_start(),
+                Ok(Control::Start { case }) => {
+                    if current_case.as_deref() != Some(case.as_str()) {
+                        on_start();
+                        current_case = Some(case.clone());
+                    }
+                    context.put_json(
+                        NODE_READY,
+                        &NodeReady {
+                            node: node.to_owned(),
+                            case,
+                        },
+                    )?;
+                }
                 Ok(Control::Stop) => return Ok(()),
                 Err(e) => log::warn!("{node}: bad run/control message: {e}"),
             }
@@ -279,14 +293,25 @@ pub fn spawn_arm(context: NodeContext, behaviour: ArmBehaviour) -> JoinHandle<an
                     attended = None;
                     greeting = None;
                 }
-                while let Ok(Some(s)) = info_sub.try_recv() {
-                    info = serde_json::from_slice(&s.payload().to_bytes()).ok();
-                }
-                while let Ok(Some(s)) = state_sub.try_recv() {
-                    arm = serde_json::from_slice(&s.payload().to_bytes()).ok();
-                }
                 let message: IntentMessage =
                     serde_json::from_slice(bytes).context("intent/state: bad JSON")?;
+                // Lockstep determinism: act on this frame's camera and arm state, not on
+                // whichever arrived last (the sim sends both before the frame's image).
+                let deadline = std::time::Instant::now() + Duration::from_secs(5);
+                while info.as_ref().is_none_or(|i| i.frame < message.frame)
+                    && std::time::Instant::now() < deadline
+                {
+                    if let Ok(Some(s)) = info_sub.recv_timeout(Duration::from_millis(20)) {
+                        info = serde_json::from_slice(&s.payload().to_bytes()).ok();
+                    }
+                }
+                while arm.as_ref().is_none_or(|a| a.frame < message.frame)
+                    && std::time::Instant::now() < deadline
+                {
+                    if let Ok(Some(s)) = state_sub.recv_timeout(Duration::from_millis(20)) {
+                        arm = serde_json::from_slice(&s.payload().to_bytes()).ok();
+                    }
+                }
                 let mut command = ArmCommand {
                     version: WIRE_VERSION,
                     frame: message.frame,

@@ -17,8 +17,8 @@ use zenoh::Wait;
 use crate::score::{FrameRecord, ScenarioScore, score_case};
 use crate::topics::{
     self, ARM_COMMAND, ARM_STATE, ArmCommand, ArmState, CAMERA_IMAGE, CAMERA_INFO, CameraInfo,
-    Control, FrameHeader, INTENT_STATE, IntentMessage, NODE_STATUS, NodeStatus, PERCEPTION_PEOPLE,
-    RUN_CONTROL, TRUTH_PEOPLE, TruthMessage, WIRE_VERSION,
+    Control, FrameHeader, INTENT_STATE, IntentMessage, NODE_READY, NODE_STATUS, NodeReady,
+    NodeStatus, PERCEPTION_PEOPLE, RUN_CONTROL, TRUTH_PEOPLE, TruthMessage, WIRE_VERSION,
 };
 use crate::trace::Trace;
 use crate::world::World;
@@ -47,6 +47,7 @@ pub struct Runner {
     pub timeout: Duration,
     /// Extra processing latency of the pipeline in sim frames (emulates a slower robot).
     pub latency_frames: u64,
+    cases_started: std::sync::atomic::AtomicU64,
     subscriber:
         zenoh::pubsub::Subscriber<zenoh::handlers::FifoChannelHandler<zenoh::sample::Sample>>,
 }
@@ -77,6 +78,7 @@ impl Runner {
             mode,
             timeout,
             latency_frames: 0,
+            cases_started: std::sync::atomic::AtomicU64::new(0),
             subscriber,
         })
     }
@@ -93,6 +95,58 @@ impl Runner {
         self.put(RUN_CONTROL, serde_json::to_vec(&Control::Stop)?)
     }
 
+    /// Sends `start` until every node has answered `node/ready` for `case`; returns the reason
+    /// when one does not answer within the timeout (or reports an error).
+    fn start_nodes(&self, case: &str) -> anyhow::Result<Option<String>> {
+        let deadline = Instant::now() + self.timeout;
+        let mut ready: Vec<String> = Vec::new();
+        let start = serde_json::to_vec(&Control::Start {
+            case: case.to_owned(),
+        })?;
+        let prefix = format!("hri/{}/", self.run);
+        let mut next_send = Instant::now();
+        while ready.len() < crate::nodes::NODE_NAMES.len() {
+            let now = Instant::now();
+            if now >= deadline {
+                let missing: Vec<&str> = crate::nodes::NODE_NAMES
+                    .iter()
+                    .copied()
+                    .filter(|n| !ready.iter().any(|r| r == n))
+                    .collect();
+                return Ok(Some(format!(
+                    "{} node: not ready within {:.1} s (not running, or not on this bus and run id)",
+                    missing.join(", "),
+                    self.timeout.as_secs_f64()
+                )));
+            }
+            if now >= next_send {
+                self.put(RUN_CONTROL, start.clone())?;
+                next_send = now + Duration::from_millis(250);
+            }
+            let wait = next_send
+                .min(deadline)
+                .saturating_duration_since(Instant::now());
+            let Ok(Some(sample)) = self.subscriber.recv_timeout(wait) else {
+                continue;
+            };
+            let key = sample.key_expr().as_str().to_owned();
+            let topic = key.strip_prefix(&prefix).unwrap_or(&key);
+            if topic == NODE_READY {
+                let message: NodeReady = serde_json::from_slice(&sample.payload().to_bytes())?;
+                if message.case == case && !ready.contains(&message.node) {
+                    ready.push(message.node);
+                }
+            } else if topic == NODE_STATUS {
+                let status: NodeStatus = serde_json::from_slice(&sample.payload().to_bytes())?;
+                return Ok(Some(format!(
+                    "{} node failed: {}",
+                    status.node, status.error
+                )));
+            }
+        }
+        Ok(None)
+    }
+
     /// Runs one case; `trace` records every message.
     pub fn run_case(
         &self,
@@ -103,24 +157,27 @@ impl Runner {
     ) -> anyhow::Result<CaseRun> {
         let started = Instant::now();
         let mut world = World::new(case, assets, true)?;
-        self.put(
-            RUN_CONTROL,
-            serde_json::to_vec(&Control::Start {
-                case: case.name.clone(),
-            })?,
-        )?;
-        // Drain anything left from a previous case.
+        // Drain anything left from a previous case, then start the case on every node and wait
+        // until each has answered (a node still loading its models would miss frame 0).
         while let Ok(Some(_)) = self.subscriber.try_recv() {}
+        let label = format!(
+            "{}@{}",
+            case.name,
+            self.cases_started.fetch_add(1, Ordering::Relaxed)
+        );
+        let mut failure: Option<String> = self.start_nodes(&label)?;
         let frames = world.frame_count();
         let period = world.frame_period();
         let mut records: Vec<FrameRecord> = Vec::with_capacity(frames as usize);
-        let mut failure: Option<String> = None;
         let mut pending_commands: BTreeMap<u64, ArmCommand> = BTreeMap::new();
         let mut published_at: BTreeMap<u64, Instant> = BTreeMap::new();
         let mut latencies = Vec::new();
         let prefix = format!("hri/{}/", self.run);
         let wall_start = Instant::now();
         for k in 0..frames {
+            if failure.is_some() {
+                break;
+            }
             if INTERRUPTED.load(Ordering::Relaxed) {
                 failure = Some(format!("interrupted at frame {k}"));
                 break;
@@ -203,7 +260,11 @@ impl Runner {
             let mut seen_people = false;
             let mut intents: BTreeMap<u64, IntentMessage> = BTreeMap::new();
             loop {
-                if self.mode == Mode::Lockstep && pending_commands.contains_key(&k) {
+                // Both answers of frame k: they come from different nodes, so either may land first.
+                if self.mode == Mode::Lockstep
+                    && pending_commands.contains_key(&k)
+                    && intents.contains_key(&k)
+                {
                     break;
                 }
                 let now = Instant::now();

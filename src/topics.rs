@@ -13,7 +13,7 @@ use serde::{Deserialize, Serialize};
 pub const WIRE_VERSION: u16 = 1;
 
 /// (topic, producer → consumers, message type).
-pub const TOPICS: [(&str, &str, &str); 9] = [
+pub const TOPICS: [(&str, &str, &str); 10] = [
     (
         CAMERA_IMAGE,
         "sim → perception, recorder",
@@ -35,6 +35,11 @@ pub const TOPICS: [(&str, &str, &str); 9] = [
     (ARM_COMMAND, "arm → sim, scorer, recorder", "ArmCommand"),
     (RUN_CONTROL, "runner → nodes", "Control"),
     (NODE_STATUS, "nodes → runner", "NodeStatus"),
+    (
+        NODE_READY,
+        "nodes → runner (answer to each start)",
+        "NodeReady",
+    ),
 ];
 
 /// Camera frames.
@@ -55,6 +60,8 @@ pub const ARM_COMMAND: &str = "arm/command";
 pub const RUN_CONTROL: &str = "run/control";
 /// Node errors.
 pub const NODE_STATUS: &str = "node/status";
+/// A node has reset for a case and is subscribed.
+pub const NODE_READY: &str = "node/ready";
 
 /// The key of `topic` in run `run`.
 #[must_use]
@@ -262,9 +269,10 @@ pub struct ArmCommand {
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum Control {
-    /// A new case starts: nodes reset their state.
+    /// A new case starts: nodes reset their state (once per label; the runner repeats the
+    /// message until every node has answered `node/ready`).
     Start {
-        /// Case name.
+        /// Case label, unique within the run.
         case: String,
     },
     /// The run is over: nodes exit.
@@ -278,4 +286,14 @@ pub struct NodeStatus {
     pub node: String,
     /// What went wrong.
     pub error: String,
+}
+
+/// `node/ready`: sent by a node for every `run/control` start; the runner starts a case only
+/// when every node has answered, so no frame goes to a node that is still loading.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct NodeReady {
+    /// Node name.
+    pub node: String,
+    /// The case it reset for.
+    pub case: String,
 }

@@ -64,11 +64,7 @@ fn malformed_files_name_the_line_and_column() {
             "duration",
         ),
         // 5. unknown action
-        (
-            &unknown_action,
-            11,
-            "unknown variant",
-        ),
+        (&unknown_action, 11, "unknown variant"),
         // 6. speed out of range
         (
             "name = \"x\"\nduration = 5.0\n[[person]]\nstart = { x = 1.0, y = 0.0 }\n[[person.action]]\nwalk = { to = [[1.0, 1.0]], speed = 9.0 }\n",

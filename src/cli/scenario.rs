@@ -203,7 +203,10 @@ fn ensure_default_model() -> anyhow::Result<PathBuf> {
         "training the default intent model (once; cached in {})",
         dir.display()
     );
-    let data = cache_dir().join("intent-model").join("oracle-suites");
+    // Build in a private folder and rename: concurrent first uses (parallel tests) each
+    // train the same seeded model, and whichever rename lands first wins.
+    let work = dir.with_extension(format!("partial-{}", std::process::id()));
+    let data = work.join("oracle-suites");
     dataset(&DatasetArgs {
         suite: scenarios_dir().join("suites"),
         out: data.clone(),
@@ -221,8 +224,17 @@ fn ensure_default_model() -> anyhow::Result<PathBuf> {
         hidden: None,
         epochs: 12,
         seed: 42,
-        out: dir.clone(),
+        out: work.join("model"),
     })?;
+    if std::fs::rename(work.join("model"), &dir).is_err()
+        && !dir.join("intent-model.json").is_file()
+    {
+        bail!(
+            "{}: cannot move the trained default model into place",
+            dir.display()
+        );
+    }
+    let _ = std::fs::remove_dir_all(&work);
     Ok(dir)
 }
 

@@ -1,0 +1,288 @@
+//! End-to-end runs of scenarios through the real pipeline (render → perception → intent → arm
+//! over loopback Zenoh, lockstep). Needs what `scripts/setup` installs. The first run trains
+//! the default intent model into the cache (a few minutes, once).
+
+#![allow(clippy::unwrap_used)] // a panic is how a test reports failure
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+use serde_json::Value;
+
+fn out_dir(name: &str) -> PathBuf {
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR"))
+        .join("cli_run")
+        .join(name);
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn bench(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_hri-bench"))
+        .args(args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .unwrap()
+}
+
+fn report(dir: &Path) -> Value {
+    serde_json::from_slice(&std::fs::read(dir.join("report.json")).unwrap()).unwrap()
+}
+
+fn cache() -> PathBuf {
+    std::env::var_os("HRI_BENCH_CACHE").map_or_else(
+        || PathBuf::from(std::env::var_os("HOME").unwrap()).join(".cache/hri-bench"),
+        PathBuf::from,
+    )
+}
+
+/// A short scenario: one person walks toward the robot for 3 s.
+const SHORT: &str = r#"name = "short-walk"
+seed = 5
+duration = 3.0
+[[person]]
+start = { x = 4.0, y = 0.3, heading = 180 }
+intent_from = 1
+[[person.action]]
+look = { at = "robot" }
+[[person.action]]
+walk = { to = [[2.0, 0.0]], speed = 1.0 }
+"#;
+
+#[test]
+fn direct_approach_is_detected_the_arm_greets_and_the_trace_opens() {
+    let dir = out_dir("direct");
+    let trace = dir.join("trace.mcap");
+    let output = bench(&[
+        "run",
+        "scenarios/suites/library/direct-approach.toml",
+        "--variants",
+        "1",
+        "--report",
+        dir.to_str().unwrap(),
+        "--record",
+        trace.to_str().unwrap(),
+    ]);
+    let stdout = String::from_utf8_lossy(&output.stdout);
+    assert!(
+        output.status.success(),
+        "{stdout}\n{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    let report = report(&dir);
+    let scenario = &report["scenarios"][0];
+    assert_eq!(scenario["passed"], true, "{scenario}");
+    let person = &scenario["people"][0];
+    assert_eq!(person["detected"], true);
+    assert_eq!(person["false_alarm"], false);
+    let latency = person["onset_latency_ms"].as_f64().unwrap();
+    assert!((-1000.0..=2000.0).contains(&latency), "{latency} ms");
+    assert!(person["response_latency_ms"].as_f64().unwrap() >= latency);
+    for file in ["report.md", "junit.xml"] {
+        assert!(
+            std::fs::metadata(dir.join(file)).unwrap().len() > 50,
+            "{file}"
+        );
+    }
+
+    // The official Python reader opens the trace, finds its summary (indexed) and every channel.
+    let python = cache().join("runtime-venv/bin/python");
+    let check = Command::new(python)
+        .arg("-c")
+        .arg(concat!(
+            "import sys, json\n",
+            "from mcap.reader import make_reader\n",
+            "r = make_reader(open(sys.argv[1], 'rb'))\n",
+            "s = r.get_summary()\n",
+            "counts = {}\n",
+            "for schema, channel, message in r.iter_messages():\n",
+            "    json.loads(message.data)\n",
+            "    counts[channel.topic] = counts.get(channel.topic, 0) + 1\n",
+            "print(json.dumps({'channels': sorted(c.topic for c in s.channels.values()),\n",
+            "    'counts': counts, 'schemas': sorted(x.name for x in s.schemas.values())}))\n",
+        ))
+        .arg(&trace)
+        .output()
+        .unwrap();
+    assert!(
+        check.status.success(),
+        "{}",
+        String::from_utf8_lossy(&check.stderr)
+    );
+    let seen: Value = serde_json::from_slice(&check.stdout).unwrap();
+    for topic in [
+        "/camera/image",
+        "/camera/annotations",
+        "/camera/info",
+        "/tf",
+        "/people",
+        "/truth/people",
+        "/truth/labels",
+        "/perception/people",
+        "/intent/state",
+        "/intent/probability",
+        "/arm/state",
+        "/arm/command",
+    ] {
+        assert!(
+            seen["counts"][topic].as_u64().unwrap_or(0) > 0,
+            "{topic} missing: {seen}"
+        );
+    }
+    for schema in [
+        "foxglove.RawImage",
+        "foxglove.ImageAnnotations",
+        "foxglove.FrameTransforms",
+        "foxglove.SceneUpdate",
+    ] {
+        assert!(
+            seen["schemas"].to_string().contains(schema),
+            "{schema}: {seen}"
+        );
+    }
+}
+
+#[test]
+fn a_pass_by_raises_no_alarm() {
+    let dir = out_dir("pass-by");
+    let output = bench(&[
+        "run",
+        "scenarios/suites/library/pass-by.toml",
+        "--variants",
+        "1",
+        "--report",
+        dir.to_str().unwrap(),
+    ]);
+    let report = report(&dir);
+    let person = &report["scenarios"][0]["people"][0];
+    assert_eq!(person["intends"], false);
+    assert_eq!(person["false_alarm"], false, "{report}");
+    assert!(person["onset_latency_ms"].is_null());
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stdout)
+    );
+}
+
+#[test]
+fn the_same_seed_gives_the_same_scores() {
+    let dir = out_dir("seed");
+    let file = dir.join("short.toml");
+    std::fs::write(&file, SHORT).unwrap();
+    let mut reports = Vec::new();
+    for run in ["a", "b"] {
+        let report_dir = dir.join(run);
+        let _ = bench(&[
+            "run",
+            file.to_str().unwrap(),
+            "--report",
+            report_dir.to_str().unwrap(),
+        ]);
+        let mut report = report(&report_dir);
+        for scenario in report["scenarios"].as_array_mut().unwrap() {
+            scenario["wall_s"] = Value::Null;
+        }
+        reports.push(report);
+    }
+    assert_eq!(reports[0], reports[1]);
+    assert!(reports[0]["scenarios"][0]["frames"].as_u64().unwrap() == 45);
+}
+
+#[test]
+fn a_killed_perception_node_fails_the_scenario_with_a_reason() {
+    let dir = out_dir("kill");
+    let file = dir.join("short.toml");
+    std::fs::write(&file, SHORT.replace("duration = 3.0", "duration = 20.0")).unwrap();
+    let port = 20000 + (std::process::id() % 20000);
+    let endpoint = format!("tcp/127.0.0.1:{port}");
+    let started = Instant::now();
+    let mut runner = Command::new(env!("CARGO_BIN_EXE_hri-bench"))
+        .args([
+            "run",
+            file.to_str().unwrap(),
+            "--external",
+            "perception",
+            "--listen",
+            &endpoint,
+        ])
+        .args([
+            "--run-id",
+            "kill-test",
+            "--timeout",
+            "4",
+            "--report",
+            dir.to_str().unwrap(),
+        ])
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_secs(2));
+    let mut node = Command::new(env!("CARGO_BIN_EXE_hri-bench"))
+        .args([
+            "node",
+            "perception",
+            "--connect",
+            &endpoint,
+            "--run-id",
+            "kill-test",
+        ])
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    // Let it answer some frames, then kill it.
+    std::thread::sleep(Duration::from_secs(8));
+    node.kill().unwrap();
+    let _ = node.wait();
+    let status = loop {
+        if let Some(status) = runner.try_wait().unwrap() {
+            break status;
+        }
+        assert!(
+            started.elapsed() < Duration::from_secs(120),
+            "the runner hangs"
+        );
+        std::thread::sleep(Duration::from_millis(200));
+    };
+    assert!(!status.success());
+    let report = report(&dir);
+    let scenario = &report["scenarios"][0];
+    assert_eq!(scenario["passed"], false);
+    let reason = scenario["reasons"][0].as_str().unwrap();
+    assert!(
+        reason.contains("perception node: no answer for frame"),
+        "{reason}"
+    );
+    let frame: u64 = reason
+        .split("frame ")
+        .nth(1)
+        .and_then(|r| r.split(' ').next())
+        .unwrap()
+        .parse()
+        .unwrap();
+    assert!(
+        frame > 0,
+        "the external node answered no frame before it was killed: {reason}"
+    );
+    // A failed scenario leaves its trace.
+    assert!(dir.join("failed-trace-short-walk.mcap").is_file());
+}
+
+#[test]
+fn a_malformed_scenario_names_file_line_and_column() {
+    let dir = out_dir("bad");
+    let file = dir.join("bad.toml");
+    std::fs::write(&file, "name = \"x\"\nduration = 5.0\nspeed = 3\n").unwrap();
+    let output = bench(&["run", file.to_str().unwrap()]);
+    assert!(!output.status.success());
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(
+        stderr.contains("bad.toml:3:1: unknown field `speed`"),
+        "{stderr}"
+    );
+}
