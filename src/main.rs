@@ -7,6 +7,7 @@ mod runner;
 mod score;
 mod topics;
 mod trace;
+mod tune;
 mod world;
 
 use std::process::ExitCode;

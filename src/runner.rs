@@ -18,7 +18,7 @@ use crate::score::{FrameRecord, ScenarioScore, score_case};
 use crate::topics::{
     self, ARM_COMMAND, ARM_STATE, ArmCommand, ArmState, CAMERA_IMAGE, CAMERA_INFO, CameraInfo,
     Control, FrameHeader, INTENT_STATE, IntentMessage, NODE_READY, NODE_STATUS, NodeReady,
-    NodeStatus, PERCEPTION_PEOPLE, RUN_CONTROL, TRUTH_PEOPLE, TruthMessage, WIRE_VERSION,
+    NodeStatus, PERCEPTION_PEOPLE, RUN_CASE, RUN_CONTROL, TRUTH_PEOPLE, TruthMessage, WIRE_VERSION,
 };
 use crate::trace::Trace;
 use crate::world::World;
@@ -166,6 +166,10 @@ impl Runner {
             self.cases_started.fetch_add(1, Ordering::Relaxed)
         );
         let mut failure: Option<String> = self.start_nodes(&label)?;
+        // The case itself goes into the trace first, so `replay` can score the trace again.
+        if let Some(trace) = trace.as_deref_mut() {
+            trace.record(RUN_CASE, &serde_json::to_vec(case)?, 0)?;
+        }
         let frames = world.frame_count();
         let period = world.frame_period();
         let mut records: Vec<FrameRecord> = Vec::with_capacity(frames as usize);
@@ -342,7 +346,7 @@ impl Runner {
         if let Some(trace) = trace {
             trace.flush()?;
         }
-        let mut score = score_case(case, &records, period);
+        let mut score = score_case(case, &records, period, true);
         score.wall_s = started.elapsed().as_secs_f64();
         if let Some(reason) = failure {
             score.passed = false;

@@ -83,9 +83,15 @@ pub struct ScenarioScore {
     pub traces: Vec<(Vec<u8>, Vec<f64>)>,
 }
 
-/// Associates tracks to people by box IoU votes and scores every person.
+/// Associates tracks to people by box IoU votes and scores every person. `check_response`:
+/// whether the arm's response is part of the criteria (not in a replay, which has no arm).
 #[must_use]
-pub fn score_case(case: &Case, frames: &[FrameRecord], frame_period: f64) -> ScenarioScore {
+pub fn score_case(
+    case: &Case,
+    frames: &[FrameRecord],
+    frame_period: f64,
+    check_response: bool,
+) -> ScenarioScore {
     let mut votes: BTreeMap<u32, BTreeMap<u32, usize>> = BTreeMap::new();
     for record in frames {
         let Some(intent) = &record.intent else {
@@ -194,7 +200,7 @@ pub fn score_case(case: &Case, frames: &[FrameRecord], frame_period: f64) -> Sce
                     )),
                 Some(_) => {}
             }
-            if detected {
+            if detected && check_response {
                 match response {
                     None => reasons.push(format!(
                         "person {}: the arm never started a greeting",

@@ -58,6 +58,8 @@ pub const INTENT_STATE: &str = "intent/state";
 pub const ARM_COMMAND: &str = "arm/command";
 /// Start/stop of a run.
 pub const RUN_CONTROL: &str = "run/control";
+/// The scenario case of a trace (written by the recorder only, first in each case).
+pub const RUN_CASE: &str = "run/case";
 /// Node errors.
 pub const NODE_STATUS: &str = "node/status";
 /// A node has reset for a case and is subscribed.

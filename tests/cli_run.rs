@@ -87,6 +87,25 @@ fn direct_approach_is_detected_the_arm_greets_and_the_trace_opens() {
         );
     }
 
+    // Replaying the trace with the same model reproduces the live decision frame for frame.
+    let replay_dir = dir.join("replay");
+    let replay = bench(&[
+        "replay",
+        trace.to_str().unwrap(),
+        "--report",
+        replay_dir.to_str().unwrap(),
+    ]);
+    assert!(
+        replay.status.success(),
+        "{}",
+        String::from_utf8_lossy(&replay.stderr)
+    );
+    let replayed = report(&replay_dir);
+    assert_eq!(
+        replayed["scenarios"][0]["people"][0]["onset_latency_ms"],
+        person["onset_latency_ms"]
+    );
+
     // The official Python reader opens the trace, finds its summary (indexed) and every channel.
     let python = cache().join("runtime-venv/bin/python");
     let check = Command::new(python)

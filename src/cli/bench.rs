@@ -22,6 +22,12 @@ pub enum BenchCommand {
     Render(crate::cli::bench_render::RenderBenchArgs),
     /// Training windows/s of each backbone at the paper's sizes and streaming µs per frame.
     Intent(crate::cli::bench_intent::IntentBenchArgs),
+    /// Per-stage perception latency for 1 and 3 people, 1 and 2 threads, vs. Python's
+    /// onnxruntime running the same models on the same frames.
+    Perception(crate::cli::bench_pipeline::PerceptionBenchArgs),
+    /// Closed loop: lockstep real-time factor with full perception, oracle real-time factor,
+    /// Zenoh frame latency on loopback, memory over a 100-scenario oracle run.
+    Scenario(crate::cli::bench_pipeline::ScenarioBenchArgs),
 }
 
 #[derive(Debug, Args)]
@@ -42,6 +48,8 @@ pub fn run(command: BenchCommand) -> anyhow::Result<()> {
         BenchCommand::Physics(args) => physics(&args),
         BenchCommand::Render(args) => crate::cli::bench_render::run(&args),
         BenchCommand::Intent(args) => crate::cli::bench_intent::run(&args),
+        BenchCommand::Perception(args) => crate::cli::bench_pipeline::perception(&args),
+        BenchCommand::Scenario(args) => crate::cli::bench_pipeline::scenario(&args),
     }
 }
 

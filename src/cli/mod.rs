@@ -2,12 +2,15 @@
 
 mod bench;
 mod bench_intent;
+mod bench_pipeline;
 mod bench_render;
 mod intent;
 mod perceive;
 mod render;
+mod replay;
 mod robot;
 mod scenario;
+mod tune;
 
 use clap::{Parser, Subcommand};
 
@@ -41,6 +44,13 @@ enum Command {
     Test(scenario::TestArgs),
     /// The README's main job: a library scenario end to end; report and trace.
     Demo(scenario::DemoArgs),
+    /// Run scenarios and write every topic to an MCAP trace (no pass/fail exit).
+    Record(scenario::RecordArgs),
+    /// Rerun perception and intent on a trace's frames and score again (a new model, an old trace).
+    Replay(replay::ReplayArgs),
+    /// Sweep τ × k_run over a suite's recorded probabilities: trade-offs, Pareto front, plots,
+    /// and a recommended detector config.
+    Tune(tune::TuneArgs),
     /// Export per-frame features and labels of a suite (oracle mode: truth + noise).
     Dataset(scenario::DatasetArgs),
     /// Run one node (perception, intent, arm) as its own process on a runner's bus.
@@ -63,6 +73,9 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Test(args) => scenario::test(&args),
         Command::Demo(args) => scenario::demo(&args),
         Command::Dataset(args) => scenario::dataset(&args),
+        Command::Record(args) => scenario::record(&args),
+        Command::Replay(args) => replay::run(&args),
+        Command::Tune(args) => tune::run(&args),
         Command::Node(args) => scenario::node(&args),
         Command::Topics => {
             println!("keys are hri/<run-id>/<topic>; see src/topics.rs for the wire format");

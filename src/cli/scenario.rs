@@ -30,43 +30,68 @@ use crate::world::World;
 pub struct RunOptions {
     /// Folder for report.json, report.md and junit.xml.
     #[arg(long)]
-    report: Option<PathBuf>,
+    pub(crate) report: Option<PathBuf>,
     /// MCAP trace of every topic (default: failed scenarios get `<report>/failed-<name>.mcap`).
     #[arg(long)]
-    record: Option<PathBuf>,
+    pub(crate) record: Option<PathBuf>,
     /// Lockstep (deterministic) or real time.
     #[arg(long, value_enum, default_value = "lockstep")]
-    mode: Mode,
+    pub(crate) mode: Mode,
     /// Intent model folder (default: the bench's default model, trained on first use).
     #[arg(long)]
-    model: Option<PathBuf>,
+    pub(crate) model: Option<PathBuf>,
     /// Decision threshold τ.
     #[arg(long, default_value_t = 0.5)]
-    tau: f64,
+    pub(crate) tau: f64,
     /// Consecutive frames ≥ τ for a decision (paper: 7).
     #[arg(long, default_value_t = 7)]
-    k_run: usize,
+    pub(crate) k_run: usize,
     /// Run only the first N variants of each file.
     #[arg(long)]
-    variants: Option<u32>,
+    pub(crate) variants: Option<u32>,
     /// Seconds to wait for a node's answer to one frame before failing the scenario.
     #[arg(long, default_value_t = 20.0)]
-    timeout: f64,
+    pub(crate) timeout: f64,
     /// Extra pipeline latency in frames of sim time (emulates the robot's compute).
     #[arg(long, default_value_t = 0)]
-    latency_frames: u64,
+    pub(crate) latency_frames: u64,
     /// Nodes NOT started in this process (run them with `hri-bench node NAME --connect ...`).
     #[arg(long, value_delimiter = ',')]
-    external: Vec<String>,
+    pub(crate) external: Vec<String>,
     /// Zenoh endpoint to listen on (for external nodes), e.g. tcp/127.0.0.1:7447.
     #[arg(long)]
-    listen: Option<String>,
+    pub(crate) listen: Option<String>,
     /// ONNX Runtime threads for perception.
     #[arg(long, default_value_t = 1)]
-    threads: usize,
+    pub(crate) threads: usize,
     /// Run id (key prefix on the bus; default: from the process id). External nodes need it.
     #[arg(long)]
-    run_id: Option<String>,
+    pub(crate) run_id: Option<String>,
+    /// Detector settings file written by `hri-bench tune` (overrides --tau and --k-run).
+    #[arg(long)]
+    pub(crate) detector: Option<PathBuf>,
+}
+
+impl Default for RunOptions {
+    /// The embedded defaults: lockstep, default model, τ = 0.5, k_run = 7, no files.
+    fn default() -> Self {
+        Self {
+            report: None,
+            record: None,
+            mode: Mode::Lockstep,
+            model: None,
+            tau: 0.5,
+            k_run: 7,
+            variants: None,
+            timeout: 20.0,
+            latency_frames: 0,
+            external: Vec::new(),
+            listen: None,
+            threads: 1,
+            run_id: None,
+            detector: None,
+        }
+    }
 }
 
 #[derive(Debug, Args)]
@@ -75,6 +100,18 @@ pub struct RunArgs {
     target: PathBuf,
     #[command(flatten)]
     options: RunOptions,
+}
+
+#[derive(Debug, Args)]
+pub struct RecordArgs {
+    /// A scenario file or folder.
+    target: PathBuf,
+    /// The MCAP file to write.
+    #[arg(long, default_value = "trace.mcap")]
+    out: PathBuf,
+    /// Only the first N variants of each file.
+    #[arg(long)]
+    variants: Option<u32>,
 }
 
 #[derive(Debug, Args)]
@@ -128,6 +165,9 @@ pub struct NodeArgs {
     /// k_run (intent node).
     #[arg(long, default_value_t = 7)]
     k_run: usize,
+    /// Detector settings file written by `hri-bench tune` (intent node; overrides τ, k_run).
+    #[arg(long)]
+    detector: Option<PathBuf>,
 }
 
 /// The repository's scenario folder (next to the binary's sources, or ./scenarios).
@@ -140,7 +180,7 @@ fn scenarios_dir() -> PathBuf {
 }
 
 /// Every case under `target`: a file, a folder of files, or a folder of suite folders.
-fn cases(target: &Path, variants: Option<u32>) -> anyhow::Result<Vec<Case>> {
+pub(crate) fn cases(target: &Path, variants: Option<u32>) -> anyhow::Result<Vec<Case>> {
     let mut files = Vec::new();
     if target.is_dir() {
         let mut entries: Vec<PathBuf> = std::fs::read_dir(target)
@@ -175,7 +215,7 @@ fn cases(target: &Path, variants: Option<u32>) -> anyhow::Result<Vec<Case>> {
     Ok(out)
 }
 
-fn progress_bar(len: u64, what: &str) -> ProgressBar {
+pub(crate) fn progress_bar(len: u64, what: &str) -> ProgressBar {
     let bar = ProgressBar::new(len);
     bar.set_style(
         ProgressStyle::with_template(&format!(
@@ -194,6 +234,11 @@ fn default_model_dir() -> PathBuf {
 /// The default intent model, trained on first use by the bench's own commands: an oracle
 /// dataset of the shipped suites (first 6 variants of each file), then a seeded pose-only GRU
 /// (hidden 256, the paper's size for pose input).
+/// The default intent model folder, trained first if needed.
+pub fn default_model() -> anyhow::Result<PathBuf> {
+    ensure_default_model()
+}
+
 fn ensure_default_model() -> anyhow::Result<PathBuf> {
     let dir = default_model_dir();
     if dir.join("intent-model.json").is_file() {
@@ -239,7 +284,11 @@ fn ensure_default_model() -> anyhow::Result<PathBuf> {
 }
 
 /// Runs `cases` and writes the report; returns it.
-fn run_cases(label: &str, cases: &[Case], options: &RunOptions) -> anyhow::Result<Report> {
+pub(crate) fn run_cases(
+    label: &str,
+    cases: &[Case],
+    options: &RunOptions,
+) -> anyhow::Result<Report> {
     if cases.is_empty() {
         bail!("{label}: no scenario to run");
     }
@@ -371,7 +420,7 @@ fn run_cases(label: &str, cases: &[Case], options: &RunOptions) -> anyhow::Resul
         Mode::Lockstep => "lockstep",
         Mode::Realtime => "realtime",
     };
-    let report = Report::new(label, mode, options.tau, options.k_run, scores);
+    let report = Report::new(label, mode, detector.tau, detector.k_run, scores);
     if let Some(dir) = &options.report {
         report.write(dir)?;
     }
@@ -389,6 +438,18 @@ fn run_cases(label: &str, cases: &[Case], options: &RunOptions) -> anyhow::Resul
     Ok(report)
 }
 
+/// Runs one case with the default pipeline and no output files; returns (sim s, passed).
+pub fn run_quiet(case: &Case) -> anyhow::Result<(f64, bool)> {
+    let options = RunOptions {
+        variants: Some(1),
+        timeout: 30.0,
+        ..RunOptions::default()
+    };
+    let report = run_cases("bench", std::slice::from_ref(case), &options)?;
+    let sim: f64 = report.scenarios.iter().map(|s| s.duration_s).sum();
+    Ok((sim, report.summary.passed == report.summary.scenarios))
+}
+
 fn finish(report: &Report) -> anyhow::Result<()> {
     if report.summary.passed < report.summary.scenarios {
         bail!(
@@ -404,6 +465,19 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
     let cases = cases(&args.target, args.options.variants)?;
     let report = run_cases(&args.target.display().to_string(), &cases, &args.options)?;
     finish(&report)
+}
+
+pub fn record(args: &RecordArgs) -> anyhow::Result<()> {
+    let cases = cases(&args.target, args.variants)?;
+    let options = RunOptions {
+        record: Some(args.out.clone()),
+        variants: args.variants,
+        timeout: 20.0,
+        ..RunOptions::default()
+    };
+    run_cases(&args.target.display().to_string(), &cases, &options)?;
+    println!("trace: {}", args.out.display());
+    Ok(())
 }
 
 pub fn test(args: &TestArgs) -> anyhow::Result<()> {
@@ -425,17 +499,9 @@ pub fn demo(args: &DemoArgs) -> anyhow::Result<()> {
     let options = RunOptions {
         report: Some(args.report.clone()),
         record: Some(trace.clone()),
-        mode: Mode::Lockstep,
-        model: None,
-        tau: 0.5,
-        k_run: 7,
         variants: Some(1),
         timeout: 30.0,
-        latency_frames: 0,
-        external: Vec::new(),
-        listen: None,
-        threads: 1,
-        run_id: None,
+        ..RunOptions::default()
     };
     let report = run_cases("demo (library direct approach)", &cases, &options)?;
     println!(
@@ -451,7 +517,7 @@ pub fn demo(args: &DemoArgs) -> anyhow::Result<()> {
 /// did on rendered people (about 0.45 at 100 px tall, 0.8 from 300 px; ± 0.1), 0.05 elsewhere; emotion from the scripted
 /// expression when the face is visible (blended with neutral by intensity, plus noise),
 /// otherwise the no-face vector.
-fn oracle_features(
+pub(crate) fn oracle_features(
     truth: &hri_sim::PersonTruth,
     noise: f64,
     rng: &mut ChaCha8Rng,
@@ -589,10 +655,13 @@ pub fn node(args: &NodeArgs) -> anyhow::Result<()> {
                 Some(m) => m.clone(),
                 None => ensure_default_model()?,
             };
-            let detector = DetectorConfig {
-                tau: args.tau,
-                k_run: args.k_run,
-                ..DetectorConfig::default()
+            let detector = match &args.detector {
+                Some(path) => crate::tune::read_detector(path)?,
+                None => DetectorConfig {
+                    tau: args.tau,
+                    k_run: args.k_run,
+                    ..DetectorConfig::default()
+                },
             };
             detector.validate()?;
             spawn_intent(context, model, detector)

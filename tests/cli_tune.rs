@@ -1,0 +1,92 @@
+//! End-to-end: `hri-bench tune` on oracle traces writes the sweep, the recommended detector
+//! config (which `run --detector` reads), plots as SVG and PNG, and an HTML report; a second
+//! run with one more τ reuses the cached traces.
+
+#![allow(clippy::unwrap_used)] // a panic is how a test reports failure
+
+use std::path::PathBuf;
+use std::process::Command;
+
+#[test]
+fn tune_writes_a_recommendation_plots_and_a_report() {
+    let out = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("cli_tune");
+    let _ = std::fs::remove_dir_all(&out);
+    let run = |taus: &str| {
+        Command::new(env!("CARGO_BIN_EXE_hri-bench"))
+            .args([
+                "tune",
+                "scenarios/suites/library",
+                "--oracle",
+                "--variants",
+                "1",
+            ])
+            .args([
+                "--tau",
+                taus,
+                "--k-run",
+                "1:15",
+                "--max-false-alarms-per-min",
+                "0.5",
+            ])
+            .arg("--out")
+            .arg(&out)
+            .current_dir(env!("CARGO_MANIFEST_DIR"))
+            .output()
+            .unwrap()
+    };
+    let first = run("0.3:0.9:0.1");
+    assert!(
+        first.status.success(),
+        "{}",
+        String::from_utf8_lossy(&first.stderr)
+    );
+    let second = run("0.3:0.95:0.05");
+    assert!(second.status.success());
+    assert!(
+        String::from_utf8_lossy(&second.stderr).contains("reusing"),
+        "traces were not cached"
+    );
+    let sweep: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("sweep-default-gru-pose-v3.json")).unwrap())
+            .unwrap();
+    assert_eq!(sweep["settings"], 14 * 15);
+    let best = &sweep["recommended"];
+    assert!(best["false_alarms_per_min"].as_f64().unwrap() <= 0.5);
+    for plot in [
+        "roc-frame",
+        "roc-sequence",
+        "precision-recall",
+        "tradeoff",
+        "aligned-at-onset",
+    ] {
+        for ext in ["svg", "png"] {
+            let len = std::fs::metadata(out.join(format!("{plot}.{ext}")))
+                .unwrap()
+                .len();
+            assert!(len > 1000, "{plot}.{ext}: {len} bytes");
+        }
+    }
+    let html = std::fs::read_to_string(out.join("report.html")).unwrap();
+    assert!(html.contains("tradeoff.svg") && html.contains("Recommended"));
+
+    // The snippet is what the intent node reads: `run --detector` accepts it.
+    let detector = out.join("detector-default-gru-pose-v3.toml");
+    let text = std::fs::read_to_string(&detector).unwrap();
+    assert!(text.contains("[detector]") && text.contains("k_run"));
+    let bad = out.join("bad-detector.toml");
+    std::fs::write(&bad, "[detector]\ntau = 0.5\nk_run = 0\n").unwrap();
+    let output = Command::new(env!("CARGO_BIN_EXE_hri-bench"))
+        .args([
+            "run",
+            "scenarios/suites/library/pass-by.toml",
+            "--variants",
+            "1",
+            "--detector",
+        ])
+        .arg(&bad)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .unwrap();
+    assert!(!output.status.success());
+    assert!(String::from_utf8_lossy(&output.stderr).contains("bad-detector.toml"));
+}
