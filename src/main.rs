@@ -3,6 +3,7 @@
 mod bus;
 mod cli;
 mod nodes;
+mod onnx_intent;
 mod runner;
 mod score;
 mod topics;

@@ -157,23 +157,39 @@ pub fn spawn_perception(
     })
 }
 
+/// The model an intent node runs: a burn model folder, or an ONNX file (`*.onnx`).
+enum IntentBackend {
+    Burn(Box<TrainedModel>),
+    Onnx(crate::onnx_intent::OnnxIntent),
+}
+
+enum TrackStream {
+    Burn(IntentStream),
+    Onnx(crate::onnx_intent::OnnxStream),
+}
+
 /// Intent node: `perception/people` → `intent/state`, one stream and detector per track.
 pub fn spawn_intent(
     context: NodeContext,
-    model_dir: PathBuf,
+    model_path: PathBuf,
     detector: DetectorConfig,
 ) -> JoinHandle<anyhow::Result<()>> {
     std::thread::spawn(move || {
-        let model = match TrainedModel::load(&model_dir)
-            .with_context(|| format!("intent model {}", model_dir.display()))
-        {
+        let loaded = if model_path.extension().is_some_and(|e| e == "onnx") {
+            crate::onnx_intent::OnnxIntent::load(&model_path).map(IntentBackend::Onnx)
+        } else {
+            TrainedModel::load(&model_path)
+                .map(|m| IntentBackend::Burn(Box::new(m)))
+                .with_context(|| format!("intent model {}", model_path.display()))
+        };
+        let mut backend = match loaded {
             Ok(m) => m,
             Err(error) => {
                 context.report("intent", &error);
                 return Err(error);
             }
         };
-        let tracks: std::cell::RefCell<BTreeMap<u32, (IntentStream, OnlineDetector)>> =
+        let tracks: std::cell::RefCell<BTreeMap<u32, (TrackStream, OnlineDetector)>> =
             std::cell::RefCell::new(BTreeMap::new());
         let ctx = context.clone();
         serve(
@@ -190,10 +206,26 @@ pub fn spawn_intent(
                     let (stream, online) = match tracks.entry(person.track_id) {
                         std::collections::btree_map::Entry::Occupied(e) => e.into_mut(),
                         std::collections::btree_map::Entry::Vacant(e) => {
-                            e.insert((IntentStream::new(&model), OnlineDetector::new(detector)?))
+                            let stream = match &backend {
+                                IntentBackend::Burn(model) => {
+                                    TrackStream::Burn(IntentStream::new(model))
+                                }
+                                IntentBackend::Onnx(_) => {
+                                    TrackStream::Onnx(crate::onnx_intent::OnnxStream::default())
+                                }
+                            };
+                            e.insert((stream, OnlineDetector::new(detector)?))
                         }
                     };
-                    let probability = f64::from(stream.push(&model, &person.features)?);
+                    let probability = match (&mut backend, stream) {
+                        (IntentBackend::Burn(model), TrackStream::Burn(s)) => {
+                            f64::from(s.push(model, &person.features)?)
+                        }
+                        (IntentBackend::Onnx(model), TrackStream::Onnx(s)) => {
+                            s.push(model, &person.features)?
+                        }
+                        _ => anyhow::bail!("intent: stream and model kinds differ"),
+                    };
                     let state = online.update(probability);
                     out.push(TrackIntent {
                         track_id: person.track_id,

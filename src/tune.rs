@@ -467,13 +467,12 @@ fn escape(s: &str) -> String {
         .replace('>', "&gt;")
 }
 
+/// (false positive rate, true positive rate) points of a curve.
+pub type Curve = Vec<(f64, f64)>;
+
 /// ROC points (FPR, TPR) of the frame level and the sequence level for one window/k_run.
 #[must_use]
-pub fn roc_points(
-    traces: &[PersonTrace],
-    window: usize,
-    k_run: usize,
-) -> (Vec<(f64, f64)>, Vec<(f64, f64)>) {
+pub fn roc_points(traces: &[PersonTrace], window: usize, k_run: usize) -> (Curve, Curve) {
     let (mut labels, mut scores) = (Vec::new(), Vec::new());
     let (mut window_truth, mut window_scores) = (Vec::new(), Vec::new());
     let rule = SequenceRule {

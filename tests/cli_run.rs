@@ -71,8 +71,8 @@ fn direct_approach_is_detected_the_arm_greets_and_the_trace_opens() {
         "{stdout}\n{}",
         String::from_utf8_lossy(&output.stderr)
     );
-    let report = report(&dir);
-    let scenario = &report["scenarios"][0];
+    let live = report(&dir);
+    let scenario = &live["scenarios"][0];
     assert_eq!(scenario["passed"], true, "{scenario}");
     let person = &scenario["people"][0];
     assert_eq!(person["detected"], true);
@@ -304,4 +304,25 @@ fn a_malformed_scenario_names_file_line_and_column() {
         stderr.contains("bad.toml:3:1: unknown field `speed`"),
         "{stderr}"
     );
+}
+
+#[test]
+fn two_people_crossing_keep_one_track_id_each() {
+    // negatives/two-passers: two people cross in front of the robot in opposite directions
+    // (about 6 s from side to side), one passing behind the other.
+    let dir = out_dir("crossing");
+    let output = bench(&[
+        "run",
+        "scenarios/suites/negatives/two-passers.toml",
+        "--variants",
+        "1",
+        "--report",
+        dir.to_str().unwrap(),
+    ]);
+    assert!(output.status.success(), "{}", String::from_utf8_lossy(&output.stdout));
+    let report = report(&dir);
+    for person in report["scenarios"][0]["people"].as_array().unwrap() {
+        let tracks = person["tracks"].as_array().unwrap();
+        assert_eq!(tracks.len(), 1, "person {} had tracks {tracks:?}", person["id"]);
+    }
 }

@@ -11,6 +11,7 @@
 mod error;
 mod face;
 mod image;
+pub mod onnx_writer;
 mod pipeline;
 mod pose;
 mod runtime;

@@ -73,6 +73,16 @@ fn keypoint_similarity(a: &[[f32; 3]; 17], b: &[[f32; 3]; 17], bbox: [f32; 4]) -
     if count == 0 { 0.0 } else { sum / count as f32 }
 }
 
+/// exp(−(d / h)² / (2 · 0.3²)) × (smaller / larger height), d the distance of the box centres
+/// and h the larger box height: 1 for the same place and size, ≈ 0.7 a quarter-height apart.
+fn centre_similarity(a: [f32; 4], b: [f32; 4]) -> f32 {
+    let h = a[3].max(b[3]).max(1.0);
+    let dx = (a[0] + a[2] / 2.0) - (b[0] + b[2] / 2.0);
+    let dy = (a[1] + a[3] / 2.0) - (b[1] + b[3] / 2.0);
+    let d2 = (dx * dx + dy * dy) / (h * h);
+    (-d2 / (2.0 * 0.09)).exp() * (a[3].min(b[3]) / h)
+}
+
 /// Assigns track ids to pose detections frame by frame.
 #[derive(Debug, Clone)]
 pub struct Tracker {
@@ -104,9 +114,13 @@ impl Tracker {
         let mut pairs = Vec::new();
         for (t, (pred_box, pred_points)) in predictions.iter().enumerate() {
             for (d, detection) in detections.iter().enumerate() {
-                let similarity = self.config.iou_weight * iou(*pred_box, detection.bbox)
+                let overlap = self.config.iou_weight * iou(*pred_box, detection.bbox)
                     + (1.0 - self.config.iou_weight)
                         * keypoint_similarity(pred_points, &detection.keypoints, detection.bbox);
+                // Fast lateral motion (a person crossing close to the camera, or the camera
+                // panning) leaves consecutive boxes without overlap: also accept a near centre
+                // at a similar size.
+                let similarity = overlap.max(centre_similarity(*pred_box, detection.bbox));
                 if similarity >= self.config.min_similarity {
                     pairs.push((similarity, t, d));
                 }
@@ -203,6 +217,22 @@ mod tests {
             if detections.len() == 2 {
                 assert_eq!(ids[1], right_id, "frame {frame}");
             }
+        }
+    }
+
+    #[test]
+    fn a_fast_walker_keeps_its_id_without_box_overlap() {
+        let mut tracker = Tracker::new(TrackerConfig::default());
+        let narrow = |x: f32| {
+            let mut p = person(x);
+            p.bbox[2] = 40.0;
+            p
+        };
+        let first = tracker.update(&[narrow(600.0)])[0];
+        for step in 1..10 {
+            // 48 px per frame, wider than the box: no IoU between consecutive frames.
+            let ids = tracker.update(&[narrow(600.0 - 48.0 * step as f32)]);
+            assert_eq!(ids[0], first, "step {step}");
         }
     }
 

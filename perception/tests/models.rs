@@ -132,79 +132,23 @@ fn missing_library_and_models_name_the_fix() {
 
 // --- A hand-built ONNX graph (a test double for a YOLOv8-pose export) ----------------------
 
-/// Minimal protobuf writer: enough of ONNX's schema for one Constant node.
-struct Proto(Vec<u8>);
-
-impl Proto {
-    fn new() -> Self {
-        Self(Vec::new())
-    }
-    fn varint(&mut self, mut v: u64) {
-        loop {
-            let byte = (v & 0x7f) as u8;
-            v >>= 7;
-            if v == 0 {
-                self.0.push(byte);
-                break;
-            }
-            self.0.push(byte | 0x80);
-        }
-    }
-    fn int(mut self, field: u32, v: u64) -> Self {
-        self.varint(u64::from(field) << 3);
-        self.varint(v);
-        self
-    }
-    fn bytes(mut self, field: u32, data: &[u8]) -> Self {
-        self.varint((u64::from(field) << 3) | 2);
-        self.varint(data.len() as u64);
-        self.0.extend_from_slice(data);
-        self
-    }
-    fn msg(self, field: u32, inner: Proto) -> Self {
-        self.bytes(field, &inner.0)
-    }
-}
-
-fn value_info(name: &str, dims: &[u64]) -> Proto {
-    let mut shape = Proto::new();
-    for &d in dims {
-        shape = shape.msg(1, Proto::new().int(1, d));
-    }
-    let tensor_type = Proto::new().int(1, 1).msg(2, shape);
-    Proto::new()
-        .bytes(1, name.as_bytes())
-        .msg(2, Proto::new().msg(1, tensor_type))
-}
-
 /// A model with input `images` [1, 3, 64, 64] whose output `output0` [1, 56, n] is the constant
 /// `values` (the input is declared but unused, as the decoder test needs only the output).
 fn constant_model(values: &[f32], n: u64) -> Vec<u8> {
-    let raw: Vec<u8> = values.iter().flat_map(|v| v.to_le_bytes()).collect();
-    let tensor = Proto::new()
-        .int(1, 1)
-        .int(1, 56)
-        .int(1, n)
-        .int(2, 1)
-        .bytes(8, b"value")
-        .bytes(9, &raw);
-    let attribute = Proto::new().bytes(1, b"value").msg(5, tensor).int(20, 4);
-    let node = Proto::new()
-        .bytes(2, b"output0")
-        .bytes(3, b"const")
-        .bytes(4, b"Constant")
-        .msg(5, attribute);
-    let graph = Proto::new()
-        .msg(1, node)
-        .bytes(2, b"yolo-double")
-        .msg(11, value_info("images", &[1, 3, 64, 64]))
-        .msg(12, value_info("output0", &[1, 56, n]));
-    Proto::new()
-        .int(1, 8)
-        .bytes(2, b"hri-bench-test")
-        .msg(7, graph)
-        .msg(8, Proto::new().bytes(1, b"").int(2, 17))
-        .0
+    use hri_perception::onnx_writer::{model, node, tensor, tensor_attribute, value_info};
+    model(
+        vec![node(
+            "Constant",
+            &[],
+            &["output0"],
+            vec![tensor_attribute(
+                "value",
+                tensor("value", &[1, 56, n], values),
+            )],
+        )],
+        vec![value_info("images", &[1, 3, 64, 64])],
+        vec![value_info("output0", &[1, 56, n])],
+    )
 }
 
 #[test]

@@ -37,7 +37,8 @@ pub struct RunOptions {
     /// Lockstep (deterministic) or real time.
     #[arg(long, value_enum, default_value = "lockstep")]
     pub(crate) mode: Mode,
-    /// Intent model folder (default: the bench's default model, trained on first use).
+    /// Intent model: a folder from `intent train`, or an ONNX file (`*.onnx`, input
+    /// [batch, 15, 58] raw features; default: the bench's default model, trained on first use).
     #[arg(long)]
     pub(crate) model: Option<PathBuf>,
     /// Decision threshold τ.

@@ -121,7 +121,7 @@ fn traces_for(args: &TuneArgs, model: &PathBuf) -> anyhow::Result<Vec<PersonTrac
 
 fn oracle_traces(
     cases: &[hri_scenarios::Case],
-    model_dir: &PathBuf,
+    model_dir: &std::path::Path,
 ) -> anyhow::Result<Vec<PersonTrace>> {
     let model = TrainedModel::load(model_dir)?;
     let assets = HumanAssets::load(&default_asset_dir())?;
