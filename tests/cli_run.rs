@@ -319,10 +319,68 @@ fn two_people_crossing_keep_one_track_id_each() {
         "--report",
         dir.to_str().unwrap(),
     ]);
-    assert!(output.status.success(), "{}", String::from_utf8_lossy(&output.stdout));
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stdout)
+    );
     let report = report(&dir);
     for person in report["scenarios"][0]["people"].as_array().unwrap() {
         let tracks = person["tracks"].as_array().unwrap();
-        assert_eq!(tracks.len(), 1, "person {} had tracks {tracks:?}", person["id"]);
+        assert_eq!(
+            tracks.len(),
+            1,
+            "person {} had tracks {tracks:?}",
+            person["id"]
+        );
     }
+}
+
+#[test]
+fn ctrl_c_still_writes_the_report_and_a_complete_trace() {
+    let dir = out_dir("ctrl-c");
+    let file = dir.join("long.toml");
+    std::fs::write(&file, SHORT.replace("duration = 3.0", "duration = 120.0")).unwrap();
+    let trace = dir.join("t.mcap");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_hri-bench"))
+        .args([
+            "run",
+            file.to_str().unwrap(),
+            "--report",
+            dir.to_str().unwrap(),
+        ])
+        .arg("--record")
+        .arg(&trace)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_secs(12));
+    let status = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let exit = child.wait().unwrap();
+    assert!(!exit.success(), "an interrupted run is not a pass");
+    let reasons = report(&dir)["scenarios"][0]["reasons"].to_string();
+    assert!(reasons.contains("interrupted at frame"), "{reasons}");
+    let python = cache().join("runtime-venv/bin/python");
+    let check = Command::new(python)
+        .arg("-c")
+        .arg(concat!(
+            "import sys\n",
+            "from mcap.reader import make_reader\n",
+            "s = make_reader(open(sys.argv[1], 'rb')).get_summary()\n",
+            "assert s is not None and s.statistics.message_count > 0 and s.chunk_indexes\n",
+        ))
+        .arg(&trace)
+        .output()
+        .unwrap();
+    assert!(
+        check.status.success(),
+        "{}",
+        String::from_utf8_lossy(&check.stderr)
+    );
 }
