@@ -254,6 +254,7 @@ impl Runner {
                 intent: None,
                 command: None,
                 arm_moving: observation.arm_moving,
+                features: Vec::new(),
             };
             // Collect answers: in lockstep until this frame's arm command; in real time until
             // the wall clock reaches the next frame.
@@ -299,8 +300,16 @@ impl Runner {
                 }
                 match topic.as_str() {
                     PERCEPTION_PEOPLE => {
-                        let frame: serde_json::Value = serde_json::from_slice(&payload)?;
-                        seen_people |= frame["frame"].as_u64() == Some(k);
+                        let message: crate::topics::PeopleMessage =
+                            serde_json::from_slice(&payload)?;
+                        if message.frame == k {
+                            seen_people = true;
+                            record.features = message
+                                .people
+                                .iter()
+                                .map(|p| (p.track_id, p.features))
+                                .collect();
+                        }
                     }
                     INTENT_STATE => {
                         let message: IntentMessage = serde_json::from_slice(&payload)?;

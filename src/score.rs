@@ -30,7 +30,12 @@ pub struct FrameRecord {
     pub command: Option<ArmCommand>,
     /// Arm moving at this frame.
     pub arm_moving: bool,
+    /// Perception's raw 58 features per track id (for dataset export).
+    pub features: Vec<(u32, [f32; hri_intent::features::FEATURE_DIM])>,
 }
+
+/// One exported feature row: person, frame, time, the track's features, the person's label.
+pub type ExportRow = (u32, u64, f64, [f32; hri_intent::features::FEATURE_DIM], u8);
 
 /// Score of one person.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -81,6 +86,9 @@ pub struct ScenarioScore {
     /// Per-frame (label, probability) of each person, for the suite metrics.
     #[serde(skip)]
     pub traces: Vec<(Vec<u8>, Vec<f64>)>,
+    /// Perception features of the tracks matched to each person, with the person's label.
+    #[serde(skip)]
+    pub rows: Vec<ExportRow>,
 }
 
 /// Associates tracks to people by box IoU votes and scores every person. `check_response`:
@@ -236,6 +244,17 @@ pub fn score_case(
             tracks,
         });
     }
+    let mut rows = Vec::new();
+    for record in frames {
+        for (track, features) in &record.features {
+            let Some(person) = owner.get(track) else {
+                continue;
+            };
+            if let Some(truth) = record.truth.iter().find(|t| t.id == *person) {
+                rows.push((*person, record.frame, record.time, *features, truth.label));
+            }
+        }
+    }
     ScenarioScore {
         name: case.name.clone(),
         file: case.source.display().to_string(),
@@ -246,6 +265,7 @@ pub fn score_case(
         wall_s: 0.0,
         people,
         traces,
+        rows,
     }
 }
 

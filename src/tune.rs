@@ -674,7 +674,10 @@ mod tests {
         assert!(best.false_alarms_per_min <= 0.1);
         assert_eq!(best.detection_rate, Some(1.0));
         // The 4-frame blip at 0.8 is suppressed either by k_run ≥ 5 or by τ above 0.8.
-        assert!(best.setting.k_run >= 5 || best.setting.tau > 0.8, "{best:?}");
+        assert!(
+            best.setting.k_run >= 5 || best.setting.tau > 0.8,
+            "{best:?}"
+        );
         let fast = recommend(&all, Constraint::MaxLatency(0.5)).unwrap();
         assert!(fast.median_latency_s.unwrap() <= 0.5);
         let front = pareto_front(&all);

@@ -152,6 +152,7 @@ pub fn run(args: &ReplayArgs) -> anyhow::Result<()> {
                 }),
                 command: None,
                 arm_moving: false,
+                features: people.iter().map(|p| (p.track_id, p.features)).collect(),
             });
             bar.inc(1);
         }

@@ -136,7 +136,8 @@ pub struct DatasetArgs {
     /// Output folder (rows.jsonl).
     #[arg(long)]
     out: PathBuf,
-    /// Oracle mode: the sim's truth keypoints plus noise instead of rendering and perception.
+    /// Oracle mode: the sim's truth keypoints plus noise instead of rendering and perception
+    /// (without it: full runs, perception's features of the tracks matched to each person).
     #[arg(long)]
     oracle: bool,
     /// Keypoint noise, as a fraction of the box height (oracle mode).
@@ -305,10 +306,13 @@ pub(crate) fn run_cases(
         Some(path) => path.clone(),
         None => ensure_default_model()?,
     };
-    let detector = DetectorConfig {
-        tau: options.tau,
-        k_run: options.k_run,
-        ..DetectorConfig::default()
+    let detector = match &options.detector {
+        Some(path) => crate::tune::read_detector(path)?,
+        None => DetectorConfig {
+            tau: options.tau,
+            k_run: options.k_run,
+            ..DetectorConfig::default()
+        },
     };
     detector.validate()?;
     let assets = HumanAssets::load(&default_asset_dir())?;
@@ -573,9 +577,7 @@ pub(crate) fn oracle_features(
 
 pub fn dataset(args: &DatasetArgs) -> anyhow::Result<()> {
     if !args.oracle {
-        bail!(
-            "dataset: only --oracle is available in this version (real-perception export goes through `run`)"
-        );
+        return perception_dataset(args);
     }
     if !(0.0..=0.5).contains(&args.noise) {
         bail!(
@@ -633,6 +635,47 @@ pub fn dataset(args: &DatasetArgs) -> anyhow::Result<()> {
         rows.len(),
         cases.len(),
         positives,
+        path.display()
+    );
+    Ok(())
+}
+
+/// Rows from real perception runs: every frame's tracks matched to a scripted person, with
+/// that person's label (the matching is the scorer's IoU vote).
+fn perception_dataset(args: &DatasetArgs) -> anyhow::Result<()> {
+    let cases = cases(&args.suite, args.variants)?;
+    let report = run_cases("dataset", &cases, &RunOptions::default())?;
+    let mut rows = Vec::new();
+    for (scenario, case) in report.scenarios.iter().zip(&cases) {
+        let environment = case
+            .source
+            .parent()
+            .and_then(|p| p.file_name())
+            .map_or_else(
+                || "unknown".to_owned(),
+                |n| n.to_string_lossy().into_owned(),
+            );
+        for (person, frame, time, features, label) in &scenario.rows {
+            rows.push(FrameRow {
+                sequence: scenario.name.clone(),
+                environment: environment.clone(),
+                track: *person,
+                frame: *frame as u32,
+                time: *time,
+                features: *features,
+                label: *label,
+            });
+        }
+    }
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("{}: cannot create", args.out.display()))?;
+    let path = args.out.join("rows.jsonl");
+    hri_intent::data::write_jsonl(&path, &rows)?;
+    println!(
+        "{} rows from {} cases ({} positive, real perception) → {}",
+        rows.len(),
+        cases.len(),
+        rows.iter().filter(|r| r.label == 1).count(),
         path.display()
     );
     Ok(())
