@@ -168,6 +168,80 @@ enum TrackStream {
     Onnx(crate::onnx_intent::OnnxStream),
 }
 
+/// Per-track intent state: the model (a burn folder or an `*.onnx` file), one stream and one
+/// online detector per track id. The intent node and `replay` share it.
+pub struct IntentTracks {
+    backend: IntentBackend,
+    detector: DetectorConfig,
+    tracks: BTreeMap<u32, (TrackStream, OnlineDetector)>,
+}
+
+impl IntentTracks {
+    /// Loads the model at `path`.
+    pub fn load(path: &std::path::Path, detector: DetectorConfig) -> anyhow::Result<Self> {
+        detector.validate()?;
+        let backend = if path.extension().is_some_and(|e| e == "onnx") {
+            IntentBackend::Onnx(crate::onnx_intent::OnnxIntent::load(path)?)
+        } else {
+            IntentBackend::Burn(Box::new(
+                TrainedModel::load(path)
+                    .with_context(|| format!("intent model {}", path.display()))?,
+            ))
+        };
+        Ok(Self {
+            backend,
+            detector,
+            tracks: BTreeMap::new(),
+        })
+    }
+
+    /// Forgets every track (a new case).
+    pub fn reset(&mut self) {
+        self.tracks.clear();
+    }
+
+    /// One frame's people in, one intent state per person out.
+    pub fn update(
+        &mut self,
+        people: &[hri_perception::PersonObservation],
+    ) -> anyhow::Result<Vec<TrackIntent>> {
+        let mut out = Vec::with_capacity(people.len());
+        for person in people {
+            let (stream, online) = match self.tracks.entry(person.track_id) {
+                std::collections::btree_map::Entry::Occupied(e) => e.into_mut(),
+                std::collections::btree_map::Entry::Vacant(e) => {
+                    let stream = match &self.backend {
+                        IntentBackend::Burn(model) => TrackStream::Burn(IntentStream::new(model)),
+                        IntentBackend::Onnx(_) => {
+                            TrackStream::Onnx(crate::onnx_intent::OnnxStream::default())
+                        }
+                    };
+                    e.insert((stream, OnlineDetector::new(self.detector)?))
+                }
+            };
+            let probability = match (&mut self.backend, stream) {
+                (IntentBackend::Burn(model), TrackStream::Burn(s)) => {
+                    f64::from(s.push(model, &person.features)?)
+                }
+                (IntentBackend::Onnx(model), TrackStream::Onnx(s)) => {
+                    s.push(model, &person.features)?
+                }
+                _ => anyhow::bail!("intent: stream and model kinds differ"),
+            };
+            let state = online.update(probability);
+            out.push(TrackIntent {
+                track_id: person.track_id,
+                probability,
+                run: state.run,
+                decided: state.decided,
+                onset: state.onset,
+                bbox: person.bbox,
+            });
+        }
+        Ok(out)
+    }
+}
+
 /// Intent node: `perception/people` → `intent/state`, one stream and detector per track.
 pub fn spawn_intent(
     context: NodeContext,
@@ -175,67 +249,23 @@ pub fn spawn_intent(
     detector: DetectorConfig,
 ) -> JoinHandle<anyhow::Result<()>> {
     std::thread::spawn(move || {
-        let loaded = if model_path.extension().is_some_and(|e| e == "onnx") {
-            crate::onnx_intent::OnnxIntent::load(&model_path).map(IntentBackend::Onnx)
-        } else {
-            TrainedModel::load(&model_path)
-                .map(|m| IntentBackend::Burn(Box::new(m)))
-                .with_context(|| format!("intent model {}", model_path.display()))
-        };
-        let mut backend = match loaded {
-            Ok(m) => m,
+        let tracks = match IntentTracks::load(&model_path, detector) {
+            Ok(t) => std::cell::RefCell::new(t),
             Err(error) => {
                 context.report("intent", &error);
                 return Err(error);
             }
         };
-        let tracks: std::cell::RefCell<BTreeMap<u32, (TrackStream, OnlineDetector)>> =
-            std::cell::RefCell::new(BTreeMap::new());
         let ctx = context.clone();
         serve(
             &context,
             "intent",
             PERCEPTION_PEOPLE,
-            || tracks.borrow_mut().clear(),
+            || tracks.borrow_mut().reset(),
             |bytes| {
                 let message: PeopleMessage =
                     serde_json::from_slice(bytes).context("perception/people: bad JSON")?;
-                let mut tracks = tracks.borrow_mut();
-                let mut out = Vec::with_capacity(message.people.len());
-                for person in &message.people {
-                    let (stream, online) = match tracks.entry(person.track_id) {
-                        std::collections::btree_map::Entry::Occupied(e) => e.into_mut(),
-                        std::collections::btree_map::Entry::Vacant(e) => {
-                            let stream = match &backend {
-                                IntentBackend::Burn(model) => {
-                                    TrackStream::Burn(IntentStream::new(model))
-                                }
-                                IntentBackend::Onnx(_) => {
-                                    TrackStream::Onnx(crate::onnx_intent::OnnxStream::default())
-                                }
-                            };
-                            e.insert((stream, OnlineDetector::new(detector)?))
-                        }
-                    };
-                    let probability = match (&mut backend, stream) {
-                        (IntentBackend::Burn(model), TrackStream::Burn(s)) => {
-                            f64::from(s.push(model, &person.features)?)
-                        }
-                        (IntentBackend::Onnx(model), TrackStream::Onnx(s)) => {
-                            s.push(model, &person.features)?
-                        }
-                        _ => anyhow::bail!("intent: stream and model kinds differ"),
-                    };
-                    let state = online.update(probability);
-                    out.push(TrackIntent {
-                        track_id: person.track_id,
-                        probability,
-                        run: state.run,
-                        decided: state.decided,
-                        onset: state.onset,
-                        bbox: person.bbox,
-                    });
-                }
+                let out = tracks.borrow_mut().update(&message.people)?;
                 ctx.put_json(
                     INTENT_STATE,
                     &IntentMessage {

@@ -418,10 +418,10 @@ pub fn line_chart(
         let _ = write!(
             svg,
             r#"<rect x="{}" y="{}" width="12" height="4" fill="{}"/><text x="{}" y="{}">{}</text>"#,
-            w - right - 170.0,
+            left + 12.0,
             ly - 4.0,
             s.color,
-            w - right - 152.0,
+            left + 30.0,
             ly + 1.0,
             escape(s.name)
         );

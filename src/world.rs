@@ -12,8 +12,8 @@ use hri_sim::human::motion::{
 };
 use hri_sim::human::{BodyParams, HumanAssets, HumanBody, HumanPose, PosedHuman, expression_units};
 use hri_sim::{
-    Camera, Intrinsics, OUTSIDE, PersonTruth, Prop, RenderOptions, RenderedFrame, Renderer, Room,
-    Scene, VISIBLE, arm_mesh, link_poses_in_world, person_truth,
+    Camera, Intrinsics, PersonTruth, Prop, RenderOptions, RenderedFrame, Renderer, Room, Scene,
+    arm_mesh, link_poses_in_world, person_truth, person_truth_unrendered,
 };
 use nalgebra::{Isometry3, Point3};
 use serde::{Deserialize, Serialize};
@@ -21,19 +21,21 @@ use serde::{Deserialize, Serialize};
 /// Physics rate, Hz.
 pub const PHYSICS_HZ: f64 = 240.0;
 
-const SKINS: [[f32; 3]; 4] = [
+/// Skin tones, shirt and trousers colours (linear RGB) that body palette indices pick from.
+pub(crate) const SKINS: [[f32; 3]; 4] = [
     [0.72, 0.5, 0.38],
     [0.45, 0.3, 0.2],
     [0.85, 0.66, 0.55],
     [0.3, 0.2, 0.14],
 ];
-const SHIRTS: [[f32; 3]; 4] = [
+pub(crate) const SHIRTS: [[f32; 3]; 4] = [
     [0.12, 0.25, 0.55],
     [0.55, 0.12, 0.1],
     [0.2, 0.45, 0.2],
     [0.6, 0.55, 0.2],
 ];
-const TROUSERS: [[f32; 3]; 3] = [[0.15, 0.15, 0.17], [0.1, 0.12, 0.3], [0.35, 0.3, 0.25]];
+pub(crate) const TROUSERS: [[f32; 3]; 3] =
+    [[0.15, 0.15, 0.17], [0.1, 0.12, 0.3], [0.35, 0.3, 0.25]];
 
 /// The room of a preset.
 #[must_use]
@@ -410,7 +412,7 @@ impl World {
                 .filter(|(_, v)| *v > 0.0);
             let person_truth = match &image {
                 Some(frame) => person_truth(*id, person, &camera, frame, expression),
-                None => unrendered_truth(*id, person, &camera, expression),
+                None => person_truth_unrendered(*id, person, &camera, expression),
             };
             let label = u8::from(runtime.onset.is_some_and(|onset| self.time >= onset));
             truth.push(LabelledTruth {
@@ -444,87 +446,5 @@ impl World {
             self.time += dt;
         }
         self.frame += 1;
-    }
-}
-
-/// Truth without a rendered frame (oracle mode): no occlusion test, so keypoints are visible or
-/// outside; the box is the projected mesh's extent clipped to the image.
-fn unrendered_truth(
-    id: u32,
-    person: &PosedHuman,
-    camera: &Camera,
-    expression: Option<(String, f64)>,
-) -> PersonTruth {
-    let (w, h) = (
-        f64::from(camera.intrinsics.width),
-        f64::from(camera.intrinsics.height),
-    );
-    let keypoints = person
-        .keypoints
-        .iter()
-        .map(|p| match camera.project(p) {
-            Some(([u, v], _)) if u >= 0.0 && v >= 0.0 && u < w && v < h => {
-                [u, v, f64::from(VISIBLE)]
-            }
-            Some(([u, v], _)) => [u, v, f64::from(OUTSIDE)],
-            None => [0.0, 0.0, f64::from(OUTSIDE)],
-        })
-        .collect();
-    let (mut x0, mut y0, mut x1, mut y1) = (
-        f64::INFINITY,
-        f64::INFINITY,
-        f64::NEG_INFINITY,
-        f64::NEG_INFINITY,
-    );
-    for vertex in person.mesh.vertices.iter().step_by(7) {
-        let p = Point3::new(
-            f64::from(vertex.position[0]),
-            f64::from(vertex.position[1]),
-            f64::from(vertex.position[2]),
-        );
-        if let Some(([u, v], _)) = camera.project(&p) {
-            x0 = x0.min(u.clamp(0.0, w));
-            y0 = y0.min(v.clamp(0.0, h));
-            x1 = x1.max(u.clamp(0.0, w));
-            y1 = y1.max(v.clamp(0.0, h));
-        }
-    }
-    let bbox = (x1 > x0 + 1.0 && y1 > y0 + 1.0).then_some([x0, y0, x1 - x0, y1 - y0]);
-    let (head, forward) = person.head;
-    let facing = forward.dot(&(camera.world_from_camera.translation.vector - head.coords)) > 0.0;
-    let face_box =
-        facing
-            .then(|| {
-                let projected: Vec<[f64; 2]> = person
-                    .face
-                    .iter()
-                    .filter_map(|p| camera.project(p).map(|(px, _)| px))
-                    .collect();
-                let fx0 = projected.iter().map(|p| p[0]).fold(f64::INFINITY, f64::min);
-                let fy0 = projected.iter().map(|p| p[1]).fold(f64::INFINITY, f64::min);
-                let fx1 = projected
-                    .iter()
-                    .map(|p| p[0])
-                    .fold(f64::NEG_INFINITY, f64::max);
-                let fy1 = projected
-                    .iter()
-                    .map(|p| p[1])
-                    .fold(f64::NEG_INFINITY, f64::max);
-                (fx0 >= 0.0 && fy0 >= 0.0 && fx1 <= w && fy1 <= h && !projected.is_empty())
-                    .then_some([fx0, fy0, fx1 - fx0, fy1 - fy0])
-            })
-            .flatten();
-    PersonTruth {
-        id,
-        bbox,
-        face_box,
-        keypoints,
-        keypoints_3d: person.keypoints.iter().map(|p| [p.x, p.y, p.z]).collect(),
-        joints_3d: person
-            .joints
-            .iter()
-            .map(|(name, p)| (name.clone(), [p.x, p.y, p.z]))
-            .collect(),
-        expression,
     }
 }

@@ -384,3 +384,25 @@ fn ctrl_c_still_writes_the_report_and_a_complete_trace() {
         String::from_utf8_lossy(&check.stderr)
     );
 }
+
+#[test]
+fn real_time_mode_reports_end_to_end_latency() {
+    let dir = out_dir("realtime");
+    let file = dir.join("short.toml");
+    std::fs::write(&file, SHORT).unwrap();
+    let output = bench(&[
+        "run",
+        file.to_str().unwrap(),
+        "--mode",
+        "realtime",
+        "--report",
+        dir.to_str().unwrap(),
+    ]);
+    let stdout = String::from_utf8_lossy(&output.stdout);
+    assert!(
+        stdout.contains("end-to-end latency (image → intent state): median"),
+        "{stdout}"
+    );
+    assert_eq!(report(&dir)["mode"], "realtime");
+    assert_eq!(report(&dir)["scenarios"][0]["frames"], 45);
+}

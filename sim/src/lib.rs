@@ -27,5 +27,6 @@ pub use render::{RenderOptions, RenderedFrame, Renderer, Scene, SceneMesh, Verte
 pub use shapes::{MeshBuilder, smooth_normals};
 pub use truth::{
     KEY_JOINTS, OCCLUDED, OUTSIDE, PersonTruth, VISIBILITY_DEPTH_MARGIN, VISIBLE, person_truth,
+    person_truth_unrendered,
 };
 pub use world::{Prop, Room, arm_camera, arm_mesh, link_poses_in_world};

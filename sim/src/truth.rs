@@ -118,34 +118,99 @@ pub fn person_truth(
             (y1 - y0 + 1) as f64,
         ]
     });
-    let (head, forward) = person.head;
-    let to_camera = camera.world_from_camera.translation.vector - head.coords;
-    let facing = forward.dot(&to_camera) > 0.0;
-    let face_box = if facing {
-        let projected: Vec<[f64; 2]> = person
-            .face
-            .iter()
-            .filter_map(|p| camera.project(p).map(|(px, _)| px))
-            .collect();
-        let min_u = projected.iter().map(|p| p[0]).fold(f64::INFINITY, f64::min);
-        let max_u = projected
-            .iter()
-            .map(|p| p[0])
-            .fold(f64::NEG_INFINITY, f64::max);
-        let min_v = projected.iter().map(|p| p[1]).fold(f64::INFINITY, f64::min);
-        let max_v = projected
-            .iter()
-            .map(|p| p[1])
-            .fold(f64::NEG_INFINITY, f64::max);
-        let inside = min_u >= 0.0 && min_v >= 0.0 && max_u <= w as f64 && max_v <= h as f64;
-        (inside && !projected.is_empty()).then_some([min_u, min_v, max_u - min_u, max_v - min_v])
-    } else {
-        None
-    };
+    let face_box = face_box(person, camera, w as f64, h as f64);
     PersonTruth {
         id,
         bbox,
         face_box,
+        keypoints,
+        keypoints_3d: person.keypoints.iter().map(|p| [p.x, p.y, p.z]).collect(),
+        joints_3d: person
+            .joints
+            .iter()
+            .filter(|(name, _)| KEY_JOINTS.contains(&name.as_str()))
+            .map(|(name, p)| (name.clone(), [p.x, p.y, p.z]))
+            .collect(),
+        expression,
+    }
+}
+
+/// The face box of `person` in a `w × h` image: the extent of the projected face vertices when
+/// the head faces the camera and the whole face is inside the image, else `None`.
+fn face_box(person: &PosedHuman, camera: &Camera, w: f64, h: f64) -> Option<[f64; 4]> {
+    let (head, forward) = person.head;
+    let to_camera = camera.world_from_camera.translation.vector - head.coords;
+    if forward.dot(&to_camera) <= 0.0 {
+        return None;
+    }
+    let projected: Vec<[f64; 2]> = person
+        .face
+        .iter()
+        .filter_map(|p| camera.project(p).map(|(px, _)| px))
+        .collect();
+    let min_u = projected.iter().map(|p| p[0]).fold(f64::INFINITY, f64::min);
+    let max_u = projected
+        .iter()
+        .map(|p| p[0])
+        .fold(f64::NEG_INFINITY, f64::max);
+    let min_v = projected.iter().map(|p| p[1]).fold(f64::INFINITY, f64::min);
+    let max_v = projected
+        .iter()
+        .map(|p| p[1])
+        .fold(f64::NEG_INFINITY, f64::max);
+    let inside = min_u >= 0.0 && min_v >= 0.0 && max_u <= w && max_v <= h;
+    (inside && !projected.is_empty()).then_some([min_u, min_v, max_u - min_u, max_v - min_v])
+}
+
+/// Truth without a rendered frame (the bench's oracle mode): no depth test, so keypoints are
+/// visible or outside; the box is the extent of every seventh projected mesh vertex, clipped to
+/// the image. Much cheaper than rendering, and the same keypoint and face definitions.
+#[must_use]
+pub fn person_truth_unrendered(
+    id: u32,
+    person: &PosedHuman,
+    camera: &Camera,
+    expression: Option<(String, f64)>,
+) -> PersonTruth {
+    let (w, h) = (
+        f64::from(camera.intrinsics.width),
+        f64::from(camera.intrinsics.height),
+    );
+    let keypoints = person
+        .keypoints
+        .iter()
+        .map(|p| match camera.project(p) {
+            Some(([u, v], _)) if u >= 0.0 && v >= 0.0 && u < w && v < h => {
+                [u, v, f64::from(VISIBLE)]
+            }
+            Some(([u, v], _)) => [u, v, f64::from(OUTSIDE)],
+            None => [0.0, 0.0, f64::from(OUTSIDE)],
+        })
+        .collect();
+    let (mut x0, mut y0, mut x1, mut y1) = (
+        f64::INFINITY,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::NEG_INFINITY,
+    );
+    for vertex in person.mesh.vertices.iter().step_by(7) {
+        let p = nalgebra::Point3::new(
+            f64::from(vertex.position[0]),
+            f64::from(vertex.position[1]),
+            f64::from(vertex.position[2]),
+        );
+        if let Some(([u, v], _)) = camera.project(&p) {
+            x0 = x0.min(u.clamp(0.0, w));
+            y0 = y0.min(v.clamp(0.0, h));
+            x1 = x1.max(u.clamp(0.0, w));
+            y1 = y1.max(v.clamp(0.0, h));
+        }
+    }
+    let bbox = (x1 > x0 + 1.0 && y1 > y0 + 1.0).then_some([x0, y0, x1 - x0, y1 - y0]);
+    PersonTruth {
+        id,
+        bbox,
+        face_box: face_box(person, camera, w, h),
         keypoints,
         keypoints_3d: person.keypoints.iter().map(|p| [p.x, p.y, p.z]).collect(),
         joints_3d: person

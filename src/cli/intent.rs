@@ -19,6 +19,8 @@ pub enum IntentCommand {
     Train(TrainArgs),
     /// Frame- and sequence-level AUROC, macro-F1 and balanced accuracy of a model on rows.
     Eval(EvalArgs),
+    /// Train the bench's default model if it is not cached yet, and print its folder.
+    DefaultModel,
 }
 
 #[derive(Debug, Clone, Copy, ValueEnum)]
@@ -83,6 +85,10 @@ pub fn run(command: IntentCommand) -> anyhow::Result<()> {
     match command {
         IntentCommand::Train(args) => train_command(&args),
         IntentCommand::Eval(args) => eval_command(&args),
+        IntentCommand::DefaultModel => {
+            println!("{}", super::scenario::default_model()?.display());
+            Ok(())
+        }
     }
 }
 

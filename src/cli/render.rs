@@ -84,19 +84,7 @@ struct TruthFile {
 
 /// Body variety for the default people: alternate genders, a few skin tones and clothes.
 fn default_body(index: usize) -> BodyParams {
-    const SKINS: [[f32; 3]; 4] = [
-        [0.72, 0.5, 0.38],
-        [0.45, 0.3, 0.2],
-        [0.85, 0.66, 0.55],
-        [0.3, 0.2, 0.14],
-    ];
-    const SHIRTS: [[f32; 3]; 4] = [
-        [0.12, 0.25, 0.55],
-        [0.55, 0.12, 0.1],
-        [0.2, 0.45, 0.2],
-        [0.6, 0.55, 0.2],
-    ];
-    const TROUSERS: [[f32; 3]; 3] = [[0.15, 0.15, 0.17], [0.1, 0.12, 0.3], [0.35, 0.3, 0.25]];
+    use crate::world::{SHIRTS, SKINS, TROUSERS};
     BodyParams {
         gender: if index.is_multiple_of(2) { 0.8 } else { 0.2 },
         height: 0.4 + 0.1 * (index % 3) as f64,

@@ -8,19 +8,19 @@ use std::path::PathBuf;
 use anyhow::{Context, bail};
 use base64::Engine;
 use clap::Args;
-use hri_intent::{DetectorConfig, IntentStream, OnlineDetector, TrainedModel};
+use hri_intent::DetectorConfig;
 use hri_perception::{Frame, Perception, PerceptionConfig};
 use hri_scenarios::Case;
 use indicatif::ProgressBar;
 
 use crate::score::{FrameRecord, Report, score_case};
-use crate::topics::{IntentMessage, TrackIntent, TruthMessage, WIRE_VERSION};
+use crate::topics::{IntentMessage, TruthMessage, WIRE_VERSION};
 
 #[derive(Debug, Args)]
 pub struct ReplayArgs {
     /// A trace written by `run --record` or `demo`.
     trace: PathBuf,
-    /// Intent model folder (default: the bench's default model).
+    /// Intent model: a folder or an `*.onnx` file (default: the bench's default model).
     #[arg(long)]
     model: Option<PathBuf>,
     /// Decision threshold τ.
@@ -100,45 +100,26 @@ pub fn run(args: &ReplayArgs) -> anyhow::Result<()> {
         Some(m) => m.clone(),
         None => super::scenario::default_model()?,
     };
-    let model = TrainedModel::load(&model_dir)?;
     let detector = DetectorConfig {
         tau: args.tau,
         k_run: args.k_run,
         ..DetectorConfig::default()
     };
-    detector.validate()?;
+    let mut intent = crate::nodes::IntentTracks::load(&model_dir, detector)?;
     let mut perception = Perception::new(&PerceptionConfig::default())?;
     let total: usize = recorded.iter().map(|c| c.images.len()).sum();
     let bar = ProgressBar::new(total as u64);
     let mut scores = Vec::new();
     for recorded in &recorded {
         perception.reset();
-        let mut streams: BTreeMap<u32, (IntentStream, OnlineDetector)> = BTreeMap::new();
+        intent.reset();
         let mut records = Vec::new();
         for (frame_index, (time_ns, frame)) in recorded.images.iter().enumerate() {
             let Some(truth) = recorded.truth.get(time_ns) else {
                 continue;
             };
             let people = perception.process(frame)?;
-            let mut tracks = Vec::new();
-            for person in &people {
-                let (stream, online) = match streams.entry(person.track_id) {
-                    std::collections::btree_map::Entry::Occupied(e) => e.into_mut(),
-                    std::collections::btree_map::Entry::Vacant(e) => {
-                        e.insert((IntentStream::new(&model), OnlineDetector::new(detector)?))
-                    }
-                };
-                let probability = f64::from(stream.push(&model, &person.features)?);
-                let state = online.update(probability);
-                tracks.push(TrackIntent {
-                    track_id: person.track_id,
-                    probability,
-                    run: state.run,
-                    decided: state.decided,
-                    onset: state.onset,
-                    bbox: person.bbox,
-                });
-            }
+            let tracks = intent.update(&people)?;
             records.push(FrameRecord {
                 frame: frame_index as u64,
                 time: truth.time,

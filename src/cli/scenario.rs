@@ -71,6 +71,15 @@ pub struct RunOptions {
     /// Detector settings file written by `hri-bench tune` (overrides --tau and --k-run).
     #[arg(long)]
     pub(crate) detector: Option<PathBuf>,
+    /// Arm controller: only keep the camera on the person, never greet.
+    #[arg(long)]
+    pub(crate) no_greet: bool,
+    /// Arm controller: nod amplitude of the greeting (joint 5), rad.
+    #[arg(long, default_value_t = 0.35)]
+    pub(crate) nod: f64,
+    /// Arm controller: re-aim when the person is this far off the optical axis, degrees.
+    #[arg(long, default_value_t = 6.0)]
+    pub(crate) reaim_deg: f64,
 }
 
 impl Default for RunOptions {
@@ -91,6 +100,9 @@ impl Default for RunOptions {
             threads: 1,
             run_id: None,
             detector: None,
+            no_greet: false,
+            nod: 0.35,
+            reaim_deg: 6.0,
         }
     }
 }
@@ -170,6 +182,20 @@ pub struct NodeArgs {
     /// Detector settings file written by `hri-bench tune` (intent node; overrides τ, k_run).
     #[arg(long)]
     detector: Option<PathBuf>,
+}
+
+/// The decision rule: a `tune` detector file when given, else τ and k_run (window 15).
+fn detector_config(file: Option<&Path>, tau: f64, k_run: usize) -> anyhow::Result<DetectorConfig> {
+    let config = match file {
+        Some(path) => crate::tune::read_detector(path)?,
+        None => DetectorConfig {
+            tau,
+            k_run,
+            ..DetectorConfig::default()
+        },
+    };
+    config.validate()?;
+    Ok(config)
 }
 
 /// The repository's scenario folder (next to the binary's sources, or ./scenarios).
@@ -306,15 +332,7 @@ pub(crate) fn run_cases(
         Some(path) => path.clone(),
         None => ensure_default_model()?,
     };
-    let detector = match &options.detector {
-        Some(path) => crate::tune::read_detector(path)?,
-        None => DetectorConfig {
-            tau: options.tau,
-            k_run: options.k_run,
-            ..DetectorConfig::default()
-        },
-    };
-    detector.validate()?;
+    let detector = detector_config(options.detector.as_deref(), options.tau, options.k_run)?;
     let assets = HumanAssets::load(&default_asset_dir())?;
     let bus = match &options.listen {
         Some(endpoint) => BusConfig {
@@ -352,7 +370,20 @@ pub(crate) fn run_cases(
         handles.push(spawn_intent(context.clone(), model.clone(), detector));
     }
     if !options.external.iter().any(|n| n == "arm") {
-        handles.push(spawn_arm(context.clone(), ArmBehaviour::default()));
+        if !(0.0..=1.0).contains(&options.nod) || !(0.5..=45.0).contains(&options.reaim_deg) {
+            bail!(
+                "--nod {} / --reaim-deg {}: expected 0–1 rad and 0.5–45 degrees",
+                options.nod,
+                options.reaim_deg
+            );
+        }
+        let behaviour = ArmBehaviour {
+            greet: !options.no_greet,
+            nod: options.nod,
+            reaim_deg: options.reaim_deg,
+            ..ArmBehaviour::default()
+        };
+        handles.push(spawn_arm(context.clone(), behaviour));
     }
     let mut runner = Runner::new(
         session.clone(),
@@ -699,15 +730,7 @@ pub fn node(args: &NodeArgs) -> anyhow::Result<()> {
                 Some(m) => m.clone(),
                 None => ensure_default_model()?,
             };
-            let detector = match &args.detector {
-                Some(path) => crate::tune::read_detector(path)?,
-                None => DetectorConfig {
-                    tau: args.tau,
-                    k_run: args.k_run,
-                    ..DetectorConfig::default()
-                },
-            };
-            detector.validate()?;
+            let detector = detector_config(args.detector.as_deref(), args.tau, args.k_run)?;
             spawn_intent(context, model, detector)
         }
         "arm" => spawn_arm(context, ArmBehaviour::default()),

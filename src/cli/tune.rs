@@ -188,6 +188,7 @@ fn seconds(text: &str) -> anyhow::Result<f64> {
 }
 
 const COLORS: [&str; 4] = ["#1f77b4", "#d62728", "#2ca02c", "#9467bd"];
+const RECALL_COLORS: [&str; 4] = ["#ff7f0e", "#e377c2", "#8c564b", "#17becf"];
 
 pub fn run(args: &TuneArgs) -> anyhow::Result<()> {
     let taus = parse_range(&args.tau, "tau")?;
@@ -341,6 +342,17 @@ pub fn run(args: &TuneArgs) -> anyhow::Result<()> {
     let mut aligned = Vec::new();
     let mut tradeoff = Vec::new();
     let names: Vec<String> = summary.iter().map(|s| s.0.clone()).collect();
+    let labels: Vec<[String; 4]> = names
+        .iter()
+        .map(|n| {
+            [
+                format!("{n} precision"),
+                format!("{n} recall"),
+                format!("{n} settings"),
+                format!("{n} Pareto front"),
+            ]
+        })
+        .collect();
     for (i, traces) in all_traces.iter().enumerate() {
         let color = COLORS[i % COLORS.len()];
         let (f, s) = roc_points(traces, window, k_default);
@@ -360,15 +372,15 @@ pub fn run(args: &TuneArgs) -> anyhow::Result<()> {
         });
         let curve = precision_recall(traces, &taus);
         pr.push(Series {
-            name: "precision",
+            name: &labels[i][0],
             color,
             points: curve.iter().map(|c| (c.0, c.1)).collect(),
             markers: false,
             band: vec![],
         });
         pr.push(Series {
-            name: "recall",
-            color: "#ff7f0e",
+            name: &labels[i][1],
+            color: RECALL_COLORS[i % RECALL_COLORS.len()],
             points: curve.iter().map(|c| (c.0, c.2)).collect(),
             markers: false,
             band: vec![],
@@ -383,7 +395,7 @@ pub fn run(args: &TuneArgs) -> anyhow::Result<()> {
         });
         let (_, evaluations, front) = &summary[i];
         tradeoff.push(Series {
-            name: "settings",
+            name: &labels[i][2],
             color: "#bbbbbb",
             points: evaluations
                 .iter()
@@ -393,7 +405,7 @@ pub fn run(args: &TuneArgs) -> anyhow::Result<()> {
             band: vec![],
         });
         tradeoff.push(Series {
-            name: "Pareto front",
+            name: &labels[i][3],
             color,
             points: front
                 .iter()
