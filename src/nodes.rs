@@ -349,25 +349,33 @@ pub fn spawn_arm(context: NodeContext, behaviour: ArmBehaviour) -> JoinHandle<an
             &context,
             "arm",
             INTENT_STATE,
-            || reset.set(true),
+            || {
+                // A new case: drop the previous case's camera and arm states (its frame
+                // numbers would shadow the new ones, and an undrained queue blocks the sim).
+                while let Ok(Some(_)) = info_sub.try_recv() {}
+                while let Ok(Some(_)) = state_sub.try_recv() {}
+                reset.set(true);
+            },
             |bytes| {
                 if reset.replace(false) {
                     attended = None;
                     greeting = None;
+                    info = None;
+                    arm = None;
                 }
                 let message: IntentMessage =
                     serde_json::from_slice(bytes).context("intent/state: bad JSON")?;
                 // Lockstep determinism: act on this frame's camera and arm state, not on
                 // whichever arrived last (the sim sends both before the frame's image).
                 let deadline = std::time::Instant::now() + Duration::from_secs(5);
-                while info.as_ref().is_none_or(|i| i.frame < message.frame)
+                while info.as_ref().is_none_or(|i| i.frame != message.frame)
                     && std::time::Instant::now() < deadline
                 {
                     if let Ok(Some(s)) = info_sub.recv_timeout(Duration::from_millis(20)) {
                         info = serde_json::from_slice(&s.payload().to_bytes()).ok();
                     }
                 }
-                while arm.as_ref().is_none_or(|a| a.frame < message.frame)
+                while arm.as_ref().is_none_or(|a| a.frame != message.frame)
                     && std::time::Instant::now() < deadline
                 {
                     if let Ok(Some(s)) = state_sub.recv_timeout(Duration::from_millis(20)) {

@@ -406,3 +406,40 @@ fn real_time_mode_reports_end_to_end_latency() {
     assert_eq!(report(&dir)["mode"], "realtime");
     assert_eq!(report(&dir)["scenarios"][0]["frames"], 45);
 }
+
+#[test]
+fn a_suite_runs_case_after_case_on_the_same_nodes() {
+    // Several cases share the nodes; each case must start from clean node state (a stale
+    // queue from the previous case once blocked the sim on the third case).
+    let dir = out_dir("suite");
+    let suite = dir.join("suite");
+    std::fs::create_dir_all(&suite).unwrap();
+    for name in ["a", "b", "c"] {
+        std::fs::write(
+            suite.join(format!("{name}.toml")),
+            SHORT.replace("short-walk", &format!("short-{name}")),
+        )
+        .unwrap();
+    }
+    let started = Instant::now();
+    let _ = bench(&[
+        "run",
+        suite.to_str().unwrap(),
+        "--timeout",
+        "10",
+        "--report",
+        dir.to_str().unwrap(),
+    ]);
+    assert!(
+        started.elapsed() < Duration::from_secs(240),
+        "the suite took too long"
+    );
+    let report = report(&dir);
+    let scenarios = report["scenarios"].as_array().unwrap();
+    assert_eq!(scenarios.len(), 3);
+    for scenario in scenarios {
+        assert_eq!(scenario["frames"], 45, "{scenario}");
+        // Same script, same seed: the same decision in every case.
+        assert_eq!(scenario["people"], scenarios[0]["people"]);
+    }
+}
