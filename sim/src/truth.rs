@@ -119,6 +119,19 @@ pub fn person_truth(
         ]
     });
     let face_box = face_box(person, camera, w as f64, h as f64);
+    assemble(id, person, bbox, face_box, keypoints, expression)
+}
+
+/// The parts of a truth record that do not depend on how it was seen: 3-D keypoints and the
+/// key joints, from the same posed mesh.
+fn assemble(
+    id: u32,
+    person: &PosedHuman,
+    bbox: Option<[f64; 4]>,
+    face_box: Option<[f64; 4]>,
+    keypoints: Vec<[f64; 3]>,
+    expression: Option<(String, f64)>,
+) -> PersonTruth {
     PersonTruth {
         id,
         bbox,
@@ -207,18 +220,6 @@ pub fn person_truth_unrendered(
         }
     }
     let bbox = (x1 > x0 + 1.0 && y1 > y0 + 1.0).then_some([x0, y0, x1 - x0, y1 - y0]);
-    PersonTruth {
-        id,
-        bbox,
-        face_box: face_box(person, camera, w, h),
-        keypoints,
-        keypoints_3d: person.keypoints.iter().map(|p| [p.x, p.y, p.z]).collect(),
-        joints_3d: person
-            .joints
-            .iter()
-            .filter(|(name, _)| KEY_JOINTS.contains(&name.as_str()))
-            .map(|(name, p)| (name.clone(), [p.x, p.y, p.z]))
-            .collect(),
-        expression,
-    }
+    let face_box = face_box(person, camera, w, h);
+    assemble(id, person, bbox, face_box, keypoints, expression)
 }
