@@ -99,3 +99,207 @@ fn bad_rows_file_fails_with_file_and_line() {
     let stderr = String::from_utf8_lossy(&output.stderr);
     assert!(stderr.contains("bad.jsonl:2"), "{stderr}");
 }
+
+/// Rows in three environments: two single-person ones (half the sequences with an onset) and
+/// a two-person one, the paper's held-out kind.
+fn environment_rows() -> Vec<FrameRow> {
+    let mut out = Vec::new();
+    for s in 0..14u32 {
+        let environment = match s {
+            0..=4 => "library",
+            5..=9 => "corridor",
+            _ => "two-person",
+        };
+        let tracks = if environment == "two-person" { 2 } else { 1 };
+        for track in 0..tracks {
+            let onset = if (s + track) % 2 == 0 { Some(12) } else { None };
+            for f in 0..30usize {
+                let positive = onset.is_some_and(|o| f >= o);
+                let mut features = [0.3f32; FEATURE_DIM];
+                features[0] = if positive { 0.8 } else { 0.2 } + 0.01 * ((f * 7) % 5) as f32;
+                features[51] = if positive { 0.6 } else { 0.1 };
+                features[57] = 1.0 - features[51];
+                out.push(FrameRow {
+                    sequence: format!("{environment}-{s}"),
+                    environment: environment.into(),
+                    track,
+                    frame: f as u32,
+                    time: f as f64 / 15.0,
+                    features,
+                    label: u8::from(positive),
+                });
+            }
+        }
+    }
+    out
+}
+
+fn run(args: &[&str], paths: &[&std::path::Path]) -> std::process::Output {
+    let mut command = Command::new(env!("CARGO_BIN_EXE_hri-bench"));
+    command.args(args);
+    for p in paths {
+        command.arg(p);
+    }
+    let output = command.output().unwrap();
+    assert!(
+        output.status.success(),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    output
+}
+
+#[test]
+fn mint_rvae_train_sample_score_and_augmented_training() {
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("cli_rvae");
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let data = dir.join("rows.jsonl");
+    write_jsonl(&data, &environment_rows()).unwrap();
+    let model = dir.join("rvae");
+    run(
+        &["intent", "rvae", "train", "--epochs", "2", "--data"],
+        &[&data, std::path::Path::new("--out"), &model],
+    );
+    assert!(model.join("mint-rvae.json").is_file());
+    assert!(model.join("loss.png").is_file());
+
+    let samples = dir.join("samples.csv");
+    let output = run(
+        &["intent", "rvae", "sample", "--count", "6", "--model"],
+        &[&model, std::path::Path::new("--out"), &samples],
+    );
+    assert!(String::from_utf8_lossy(&output.stdout).contains("generated 6 windows"));
+    let generated = hri_intent::data::read_csv(&samples).unwrap();
+    assert_eq!(generated.len(), 6 * 15, "15 frames per window");
+    assert!(generated.iter().all(|r| r.environment == "synthetic"));
+
+    let score = dir.join("score");
+    run(
+        &["intent", "rvae", "score", "--epochs", "3", "--model"],
+        &[
+            &model,
+            std::path::Path::new("--data"),
+            &data,
+            std::path::Path::new("--out"),
+            &score,
+        ],
+    );
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(score.join("realism.json")).unwrap())
+            .unwrap();
+    let d = report["discriminative_score"].as_f64().unwrap();
+    let accuracy = report["accuracy"].as_f64().unwrap();
+    assert!((0.0..=0.5).contains(&d) && ((0.5 - accuracy).abs() - d).abs() < 1e-9);
+    assert!(
+        std::fs::read(score.join("embedding.png"))
+            .unwrap()
+            .starts_with(b"\x89PNG")
+    );
+
+    let augmented = dir.join("augmented-model");
+    let output = run(
+        &[
+            "intent",
+            "train",
+            "--arch",
+            "gru",
+            "--hidden",
+            "16",
+            "--epochs",
+            "2",
+            "--augment",
+            "mint-rvae",
+            "--rvae-model",
+        ],
+        &[
+            &model,
+            std::path::Path::new("--data"),
+            &data,
+            std::path::Path::new("--out"),
+            &augmented,
+        ],
+    );
+    let text = String::from_utf8_lossy(&output.stdout);
+    assert!(text.contains("MINT-RVAE augmentation"), "{text}");
+    assert!(augmented.join("intent-model.json").is_file());
+}
+
+#[test]
+fn paper_protocol_writes_both_tables() {
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("cli_protocol");
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let data_dir = dir.join("data");
+    std::fs::create_dir_all(&data_dir).unwrap();
+    // A folder of rows files, as `--data DIR` takes.
+    let rows = environment_rows();
+    let (first, second) = rows.split_at(rows.len() / 2);
+    write_jsonl(&data_dir.join("a.jsonl"), first).unwrap();
+    write_jsonl(&data_dir.join("b.jsonl"), second).unwrap();
+    let out = dir.join("out");
+    run(
+        &[
+            "intent",
+            "eval",
+            "--protocol",
+            "paper",
+            "--arch",
+            "gru",
+            "--epochs",
+            "2",
+            "--rvae-epochs",
+            "1",
+            "--data",
+        ],
+        &[&data_dir, std::path::Path::new("--out"), &out],
+    );
+    let tables = std::fs::read_to_string(out.join("tables.md")).unwrap();
+    assert!(
+        tables.contains("Table II") && tables.contains("Table III"),
+        "{tables}"
+    );
+    for variant in [
+        "Pose-only",
+        "Emotion-only",
+        "Multimodal (no aug)",
+        "Multimodal (+VAE)",
+    ] {
+        assert_eq!(
+            tables.matches(variant).count(),
+            2,
+            "{variant} in both tables"
+        );
+    }
+    let results: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("results.json")).unwrap()).unwrap();
+    assert_eq!(results["cv_sequences"].as_u64(), Some(10));
+    assert_eq!(results["held_out_sequences"].as_u64(), Some(4));
+    let cv = results["cross_validation"].as_array().unwrap();
+    assert_eq!(cv.len(), 4);
+    for row in cv {
+        assert_eq!(row["runs"].as_array().unwrap().len(), 5, "five folds");
+        for cell in row["summary"].as_array().unwrap() {
+            let mean = cell["mean"].as_f64().unwrap();
+            assert!((0.0..=1.0).contains(&mean), "{row}");
+        }
+    }
+    let held_out = results["held_out_results"].as_array().unwrap();
+    assert!(
+        held_out
+            .iter()
+            .all(|r| r["runs"].as_array().unwrap().len() == 2)
+    );
+    assert!(
+        !cv[3]["augmentation"].as_array().unwrap().is_empty(),
+        "the +VAE row records its augmentation"
+    );
+    // Without --out the protocol is refused, naming the flag.
+    let output = Command::new(env!("CARGO_BIN_EXE_hri-bench"))
+        .args(["intent", "eval", "--protocol", "paper", "--data"])
+        .arg(&data_dir)
+        .output()
+        .unwrap();
+    assert!(!output.status.success());
+    assert!(String::from_utf8_lossy(&output.stderr).contains("--out"));
+}

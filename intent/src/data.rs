@@ -349,8 +349,38 @@ pub fn read_csv(path: &Path) -> Result<Vec<FrameRow>> {
     Ok(rows)
 }
 
-/// Reads a `.jsonl` or `.csv` file by extension.
+/// Reads a `.jsonl` or `.csv` file by extension, or every such file in a folder (sorted by
+/// name, not recursive).
 pub fn read_rows(path: &Path) -> Result<Vec<FrameRow>> {
+    if path.is_dir() {
+        let listing = std::fs::read_dir(path).map_err(|source| IntentError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        let mut files: Vec<PathBuf> = listing
+            .filter_map(|entry| entry.ok().map(|e| e.path()))
+            .filter(|p| {
+                p.is_file()
+                    && matches!(
+                        p.extension().and_then(|e| e.to_str()),
+                        Some("jsonl" | "csv")
+                    )
+            })
+            .collect();
+        files.sort();
+        if files.is_empty() {
+            return Err(IntentError::Data {
+                path: path.to_path_buf(),
+                line: 0,
+                message: "folder holds no .jsonl or .csv rows file".to_owned(),
+            });
+        }
+        let mut rows = Vec::new();
+        for file in files {
+            rows.extend(read_rows(&file)?);
+        }
+        return Ok(rows);
+    }
     match path.extension().and_then(|e| e.to_str()) {
         Some("jsonl") => read_jsonl(path),
         Some("csv") => read_csv(path),

@@ -4,7 +4,9 @@
 //! the 58-value feature layout ([`features`]), the on-disk row format with CSV import/export
 //! ([`data`]), z-normalisation with training statistics ([`Normalizer`]), 15-frame windows
 //! ([`windows()`]), the paper's metrics at frame and sequence level ([`metrics`]) and the online
-//! decision rule the intent node runs ([`OnlineDetector`]).
+//! decision rule the intent node runs ([`OnlineDetector`]); MINT-RVAE, the paper's generator
+//! of synthetic windows against class imbalance ([`rvae`]), its realism check ([`realism`]), and
+//! the paper's evaluation protocol and tables ([`protocol`]).
 //!
 //! Where the paper gives a number it is the default here: T = 15, k_run = 7, a window truly
 //! positive from 7 positive frames (§IV-A); coordinates z-normalised, confidences and emotions
@@ -17,6 +19,9 @@ pub mod features;
 pub mod metrics;
 mod model;
 mod normalize;
+pub mod protocol;
+pub mod realism;
+pub mod rvae;
 mod train;
 mod windows;
 

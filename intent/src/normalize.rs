@@ -45,12 +45,31 @@ impl Normalizer {
         Ok(Self { columns })
     }
 
+    /// A normaliser that changes nothing (for windows that are already normalised).
+    #[must_use]
+    pub fn identity() -> Self {
+        Self {
+            columns: Vec::new(),
+        }
+    }
+
     /// The normalised copy of one feature vector.
     #[must_use]
     pub fn apply(&self, features: &[f32; FEATURE_DIM]) -> [f32; FEATURE_DIM] {
         let mut out = *features;
         for &(c, mean, std) in &self.columns {
             out[c] = (features[c] - mean) / std;
+        }
+        out
+    }
+
+    /// Raw features back from normalised ones (the inverse of [`Self::apply`]); used to write
+    /// generated sequences in the same units as recorded ones.
+    #[must_use]
+    pub fn invert(&self, normalised: &[f32; FEATURE_DIM]) -> [f32; FEATURE_DIM] {
+        let mut out = *normalised;
+        for &(c, mean, std) in &self.columns {
+            out[c] = normalised[c] * std + mean;
         }
         out
     }
@@ -82,5 +101,7 @@ mod tests {
         assert_eq!(out[2], 3.0); // a confidence
         assert_eq!(out[FEATURE_DIM - 1], 3.0); // an emotion
         assert!(Normalizer::fit(&[]).is_err());
+        let back = normalizer.invert(&out);
+        assert_eq!(back, [3.0; FEATURE_DIM]);
     }
 }

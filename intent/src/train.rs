@@ -30,7 +30,7 @@ pub const MODEL_FORMAT: &str = "hri-bench-intent-model";
 pub const MODEL_VERSION: u32 = 1;
 
 /// Serialises training runs in one process (see [`train`]).
-static TRAINING_LOCK: std::sync::Mutex<()> = std::sync::Mutex::new(());
+pub(crate) static TRAINING_LOCK: std::sync::Mutex<()> = std::sync::Mutex::new(());
 
 /// Optimisation settings.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -112,7 +112,7 @@ fn batch_tensor(
 
 /// Mean binary cross-entropy of logits against 0/1 targets, in the stable form
 /// max(x, 0) − x·y + log(1 + e^(−|x|)).
-fn bce_with_logits(logits: Tensor<2>, targets: Tensor<2>) -> Tensor<1> {
+pub(crate) fn bce_with_logits(logits: Tensor<2>, targets: Tensor<2>) -> Tensor<1> {
     let loss =
         logits.clone().clamp_min(0.0) - logits.clone() * targets + logits.abs().neg().exp().log1p();
     loss.mean()
@@ -228,6 +228,38 @@ impl TrainedModel {
             }
         })?;
         Ok(values.chunks(length).map(<[f32]>::to_vec).collect())
+    }
+
+    /// Per-frame probabilities of one track's raw features, each frame's being the model's
+    /// output for the window of up to T frames ending there (what [`IntentStream`] returns
+    /// frame by frame). Batched: the backbones are causal, so the first window's outputs are
+    /// the outputs of its prefixes.
+    pub fn track_probabilities(&self, features: &[[f32; FEATURE_DIM]]) -> Result<Vec<f64>> {
+        let normalised: Vec<[f32; FEATURE_DIM]> =
+            features.iter().map(|f| self.normalizer.apply(f)).collect();
+        let window = self.config.window;
+        if normalised.len() <= window {
+            if normalised.is_empty() {
+                return Ok(Vec::new());
+            }
+            let out = self.predict_normalised(&[normalised.as_slice()])?;
+            return Ok(out[0].iter().map(|&p| f64::from(p)).collect());
+        }
+        let mut out: Vec<f64> = Vec::with_capacity(normalised.len());
+        let starts: Vec<usize> = (0..=normalised.len() - window).collect();
+        for chunk in starts.chunks(512) {
+            let batch: Vec<&[[f32; FEATURE_DIM]]> =
+                chunk.iter().map(|&s| &normalised[s..s + window]).collect();
+            let probabilities = self.predict_normalised(&batch)?;
+            for (&start, p) in chunk.iter().zip(&probabilities) {
+                if start == 0 {
+                    out.extend(p.iter().map(|&v| f64::from(v)));
+                } else {
+                    out.push(p.last().copied().map_or(0.0, f64::from));
+                }
+            }
+        }
+        Ok(out)
     }
 
     /// Saves the model folder (created if missing).

@@ -178,6 +178,13 @@ fn streaming_matches_window_prediction() {
         .predict_normalised(&[window.features.as_slice()])
         .unwrap();
     assert!((batch[0][14] - streamed[20]).abs() < 1e-6);
+    // The batched track evaluation gives every frame its streamed value, short prefixes too.
+    let features: Vec<[f32; FEATURE_DIM]> = rows.iter().map(|r| r.features).collect();
+    let batched = model.track_probabilities(&features).unwrap();
+    assert_eq!(batched.len(), streamed.len());
+    for (b, s) in batched.iter().zip(&streamed) {
+        assert!((b - f64::from(*s)).abs() < 1e-5, "{b} vs {s}");
+    }
     assert!(
         model
             .predict_normalised(&[&window.features[..3], &window.features[..4]])

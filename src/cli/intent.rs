@@ -1,14 +1,19 @@
-//! `hri-bench intent train|eval`: backbones on per-frame feature rows.
+//! `hri-bench intent train|eval|rvae`: backbones and MINT-RVAE on per-frame feature rows.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use anyhow::{Context, bail};
 use clap::{Args, Subcommand, ValueEnum};
-use hri_intent::data::{group_tracks, read_rows};
+use hri_intent::data::{FrameRow, group_tracks, read_rows, write_csv, write_jsonl};
 use hri_intent::features::{InputVariant, WINDOW};
 use hri_intent::metrics::{SequenceRule, frame_metrics, sequence_windows};
+use hri_intent::protocol::{ProtocolOptions, Variant, run_protocol, tables_markdown};
+use hri_intent::realism::{DiscriminatorOptions, discriminative_score, pca_embedding};
+use hri_intent::rvae::{
+    RvaeConfig, RvaeTrainOptions, SampleClass, TrainedRvae, train_rvae, window_is_positive,
+};
 use hri_intent::{
-    Architecture, ModelConfig, Normalizer, TrainOptions, TrainedModel, train, windows,
+    Architecture, ModelConfig, Normalizer, TrainOptions, TrainedModel, Window, train, windows,
 };
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::Serialize;
@@ -17,8 +22,12 @@ use serde::Serialize;
 pub enum IntentCommand {
     /// Train a backbone on feature rows (.jsonl or .csv) and save the model folder.
     Train(TrainArgs),
-    /// Frame- and sequence-level AUROC, macro-F1 and balanced accuracy of a model on rows.
+    /// Frame- and sequence-level AUROC, macro-F1 and balanced accuracy of a model on rows, or
+    /// with `--protocol paper` the paper's whole evaluation (Tables II and III).
     Eval(EvalArgs),
+    /// MINT-RVAE, the paper's generator of synthetic windows: train, sample, score realism.
+    #[command(subcommand)]
+    Rvae(RvaeCommand),
     /// Train the bench's default model if it is not cached yet, and print its folder.
     DefaultModel,
 }
@@ -35,6 +44,13 @@ pub(crate) enum Input {
     Pose,
     Emotion,
     Multimodal,
+}
+
+/// Augmentation of the training windows.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub(crate) enum Augment {
+    /// Rebalance the minority class with MINT-RVAE windows.
+    MintRvae,
 }
 
 #[derive(Debug, Args)]
@@ -60,31 +76,171 @@ pub struct TrainArgs {
     /// Model folder to write.
     #[arg(long)]
     pub(crate) out: PathBuf,
+    /// Rebalance the training windows before training.
+    #[arg(long, value_enum)]
+    pub(crate) augment: Option<Augment>,
+    /// A MINT-RVAE folder (`intent rvae train`) to augment with; without it one is trained on
+    /// the same rows first.
+    #[arg(long, requires = "augment")]
+    pub(crate) rvae_model: Option<PathBuf>,
+    /// Epochs of that MINT-RVAE (paper: 700).
+    #[arg(long, default_value_t = 700)]
+    pub(crate) rvae_epochs: usize,
+    /// Minority / majority window ratio after augmentation (1.0: balanced).
+    #[arg(long, default_value_t = 1.0)]
+    pub(crate) augment_ratio: f64,
+}
+
+/// Evaluation protocols.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum Protocol {
+    /// 5-fold stratified CV on the single-person environments, two-split held-out test on the
+    /// multi-person one; Tables II and III.
+    Paper,
 }
 
 #[derive(Debug, Args)]
 pub struct EvalArgs {
-    /// Feature rows to evaluate on.
+    /// Feature rows to evaluate on (a file, or a folder of .jsonl/.csv files).
     #[arg(long)]
     data: PathBuf,
-    /// Model folder.
+    /// Model folder (for a single evaluation).
+    #[arg(
+        long,
+        required_unless_present = "protocol",
+        conflicts_with = "protocol"
+    )]
+    model: Option<PathBuf>,
+    /// Run a whole protocol instead: trains every architecture × variant itself.
+    #[arg(long, value_enum, requires = "out")]
+    protocol: Option<Protocol>,
+    /// Folder for `tables.md`, `results.json` (protocol only).
     #[arg(long)]
-    model: PathBuf,
+    out: Option<PathBuf>,
     /// Decision threshold τ.
     #[arg(long, default_value_t = 0.5)]
     tau: f64,
     /// Consecutive frames ≥ τ for a positive window (paper: 7).
     #[arg(long, default_value_t = 7)]
     k_run: usize,
+    /// Protocol: backbone training epochs.
+    #[arg(long, default_value_t = 30)]
+    epochs: usize,
+    /// Protocol: MINT-RVAE training epochs (paper: 700).
+    #[arg(long, default_value_t = 700)]
+    rvae_epochs: usize,
+    /// Protocol: cross-validation folds (paper: 5).
+    #[arg(long, default_value_t = 5)]
+    folds: usize,
+    /// Protocol: environments held out of training (paper: the two-person Env3).
+    #[arg(long, value_delimiter = ',', default_value = "two-person")]
+    held_out: Vec<String>,
+    /// Protocol: backbones.
+    #[arg(
+        long,
+        value_enum,
+        value_delimiter = ',',
+        default_value = "gru,lstm,transformer"
+    )]
+    arch: Vec<Arch>,
+    /// Protocol: seed of folds and training.
+    #[arg(long, default_value_t = 42)]
+    seed: u64,
     /// Print JSON instead of text.
     #[arg(long)]
     json: bool,
 }
 
+#[derive(Debug, Subcommand)]
+pub enum RvaeCommand {
+    /// Train MINT-RVAE on feature rows and save the model folder.
+    Train(RvaeTrainArgs),
+    /// Generate windows and write them as feature rows (raw units, like recorded ones).
+    Sample(RvaeSampleArgs),
+    /// Realism of generated windows: discriminative score and a PCA plot of real vs synthetic.
+    Score(RvaeScoreArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct RvaeTrainArgs {
+    /// Feature rows (a file, or a folder of .jsonl/.csv files).
+    #[arg(long)]
+    data: PathBuf,
+    /// Model folder to write.
+    #[arg(long)]
+    out: PathBuf,
+    /// Epochs (paper: 700).
+    #[arg(long, default_value_t = 700)]
+    epochs: usize,
+    /// Windows per step (paper: 64).
+    #[arg(long, default_value_t = 64)]
+    batch: usize,
+    /// β warm-up length E_warm in epochs (paper: 5000).
+    #[arg(long, default_value_t = 5000.0)]
+    warmup_epochs: f64,
+    /// Seed.
+    #[arg(long, default_value_t = 42)]
+    seed: u64,
+}
+
+#[derive(Debug, Clone, Copy, ValueEnum)]
+enum Class {
+    Intent,
+    NoIntent,
+    Any,
+}
+
+#[derive(Debug, Args)]
+pub struct RvaeSampleArgs {
+    /// MINT-RVAE folder.
+    #[arg(long)]
+    model: PathBuf,
+    /// Windows to generate.
+    #[arg(long, default_value_t = 100)]
+    count: usize,
+    /// Seed frames of which class.
+    #[arg(long, value_enum, default_value = "intent")]
+    class: Class,
+    /// Seed of z and of the seed-frame draws.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Rows file to write (.jsonl or .csv); each window is one sequence `mint-rvae-N`.
+    #[arg(long)]
+    out: PathBuf,
+}
+
+#[derive(Debug, Args)]
+pub struct RvaeScoreArgs {
+    /// MINT-RVAE folder.
+    #[arg(long)]
+    model: PathBuf,
+    /// Real feature rows to compare with.
+    #[arg(long)]
+    data: PathBuf,
+    /// Folder for `realism.json`, `embedding.svg` and `embedding.png`.
+    #[arg(long)]
+    out: PathBuf,
+    /// Windows of each kind (at most the real ones available).
+    #[arg(long, default_value_t = 1000)]
+    count: usize,
+    /// Discriminator epochs.
+    #[arg(long, default_value_t = 20)]
+    epochs: usize,
+    /// Seed.
+    #[arg(long, default_value_t = 7)]
+    seed: u64,
+}
+
 pub fn run(command: IntentCommand) -> anyhow::Result<()> {
     match command {
         IntentCommand::Train(args) => train_command(&args),
-        IntentCommand::Eval(args) => eval_command(&args),
+        IntentCommand::Eval(args) => match args.protocol {
+            Some(Protocol::Paper) => protocol_command(&args),
+            None => eval_command(&args),
+        },
+        IntentCommand::Rvae(RvaeCommand::Train(args)) => rvae_train_command(&args),
+        IntentCommand::Rvae(RvaeCommand::Sample(args)) => rvae_sample_command(&args),
+        IntentCommand::Rvae(RvaeCommand::Score(args)) => rvae_score_command(&args),
         IntentCommand::DefaultModel => {
             println!("{}", super::scenario::default_model()?.display());
             Ok(())
@@ -97,11 +253,7 @@ pub(crate) fn train_command(args: &TrainArgs) -> anyhow::Result<()> {
     if rows.is_empty() {
         bail!("{}: no rows", args.data.display());
     }
-    let architecture = match args.arch {
-        Arch::Gru => Architecture::Gru,
-        Arch::Lstm => Architecture::Lstm,
-        Arch::Transformer => Architecture::Transformer,
-    };
+    let architecture = architecture(args.arch);
     let input = match args.input {
         Input::Pose => InputVariant::Pose,
         Input::Emotion => InputVariant::Emotion,
@@ -114,12 +266,46 @@ pub(crate) fn train_command(args: &TrainArgs) -> anyhow::Result<()> {
     // Training statistics only: the rows given here are the training split.
     let normalizer = Normalizer::fit(&rows)?;
     let tracks = group_tracks(&rows);
-    let training_windows = windows(&tracks, WINDOW, &normalizer);
+    let mut training_windows = windows(&tracks, WINDOW, &normalizer);
     if training_windows.is_empty() {
         bail!(
             "{}: no track has {WINDOW} frames, so there is no window to train on",
             args.data.display()
         );
+    }
+    if args.augment == Some(Augment::MintRvae) {
+        let rvae = match &args.rvae_model {
+            Some(dir) => TrainedRvae::load(dir)?,
+            None => fit_rvae(
+                &normalizer,
+                &training_windows,
+                &RvaeTrainOptions {
+                    epochs: args.rvae_epochs,
+                    seed: args.seed,
+                    ..RvaeTrainOptions::default()
+                },
+            )?,
+        };
+        let (augmented, report) = rvae.augment(
+            &training_windows,
+            &normalizer,
+            args.augment_ratio,
+            args.seed,
+        )?;
+        println!(
+            "MINT-RVAE augmentation: {} positive / {} negative windows; added {} {} windows ({} generated); minority/majority {:.2}",
+            report.real_positive,
+            report.real_negative,
+            report.added,
+            if report.minority_positive {
+                "intent"
+            } else {
+                "no-intent"
+            },
+            report.generated,
+            report.ratio_after
+        );
+        training_windows = augmented;
     }
     let options = TrainOptions {
         epochs: args.epochs,
@@ -171,7 +357,10 @@ struct EvalReport {
 }
 
 fn eval_command(args: &EvalArgs) -> anyhow::Result<()> {
-    let model = TrainedModel::load(&args.model)?;
+    let Some(model_dir) = &args.model else {
+        bail!("--model is required without --protocol");
+    };
+    let model = TrainedModel::load(model_dir)?;
     let rows = read_rows(&args.data)?;
     let tracks = group_tracks(&rows);
     let rule = SequenceRule {
@@ -217,4 +406,313 @@ fn eval_command(args: &EvalArgs) -> anyhow::Result<()> {
         );
     }
     Ok(())
+}
+
+fn progress_bar(length: u64, template: &str) -> ProgressBar {
+    let bar = ProgressBar::new(length);
+    bar.set_style(
+        ProgressStyle::with_template(template).unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    bar
+}
+
+/// Trains MINT-RVAE with a progress bar.
+fn fit_rvae(
+    normalizer: &Normalizer,
+    training: &[Window],
+    options: &RvaeTrainOptions,
+) -> anyhow::Result<TrainedRvae> {
+    let bar = progress_bar(
+        options.epochs as u64,
+        "{spinner} MINT-RVAE [{bar:30}] epoch {pos}/{len} {msg} ({eta} left)",
+    );
+    let model = train_rvae(
+        &RvaeConfig::default(),
+        normalizer.clone(),
+        training,
+        options,
+        |_, e| {
+            bar.set_message(format!(
+                "loss {:.3} (pose {:.3} emo {:.3} label {:.3} KL {:.2}, β {:.3}, tf {:.2})",
+                e.total, e.pose, e.emotion, e.label, e.kl, e.beta, e.teacher_forcing
+            ));
+            bar.inc(1);
+        },
+    )?;
+    bar.finish_and_clear();
+    Ok(model)
+}
+
+fn rows_and_windows(data: &Path) -> anyhow::Result<(Normalizer, Vec<Window>)> {
+    let rows = read_rows(data)?;
+    if rows.is_empty() {
+        bail!("{}: no rows", data.display());
+    }
+    let normalizer = Normalizer::fit(&rows)?;
+    let w = windows(&group_tracks(&rows), WINDOW, &normalizer);
+    if w.is_empty() {
+        bail!("{}: no track has {WINDOW} frames", data.display());
+    }
+    Ok((normalizer, w))
+}
+
+fn rvae_train_command(args: &RvaeTrainArgs) -> anyhow::Result<()> {
+    let (normalizer, training) = rows_and_windows(&args.data)?;
+    let mut options = RvaeTrainOptions {
+        epochs: args.epochs,
+        batch: args.batch,
+        seed: args.seed,
+        ..RvaeTrainOptions::default()
+    };
+    options.loss.warmup_epochs = args.warmup_epochs;
+    let model = fit_rvae(&normalizer, &training, &options)?;
+    model
+        .save(&args.out)
+        .with_context(|| format!("saving MINT-RVAE to {}", args.out.display()))?;
+    let epochs = &model.training.epochs;
+    let weights = &model.training.options.loss;
+    let series = |name: &'static str,
+                  color: &'static str,
+                  f: &dyn Fn(&hri_intent::rvae::RvaeEpoch) -> f64| {
+        crate::tune::Series {
+            name,
+            color,
+            points: epochs
+                .iter()
+                .enumerate()
+                .map(|(i, e)| ((i + 1) as f64, f(e)))
+                .collect(),
+            markers: false,
+            band: Vec::new(),
+        }
+    };
+    let curves = [
+        series("total", "#222222", &|e| e.total),
+        series("λp·L_pose", "#1f77b4", &|e| weights.pose_weight * e.pose),
+        series("λe·L_emo", "#2ca02c", &|e| {
+            weights.emotion_weight * e.emotion
+        }),
+        series("λy·L_label", "#d62728", &|e| {
+            weights.label_weight * e.label
+        }),
+        series("β·L_KL", "#9467bd", &|e| e.beta * e.kl),
+    ];
+    let top = curves
+        .iter()
+        .flat_map(|c| c.points.iter().map(|p| p.1))
+        .filter(|v| v.is_finite())
+        .fold(0.0f64, f64::max);
+    let svg = crate::tune::line_chart(
+        "MINT-RVAE training loss",
+        "epoch",
+        "loss",
+        &curves,
+        (1.0, epochs.len().max(2) as f64),
+        (0.0, top.max(1e-6) * 1.05),
+    );
+    crate::tune::svg_to_png(&svg, &args.out.join("loss.png"))?;
+    let first = epochs.first().map_or(f64::NAN, |e| e.total);
+    let last = epochs.last().map_or(f64::NAN, |e| e.total);
+    println!(
+        "trained MINT-RVAE on {} windows ({} positive) for {} epochs: loss {first:.4} → {last:.4}; saved {} (loss curve loss.png)",
+        training.len(),
+        training.iter().filter(|w| window_is_positive(w)).count(),
+        epochs.len(),
+        args.out.display()
+    );
+    Ok(())
+}
+
+fn sample_class(class: Class) -> SampleClass {
+    match class {
+        Class::Intent => SampleClass::Intent,
+        Class::NoIntent => SampleClass::NoIntent,
+        Class::Any => SampleClass::Any,
+    }
+}
+
+fn rvae_sample_command(args: &RvaeSampleArgs) -> anyhow::Result<()> {
+    let model = TrainedRvae::load(&args.model)?;
+    let generated = model.sample(args.count, sample_class(args.class), args.seed)?;
+    let mut rows = Vec::with_capacity(generated.len() * WINDOW);
+    for (i, window) in generated.iter().enumerate() {
+        for (k, (features, &label)) in window.features.iter().zip(&window.labels).enumerate() {
+            rows.push(FrameRow {
+                sequence: format!("mint-rvae-{i:05}"),
+                environment: "synthetic".to_owned(),
+                track: 0,
+                frame: k as u32,
+                time: k as f64 / 15.0,
+                features: model.normalizer.invert(features),
+                label,
+            });
+        }
+    }
+    match args.out.extension().and_then(|e| e.to_str()) {
+        Some("csv") => write_csv(&args.out, &rows)?,
+        Some("jsonl") => write_jsonl(&args.out, &rows)?,
+        _ => bail!(
+            "{}: unknown extension; expected .jsonl or .csv",
+            args.out.display()
+        ),
+    }
+    let positive = generated.iter().filter(|w| window_is_positive(w)).count();
+    println!(
+        "generated {} windows ({positive} intent by the paper's ≥ 7-frame rule) into {}",
+        generated.len(),
+        args.out.display()
+    );
+    Ok(())
+}
+
+fn rvae_score_command(args: &RvaeScoreArgs) -> anyhow::Result<()> {
+    let model = TrainedRvae::load(&args.model)?;
+    let rows = read_rows(&args.data)?;
+    if rows.is_empty() {
+        bail!("{}: no rows", args.data.display());
+    }
+    // In the model's own normalisation, so real and generated windows are comparable.
+    let mut real = windows(&group_tracks(&rows), WINDOW, &model.normalizer);
+    if real.len() < 5 {
+        bail!(
+            "{}: fewer than 5 windows of {WINDOW} frames",
+            args.data.display()
+        );
+    }
+    let count = args.count.min(real.len());
+    {
+        use rand::SeedableRng;
+        use rand::seq::SliceRandom;
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(args.seed);
+        real.shuffle(&mut rng);
+        real.truncate(count);
+    }
+    let positive = real.iter().filter(|w| window_is_positive(w)).count();
+    // As many intent-seeded windows as the real sample has positives, the rest no-intent.
+    let mut synthetic = model.sample(positive, SampleClass::Intent, args.seed)?;
+    synthetic.extend(model.sample(
+        count - positive,
+        SampleClass::NoIntent,
+        args.seed.wrapping_add(1),
+    )?);
+    let bar = progress_bar(1, "{spinner} training the real-vs-synthetic discriminator…");
+    bar.enable_steady_tick(std::time::Duration::from_millis(200));
+    let report = discriminative_score(
+        &real,
+        &synthetic,
+        &DiscriminatorOptions {
+            epochs: args.epochs,
+            seed: args.seed,
+            ..DiscriminatorOptions::default()
+        },
+    )?;
+    bar.finish_and_clear();
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("creating {}", args.out.display()))?;
+    let json = args.out.join("realism.json");
+    std::fs::write(&json, serde_json::to_string_pretty(&report)?)
+        .with_context(|| format!("writing {}", json.display()))?;
+    let points = pca_embedding(&[&real, &synthetic]);
+    let all: Vec<[f64; 2]> = points.iter().flatten().copied().collect();
+    let range = |axis: usize| {
+        let lo = all.iter().map(|p| p[axis]).fold(f64::INFINITY, f64::min);
+        let hi = all
+            .iter()
+            .map(|p| p[axis])
+            .fold(f64::NEG_INFINITY, f64::max);
+        let pad = (hi - lo).max(1e-6) * 0.05;
+        (lo - pad, hi + pad)
+    };
+    let series = |name: &'static str, color: &'static str, group: usize| crate::tune::Series {
+        name,
+        color,
+        points: points[group].iter().map(|p| (p[0], p[1])).collect(),
+        markers: true,
+        band: Vec::new(),
+    };
+    let title = format!(
+        "Real vs MINT-RVAE windows (PCA); discriminative score {:.3}",
+        report.discriminative_score
+    );
+    let svg = crate::tune::line_chart(
+        &title,
+        "principal axis 1",
+        "principal axis 2",
+        &[
+            series("real", "#1f77b4", 0),
+            series("synthetic", "#ff7f0e", 1),
+        ],
+        range(0),
+        range(1),
+    );
+    std::fs::write(args.out.join("embedding.svg"), &svg)?;
+    crate::tune::svg_to_png(&svg, &args.out.join("embedding.png"))?;
+    println!(
+        "discriminative score D = |0.5 − accuracy| = {:.3} (accuracy {:.3} on {} test windows; {} real + {} synthetic); wrote {} (realism.json, embedding.png)",
+        report.discriminative_score,
+        report.accuracy,
+        report.test,
+        report.real,
+        report.synthetic,
+        args.out.display()
+    );
+    Ok(())
+}
+
+fn protocol_command(args: &EvalArgs) -> anyhow::Result<()> {
+    let Some(out) = &args.out else {
+        bail!("--protocol needs --out");
+    };
+    let rows = read_rows(&args.data)?;
+    if rows.is_empty() {
+        bail!("{}: no rows", args.data.display());
+    }
+    let mut options = ProtocolOptions {
+        folds: args.folds,
+        held_out: args.held_out.clone(),
+        architectures: args.arch.iter().map(|a| architecture(*a)).collect(),
+        variants: Variant::ALL.to_vec(),
+        tau: args.tau,
+        seed: args.seed,
+        ..ProtocolOptions::default()
+    };
+    options.rule.k_run = args.k_run;
+    options.train.epochs = args.epochs;
+    options.train.seed = args.seed;
+    options.rvae_train.epochs = args.rvae_epochs;
+    options.rvae_train.seed = args.seed;
+    let bar = progress_bar(
+        1,
+        "{spinner} paper protocol [{bar:30}] run {pos}/{len} {msg} ({elapsed}, {eta} left)",
+    );
+    let results = run_protocol(&rows, &options, |done, total, what| {
+        bar.set_length(total as u64);
+        bar.set_position(done as u64);
+        bar.set_message(what.to_owned());
+    })?;
+    bar.finish_and_clear();
+    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    let tables = tables_markdown(&results);
+    std::fs::write(out.join("tables.md"), &tables)
+        .with_context(|| format!("writing {}", out.join("tables.md").display()))?;
+    std::fs::write(
+        out.join("results.json"),
+        serde_json::to_string_pretty(&results)?,
+    )
+    .with_context(|| format!("writing {}", out.join("results.json").display()))?;
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&results)?);
+    } else {
+        println!("{tables}");
+        println!("wrote {} (tables.md, results.json)", out.display());
+    }
+    Ok(())
+}
+
+fn architecture(arch: Arch) -> Architecture {
+    match arch {
+        Arch::Gru => Architecture::Gru,
+        Arch::Lstm => Architecture::Lstm,
+        Arch::Transformer => Architecture::Transformer,
+    }
 }

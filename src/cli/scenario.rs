@@ -298,6 +298,10 @@ fn ensure_default_model() -> anyhow::Result<PathBuf> {
         epochs: 12,
         seed: 42,
         out: work.join("model"),
+        augment: None,
+        rvae_model: None,
+        rvae_epochs: 0,
+        augment_ratio: 1.0,
     })?;
     if std::fs::rename(work.join("model"), &dir).is_err()
         && !dir.join("intent-model.json").is_file()

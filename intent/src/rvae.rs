@@ -1,0 +1,1024 @@
+//! MINT-RVAE (paper §III): a recurrent VAE over 15-frame windows of pose, emotion and the
+//! intent label, trained to predict each next frame, then sampled from N(0, I) to generate
+//! windows that rebalance the minority class.
+//!
+//! ## Architecture (§III-A)
+//! Each frame is x = [58 features (coordinates z-normalised), label] (D = 59).
+//! - Encoder: per-frame MLP 256 → 128 → 64 (linear + batch norm + ReLU + dropout), a GRU, and
+//!   from its last state the heads μ and log σ² of a latent z of size 32; z = μ + σ ⊙ ε.
+//! - Decoder: a GRU whose state starts at tanh(W z); at every step its input is
+//!   [z, ReLU(W_in x̃_k)] (z concatenated with the projected input). An output MLP maps the
+//!   state to the next frame: pose linear, emotion softmax, label sigmoid.
+//!
+//! The paper does not state the GRU and projection widths; here they are 128 (encoder and
+//! decoder state), 64 (input projection) and 128 (output MLP), all in [`RvaeConfig`].
+//!
+//! ## Training (§III-B)
+//! The encoder reads frames 1..T−1; the decoder predicts frames 2..T one step ahead, fed the
+//! true frame with the teacher-forcing probability τ_e (annealed linearly from 1 at the first
+//! epoch to 0 at the last) and its own previous prediction otherwise (scheduled sampling; the
+//! fed-back prediction is detached). The loss is λp·L_pose + λe·L_emo + λy·L_label + β_e·L_KL
+//! with, as in the paper:
+//! - L_pose = 0.8 · (1/(T−1)) Σ_k Σ_j (c + ν) ρ_δ(p̂ − p) + 0.2 · MSE(ĉ, c), ρ_δ the Huber
+//!   function of each keypoint's 2-D residual norm, δ = 1, ν = 0.1, c the target confidence;
+//! - L_emo = mean over steps of KL(e ‖ ê) = Σ_c e log((e + ε)/(ê + ε)), ε = 1e-8 (the paper
+//!   names no ε; it keeps log 0 out of one-hot targets);
+//! - L_label = binary cross-entropy of the label;
+//! - L_KL = Σ_m max(KL_m, δ_FB), KL_m the batch-mean KL of latent m against N(0, 1), δ_FB = 0.1;
+//! - β_e = β_max · min(e / E_warm, 1), β_max = 0.8, E_warm = 5000 epochs (the paper's numbers:
+//!   with its 700 epochs β never passes 0.112);
+//! - λp = 20, λe = 10, λy = 1; Adam, lr 1e-3, L2 weight decay 1e-5, batch 64, 700 epochs.
+//!
+//! All are [`RvaeLoss`] / [`RvaeTrainOptions`] fields with these defaults.
+//!
+//! ## Generation
+//! z ~ N(0, I), the decoder seeded with a real first frame (drawn from a bank of training first
+//! frames kept with the model, of the wanted class when one is asked for) and fed back its own
+//! predictions for T − 1 steps. A generated window's labels are its label outputs ≥ 0.5.
+//!
+//! ## Model files
+//! A folder with `mint-rvae.json` (`{"format": "hri-bench-mint-rvae", "version": 1, …}`) and
+//! `weights.safetensors`.
+
+use std::path::Path;
+
+use burn::module::Module;
+use burn::nn::{
+    BatchNorm, BatchNormConfig, Dropout, DropoutConfig, Gru, GruConfig, Linear, LinearConfig,
+};
+use burn::optim::decay::WeightDecayConfig;
+use burn::optim::{AdamConfig, GradientsParams};
+use burn::store::{ModuleSnapshot, SafetensorsStore};
+use burn::tensor::activation::{relu, sigmoid, softmax, tanh};
+use burn::tensor::{Device, Distribution, Tensor, TensorData};
+use rand::seq::SliceRandom;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+
+use crate::error::{IntentError, Result};
+use crate::features::{EMOTION_DIM, FEATURE_DIM, K_RUN, KEYPOINTS, POSE_DIM, WINDOW};
+use crate::normalize::Normalizer;
+use crate::train::{TRAINING_LOCK, bce_with_logits};
+use crate::windows::Window;
+
+/// Values per MINT-RVAE frame: the 58 features and the label (the paper's D = 59).
+pub const FRAME_DIM: usize = FEATURE_DIM + 1;
+/// Header of `mint-rvae.json`.
+pub const RVAE_FORMAT: &str = "hri-bench-mint-rvae";
+/// Version written by this crate.
+pub const RVAE_VERSION: u32 = 1;
+/// First frames kept per class to seed generation.
+const SEED_BANK_PER_CLASS: usize = 512;
+/// Windows decoded per batch when sampling.
+const SAMPLE_BATCH: usize = 256;
+
+/// Sizes of the network.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RvaeConfig {
+    /// Window length T (paper: 15).
+    pub window: usize,
+    /// Widths of the per-frame encoder MLP (paper: 256, 128, 64).
+    pub mlp: Vec<usize>,
+    /// Encoder GRU state (not stated in the paper; 128).
+    pub encoder_hidden: usize,
+    /// Latent size (paper: 32).
+    pub latent: usize,
+    /// Decoder GRU state (not stated; 128).
+    pub decoder_hidden: usize,
+    /// Width of the decoder's input projection (not stated; 64).
+    pub projection: usize,
+    /// Hidden width of the output MLP (not stated; 128).
+    pub output_hidden: usize,
+    /// Dropout of the encoder MLP (not stated; 0.1).
+    pub dropout: f64,
+}
+
+impl Default for RvaeConfig {
+    fn default() -> Self {
+        Self {
+            window: WINDOW,
+            mlp: vec![256, 128, 64],
+            encoder_hidden: 128,
+            latent: 32,
+            decoder_hidden: 128,
+            projection: 64,
+            output_hidden: 128,
+            dropout: 0.1,
+        }
+    }
+}
+
+impl RvaeConfig {
+    /// Checks sizes.
+    pub fn validate(&self) -> Result<()> {
+        let sizes = [
+            self.encoder_hidden,
+            self.latent,
+            self.decoder_hidden,
+            self.projection,
+            self.output_hidden,
+        ];
+        if self.window < 2 || self.mlp.is_empty() || self.mlp.contains(&0) || sizes.contains(&0) {
+            return Err(IntentError::InvalidArgument {
+                what: "MINT-RVAE config",
+                reason: "window must be ≥ 2 and every width positive".to_owned(),
+            });
+        }
+        if !(0.0..1.0).contains(&self.dropout) {
+            return Err(IntentError::InvalidArgument {
+                what: "MINT-RVAE config",
+                reason: format!("dropout {} must be in [0, 1)", self.dropout),
+            });
+        }
+        Ok(())
+    }
+
+    fn init(&self, device: &Device) -> Result<RvaeNet> {
+        self.validate()?;
+        let mut mlp = Vec::with_capacity(self.mlp.len());
+        let mut width = FRAME_DIM;
+        for &next in &self.mlp {
+            mlp.push(MlpBlock {
+                linear: LinearConfig::new(width, next).init(device),
+                norm: BatchNormConfig::new(next).init(device),
+                dropout: DropoutConfig::new(self.dropout).init(),
+            });
+            width = next;
+        }
+        Ok(RvaeNet {
+            mlp,
+            encoder: GruConfig::new(width, self.encoder_hidden, true).init(device),
+            mean: LinearConfig::new(self.encoder_hidden, self.latent).init(device),
+            log_variance: LinearConfig::new(self.encoder_hidden, self.latent).init(device),
+            latent_to_state: LinearConfig::new(self.latent, self.decoder_hidden).init(device),
+            project: LinearConfig::new(FRAME_DIM, self.projection).init(device),
+            decoder: GruConfig::new(self.latent + self.projection, self.decoder_hidden, true)
+                .init(device),
+            output_hidden: LinearConfig::new(self.decoder_hidden, self.output_hidden).init(device),
+            output: LinearConfig::new(self.output_hidden, FRAME_DIM).init(device),
+        })
+    }
+}
+
+/// Loss weights and constants of §III-B.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RvaeLoss {
+    /// λp (paper: 20).
+    pub pose_weight: f64,
+    /// λe (paper: 10).
+    pub emotion_weight: f64,
+    /// λy (paper: 1).
+    pub label_weight: f64,
+    /// β_max (paper: 0.8).
+    pub beta_max: f64,
+    /// E_warm in epochs (paper: 5000).
+    pub warmup_epochs: f64,
+    /// δ_FB of the free-bits floor (paper: 0.1).
+    pub free_bits: f64,
+    /// δ of the Huber function (paper: 1).
+    pub huber_delta: f64,
+    /// ν, the confidence floor of the Huber weights (paper: 0.1).
+    pub confidence_floor: f64,
+    /// Share of the coordinate term in L_pose; the rest is the confidence MSE (paper: 0.8).
+    pub coordinate_share: f64,
+    /// ε inside the emotion KL's logarithms (not stated in the paper; 1e-8).
+    pub emotion_epsilon: f64,
+}
+
+impl Default for RvaeLoss {
+    fn default() -> Self {
+        Self {
+            pose_weight: 20.0,
+            emotion_weight: 10.0,
+            label_weight: 1.0,
+            beta_max: 0.8,
+            warmup_epochs: 5000.0,
+            free_bits: 0.1,
+            huber_delta: 1.0,
+            confidence_floor: 0.1,
+            coordinate_share: 0.8,
+            emotion_epsilon: 1e-8,
+        }
+    }
+}
+
+impl RvaeLoss {
+    /// β_e of epoch `epoch` (0-based): β_max · min(e / E_warm, 1).
+    #[must_use]
+    pub fn beta(&self, epoch: usize) -> f64 {
+        if self.warmup_epochs <= 0.0 {
+            return self.beta_max;
+        }
+        self.beta_max * (epoch as f64 / self.warmup_epochs).min(1.0)
+    }
+}
+
+/// Optimisation settings of §III-B.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RvaeTrainOptions {
+    /// Epochs (paper: 700).
+    pub epochs: usize,
+    /// Windows per step (paper: 64).
+    pub batch: usize,
+    /// Adam learning rate (paper: 1e-3).
+    pub learning_rate: f64,
+    /// L2 weight decay (paper: 1e-5).
+    pub weight_decay: f64,
+    /// Seed of initialisation, shuffling, ε and the teacher-forcing draws.
+    pub seed: u64,
+    /// Loss weights.
+    pub loss: RvaeLoss,
+}
+
+impl Default for RvaeTrainOptions {
+    fn default() -> Self {
+        Self {
+            epochs: 700,
+            batch: 64,
+            learning_rate: 1e-3,
+            weight_decay: 1e-5,
+            seed: 42,
+            loss: RvaeLoss::default(),
+        }
+    }
+}
+
+/// Teacher-forcing probability of epoch `epoch` of `epochs`: linear from 1 to 0.
+#[must_use]
+pub fn teacher_forcing(epoch: usize, epochs: usize) -> f64 {
+    if epochs <= 1 {
+        return 1.0;
+    }
+    1.0 - epoch as f64 / (epochs - 1) as f64
+}
+
+/// Mean loss terms of one epoch (unweighted terms, and the weighted total).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct RvaeEpoch {
+    /// λp·L_pose + λe·L_emo + λy·L_label + β_e·L_KL.
+    pub total: f64,
+    /// L_pose.
+    pub pose: f64,
+    /// L_emo.
+    pub emotion: f64,
+    /// L_label.
+    pub label: f64,
+    /// L_KL (after the free-bits floor).
+    pub kl: f64,
+    /// β_e used.
+    pub beta: f64,
+    /// Teacher-forcing probability used.
+    pub teacher_forcing: f64,
+}
+
+/// What is stored about a training run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RvaeRecord {
+    /// Options used.
+    pub options: RvaeTrainOptions,
+    /// Per-epoch losses.
+    pub epochs: Vec<RvaeEpoch>,
+    /// Windows trained on.
+    pub windows: usize,
+}
+
+#[derive(Module, Debug)]
+struct MlpBlock {
+    linear: Linear,
+    norm: BatchNorm,
+    dropout: Dropout,
+}
+
+#[derive(Module, Debug)]
+struct RvaeNet {
+    mlp: Vec<MlpBlock>,
+    encoder: Gru,
+    mean: Linear,
+    log_variance: Linear,
+    latent_to_state: Linear,
+    project: Linear,
+    decoder: Gru,
+    output_hidden: Linear,
+    output: Linear,
+}
+
+/// The decoder's raw outputs over T − 1 steps and the posterior.
+struct Decoded {
+    /// Raw outputs `[batch, T − 1, 59]` (pose linear; emotion and label before softmax/sigmoid).
+    raw: Tensor<3>,
+    mean: Tensor<2>,
+    log_variance: Tensor<2>,
+}
+
+impl RvaeNet {
+    /// μ and log σ² of windows `[batch, steps, 59]`.
+    fn encode(&self, frames: Tensor<3>) -> (Tensor<2>, Tensor<2>) {
+        let [batch, steps, dim] = frames.dims();
+        let mut x = frames.reshape([batch * steps, dim]);
+        for block in &self.mlp {
+            x = block
+                .dropout
+                .forward(relu(block.norm.forward(block.linear.forward(x))));
+        }
+        let [_, width] = x.dims();
+        let states = self.encoder.forward(x.reshape([batch, steps, width]), None);
+        let last = states.narrow(1, steps - 1, 1).squeeze_dim::<2>(1);
+        (
+            self.mean.forward(last.clone()),
+            self.log_variance.forward(last),
+        )
+    }
+
+    /// One decoder step: the raw next frame and the new state.
+    fn decode_step(
+        &self,
+        frame: Tensor<2>,
+        latent: Tensor<2>,
+        state: Tensor<2>,
+    ) -> (Tensor<2>, Tensor<2>) {
+        let projected = relu(self.project.forward(frame));
+        let input = Tensor::cat(vec![latent, projected], 1).unsqueeze_dim::<3>(1);
+        let state = self.decoder.forward(input, Some(state)).squeeze_dim::<2>(1);
+        let raw = self
+            .output
+            .forward(relu(self.output_hidden.forward(state.clone())));
+        (raw, state)
+    }
+
+    /// Decodes T − 1 steps from the first frame of `frames` `[batch, T, 59]` and `latent`;
+    /// `teacher` is the probability of feeding the true frame instead of the prediction.
+    fn decode(&self, frames: &Tensor<3>, latent: Tensor<2>, teacher: f64) -> Tensor<3> {
+        let [batch, length, _] = frames.dims();
+        let device = frames.device();
+        let mut state = tanh(self.latent_to_state.forward(latent.clone()));
+        let mut previous: Option<Tensor<2>> = None;
+        let mut outputs = Vec::with_capacity(length - 1);
+        for k in 0..length - 1 {
+            let truth = frames.clone().narrow(1, k, 1).squeeze_dim::<2>(1);
+            let input = match previous {
+                None => truth,
+                Some(predicted) if teacher <= 0.0 => predicted,
+                Some(_) if teacher >= 1.0 => truth,
+                Some(predicted) => {
+                    let keep =
+                        Tensor::<2>::random([batch, 1], Distribution::Bernoulli(teacher), &device);
+                    truth * keep.clone() + predicted * keep.neg().add_scalar(1.0)
+                }
+            };
+            let (raw, next) = self.decode_step(input, latent.clone(), state);
+            state = next;
+            previous = Some(activate(raw.clone()).detach());
+            outputs.push(raw.unsqueeze_dim::<3>(1));
+        }
+        Tensor::cat(outputs, 1)
+    }
+
+    fn forward_train(&self, frames: Tensor<3>, teacher: f64) -> Decoded {
+        let [batch, length, _] = frames.dims();
+        let device = frames.device();
+        let (mean, log_variance) = self.encode(frames.clone().narrow(1, 0, length - 1));
+        let [_, latent] = mean.dims();
+        let noise = Tensor::<2>::random([batch, latent], Distribution::Normal(0.0, 1.0), &device);
+        let z = mean.clone() + log_variance.clone().mul_scalar(0.5).exp() * noise;
+        Decoded {
+            raw: self.decode(&frames, z, teacher),
+            mean,
+            log_variance,
+        }
+    }
+}
+
+/// A raw output frame `[batch, 59]` in frame space: pose as is, emotion softmax, label sigmoid.
+fn activate(raw: Tensor<2>) -> Tensor<2> {
+    Tensor::cat(
+        vec![
+            raw.clone().narrow(1, 0, POSE_DIM),
+            softmax(raw.clone().narrow(1, POSE_DIM, EMOTION_DIM), 1),
+            sigmoid(raw.narrow(1, FEATURE_DIM, 1)),
+        ],
+        1,
+    )
+}
+
+/// L_pose of predicted and target pose blocks `[batch, steps, 51]` (x, y, c per keypoint).
+fn pose_loss(predicted: Tensor<3>, target: Tensor<3>, loss: &RvaeLoss) -> Tensor<1> {
+    let [batch, steps, _] = target.dims();
+    let predicted = predicted.reshape([batch, steps, KEYPOINTS, 3]);
+    let target = target.reshape([batch, steps, KEYPOINTS, 3]);
+    let residual = predicted.clone().narrow(3, 0, 2) - target.clone().narrow(3, 0, 2);
+    let squared = residual.square().sum_dim(3);
+    // The tiny offset keeps the gradient of the norm finite at a zero residual.
+    let norm = squared.clone().add_scalar(1e-12).sqrt();
+    let delta = loss.huber_delta;
+    let inside = norm.clone().lower_equal_elem(delta).float();
+    let huber = inside.clone() * squared.div_scalar(2.0 * delta)
+        + inside.neg().add_scalar(1.0) * norm.sub_scalar(delta / 2.0);
+    let confidence = target.narrow(3, 2, 1);
+    let weighted = (confidence.clone().add_scalar(loss.confidence_floor) * huber).sum_dim(2);
+    let coordinates = weighted.mean();
+    let confidences = (predicted.narrow(3, 2, 1) - confidence).square().mean();
+    coordinates.mul_scalar(loss.coordinate_share)
+        + confidences.mul_scalar(1.0 - loss.coordinate_share)
+}
+
+/// L_emo: mean over steps of KL(target ‖ predicted), both `[batch, steps, 7]` distributions.
+fn emotion_loss(predicted: Tensor<3>, target: Tensor<3>, epsilon: f64) -> Tensor<1> {
+    let ratio = target.clone().add_scalar(epsilon).log() - predicted.add_scalar(epsilon).log();
+    (target * ratio).sum_dim(2).mean()
+}
+
+/// L_KL with the free-bits floor: Σ_m max(mean over the batch of KL_m, δ_FB).
+fn kl_loss(mean: Tensor<2>, log_variance: Tensor<2>, free_bits: f64) -> Tensor<1> {
+    let per_entry = (mean.square() + log_variance.clone().exp() - log_variance)
+        .sub_scalar(1.0)
+        .mul_scalar(0.5);
+    per_entry.mean_dim(0).clamp_min(free_bits).sum()
+}
+
+/// The four terms of one batch.
+struct LossTerms {
+    pose: Tensor<1>,
+    emotion: Tensor<1>,
+    label: Tensor<1>,
+    kl: Tensor<1>,
+}
+
+fn loss_terms(decoded: &Decoded, targets: Tensor<3>, loss: &RvaeLoss) -> LossTerms {
+    let raw = decoded.raw.clone();
+    let [batch, steps, _] = raw.dims();
+    let emotion_probabilities = softmax(raw.clone().narrow(2, POSE_DIM, EMOTION_DIM), 2);
+    let label_logits = raw
+        .clone()
+        .narrow(2, FEATURE_DIM, 1)
+        .reshape([batch, steps]);
+    LossTerms {
+        pose: pose_loss(
+            raw.narrow(2, 0, POSE_DIM),
+            targets.clone().narrow(2, 0, POSE_DIM),
+            loss,
+        ),
+        emotion: emotion_loss(
+            emotion_probabilities,
+            targets.clone().narrow(2, POSE_DIM, EMOTION_DIM),
+            loss.emotion_epsilon,
+        ),
+        label: bce_with_logits(
+            label_logits,
+            targets.narrow(2, FEATURE_DIM, 1).reshape([batch, steps]),
+        ),
+        kl: kl_loss(
+            decoded.mean.clone(),
+            decoded.log_variance.clone(),
+            loss.free_bits,
+        ),
+    }
+}
+
+/// The frame vector of window frame `k`: 58 features then the label.
+fn frame_vector(window: &Window, k: usize) -> [f32; FRAME_DIM] {
+    let mut out = [0.0; FRAME_DIM];
+    out[..FEATURE_DIM].copy_from_slice(&window.features[k]);
+    out[FEATURE_DIM] = f32::from(window.labels[k]);
+    out
+}
+
+fn frames_tensor(windows: &[&Window], device: &Device) -> Tensor<3> {
+    let length = windows.first().map_or(0, |w| w.features.len());
+    let mut values = Vec::with_capacity(windows.len() * length * FRAME_DIM);
+    for window in windows {
+        for k in 0..length {
+            values.extend_from_slice(&frame_vector(window, k));
+        }
+    }
+    Tensor::from_data(
+        TensorData::new(values, [windows.len(), length, FRAME_DIM]),
+        device,
+    )
+}
+
+/// Whether a window is positive under the paper's sequence truth (≥ 7 positive frames).
+#[must_use]
+pub fn window_is_positive(window: &Window) -> bool {
+    window.labels.iter().filter(|&&l| l == 1).count() >= K_RUN
+}
+
+/// A trained MINT-RVAE with the normalisation it was trained under and its seed frames.
+#[derive(Debug)]
+pub struct TrainedRvae {
+    /// Sizes.
+    pub config: RvaeConfig,
+    /// Statistics of the coordinates (the windows it reads and writes are normalised).
+    pub normalizer: Normalizer,
+    /// How it was trained.
+    pub training: RvaeRecord,
+    seeds: SeedBank,
+    net: RvaeNet,
+}
+
+/// First frames of training windows, by window class, that seed generation.
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+struct SeedBank {
+    positive: Vec<Vec<f32>>,
+    negative: Vec<Vec<f32>>,
+}
+
+#[derive(Serialize, Deserialize)]
+struct RvaeFile {
+    format: String,
+    version: u32,
+    config: RvaeConfig,
+    normalizer: Normalizer,
+    training: RvaeRecord,
+    seeds: SeedBank,
+}
+
+/// Trains MINT-RVAE on normalised windows (all of `config.window` frames).
+/// `on_epoch(epoch, losses)` is called after each epoch. Same seed, same weights.
+pub fn train_rvae(
+    config: &RvaeConfig,
+    normalizer: Normalizer,
+    windows: &[Window],
+    options: &RvaeTrainOptions,
+    mut on_epoch: impl FnMut(usize, &RvaeEpoch),
+) -> Result<TrainedRvae> {
+    config.validate()?;
+    if windows.is_empty() {
+        return Err(IntentError::InvalidArgument {
+            what: "MINT-RVAE training windows",
+            reason: "none".to_owned(),
+        });
+    }
+    if windows.iter().any(|w| w.features.len() != config.window) {
+        return Err(IntentError::InvalidArgument {
+            what: "MINT-RVAE training windows",
+            reason: format!("every window must have {} frames", config.window),
+        });
+    }
+    if options.batch == 0 || options.epochs == 0 {
+        return Err(IntentError::InvalidArgument {
+            what: "MINT-RVAE options",
+            reason: "batch and epochs must be positive".to_owned(),
+        });
+    }
+    // One run at a time: burn's generator (initialisation, dropout, ε, teacher draws) is global.
+    let _serialised = TRAINING_LOCK
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner);
+    let device = Device::flex().autodiff();
+    device.seed(options.seed);
+    let mut net = config.init(&device)?;
+    let mut optimizer = AdamConfig::new()
+        .with_weight_decay(Some(WeightDecayConfig::new(options.weight_decay as f32)))
+        .init();
+    let mut rng = ChaCha8Rng::seed_from_u64(options.seed);
+    let mut order: Vec<usize> = (0..windows.len()).collect();
+    let mut history = Vec::with_capacity(options.epochs);
+    let weights = &options.loss;
+    for epoch in 0..options.epochs {
+        order.shuffle(&mut rng);
+        let beta = weights.beta(epoch);
+        let teacher = teacher_forcing(epoch, options.epochs);
+        let mut sums = [0.0f64; 5];
+        let mut batches = 0usize;
+        for chunk in order.chunks(options.batch) {
+            let batch: Vec<&Window> = chunk.iter().map(|&i| &windows[i]).collect();
+            let frames = frames_tensor(&batch, &device);
+            let targets = frames.clone().narrow(1, 1, config.window - 1);
+            let decoded = net.forward_train(frames, teacher);
+            let terms = loss_terms(&decoded, targets, weights);
+            let total = terms.pose.clone().mul_scalar(weights.pose_weight)
+                + terms.emotion.clone().mul_scalar(weights.emotion_weight)
+                + terms.label.clone().mul_scalar(weights.label_weight)
+                + terms.kl.clone().mul_scalar(beta);
+            for (sum, term) in
+                sums.iter_mut()
+                    .zip([&total, &terms.pose, &terms.emotion, &terms.label, &terms.kl])
+            {
+                *sum += f64::from(term.clone().into_scalar::<f32>());
+            }
+            batches += 1;
+            let grads = GradientsParams::from_grads(total.backward(), &net);
+            net = optimizer.step(options.learning_rate, net, grads);
+        }
+        let n = batches.max(1) as f64;
+        let record = RvaeEpoch {
+            total: sums[0] / n,
+            pose: sums[1] / n,
+            emotion: sums[2] / n,
+            label: sums[3] / n,
+            kl: sums[4] / n,
+            beta,
+            teacher_forcing: teacher,
+        };
+        history.push(record);
+        on_epoch(epoch, &record);
+    }
+    let mut seeds = SeedBank::default();
+    let mut shuffled: Vec<&Window> = windows.iter().collect();
+    shuffled.shuffle(&mut rng);
+    for window in shuffled {
+        let bank = if window_is_positive(window) {
+            &mut seeds.positive
+        } else {
+            &mut seeds.negative
+        };
+        if bank.len() < SEED_BANK_PER_CLASS {
+            bank.push(frame_vector(window, 0).to_vec());
+        }
+    }
+    Ok(TrainedRvae {
+        config: config.clone(),
+        normalizer,
+        training: RvaeRecord {
+            options: options.clone(),
+            epochs: history,
+            windows: windows.len(),
+        },
+        seeds,
+        net: net.valid(),
+    })
+}
+
+/// Which windows to generate.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum SampleClass {
+    /// Seeds from positive (intent) windows.
+    Intent,
+    /// Seeds from negative windows.
+    NoIntent,
+    /// Seeds from either.
+    Any,
+}
+
+/// How augmentation went.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct AugmentReport {
+    /// Positive windows before.
+    pub real_positive: usize,
+    /// Negative windows before.
+    pub real_negative: usize,
+    /// Whether the minority class was the positive one.
+    pub minority_positive: bool,
+    /// Windows generated in all.
+    pub generated: usize,
+    /// Generated windows of the minority class that were added.
+    pub added: usize,
+    /// Minority / majority windows after.
+    pub ratio_after: f64,
+}
+
+impl TrainedRvae {
+    /// Generates `count` windows (normalised features, labels from the label head ≥ 0.5),
+    /// z ~ N(0, I) and seed frames drawn with `seed`.
+    pub fn sample(&self, count: usize, class: SampleClass, seed: u64) -> Result<Vec<Window>> {
+        let bank: Vec<&Vec<f32>> = match class {
+            SampleClass::Intent => self.seeds.positive.iter().collect(),
+            SampleClass::NoIntent => self.seeds.negative.iter().collect(),
+            SampleClass::Any => self
+                .seeds
+                .positive
+                .iter()
+                .chain(&self.seeds.negative)
+                .collect(),
+        };
+        if bank.is_empty() && count > 0 {
+            return Err(IntentError::InvalidArgument {
+                what: "MINT-RVAE sampling",
+                reason: format!("the model holds no seed frame of class {class:?}"),
+            });
+        }
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let device = Device::flex();
+        let length = self.config.window;
+        let mut out = Vec::with_capacity(count);
+        while out.len() < count {
+            let batch = (count - out.len()).min(SAMPLE_BATCH);
+            let mut first = Vec::with_capacity(batch * FRAME_DIM);
+            for _ in 0..batch {
+                let pick = rng.random_range(0..bank.len());
+                first.extend_from_slice(bank[pick]);
+            }
+            let latent: Vec<f32> = (0..batch * self.config.latent)
+                .map(|_| standard_normal(&mut rng))
+                .collect();
+            let first = Tensor::<2>::from_data(TensorData::new(first, [batch, FRAME_DIM]), &device);
+            let latent = Tensor::<2>::from_data(
+                TensorData::new(latent, [batch, self.config.latent]),
+                &device,
+            );
+            let frames = self.generate(first.clone(), latent);
+            let values = to_vec(Tensor::cat(vec![first.unsqueeze_dim::<3>(1), frames], 1))?;
+            for (i, window) in values.chunks(length * FRAME_DIM).enumerate() {
+                let mut features = Vec::with_capacity(length);
+                let mut labels = Vec::with_capacity(length);
+                for frame in window.chunks(FRAME_DIM) {
+                    let mut f = [0.0f32; FEATURE_DIM];
+                    f.copy_from_slice(&frame[..FEATURE_DIM]);
+                    // Confidences are probabilities; the linear pose head can overshoot.
+                    for c in f[..POSE_DIM].iter_mut().skip(2).step_by(3) {
+                        *c = c.clamp(0.0, 1.0);
+                    }
+                    features.push(f);
+                    labels.push(u8::from(frame[FEATURE_DIM] >= 0.5));
+                }
+                out.push(Window {
+                    track: out.len() + i,
+                    start: 0,
+                    features,
+                    labels,
+                });
+            }
+        }
+        Ok(out)
+    }
+
+    /// T − 1 frames decoded autoregressively from `first` `[batch, 59]` and `latent`.
+    fn generate(&self, first: Tensor<2>, latent: Tensor<2>) -> Tensor<3> {
+        let mut state = tanh(self.net.latent_to_state.forward(latent.clone()));
+        let mut frame = first;
+        let mut outputs = Vec::with_capacity(self.config.window - 1);
+        for _ in 1..self.config.window {
+            let (raw, next) = self.net.decode_step(frame, latent.clone(), state);
+            state = next;
+            frame = activate(raw);
+            outputs.push(frame.clone().unsqueeze_dim::<3>(1));
+        }
+        Tensor::cat(outputs, 1)
+    }
+
+    /// Rebalances `windows` (normalised with `target`): adds generated windows of the minority
+    /// class until minority / majority reaches `ratio` (e.g. 1.0 for balance). Generated windows
+    /// are brought from this model's normalisation to `target`'s; those whose labels land in
+    /// the other class are dropped; generation stops after 20 rounds even if short.
+    pub fn augment(
+        &self,
+        windows: &[Window],
+        target: &Normalizer,
+        ratio: f64,
+        seed: u64,
+    ) -> Result<(Vec<Window>, AugmentReport)> {
+        if !(ratio > 0.0 && ratio.is_finite()) {
+            return Err(IntentError::InvalidArgument {
+                what: "augmentation ratio",
+                reason: format!("{ratio} must be a positive number"),
+            });
+        }
+        let positive = windows.iter().filter(|w| window_is_positive(w)).count();
+        let negative = windows.len() - positive;
+        let minority_positive = positive <= negative;
+        let (minority, majority) = if minority_positive {
+            (positive, negative)
+        } else {
+            (negative, positive)
+        };
+        let wanted = (ratio * majority as f64).ceil() as usize;
+        let class = if minority_positive {
+            SampleClass::Intent
+        } else {
+            SampleClass::NoIntent
+        };
+        let mut out = windows.to_vec();
+        let (mut generated, mut added) = (0usize, 0usize);
+        for round in 0..20u64 {
+            let needed = wanted.saturating_sub(minority + added);
+            if needed == 0 {
+                break;
+            }
+            let batch = self.sample(needed, class, seed.wrapping_add(round))?;
+            generated += batch.len();
+            for mut window in batch {
+                if window_is_positive(&window) == minority_positive && minority + added < wanted {
+                    window.track = usize::MAX - added;
+                    if self.normalizer != *target {
+                        for frame in &mut window.features {
+                            *frame = target.apply(&self.normalizer.invert(frame));
+                        }
+                    }
+                    out.push(window);
+                    added += 1;
+                }
+            }
+        }
+        let report = AugmentReport {
+            real_positive: positive,
+            real_negative: negative,
+            minority_positive,
+            generated,
+            added,
+            ratio_after: (minority + added) as f64 / majority.max(1) as f64,
+        };
+        Ok((out, report))
+    }
+
+    /// Saves the model folder (created if missing).
+    pub fn save(&self, dir: &Path) -> Result<()> {
+        let io = |source| IntentError::Io {
+            path: dir.to_path_buf(),
+            source,
+        };
+        std::fs::create_dir_all(dir).map_err(io)?;
+        let file = RvaeFile {
+            format: RVAE_FORMAT.to_owned(),
+            version: RVAE_VERSION,
+            config: self.config.clone(),
+            normalizer: self.normalizer.clone(),
+            training: self.training.clone(),
+            seeds: self.seeds.clone(),
+        };
+        let text = serde_json::to_string(&file).map_err(|e| io(std::io::Error::other(e)))?;
+        std::fs::write(dir.join("mint-rvae.json"), text).map_err(io)?;
+        let mut store =
+            SafetensorsStore::from_file(dir.join("weights.safetensors")).overwrite(true);
+        self.net
+            .save_into(&mut store)
+            .map_err(|e| io(std::io::Error::other(format!("{e:?}"))))
+    }
+
+    /// Loads a folder written by [`Self::save`].
+    pub fn load(dir: &Path) -> Result<Self> {
+        let json = dir.join("mint-rvae.json");
+        let text = std::fs::read_to_string(&json).map_err(|source| IntentError::Io {
+            path: json.clone(),
+            source,
+        })?;
+        let bad = |line: usize, message: String| IntentError::Data {
+            path: json.clone(),
+            line,
+            message,
+        };
+        let file: RvaeFile =
+            serde_json::from_str(&text).map_err(|e| bad(e.line(), e.to_string()))?;
+        if file.format != RVAE_FORMAT || file.version != RVAE_VERSION {
+            return Err(bad(
+                1,
+                format!(
+                    "format {} v{}; expected {RVAE_FORMAT} v{RVAE_VERSION}",
+                    file.format, file.version
+                ),
+            ));
+        }
+        if file
+            .seeds
+            .positive
+            .iter()
+            .chain(&file.seeds.negative)
+            .any(|s| s.len() != FRAME_DIM)
+        {
+            return Err(bad(1, format!("seed frames must have {FRAME_DIM} values")));
+        }
+        let device = Device::flex();
+        let mut net = file.config.init(&device)?;
+        let weights = dir.join("weights.safetensors");
+        if !weights.is_file() {
+            return Err(IntentError::Io {
+                path: weights,
+                source: std::io::Error::new(std::io::ErrorKind::NotFound, "model weights missing"),
+            });
+        }
+        let mut store = SafetensorsStore::from_file(weights.clone());
+        let applied = net.load_from(&mut store).map_err(|e| IntentError::Data {
+            path: weights.clone(),
+            line: 0,
+            message: format!("cannot load the weights: {e:?}"),
+        })?;
+        if !applied.missing.is_empty() {
+            return Err(IntentError::Data {
+                path: weights,
+                line: 0,
+                message: format!("weights missing for {:?}", applied.missing),
+            });
+        }
+        Ok(Self {
+            config: file.config,
+            normalizer: file.normalizer,
+            training: file.training,
+            seeds: file.seeds,
+            net,
+        })
+    }
+}
+
+/// One N(0, 1) draw (Box–Muller), from the crate's seeded generator so that sampling does not
+/// touch burn's global one.
+fn standard_normal(rng: &mut ChaCha8Rng) -> f32 {
+    let u1: f64 = rng.random::<f64>().max(f64::MIN_POSITIVE);
+    let u2: f64 = rng.random();
+    ((-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()) as f32
+}
+
+fn to_vec<const D: usize>(tensor: Tensor<D>) -> Result<Vec<f32>> {
+    tensor
+        .into_data()
+        .try_to_vec::<f32>()
+        .map_err(|e| IntentError::InvalidArgument {
+            what: "tensor data",
+            reason: format!("{e:?}"),
+        })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn tensor3(values: Vec<f32>, shape: [usize; 3]) -> Tensor<3> {
+        Tensor::from_data(TensorData::new(values, shape), &Device::flex())
+    }
+
+    fn scalar(t: Tensor<1>) -> f64 {
+        f64::from(t.into_scalar::<f32>())
+    }
+
+    #[test]
+    fn pose_loss_matches_a_hand_computed_value() {
+        // One step, 17 keypoints. Keypoint 0: residual (0.3, 0.4), norm 0.5 ≤ δ → 0.25/2 = 0.125,
+        // weight c + ν = 0.9 + 0.1 = 1.0. Keypoint 1: residual (3, 4), norm 5 > δ → 5 − 0.5 =
+        // 4.5, weight 0 + 0.1. Others exact with c = 0.5 → 0. Coordinate term = 0.125 + 0.45.
+        // Confidences: predicted 0.5 everywhere; errors 0.4 (kp 0) and 0.5 (kp 1) → MSE =
+        // (0.16 + 0.25) / 17.
+        let mut target = vec![0.0f32; POSE_DIM];
+        let mut predicted = vec![0.0f32; POSE_DIM];
+        for k in 0..KEYPOINTS {
+            target[3 * k + 2] = 0.5;
+            predicted[3 * k + 2] = 0.5;
+        }
+        target[2] = 0.9;
+        predicted[0] = 0.3;
+        predicted[1] = 0.4;
+        target[5] = 0.0;
+        predicted[3] = 3.0;
+        predicted[4] = 4.0;
+        let loss = RvaeLoss::default();
+        let value = scalar(pose_loss(
+            tensor3(predicted, [1, 1, POSE_DIM]),
+            tensor3(target, [1, 1, POSE_DIM]),
+            &loss,
+        ));
+        let expected = 0.8 * (0.125 + 0.45) + 0.2 * (0.16 + 0.25) / 17.0;
+        assert!((value - expected).abs() < 1e-5, "{value} vs {expected}");
+    }
+
+    #[test]
+    fn emotion_loss_is_the_kl_of_target_to_prediction() {
+        let target = vec![0.5, 0.5, 0.0, 0.0, 0.0, 0.0, 0.0];
+        let predicted = vec![0.25, 0.25, 0.1, 0.1, 0.1, 0.1, 0.1];
+        let value = scalar(emotion_loss(
+            tensor3(predicted, [1, 1, EMOTION_DIM]),
+            tensor3(target, [1, 1, EMOTION_DIM]),
+            1e-8,
+        ));
+        // 2 · 0.5 · ln(0.5 / 0.25) = ln 2; zero-probability targets add nothing.
+        assert!((value - 2f64.ln()).abs() < 1e-5, "{value}");
+    }
+
+    #[test]
+    fn label_loss_is_binary_cross_entropy() {
+        let device = Device::flex();
+        let logits = Tensor::<2>::from_data(TensorData::new(vec![0.0f32, 2.0], [1, 2]), &device);
+        let targets = Tensor::<2>::from_data(TensorData::new(vec![1.0f32, 0.0], [1, 2]), &device);
+        let value = scalar(bce_with_logits(logits, targets));
+        // (−ln σ(0) − ln(1 − σ(2))) / 2 = (ln 2 + ln(1 + e²)) / 2.
+        let expected = (2f64.ln() + (1.0 + 2f64.exp()).ln()) / 2.0;
+        assert!((value - expected).abs() < 1e-5, "{value} vs {expected}");
+    }
+
+    #[test]
+    fn kl_loss_applies_the_free_bits_floor_per_latent() {
+        let device = Device::flex();
+        // Latent 0: μ = 1, log σ² = 0 → KL 0.5. Latent 1: μ = 0, log σ² = 0 → 0, floored to 0.1.
+        let mean = Tensor::<2>::from_data(TensorData::new(vec![1.0f32, 0.0], [1, 2]), &device);
+        let log_variance =
+            Tensor::<2>::from_data(TensorData::new(vec![0.0f32, 0.0], [1, 2]), &device);
+        let value = scalar(kl_loss(mean, log_variance, 0.1));
+        assert!((value - 0.6).abs() < 1e-6, "{value}");
+    }
+
+    #[test]
+    fn schedules_follow_the_paper() {
+        let loss = RvaeLoss::default();
+        assert_eq!(loss.beta(0), 0.0);
+        assert!((loss.beta(2500) - 0.4).abs() < 1e-12);
+        assert!((loss.beta(9000) - 0.8).abs() < 1e-12);
+        assert_eq!(teacher_forcing(0, 11), 1.0);
+        assert!((teacher_forcing(5, 11) - 0.5).abs() < 1e-12);
+        assert_eq!(teacher_forcing(10, 11), 0.0);
+    }
+
+    #[test]
+    fn activation_makes_emotions_a_distribution_and_the_label_a_probability() {
+        let device = Device::flex();
+        let raw = Tensor::<2>::random([3, FRAME_DIM], Distribution::Normal(0.0, 3.0), &device);
+        let values = to_vec(activate(raw.clone())).unwrap();
+        let raw = to_vec(raw).unwrap();
+        for (frame, raw) in values.chunks(FRAME_DIM).zip(raw.chunks(FRAME_DIM)) {
+            assert_eq!(frame[..POSE_DIM], raw[..POSE_DIM]);
+            let sum: f32 = frame[POSE_DIM..FEATURE_DIM].iter().sum();
+            assert!((sum - 1.0).abs() < 1e-5);
+            assert!((0.0..=1.0).contains(&frame[FEATURE_DIM]));
+        }
+    }
+}
