@@ -199,7 +199,8 @@ impl PersonRuntime {
             })
     }
 
-    fn pose(&self, t: f64, floor_z: f64, camera_eye: Point3<f64>) -> anyhow::Result<PosedHuman> {
+    fn pose(&self, t: f64, floor_z: f64, camera: &Camera) -> anyhow::Result<PosedHuman> {
+        let camera_eye = Point3::from(camera.world_from_camera.translation.vector);
         let [x, y] = self.follower.position();
         let root = placement(x, y, floor_z, self.follower.heading());
         let look_at = match &self.gaze {
@@ -227,7 +228,8 @@ impl PersonRuntime {
             bones: bone_rotations(&self.proportions, &root, &state),
             expression,
         };
-        Ok(self.body.pose(&pose, self.case.id + 1)?)
+        let pixel = camera.pixel_size_at(&Point3::from(root.translation.vector));
+        Ok(self.body.pose_with_detail(&pose, self.case.id + 1, pixel)?)
     }
 }
 
@@ -366,13 +368,12 @@ impl World {
     /// Renders (if rendering) and takes the truth of the current instant.
     pub fn observe(&mut self) -> anyhow::Result<Observation> {
         let camera = self.camera()?;
-        let eye = Point3::from(camera.world_from_camera.translation.vector);
         let mut posed = Vec::new();
         for person in &self.people {
             if !person.gone {
                 posed.push((
                     person.case.id,
-                    person.pose(self.time, self.room.floor_z, eye)?,
+                    person.pose(self.time, self.room.floor_z, &camera)?,
                 ));
             }
         }

@@ -183,22 +183,15 @@ fn rendered_expressions_read_as_the_note_says() {
         .max_by(|a, b| emotion(seen, a).total_cmp(&emotion(seen, b)))
         .unwrap()
     };
-    // The emotion net is the weak link on rendered faces (models-and-assets note): absolute
-    // readings of rendered faces swing with crop and lighting, so this pins what holds — each
-    // scripted expression raises its own class above the same body's neutral render — and
-    // that the neutral face is not read as happy or surprised.
-    for (expression, seen) in [("surprise", &surprise), ("happy", &happy)] {
-        assert!(
-            emotion(seen, expression) > emotion(&neutral, expression),
-            "{expression}: {} vs neutral {}",
-            emotion(seen, expression),
-            emotion(&neutral, expression)
-        );
-    }
-    let neutral_top = argmax(&neutral);
+    // The emotion net is the weak link on rendered faces (models-and-assets note): it reads
+    // neutral and surprise, and a grin raises P(happy) without always winning.
+    assert_eq!(argmax(&neutral), "neutral", "{neutral}");
+    assert_eq!(argmax(&surprise), "surprise", "{surprise}");
     assert!(
-        neutral_top != "happy" && neutral_top != "surprise",
-        "neutral read as {neutral_top}: {neutral}"
+        emotion(&happy, "happy") > emotion(&neutral, "happy"),
+        "happy {} vs neutral {}",
+        emotion(&happy, "happy"),
+        emotion(&neutral, "happy")
     );
 }
 

@@ -110,6 +110,20 @@ impl Camera {
             .map(|px| (px, in_camera.z))
     }
 
+    /// Width in metres that one pixel covers at `point_in_world`'s depth (depth / fx); what
+    /// [`crate::HumanBody::pose_with_detail`] takes. Infinite behind the camera.
+    #[must_use]
+    pub fn pixel_size_at(&self, point_in_world: &Point3<f64>) -> f64 {
+        let depth = self
+            .world_from_camera
+            .inverse_transform_point(point_in_world)
+            .z;
+        if depth <= 0.0 {
+            return f64::INFINITY;
+        }
+        depth / self.intrinsics.fx
+    }
+
     /// The 4×4 matrix from world coordinates to wgpu clip space that realises [`Self::project`]
     /// (x_ndc = 2u/W − 1, y_ndc = 1 − 2v/H, depth in [0, 1] from near to far).
     #[must_use]

@@ -29,8 +29,8 @@ pub struct Vertex {
 pub struct SceneMesh {
     /// Vertices.
     pub vertices: Vec<Vertex>,
-    /// Triangles, counter-clockwise seen from outside (culling is off, so winding only
-    /// matters for normals, which the vertices carry).
+    /// Triangles, counter-clockwise seen from the side that is drawn: back faces are culled
+    /// (half the rasteriser's work on closed bodies), so a room's walls face inward.
     pub indices: Vec<u32>,
     /// Written to the instance-id buffer; `0` means background (room, props, the arm).
     pub instance_id: u32,
@@ -249,7 +249,7 @@ impl Renderer {
             },
             primitive: wgpu::PrimitiveState {
                 topology: wgpu::PrimitiveTopology::TriangleList,
-                cull_mode: None,
+                cull_mode: Some(wgpu::Face::Back),
                 ..wgpu::PrimitiveState::default()
             },
             depth_stencil: Some(wgpu::DepthStencilState {

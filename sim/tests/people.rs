@@ -112,7 +112,9 @@ fn truth_fraction_inside_mask(distance: f64, turn_deg: f64) -> (usize, usize) {
         ),
         expression: Vec::new(),
     };
-    let person = body.pose(&pose, 1).unwrap();
+    // The level of detail the product draws at this distance.
+    let pixel = camera.pixel_size_at(&Point3::from(root.translation.vector));
+    let person = body.pose_with_detail(&pose, 1, pixel).unwrap();
     let scene = Scene {
         meshes: vec![room.mesh(), person.mesh.clone()],
         ..Scene::default()
@@ -269,4 +271,62 @@ fn frames_with_people_are_deterministic() {
             .rgb
     };
     assert!(render() == render());
+}
+
+#[test]
+fn levels_of_detail_keep_the_silhouette_and_the_truth() {
+    let body = HumanBody::build(assets(), &BodyParams::default()).unwrap();
+    let counts = body.triangle_counts();
+    assert!(
+        counts.windows(2).all(|w| w[1] < w[0]),
+        "each level is coarser: {counts:?}"
+    );
+    let intrinsics = Intrinsics::from_fov(640, 480, 67.0);
+    let room = Room::default();
+    let mut renderer = Renderer::new().unwrap();
+    for distance in [3.0, 5.0] {
+        let eye = Point3::new(0.0, 0.0, 0.45);
+        let camera = Camera::look_at(intrinsics, eye, Point3::new(distance, 0.0, eye.z));
+        let root = placement(distance, 0.0, room.floor_z, std::f64::consts::PI);
+        let pose = HumanPose {
+            root,
+            ..HumanPose::default()
+        };
+        let pixel = camera.pixel_size_at(&Point3::from(root.translation.vector));
+        let full = body.pose(&pose, 1).unwrap();
+        let coarse = body.pose_with_detail(&pose, 1, pixel).unwrap();
+        assert!(coarse.mesh.indices.len() < full.mesh.indices.len());
+        assert_eq!(coarse.keypoints, full.keypoints, "truth is the full mesh's");
+        let mask = |mesh: &hri_sim::SceneMesh, renderer: &mut Renderer| {
+            let scene = Scene {
+                meshes: vec![room.mesh(), mesh.clone()],
+                ..Scene::default()
+            };
+            let frame = renderer
+                .render(
+                    &scene,
+                    &camera,
+                    RenderOptions {
+                        instance_ids: true,
+                        depth: false,
+                    },
+                )
+                .unwrap();
+            frame.instance_ids.unwrap()
+        };
+        let (a, b) = (
+            mask(&full.mesh, &mut renderer),
+            mask(&coarse.mesh, &mut renderer),
+        );
+        let area = a.iter().filter(|&&i| i == 1).count();
+        let differing = a
+            .iter()
+            .zip(&b)
+            .filter(|(x, y)| (**x == 1) != (**y == 1))
+            .count();
+        assert!(
+            (differing as f64) < 0.06 * area as f64,
+            "{distance} m: {differing} of {area} mask pixels differ"
+        );
+    }
 }

@@ -215,7 +215,8 @@ pub fn run(args: &RenderBenchArgs) -> anyhow::Result<()> {
                     bones: bone_rotations(p, &root, &state),
                     expression: Vec::new(),
                 };
-                meshes.push(body.pose(&pose, i as u32 + 1)?.mesh);
+                let pixel = camera.pixel_size_at(&Point3::from(root.translation.vector));
+                meshes.push(body.pose_with_detail(&pose, i as u32 + 1, pixel)?.mesh);
             }
             let skinned = start.elapsed().as_secs_f64() * 1e3;
             let scene = Scene {

@@ -23,6 +23,9 @@ use assets::{BaseMesh, BoneAnchor, RigBone, Target, load_rig, load_target, load_
 
 /// Skinning influences kept per vertex (the largest, renormalised).
 const MAX_INFLUENCES: usize = 4;
+/// Cell sizes (m) of the precomputed levels of detail, finest first. At 640×480 and 67° a
+/// pixel spans 2 mm at 1 m, 6 mm at 3 m and 10 mm at 5 m.
+const LOD_CELLS: [f64; 5] = [0.004, 0.006, 0.009, 0.013, 0.02];
 
 /// Groups of `base.obj` that are drawn, and with which material.
 const DRAWN_GROUPS: [(&str, Material); 6] = [
@@ -96,12 +99,16 @@ pub const EXPRESSIONS: [(&str, &[(&str, f64)]); 7] = [
     ),
     (
         "surprise",
+        // Measured on the default body at 1.3–1.7 m from the arm camera: a wider mouth than
+        // this reads fear or neutral; high brows and wide eyes carry the class.
         &[
-            ("mouth-open", 1.0),
-            ("eyebrows-left-up", 1.0),
-            ("eyebrows-right-up", 1.0),
-            ("eye-left-opened-up", 0.6),
-            ("eye-right-opened-up", 0.6),
+            ("mouth-open", 0.7),
+            ("eyebrows-left-up", 1.5),
+            ("eyebrows-right-up", 1.5),
+            ("eyebrows-left-extern-up", 1.0),
+            ("eyebrows-right-extern-up", 1.0),
+            ("eye-left-opened-up", 1.5),
+            ("eye-right-opened-up", 1.5),
         ],
     ),
     (
@@ -296,6 +303,8 @@ pub struct HumanBody {
     /// Expression offsets loaded so far, body frame, metres.
     expressions: BTreeMap<String, Arc<BodyOffsets>>,
     head_bone: usize,
+    /// Coarser triangle lists over the same vertices, one per [`LOD_CELLS`] entry.
+    lods: Vec<Vec<u32>>,
 }
 
 /// The state of a person at one instant.
@@ -644,6 +653,10 @@ impl HumanBody {
             })
             .collect();
         let head_bone = bone_index.get("head").copied().unwrap_or(0);
+        let lods = LOD_CELLS
+            .iter()
+            .map(|&cell| cluster_triangles(&rest, &colors, &triangles, cell))
+            .collect();
         Ok(Self {
             params: params.clone(),
             rest,
@@ -655,7 +668,16 @@ impl HumanBody {
             face,
             expressions: BTreeMap::new(),
             head_bone,
+            lods,
         })
+    }
+
+    /// Triangles drawn at full detail and at each level of detail, finest first.
+    #[must_use]
+    pub fn triangle_counts(&self) -> Vec<usize> {
+        std::iter::once(self.triangles.len())
+            .chain(self.lods.iter().map(|l| l.len() / 3))
+            .collect()
     }
 
     /// The parameters it was built from.
@@ -702,8 +724,21 @@ impl HumanBody {
         Ok(())
     }
 
-    /// Skins the body into the world. Expression units must have been prepared.
+    /// Skins the body into the world at full detail. Expression units must have been prepared.
     pub fn pose(&self, pose: &HumanPose, instance_id: u32) -> Result<PosedHuman> {
+        self.pose_with_detail(pose, instance_id, 0.0)
+    }
+
+    /// Like [`Self::pose`], drawing the coarsest level of detail whose cells are no larger than
+    /// `pixel_size` (m: the width one pixel covers at the person's distance, distance / fx), so
+    /// that far people cost fewer sub-pixel triangles. Vertices, normals, keypoints and the face
+    /// are those of the full mesh at every level: the truth does not change with the detail.
+    pub fn pose_with_detail(
+        &self,
+        pose: &HumanPose,
+        instance_id: u32,
+        pixel_size: f64,
+    ) -> Result<PosedHuman> {
         // Morphs first (in the rest frame), then the skeleton.
         let mut shaped = self.rest.clone();
         for (unit, weight) in &pose.expression {
@@ -768,9 +803,14 @@ impl HumanBody {
                 color: *c,
             })
             .collect();
+        let level = LOD_CELLS.iter().rposition(|&cell| cell <= pixel_size);
+        let indices = match level {
+            Some(l) => self.lods[l].clone(),
+            None => self.triangles.iter().flatten().copied().collect(),
+        };
         let mesh = SceneMesh {
             vertices,
-            indices: self.triangles.iter().flatten().copied().collect(),
+            indices,
             instance_id,
         };
         let centroid = |set: &[u32]| {
@@ -826,4 +866,66 @@ pub fn expression_units(name: &str, intensity: f64) -> Result<Vec<(String, f64)>
         .iter()
         .map(|(u, w)| ((*u).to_owned(), w * intensity))
         .collect())
+}
+
+/// Vertex clustering: vertices of one colour (material or clothing region) that share a
+/// `cell`-sized grid cube collapse onto the one nearest their mean; triangles follow and those
+/// that collapse to a line or point, or repeat, are dropped. The result indexes the original
+/// vertices, so it can be drawn from the same skinned vertex buffer. Deterministic.
+fn cluster_triangles(
+    rest: &[Vector3<f64>],
+    colors: &[[f32; 3]],
+    triangles: &[[u32; 3]],
+    cell: f64,
+) -> Vec<u32> {
+    type CellKey = ([i64; 3], [u32; 3]);
+    let key = |v: usize| -> CellKey {
+        let p = rest[v] / cell;
+        (
+            [p.x.floor() as i64, p.y.floor() as i64, p.z.floor() as i64],
+            colors[v].map(f32::to_bits),
+        )
+    };
+    let mut used = vec![false; rest.len()];
+    for &i in triangles.iter().flatten() {
+        used[i as usize] = true;
+    }
+    let mut cells: BTreeMap<CellKey, Vec<u32>> = BTreeMap::new();
+    for (v, _) in used.iter().enumerate().filter(|(_, u)| **u) {
+        cells.entry(key(v)).or_default().push(v as u32);
+    }
+    let mut representative: Vec<u32> = (0..rest.len() as u32).collect();
+    for members in cells.values() {
+        let mean = members
+            .iter()
+            .map(|&v| rest[v as usize])
+            .sum::<Vector3<f64>>()
+            / members.len() as f64;
+        let chosen = members
+            .iter()
+            .copied()
+            .min_by(|&a, &b| {
+                (rest[a as usize] - mean)
+                    .norm_squared()
+                    .total_cmp(&(rest[b as usize] - mean).norm_squared())
+            })
+            .unwrap_or(members[0]);
+        for &v in members {
+            representative[v as usize] = chosen;
+        }
+    }
+    let mut seen = std::collections::BTreeSet::new();
+    let mut out = Vec::new();
+    for t in triangles {
+        let [a, b, c] = t.map(|i| representative[i as usize]);
+        if a == b || b == c || a == c {
+            continue;
+        }
+        let mut sorted = [a, b, c];
+        sorted.sort_unstable();
+        if seen.insert(sorted) {
+            out.extend_from_slice(&[a, b, c]);
+        }
+    }
+    out
 }
