@@ -1,6 +1,7 @@
 //! Runs scenario cases through the nodes over Zenoh. Lockstep (default): the sim publishes
-//! frame k and advances only when the arm command for frame k has arrived (or a timeout, which
-//! fails the case and names the node that did not answer). Real time: the sim is paced by the
+//! frame k and advances only when the arm command for frame k − L has arrived, L the pipeline
+//! latency in frames (0 by default: frame k's own command), or a timeout, which fails the case
+//! and names the node that did not answer. Real time: the sim is paced by the
 //! wall clock and applies whatever command arrived last; latencies are measured.
 
 use std::collections::BTreeMap;
@@ -173,7 +174,7 @@ impl Runner {
         let frames = world.frame_count();
         let period = world.frame_period();
         let mut records: Vec<FrameRecord> = Vec::with_capacity(frames as usize);
-        let mut pending_commands: BTreeMap<u64, ArmCommand> = BTreeMap::new();
+        let mut answers = Answers::default();
         let mut published_at: BTreeMap<u64, Instant> = BTreeMap::new();
         let mut latencies = Vec::new();
         let prefix = format!("hri/{}/", self.run);
@@ -188,64 +189,7 @@ impl Runner {
             }
             let observation = world.observe()?;
             let time_ns = (observation.time * 1e9).round() as u64;
-            let pose = observation.camera.world_from_camera;
-            let q = pose.rotation.coords;
-            let info = CameraInfo {
-                version: WIRE_VERSION,
-                frame: k,
-                width: observation.camera.intrinsics.width,
-                height: observation.camera.intrinsics.height,
-                fx: observation.camera.intrinsics.fx,
-                fy: observation.camera.intrinsics.fy,
-                cx: observation.camera.intrinsics.cx,
-                cy: observation.camera.intrinsics.cy,
-                translation: pose.translation.vector.into(),
-                rotation: [q.x, q.y, q.z, q.w],
-            };
-            let links = hri_sim::link_poses_in_world(
-                world.model(),
-                &nalgebra::Isometry3::identity(),
-                &observation.joints,
-            )?
-            .into_iter()
-            .enumerate()
-            .map(|(i, p)| {
-                let r: UnitQuaternion<f64> = p.rotation;
-                (
-                    world.model().links()[i].name.clone(),
-                    p.translation.vector.into(),
-                    [r.i, r.j, r.k, r.w],
-                )
-            })
-            .collect();
-            let arm_state = ArmState {
-                version: WIRE_VERSION,
-                frame: k,
-                time: observation.time,
-                joints: observation.joints.clone(),
-                moving: observation.arm_moving,
-                links,
-            };
-            let truth = TruthMessage {
-                version: WIRE_VERSION,
-                frame: k,
-                time: observation.time,
-                people: observation.truth.clone(),
-            };
-            self.put(CAMERA_INFO, serde_json::to_vec(&info)?)?;
-            self.put(ARM_STATE, serde_json::to_vec(&arm_state)?)?;
-            self.put(TRUTH_PEOPLE, serde_json::to_vec(&truth)?)?;
-            let image = observation
-                .image
-                .as_ref()
-                .context("the world did not render")?;
-            let header = FrameHeader {
-                frame: k,
-                time_ns,
-                width: image.width,
-                height: image.height,
-            };
-            self.put(CAMERA_IMAGE, topics::encode_frame(&header, &image.rgb))?;
+            self.publish_observation(k, &observation, &world)?;
             published_at.insert(k, Instant::now());
             let mut record = FrameRecord {
                 frame: k,
@@ -256,101 +200,82 @@ impl Runner {
                 arm_moving: observation.arm_moving,
                 features: Vec::new(),
             };
-            // Collect answers: in lockstep until this frame's arm command; in real time until
-            // the wall clock reaches the next frame.
-            let deadline = match self.mode {
-                Mode::Lockstep => Instant::now() + self.timeout,
-                Mode::Realtime => wall_start + Duration::from_secs_f64((k + 1) as f64 * period),
+            // The command decided on frame k − latency is applied now. In lockstep the sim waits
+            // for exactly that frame's answers, so with a latency of L frames it renders the
+            // next L frames while the nodes still work on this one (a pipeline, still
+            // deterministic); with L = 0 it waits for frame k itself. In real time it waits for
+            // the wall clock and applies whatever arrived last.
+            let apply = k.checked_sub(self.latency_frames);
+            let (until, deadline) = match self.mode {
+                Mode::Lockstep => (apply, Instant::now() + self.timeout),
+                Mode::Realtime => (
+                    None,
+                    wall_start + Duration::from_secs_f64((k + 1) as f64 * period),
+                ),
             };
-            let mut seen_people = false;
-            let mut intents: BTreeMap<u64, IntentMessage> = BTreeMap::new();
-            loop {
-                // Both answers of frame k: they come from different nodes, so either may land first.
-                if self.mode == Mode::Lockstep
-                    && pending_commands.contains_key(&k)
-                    && intents.contains_key(&k)
-                {
-                    break;
-                }
-                let now = Instant::now();
-                if now >= deadline {
-                    if self.mode == Mode::Lockstep {
-                        let node = if !seen_people {
-                            "perception"
-                        } else if !intents.contains_key(&k) {
-                            "intent"
-                        } else {
-                            "arm"
-                        };
-                        failure = Some(format!(
-                            "{node} node: no answer for frame {k} within {:.1} s",
-                            self.timeout.as_secs_f64()
-                        ));
-                    }
-                    break;
-                }
-                let Ok(Some(sample)) = self.subscriber.recv_timeout(deadline - now) else {
-                    continue;
-                };
-                let key = sample.key_expr().as_str().to_owned();
-                let topic = key.strip_prefix(&prefix).unwrap_or(&key).to_owned();
-                let payload = sample.payload().to_bytes();
-                if let Some(trace) = trace.as_deref_mut() {
-                    trace.record(&topic, &payload, time_ns)?;
-                }
-                match topic.as_str() {
-                    PERCEPTION_PEOPLE => {
-                        let message: crate::topics::PeopleMessage =
-                            serde_json::from_slice(&payload)?;
-                        if message.frame == k {
-                            seen_people = true;
-                            record.features = message
-                                .people
-                                .iter()
-                                .map(|p| (p.track_id, p.features))
-                                .collect();
-                        }
-                    }
-                    INTENT_STATE => {
-                        let message: IntentMessage = serde_json::from_slice(&payload)?;
-                        if let Some(at) = published_at.get(&message.frame) {
-                            latencies.push(at.elapsed().as_secs_f64() * 1e3);
-                        }
-                        intents.insert(message.frame, message);
-                    }
-                    ARM_COMMAND => {
-                        let command: ArmCommand = serde_json::from_slice(&payload)?;
-                        pending_commands.insert(command.frame, command);
-                    }
-                    NODE_STATUS => {
-                        let status: NodeStatus = serde_json::from_slice(&payload)?;
-                        failure = Some(format!("{} node failed: {}", status.node, status.error));
-                        break;
-                    }
-                    _ => {}
-                }
+            // Lockstep, first L frames: nothing to wait for yet.
+            let nothing_due = self.mode == Mode::Lockstep && until.is_none();
+            if !nothing_due {
+                failure = self.collect(
+                    &mut answers,
+                    until,
+                    deadline,
+                    &prefix,
+                    time_ns,
+                    trace.as_deref_mut(),
+                    &published_at,
+                    &mut latencies,
+                )?;
             }
             if failure.is_some() {
                 records.push(record);
                 break;
             }
-            record.intent = intents.remove(&k).or_else(|| intents.into_values().last());
-            // The command decided on frame k − latency is applied now.
-            let apply = k.checked_sub(self.latency_frames);
             let command = match self.mode {
-                Mode::Lockstep => apply.and_then(|f| pending_commands.get(&f).cloned()),
-                Mode::Realtime => pending_commands.values().last().cloned(),
+                Mode::Lockstep => apply.and_then(|f| answers.commands.get(&f).cloned()),
+                Mode::Realtime => {
+                    record.intent = answers.intents.values().last().cloned();
+                    answers.commands.values().last().cloned()
+                }
             };
             if let Some(command) = &command {
                 if let Some(targets) = &command.targets {
                     world.command_arm(targets)?;
                 }
-                pending_commands.retain(|f, _| *f > command.frame);
+                if self.mode == Mode::Realtime {
+                    answers.commands.retain(|f, _| *f > command.frame);
+                }
             }
-            record.command = command.or_else(|| pending_commands.get(&k).cloned());
+            record.command = command;
             records.push(record);
             world.advance_frame();
             progress.inc(1);
+        }
+        // The last frames' answers (all of them in lockstep) complete the records.
+        if self.mode == Mode::Lockstep && failure.is_none() {
+            if let Some(last) = records.last().map(|r| r.frame) {
+                failure = self.collect(
+                    &mut answers,
+                    Some(last),
+                    Instant::now() + self.timeout,
+                    &prefix,
+                    records.last().map_or(0, |r| (r.time * 1e9).round() as u64),
+                    trace.as_deref_mut(),
+                    &published_at,
+                    &mut latencies,
+                )?;
+            }
+        }
+        for record in &mut records {
+            if self.mode == Mode::Lockstep {
+                record.intent = answers.intents.get(&record.frame).cloned();
+                if record.command.is_none() {
+                    record.command = answers.commands.get(&record.frame).cloned();
+                }
+            }
+            if let Some(features) = answers.features.remove(&record.frame) {
+                record.features = features;
+            }
         }
         if let Some(trace) = trace {
             trace.flush()?;
@@ -365,6 +290,173 @@ impl Runner {
             score,
             latencies_ms: latencies,
         })
+    }
+}
+
+/// What the nodes have answered so far, by frame.
+#[derive(Default)]
+struct Answers {
+    people: std::collections::BTreeSet<u64>,
+    features: BTreeMap<u64, Vec<(u32, [f32; hri_intent::features::FEATURE_DIM])>>,
+    intents: BTreeMap<u64, IntentMessage>,
+    commands: BTreeMap<u64, ArmCommand>,
+}
+
+impl Answers {
+    fn complete(&self, frame: u64) -> bool {
+        self.intents.contains_key(&frame) && self.commands.contains_key(&frame)
+    }
+}
+
+impl Runner {
+    /// Publishes the camera info, arm state, truth and image of frame `k`.
+    fn publish_observation(
+        &self,
+        k: u64,
+        observation: &crate::world::Observation,
+        world: &World,
+    ) -> anyhow::Result<()> {
+        let time_ns = (observation.time * 1e9).round() as u64;
+        let pose = observation.camera.world_from_camera;
+        let q = pose.rotation.coords;
+        let info = CameraInfo {
+            version: WIRE_VERSION,
+            frame: k,
+            width: observation.camera.intrinsics.width,
+            height: observation.camera.intrinsics.height,
+            fx: observation.camera.intrinsics.fx,
+            fy: observation.camera.intrinsics.fy,
+            cx: observation.camera.intrinsics.cx,
+            cy: observation.camera.intrinsics.cy,
+            translation: pose.translation.vector.into(),
+            rotation: [q.x, q.y, q.z, q.w],
+        };
+        let links = hri_sim::link_poses_in_world(
+            world.model(),
+            &nalgebra::Isometry3::identity(),
+            &observation.joints,
+        )?
+        .into_iter()
+        .enumerate()
+        .map(|(i, p)| {
+            let r: UnitQuaternion<f64> = p.rotation;
+            (
+                world.model().links()[i].name.clone(),
+                p.translation.vector.into(),
+                [r.i, r.j, r.k, r.w],
+            )
+        })
+        .collect();
+        let arm_state = ArmState {
+            version: WIRE_VERSION,
+            frame: k,
+            time: observation.time,
+            joints: observation.joints.clone(),
+            moving: observation.arm_moving,
+            links,
+        };
+        let truth = TruthMessage {
+            version: WIRE_VERSION,
+            frame: k,
+            time: observation.time,
+            people: observation.truth.clone(),
+        };
+        self.put(CAMERA_INFO, serde_json::to_vec(&info)?)?;
+        self.put(ARM_STATE, serde_json::to_vec(&arm_state)?)?;
+        self.put(TRUTH_PEOPLE, serde_json::to_vec(&truth)?)?;
+        let image = observation
+            .image
+            .as_ref()
+            .context("the world did not render")?;
+        let header = FrameHeader {
+            frame: k,
+            time_ns,
+            width: image.width,
+            height: image.height,
+        };
+        self.put(CAMERA_IMAGE, topics::encode_frame(&header, &image.rgb))?;
+        Ok(())
+    }
+
+    /// Receives answers until frame `until` has its intent and arm command (lockstep) or until
+    /// `deadline` (real time, `until` = None). Returns the failure, if any: a lockstep deadline
+    /// names the first node that did not answer `until`, and a node's own failure report.
+    #[allow(clippy::too_many_arguments)]
+    fn collect(
+        &self,
+        answers: &mut Answers,
+        until: Option<u64>,
+        deadline: Instant,
+        prefix: &str,
+        time_ns: u64,
+        mut trace: Option<&mut Trace>,
+        published_at: &BTreeMap<u64, Instant>,
+        latencies: &mut Vec<f64>,
+    ) -> anyhow::Result<Option<String>> {
+        loop {
+            if until.is_some_and(|f| answers.complete(f)) {
+                return Ok(None);
+            }
+            let now = Instant::now();
+            if now >= deadline {
+                let Some(frame) = until else {
+                    return Ok(None);
+                };
+                let node = if !answers.people.contains(&frame) {
+                    "perception"
+                } else if !answers.intents.contains_key(&frame) {
+                    "intent"
+                } else {
+                    "arm"
+                };
+                return Ok(Some(format!(
+                    "{node} node: no answer for frame {frame} within {:.1} s",
+                    self.timeout.as_secs_f64()
+                )));
+            }
+            let Ok(Some(sample)) = self.subscriber.recv_timeout(deadline - now) else {
+                continue;
+            };
+            let key = sample.key_expr().as_str().to_owned();
+            let topic = key.strip_prefix(prefix).unwrap_or(&key).to_owned();
+            let payload = sample.payload().to_bytes();
+            if let Some(trace) = trace.as_deref_mut() {
+                trace.record(&topic, &payload, time_ns)?;
+            }
+            match topic.as_str() {
+                PERCEPTION_PEOPLE => {
+                    let message: crate::topics::PeopleMessage = serde_json::from_slice(&payload)?;
+                    answers.people.insert(message.frame);
+                    answers.features.insert(
+                        message.frame,
+                        message
+                            .people
+                            .iter()
+                            .map(|p| (p.track_id, p.features))
+                            .collect(),
+                    );
+                }
+                INTENT_STATE => {
+                    let message: IntentMessage = serde_json::from_slice(&payload)?;
+                    if let Some(at) = published_at.get(&message.frame) {
+                        latencies.push(at.elapsed().as_secs_f64() * 1e3);
+                    }
+                    answers.intents.insert(message.frame, message);
+                }
+                ARM_COMMAND => {
+                    let command: ArmCommand = serde_json::from_slice(&payload)?;
+                    answers.commands.insert(command.frame, command);
+                }
+                NODE_STATUS => {
+                    let status: NodeStatus = serde_json::from_slice(&payload)?;
+                    return Ok(Some(format!(
+                        "{} node failed: {}",
+                        status.node, status.error
+                    )));
+                }
+                _ => {}
+            }
+        }
     }
 }
 

@@ -199,7 +199,13 @@ impl PersonRuntime {
             })
     }
 
-    fn pose(&self, t: f64, floor_z: f64, camera: &Camera) -> anyhow::Result<PosedHuman> {
+    fn pose(
+        &self,
+        t: f64,
+        floor_z: f64,
+        camera: &Camera,
+        rendered: bool,
+    ) -> anyhow::Result<PosedHuman> {
         let camera_eye = Point3::from(camera.world_from_camera.translation.vector);
         let [x, y] = self.follower.position();
         let root = placement(x, y, floor_z, self.follower.heading());
@@ -228,8 +234,13 @@ impl PersonRuntime {
             bones: bone_rotations(&self.proportions, &root, &state),
             expression,
         };
-        let pixel = camera.pixel_size_at(&Point3::from(root.translation.vector));
-        Ok(self.body.pose_with_detail(&pose, self.case.id + 1, pixel)?)
+        if !rendered {
+            // Oracle mode: only what the truth reads is skinned.
+            return Ok(self.body.pose_for_truth(&pose)?);
+        }
+        // Full detail: a level of detail saves about 12 % of the render with 3 people but moves
+        // keypoints enough to flip marginal decisions of the default model.
+        Ok(self.body.pose(&pose, self.case.id + 1)?)
     }
 }
 
@@ -368,12 +379,13 @@ impl World {
     /// Renders (if rendering) and takes the truth of the current instant.
     pub fn observe(&mut self) -> anyhow::Result<Observation> {
         let camera = self.camera()?;
+        let rendered = self.renderer.is_some();
         let mut posed = Vec::new();
         for person in &self.people {
             if !person.gone {
                 posed.push((
                     person.case.id,
-                    person.pose(self.time, self.room.floor_z, &camera)?,
+                    person.pose(self.time, self.room.floor_z, &camera, rendered)?,
                 ));
             }
         }

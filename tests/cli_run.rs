@@ -192,11 +192,14 @@ fn the_same_seed_gives_the_same_scores() {
     let file = dir.join("short.toml");
     std::fs::write(&file, SHORT).unwrap();
     let mut reports = Vec::new();
-    for run in ["a", "b"] {
+    // Twice serially, twice pipelined (a 2-frame latency lets the sim render ahead of the nodes).
+    for (run, latency) in [("a", "0"), ("b", "0"), ("c", "2"), ("d", "2")] {
         let report_dir = dir.join(run);
         let _ = bench(&[
             "run",
             file.to_str().unwrap(),
+            "--latency-frames",
+            latency,
             "--report",
             report_dir.to_str().unwrap(),
         ]);
@@ -207,7 +210,26 @@ fn the_same_seed_gives_the_same_scores() {
         reports.push(report);
     }
     assert_eq!(reports[0], reports[1]);
-    assert!(reports[0]["scenarios"][0]["frames"].as_u64().unwrap() == 45);
+    assert_eq!(
+        reports[2], reports[3],
+        "pipelined runs are deterministic too"
+    );
+    for report in &reports {
+        assert_eq!(report["scenarios"][0]["frames"].as_u64(), Some(45));
+        let people = report["scenarios"][0]["people"].as_array().unwrap();
+        assert!(
+            people[0]["detected"].as_bool().unwrap(),
+            "every frame's intent reached the records: {report}"
+        );
+        assert!(
+            report["summary"]["frame_metrics"]["auroc"].is_f64(),
+            "{report}"
+        );
+        assert!(
+            !people[0]["tracks"].as_array().unwrap().is_empty(),
+            "{report}"
+        );
+    }
 }
 
 #[test]

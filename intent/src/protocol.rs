@@ -27,7 +27,7 @@ use crate::features::{FEATURE_DIM, InputVariant};
 use crate::metrics::{LevelMetrics, SequenceRule, frame_metrics, sequence_windows};
 use crate::model::{Architecture, ModelConfig};
 use crate::normalize::Normalizer;
-use crate::rvae::{AugmentReport, RvaeConfig, RvaeTrainOptions, train_rvae};
+use crate::rvae::{AugmentReport, RvaeConfig, RvaeTrainOptions, TrainedRvae, train_rvae};
 use crate::train::{TrainOptions, TrainedModel, train};
 use crate::windows::windows;
 
@@ -251,11 +251,14 @@ pub fn evaluate_model(
 }
 
 /// Trains one backbone (with MINT-RVAE augmentation for that variant) on `training` rows.
+/// `rvae` holds the MINT-RVAE of this training split once trained (it does not depend on the
+/// backbone, so every architecture of a split shares it).
 pub fn train_variant(
     architecture: Architecture,
     variant: Variant,
     training: &[FrameRow],
     options: &ProtocolOptions,
+    rvae: &mut Option<TrainedRvae>,
 ) -> Result<(TrainedModel, Option<AugmentReport>)> {
     let normalizer = Normalizer::fit(training)?;
     let tracks = group_tracks(training);
@@ -268,13 +271,21 @@ pub fn train_variant(
     }
     let mut report = None;
     if variant == Variant::MultimodalRvae {
-        let rvae = train_rvae(
-            &options.rvae,
-            normalizer.clone(),
-            &train_windows,
-            &options.rvae_train,
-            |_, _| {},
-        )?;
+        if rvae.is_none() {
+            *rvae = Some(train_rvae(
+                &options.rvae,
+                normalizer.clone(),
+                &train_windows,
+                &options.rvae_train,
+                |_, _| {},
+            )?);
+        }
+        let Some(rvae) = rvae.as_ref() else {
+            return Err(IntentError::InvalidArgument {
+                what: "protocol",
+                reason: "MINT-RVAE missing after training".to_owned(),
+            });
+        };
         let (augmented, r) = rvae.augment(
             &train_windows,
             &normalizer,
@@ -365,6 +376,9 @@ pub fn run_protocol(
     let cells = options.architectures.len() * options.variants.len();
     let total = cells * (options.folds + if held_out_tracks.is_empty() { 0 } else { 2 });
     let mut done = 0usize;
+    // One MINT-RVAE per training split (the folds' complements, then the two halves).
+    let mut fold_rvaes: Vec<Option<TrainedRvae>> = (0..options.folds).map(|_| None).collect();
+    let mut half_rvaes: [Option<TrainedRvae>; 2] = [None, None];
     let mut cross_validation = Vec::with_capacity(cells);
     let mut held_out_results = Vec::with_capacity(cells);
     for &architecture in &options.architectures {
@@ -381,7 +395,13 @@ pub fn run_protocol(
                     .iter()
                     .cloned()
                     .partition(|r| folds.get(&r.sequence) != Some(&fold));
-                let (model, report) = train_variant(architecture, variant, &training, options)?;
+                let (model, report) = train_variant(
+                    architecture,
+                    variant,
+                    &training,
+                    options,
+                    &mut fold_rvaes[fold],
+                )?;
                 augmentation.extend(report);
                 runs.push(evaluate_model(
                     &model,
@@ -408,7 +428,13 @@ pub fn run_protocol(
                     .filter(|r| halves.get(&r.sequence) == Some(&half))
                     .cloned()
                     .collect();
-                let (model, report) = train_variant(architecture, variant, &training, options)?;
+                let (model, report) = train_variant(
+                    architecture,
+                    variant,
+                    &training,
+                    options,
+                    &mut half_rvaes[half],
+                )?;
                 augmentation.extend(report);
                 runs.push(evaluate_model(
                     &model,

@@ -176,7 +176,7 @@ fn face_box(person: &PosedHuman, camera: &Camera, w: f64, h: f64) -> Option<[f64
 }
 
 /// Truth without a rendered frame (the bench's oracle mode): no depth test, so keypoints are
-/// visible or outside; the box is the extent of every seventh projected mesh vertex, clipped to
+/// visible or outside; the box is the extent of the projected outline (every seventh mesh vertex), clipped to
 /// the image. Much cheaper than rendering, and the same keypoint and face definitions.
 #[must_use]
 pub fn person_truth_unrendered(
@@ -206,13 +206,8 @@ pub fn person_truth_unrendered(
         f64::NEG_INFINITY,
         f64::NEG_INFINITY,
     );
-    for vertex in person.mesh.vertices.iter().step_by(7) {
-        let p = nalgebra::Point3::new(
-            f64::from(vertex.position[0]),
-            f64::from(vertex.position[1]),
-            f64::from(vertex.position[2]),
-        );
-        if let Some(([u, v], _)) = camera.project(&p) {
+    for p in &person.outline {
+        if let Some(([u, v], _)) = camera.project(p) {
             x0 = x0.min(u.clamp(0.0, w));
             y0 = y0.min(v.clamp(0.0, h));
             x1 = x1.max(u.clamp(0.0, w));

@@ -330,3 +330,32 @@ fn levels_of_detail_keep_the_silhouette_and_the_truth() {
         );
     }
 }
+
+#[test]
+fn truth_only_posing_matches_the_full_pose() {
+    let mut body = HumanBody::build(assets(), &BodyParams::default()).unwrap();
+    let expression = expression_units("happy", 0.8).unwrap();
+    body.prepare_expressions(assets(), &expression).unwrap();
+    let root = placement(2.0, 0.5, -0.75, 2.0);
+    let pose = HumanPose {
+        root,
+        bones: bone_rotations(
+            &Proportions::of(&body).unwrap(),
+            &root,
+            &MotionState {
+                speed: 1.2,
+                gait_phase: 0.3,
+                ..MotionState::default()
+            },
+        ),
+        expression,
+    };
+    let full = body.pose(&pose, 1).unwrap();
+    let sparse = body.pose_for_truth(&pose).unwrap();
+    assert!(sparse.mesh.vertices.is_empty() && !full.mesh.vertices.is_empty());
+    assert_eq!(sparse.keypoints, full.keypoints);
+    assert_eq!(sparse.face, full.face);
+    assert_eq!(sparse.outline, full.outline);
+    assert_eq!(sparse.joints, full.joints);
+    assert_eq!(full.outline.len(), body.vertex_count().div_ceil(7));
+}

@@ -27,6 +27,10 @@ pub struct RenderBenchArgs {
     /// Python with pyrender for the peer run (default: the venv that `scripts/setup --peer` makes).
     #[arg(long)]
     peer_python: Option<PathBuf>,
+    /// Draw people at the level of detail of their distance (`HumanBody::pose_with_detail`);
+    /// the scenarios draw full detail.
+    #[arg(long)]
+    lod: bool,
     /// Skip the peer run.
     #[arg(long)]
     no_peer: bool,
@@ -215,7 +219,11 @@ pub fn run(args: &RenderBenchArgs) -> anyhow::Result<()> {
                     bones: bone_rotations(p, &root, &state),
                     expression: Vec::new(),
                 };
-                let pixel = camera.pixel_size_at(&Point3::from(root.translation.vector));
+                let pixel = if args.lod {
+                    camera.pixel_size_at(&Point3::from(root.translation.vector))
+                } else {
+                    0.0
+                };
                 meshes.push(body.pose_with_detail(&pose, i as u32 + 1, pixel)?.mesh);
             }
             let skinned = start.elapsed().as_secs_f64() * 1e3;
@@ -283,8 +291,16 @@ pub fn run(args: &RenderBenchArgs) -> anyhow::Result<()> {
         return Ok(());
     }
     println!(
-        "render benchmark, {}×{} on {}, median of {} frames",
-        report.width, report.height, report.adapter, report.frames
+        "render benchmark, {}×{} on {}, median of {} frames, people at {}",
+        report.width,
+        report.height,
+        report.adapter,
+        report.frames,
+        if args.lod {
+            "the level of detail of their distance"
+        } else {
+            "full detail"
+        }
     );
     for case in &report.cases {
         println!(

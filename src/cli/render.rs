@@ -154,8 +154,7 @@ pub fn run(args: &RenderArgs) -> anyhow::Result<()> {
                 bones: bone_rotations(&Proportions::of(&body)?, &root, &state),
                 expression: expression.clone(),
             };
-            let pixel = camera.pixel_size_at(&Point3::from(root.translation.vector));
-            let person = body.pose_with_detail(&pose, i as u32 + 1, pixel)?;
+            let person = body.pose(&pose, i as u32 + 1)?;
             scene.meshes.push(person.mesh.clone());
             posed.push(person);
         }

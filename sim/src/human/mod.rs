@@ -305,6 +305,9 @@ pub struct HumanBody {
     head_bone: usize,
     /// Coarser triangle lists over the same vertices, one per [`LOD_CELLS`] entry.
     lods: Vec<Vec<u32>>,
+    /// The vertices the truth reads (keypoint anchors, face, outline): all that
+    /// [`HumanBody::pose_for_truth`] skins.
+    truth_vertices: Vec<u32>,
 }
 
 /// The state of a person at one instant.
@@ -332,7 +335,13 @@ pub struct PosedHuman {
     pub head: (Point3<f64>, Vector3<f64>),
     /// World positions of the skeleton joints, by bone name (bone heads).
     pub joints: BTreeMap<String, Point3<f64>>,
+    /// Every [`OUTLINE_STRIDE`]-th vertex in the world: the extent of the body without
+    /// rendering it (the oracle truth's box).
+    pub outline: Vec<Point3<f64>>,
 }
+
+/// Stride of [`PosedHuman::outline`] through the mesh vertices.
+pub const OUTLINE_STRIDE: usize = 7;
 
 fn to_body(p: &[f64; 3], ground: f64) -> Vector3<f64> {
     Vector3::new(0.1 * p[2], 0.1 * p[0], 0.1 * (p[1] - ground))
@@ -653,6 +662,13 @@ impl HumanBody {
             })
             .collect();
         let head_bone = bone_index.get("head").copied().unwrap_or(0);
+        let mut truth_vertices: Vec<u32> = (0..rest.len() as u32)
+            .step_by(OUTLINE_STRIDE)
+            .chain(keypoints.iter().flatten().copied())
+            .chain(face.iter().copied())
+            .collect();
+        truth_vertices.sort_unstable();
+        truth_vertices.dedup();
         let lods = LOD_CELLS
             .iter()
             .map(|&cell| cluster_triangles(&rest, &colors, &triangles, cell))
@@ -669,6 +685,7 @@ impl HumanBody {
             expressions: BTreeMap::new(),
             head_bone,
             lods,
+            truth_vertices,
         })
     }
 
@@ -739,6 +756,23 @@ impl HumanBody {
         instance_id: u32,
         pixel_size: f64,
     ) -> Result<PosedHuman> {
+        self.pose_impl(pose, instance_id, pixel_size, false)
+    }
+
+    /// The keypoints, face, joints and outline of [`Self::pose`] without the drawable mesh
+    /// (its `mesh` is empty): skins only the vertices the truth reads, for runs that do not
+    /// render (the oracle mode). The values are those of [`Self::pose`].
+    pub fn pose_for_truth(&self, pose: &HumanPose) -> Result<PosedHuman> {
+        self.pose_impl(pose, 0, 0.0, true)
+    }
+
+    fn pose_impl(
+        &self,
+        pose: &HumanPose,
+        instance_id: u32,
+        pixel_size: f64,
+        truth_only: bool,
+    ) -> Result<PosedHuman> {
         // Morphs first (in the rest frame), then the skeleton.
         let mut shaped = self.rest.clone();
         for (unit, weight) in &pose.expression {
@@ -775,18 +809,59 @@ impl HumanBody {
             global.push(transform);
         }
         let to_world: Vec<Isometry3<f64>> = global.iter().map(|g| pose.root * g).collect();
-        let skinned: Vec<Point3<f64>> = shaped
+        let skin = |v: usize| {
+            let point = Point3::from(shaped[v]);
+            let mut out = Vector3::zeros();
+            for (b, w) in &self.influences[v] {
+                out += (to_world[*b] * point).coords * f64::from(*w);
+            }
+            Point3::from(out)
+        };
+        let skinned: Vec<Point3<f64>> = if truth_only {
+            let mut sparse = vec![Point3::origin(); shaped.len()];
+            for &v in &self.truth_vertices {
+                sparse[v as usize] = skin(v as usize);
+            }
+            sparse
+        } else {
+            (0..shaped.len()).map(skin).collect()
+        };
+        // Rounded as the vertex buffer is, so the outline is the same in both modes.
+        let outline = skinned
             .iter()
-            .zip(&self.influences)
-            .map(|(p, influences)| {
-                let point = Point3::from(*p);
-                let mut out = Vector3::zeros();
-                for (b, w) in influences {
-                    out += (to_world[*b] * point).coords * f64::from(*w);
-                }
-                Point3::from(out)
-            })
+            .step_by(OUTLINE_STRIDE)
+            .map(|p| Point3::new(p.x as f32, p.y as f32, p.z as f32).cast::<f64>())
             .collect();
+        let centroid = |set: &[u32]| {
+            let sum: Vector3<f64> = set.iter().map(|&v| skinned[v as usize].coords).sum();
+            Point3::from(sum / set.len() as f64)
+        };
+        let mut keypoints = [Point3::origin(); 17];
+        for (slot, anchor) in keypoints.iter_mut().zip(&self.keypoints) {
+            *slot = centroid(anchor);
+        }
+        let head_transform = to_world[self.head_bone];
+        let head = (
+            head_transform * Point3::from(self.bones[self.head_bone].head),
+            head_transform.rotation * Vector3::x(),
+        );
+        let joints = self
+            .bones
+            .iter()
+            .zip(&to_world)
+            .map(|(b, t)| (b.name.clone(), t * Point3::from(b.head)))
+            .collect();
+        let face = self.face.iter().map(|&v| skinned[v as usize]).collect();
+        if truth_only {
+            return Ok(PosedHuman {
+                mesh: SceneMesh::default(),
+                keypoints,
+                face,
+                head,
+                joints,
+                outline,
+            });
+        }
 
         let positions: Vec<[f32; 3]> = skinned
             .iter()
@@ -813,31 +888,13 @@ impl HumanBody {
             indices,
             instance_id,
         };
-        let centroid = |set: &[u32]| {
-            let sum: Vector3<f64> = set.iter().map(|&v| skinned[v as usize].coords).sum();
-            Point3::from(sum / set.len() as f64)
-        };
-        let mut keypoints = [Point3::origin(); 17];
-        for (slot, anchor) in keypoints.iter_mut().zip(&self.keypoints) {
-            *slot = centroid(anchor);
-        }
-        let head_transform = to_world[self.head_bone];
-        let head = (
-            head_transform * Point3::from(self.bones[self.head_bone].head),
-            head_transform.rotation * Vector3::x(),
-        );
-        let joints = self
-            .bones
-            .iter()
-            .zip(&to_world)
-            .map(|(b, t)| (b.name.clone(), t * Point3::from(b.head)))
-            .collect();
         Ok(PosedHuman {
             mesh,
             keypoints,
-            face: self.face.iter().map(|&v| skinned[v as usize]).collect(),
+            face,
             head,
             joints,
+            outline,
         })
     }
 
