@@ -303,12 +303,16 @@ pub fn scenario(args: &ScenarioBenchArgs) -> anyhow::Result<()> {
     if !args.no_perception {
         let file = suite.join("library/direct-approach.toml");
         let case = hri_scenarios::load(&file)?.case(0);
-        let started = Instant::now();
-        let report = super::scenario::run_quiet(&case)?;
-        let wall = started.elapsed().as_secs_f64();
-        out.insert("lockstep_sim_s".into(), json!(report.0));
-        out.insert("lockstep_real_time_factor".into(), json!(report.0 / wall));
-        out.insert("lockstep_passed".into(), json!(report.1));
+        // Serial (the sim waits for each frame's command) and pipelined with one frame of
+        // latency (the sim renders frame k + 1 while the nodes work on frame k).
+        for (latency, name) in [(0u64, "lockstep"), (1, "lockstep_pipelined_1_frame")] {
+            let started = Instant::now();
+            let report = super::scenario::run_quiet(&case, latency)?;
+            let wall = started.elapsed().as_secs_f64();
+            out.insert(format!("{name}_sim_s"), json!(report.0));
+            out.insert(format!("{name}_real_time_factor"), json!(report.0 / wall));
+            out.insert(format!("{name}_passed"), json!(report.1));
+        }
     }
     if args.json {
         println!("{}", serde_json::to_string_pretty(&out)?);

@@ -479,10 +479,11 @@ pub(crate) fn run_cases(
 }
 
 /// Runs one case with the default pipeline and no output files; returns (sim s, passed).
-pub fn run_quiet(case: &Case) -> anyhow::Result<(f64, bool)> {
+pub fn run_quiet(case: &Case, latency_frames: u64) -> anyhow::Result<(f64, bool)> {
     let options = RunOptions {
         variants: Some(1),
         timeout: 30.0,
+        latency_frames,
         ..RunOptions::default()
     };
     let report = run_cases("bench", std::slice::from_ref(case), &options)?;
