@@ -252,19 +252,20 @@ impl Runner {
             progress.inc(1);
         }
         // The last frames' answers (all of them in lockstep) complete the records.
-        if self.mode == Mode::Lockstep && failure.is_none() {
-            if let Some(last) = records.last().map(|r| r.frame) {
-                failure = self.collect(
-                    &mut answers,
-                    Some(last),
-                    Instant::now() + self.timeout,
-                    &prefix,
-                    records.last().map_or(0, |r| (r.time * 1e9).round() as u64),
-                    trace.as_deref_mut(),
-                    &published_at,
-                    &mut latencies,
-                )?;
-            }
+        if self.mode == Mode::Lockstep
+            && failure.is_none()
+            && let Some(last) = records.last().map(|r| r.frame)
+        {
+            failure = self.collect(
+                &mut answers,
+                Some(last),
+                Instant::now() + self.timeout,
+                &prefix,
+                records.last().map_or(0, |r| (r.time * 1e9).round() as u64),
+                trace.as_deref_mut(),
+                &published_at,
+                &mut latencies,
+            )?;
         }
         for record in &mut records {
             if self.mode == Mode::Lockstep {

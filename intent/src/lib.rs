@@ -16,6 +16,7 @@ pub mod data;
 mod detector;
 mod error;
 pub mod features;
+mod folder;
 pub mod metrics;
 mod model;
 mod normalize;

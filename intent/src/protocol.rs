@@ -385,7 +385,7 @@ pub fn run_protocol(
         for &variant in &options.variants {
             let mut runs = Vec::with_capacity(options.folds);
             let mut augmentation = Vec::new();
-            for fold in 0..options.folds {
+            for (fold, fold_rvae) in fold_rvaes.iter_mut().enumerate() {
                 progress(
                     done,
                     total,
@@ -395,13 +395,8 @@ pub fn run_protocol(
                     .iter()
                     .cloned()
                     .partition(|r| folds.get(&r.sequence) != Some(&fold));
-                let (model, report) = train_variant(
-                    architecture,
-                    variant,
-                    &training,
-                    options,
-                    &mut fold_rvaes[fold],
-                )?;
+                let (model, report) =
+                    train_variant(architecture, variant, &training, options, fold_rvae)?;
                 augmentation.extend(report);
                 runs.push(evaluate_model(
                     &model,
@@ -417,7 +412,7 @@ pub fn run_protocol(
             }
             let mut runs = Vec::with_capacity(2);
             let mut augmentation = Vec::new();
-            for half in 0..2 {
+            for (half, half_rvae) in half_rvaes.iter_mut().enumerate() {
                 progress(
                     done,
                     total,
@@ -428,13 +423,8 @@ pub fn run_protocol(
                     .filter(|r| halves.get(&r.sequence) == Some(&half))
                     .cloned()
                     .collect();
-                let (model, report) = train_variant(
-                    architecture,
-                    variant,
-                    &training,
-                    options,
-                    &mut half_rvaes[half],
-                )?;
+                let (model, report) =
+                    train_variant(architecture, variant, &training, options, half_rvae)?;
                 augmentation.extend(report);
                 runs.push(evaluate_model(
                     &model,

@@ -48,7 +48,6 @@ use burn::nn::{
 };
 use burn::optim::decay::WeightDecayConfig;
 use burn::optim::{AdamConfig, GradientsParams};
-use burn::store::{ModuleSnapshot, SafetensorsStore};
 use burn::tensor::activation::{relu, sigmoid, softmax, tanh};
 use burn::tensor::{Device, Distribution, Tensor, TensorData};
 use rand::seq::SliceRandom;
@@ -817,11 +816,6 @@ impl TrainedRvae {
 
     /// Saves the model folder (created if missing).
     pub fn save(&self, dir: &Path) -> Result<()> {
-        let io = |source| IntentError::Io {
-            path: dir.to_path_buf(),
-            source,
-        };
-        std::fs::create_dir_all(dir).map_err(io)?;
         let file = RvaeFile {
             format: RVAE_FORMAT.to_owned(),
             version: RVAE_VERSION,
@@ -830,38 +824,13 @@ impl TrainedRvae {
             training: self.training.clone(),
             seeds: self.seeds.clone(),
         };
-        let text = serde_json::to_string(&file).map_err(|e| io(std::io::Error::other(e)))?;
-        std::fs::write(dir.join("mint-rvae.json"), text).map_err(io)?;
-        let mut store =
-            SafetensorsStore::from_file(dir.join("weights.safetensors")).overwrite(true);
-        self.net
-            .save_into(&mut store)
-            .map_err(|e| io(std::io::Error::other(format!("{e:?}"))))
+        crate::folder::save(dir, "mint-rvae.json", &file, &self.net)
     }
 
     /// Loads a folder written by [`Self::save`].
     pub fn load(dir: &Path) -> Result<Self> {
-        let json = dir.join("mint-rvae.json");
-        let text = std::fs::read_to_string(&json).map_err(|source| IntentError::Io {
-            path: json.clone(),
-            source,
-        })?;
-        let bad = |line: usize, message: String| IntentError::Data {
-            path: json.clone(),
-            line,
-            message,
-        };
         let file: RvaeFile =
-            serde_json::from_str(&text).map_err(|e| bad(e.line(), e.to_string()))?;
-        if file.format != RVAE_FORMAT || file.version != RVAE_VERSION {
-            return Err(bad(
-                1,
-                format!(
-                    "format {} v{}; expected {RVAE_FORMAT} v{RVAE_VERSION}",
-                    file.format, file.version
-                ),
-            ));
-        }
+            crate::folder::read_header(dir, "mint-rvae.json", RVAE_FORMAT, RVAE_VERSION)?;
         if file
             .seeds
             .positive
@@ -869,30 +838,14 @@ impl TrainedRvae {
             .chain(&file.seeds.negative)
             .any(|s| s.len() != FRAME_DIM)
         {
-            return Err(bad(1, format!("seed frames must have {FRAME_DIM} values")));
-        }
-        let device = Device::flex();
-        let mut net = file.config.init(&device)?;
-        let weights = dir.join("weights.safetensors");
-        if !weights.is_file() {
-            return Err(IntentError::Io {
-                path: weights,
-                source: std::io::Error::new(std::io::ErrorKind::NotFound, "model weights missing"),
-            });
-        }
-        let mut store = SafetensorsStore::from_file(weights.clone());
-        let applied = net.load_from(&mut store).map_err(|e| IntentError::Data {
-            path: weights.clone(),
-            line: 0,
-            message: format!("cannot load the weights: {e:?}"),
-        })?;
-        if !applied.missing.is_empty() {
             return Err(IntentError::Data {
-                path: weights,
+                path: dir.join("mint-rvae.json"),
                 line: 0,
-                message: format!("weights missing for {:?}", applied.missing),
+                message: format!("seed frames must have {FRAME_DIM} values"),
             });
         }
+        let mut net = file.config.init(&Device::flex())?;
+        crate::folder::load_weights(dir, &mut net)?;
         Ok(Self {
             config: file.config,
             normalizer: file.normalizer,

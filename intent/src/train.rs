@@ -11,7 +11,6 @@ use std::path::Path;
 use burn::module::Module;
 use burn::optim::decay::WeightDecayConfig;
 use burn::optim::{AdamConfig, GradientsParams};
-use burn::store::{ModuleSnapshot, SafetensorsStore};
 use burn::tensor::{Device, Tensor, TensorData, activation::sigmoid};
 use rand::SeedableRng;
 use rand::seq::SliceRandom;
@@ -262,13 +261,8 @@ impl TrainedModel {
         Ok(out)
     }
 
-    /// Saves the model folder (created if missing).
+    /// Saves the model folder (created if missing; retraining into it replaces the model).
     pub fn save(&self, dir: &Path) -> Result<()> {
-        let io = |source| IntentError::Io {
-            path: dir.to_path_buf(),
-            source,
-        };
-        std::fs::create_dir_all(dir).map_err(io)?;
         let file = ModelFile {
             format: MODEL_FORMAT.to_owned(),
             version: MODEL_VERSION,
@@ -276,64 +270,15 @@ impl TrainedModel {
             normalizer: self.normalizer.clone(),
             training: self.training.clone(),
         };
-        let text = serde_json::to_string_pretty(&file).map_err(|e| io(std::io::Error::other(e)))?;
-        std::fs::write(dir.join("intent-model.json"), text).map_err(io)?;
-        // Retraining into the same folder replaces the model.
-        let mut store =
-            SafetensorsStore::from_file(dir.join("weights.safetensors")).overwrite(true);
-        self.net
-            .save_into(&mut store)
-            .map_err(|e| io(std::io::Error::other(format!("{e:?}"))))
+        crate::folder::save(dir, "intent-model.json", &file, &self.net)
     }
 
     /// Loads a model folder written by [`Self::save`].
     pub fn load(dir: &Path) -> Result<Self> {
-        let json = dir.join("intent-model.json");
-        let text = std::fs::read_to_string(&json).map_err(|source| IntentError::Io {
-            path: json.clone(),
-            source,
-        })?;
-        let bad = |line: usize, message: String| IntentError::Data {
-            path: json.clone(),
-            line,
-            message,
-        };
         let file: ModelFile =
-            serde_json::from_str(&text).map_err(|e| bad(e.line(), e.to_string()))?;
-        if file.format != MODEL_FORMAT || file.version != MODEL_VERSION {
-            return Err(bad(
-                1,
-                format!(
-                    "format {} v{}; expected {MODEL_FORMAT} v{MODEL_VERSION}",
-                    file.format, file.version
-                ),
-            ));
-        }
-        let device = Device::flex();
-        let mut net = file.config.init(&device)?;
-        let weights = dir.join("weights.safetensors");
-        if !weights.is_file() {
-            return Err(IntentError::Io {
-                path: weights,
-                source: std::io::Error::new(std::io::ErrorKind::NotFound, "model weights missing"),
-            });
-        }
-        let mut store = SafetensorsStore::from_file(weights.clone());
-        let applied = net.load_from(&mut store).map_err(|e| IntentError::Data {
-            path: weights.clone(),
-            line: 0,
-            message: format!("cannot load the weights: {e:?}"),
-        })?;
-        if !applied.missing.is_empty() {
-            return Err(IntentError::Data {
-                path: weights,
-                line: 0,
-                message: format!(
-                    "weights missing for {:?} (a model of another architecture?)",
-                    applied.missing
-                ),
-            });
-        }
+            crate::folder::read_header(dir, "intent-model.json", MODEL_FORMAT, MODEL_VERSION)?;
+        let mut net = file.config.init(&Device::flex())?;
+        crate::folder::load_weights(dir, &mut net)?;
         Ok(Self {
             config: file.config,
             normalizer: file.normalizer,

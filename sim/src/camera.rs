@@ -111,7 +111,7 @@ impl Camera {
     }
 
     /// Width in metres that one pixel covers at `point_in_world`'s depth (depth / fx); what
-    /// [`crate::HumanBody::pose_with_detail`] takes. Infinite behind the camera.
+    /// [`crate::human::HumanBody::pose_with_detail`] takes. Infinite behind the camera.
     #[must_use]
     pub fn pixel_size_at(&self, point_in_world: &Point3<f64>) -> f64 {
         let depth = self

@@ -1,0 +1,95 @@
+//! Model folders shared by the backbones and MINT-RVAE: a JSON header with a format name and
+//! version beside `weights.safetensors` (burn's tensor names).
+
+use std::path::Path;
+
+use burn::store::{ModuleSnapshot, SafetensorsStore};
+use serde::Serialize;
+use serde::de::DeserializeOwned;
+
+use crate::error::{IntentError, Result};
+
+/// The weights file in every model folder.
+const WEIGHTS: &str = "weights.safetensors";
+
+/// Writes `header` as `dir/json_name` and the net's weights (the folder is created; an existing
+/// model there is replaced).
+pub(crate) fn save<T: Serialize, M: ModuleSnapshot>(
+    dir: &Path,
+    json_name: &str,
+    header: &T,
+    net: &M,
+) -> Result<()> {
+    let io = |source| IntentError::Io {
+        path: dir.to_path_buf(),
+        source,
+    };
+    std::fs::create_dir_all(dir).map_err(io)?;
+    let text = serde_json::to_string_pretty(header).map_err(|e| io(std::io::Error::other(e)))?;
+    std::fs::write(dir.join(json_name), text).map_err(io)?;
+    let mut store = SafetensorsStore::from_file(dir.join(WEIGHTS)).overwrite(true);
+    net.save_into(&mut store)
+        .map_err(|e| io(std::io::Error::other(format!("{e:?}"))))
+}
+
+/// Reads `dir/json_name`, checking its `format` and `version` before the rest of the header.
+pub(crate) fn read_header<T: DeserializeOwned>(
+    dir: &Path,
+    json_name: &str,
+    format: &str,
+    version: u32,
+) -> Result<T> {
+    let json = dir.join(json_name);
+    let text = std::fs::read_to_string(&json).map_err(|source| IntentError::Io {
+        path: json.clone(),
+        source,
+    })?;
+    let bad = |line: usize, message: String| IntentError::Data {
+        path: json.clone(),
+        line,
+        message,
+    };
+    let value: serde_json::Value =
+        serde_json::from_str(&text).map_err(|e| bad(e.line(), e.to_string()))?;
+    let found_format = value.get("format").and_then(serde_json::Value::as_str);
+    let found_version = value.get("version").and_then(serde_json::Value::as_u64);
+    if found_format != Some(format) || found_version != Some(u64::from(version)) {
+        return Err(bad(
+            1,
+            format!(
+                "format {} v{}; expected {format} v{version}",
+                found_format.unwrap_or("(none)"),
+                found_version.map_or_else(|| "(none)".to_owned(), |v| v.to_string())
+            ),
+        ));
+    }
+    serde_json::from_value(value).map_err(|e| bad(0, e.to_string()))
+}
+
+/// Loads `dir/weights.safetensors` into `net`, refusing a file that lacks some of its tensors.
+pub(crate) fn load_weights<M: ModuleSnapshot>(dir: &Path, net: &mut M) -> Result<()> {
+    let weights = dir.join(WEIGHTS);
+    if !weights.is_file() {
+        return Err(IntentError::Io {
+            path: weights,
+            source: std::io::Error::new(std::io::ErrorKind::NotFound, "model weights missing"),
+        });
+    }
+    let mut store = SafetensorsStore::from_file(weights.clone());
+    let applied = net.load_from(&mut store).map_err(|e| IntentError::Data {
+        path: weights.clone(),
+        line: 0,
+        message: format!("cannot load the weights: {e:?}"),
+    })?;
+    if !applied.missing.is_empty() {
+        return Err(IntentError::Data {
+            path: weights,
+            line: 0,
+            message: format!(
+                "weights missing for {:?} (a model of another architecture?)",
+                applied.missing
+            ),
+        });
+    }
+    Ok(())
+}
