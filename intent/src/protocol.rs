@@ -497,9 +497,13 @@ fn table(rows: &[TableRow]) -> String {
     let mut last = None;
     for row in rows {
         let architecture = if last == Some(row.architecture) {
-            String::new()
+            ""
         } else {
-            format!("{:?}", row.architecture)
+            match row.architecture {
+                Architecture::Gru => "GRU",
+                Architecture::Lstm => "LSTM",
+                Architecture::Transformer => "Transformer",
+            }
         };
         last = Some(row.architecture);
         out.push_str(&format!("| {architecture} | {} |", row.variant.label()));
