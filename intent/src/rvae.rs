@@ -58,7 +58,7 @@ use serde::{Deserialize, Serialize};
 use crate::error::{IntentError, Result};
 use crate::features::{EMOTION_DIM, FEATURE_DIM, K_RUN, KEYPOINTS, POSE_DIM, WINDOW};
 use crate::normalize::Normalizer;
-use crate::train::{TRAINING_LOCK, bce_with_logits};
+use crate::train::{TRAINING_LOCK, bce_with_logits, check_training_inputs};
 use crate::windows::Window;
 
 /// Values per MINT-RVAE frame: the 58 features and the label (the paper's D = 59).
@@ -545,24 +545,13 @@ pub fn train_rvae(
     mut on_epoch: impl FnMut(usize, &RvaeEpoch),
 ) -> Result<TrainedRvae> {
     config.validate()?;
-    if windows.is_empty() {
-        return Err(IntentError::InvalidArgument {
-            what: "MINT-RVAE training windows",
-            reason: "none".to_owned(),
-        });
-    }
-    if windows.iter().any(|w| w.features.len() != config.window) {
-        return Err(IntentError::InvalidArgument {
-            what: "MINT-RVAE training windows",
-            reason: format!("every window must have {} frames", config.window),
-        });
-    }
-    if options.batch == 0 || options.epochs == 0 {
-        return Err(IntentError::InvalidArgument {
-            what: "MINT-RVAE options",
-            reason: "batch and epochs must be positive".to_owned(),
-        });
-    }
+    check_training_inputs(
+        windows,
+        config.window,
+        options.batch,
+        options.epochs,
+        ("MINT-RVAE training windows", "MINT-RVAE options"),
+    )?;
     // One run at a time: burn's generator (initialisation, dropout, ε, teacher draws) is global.
     let _serialised = TRAINING_LOCK
         .lock()

@@ -117,6 +117,36 @@ pub(crate) fn bce_with_logits(logits: Tensor<2>, targets: Tensor<2>) -> Tensor<1
     loss.mean()
 }
 
+/// The checks every training run makes: some windows, all `window` frames long, positive
+/// batch and epochs. `what` names the windows and the options in the error.
+pub(crate) fn check_training_inputs(
+    windows: &[Window],
+    window: usize,
+    batch: usize,
+    epochs: usize,
+    what: (&'static str, &'static str),
+) -> Result<()> {
+    if windows.is_empty() {
+        return Err(IntentError::InvalidArgument {
+            what: what.0,
+            reason: "none".to_owned(),
+        });
+    }
+    if windows.iter().any(|w| w.features.len() != window) {
+        return Err(IntentError::InvalidArgument {
+            what: what.0,
+            reason: format!("every window must have {window} frames"),
+        });
+    }
+    if batch == 0 || epochs == 0 {
+        return Err(IntentError::InvalidArgument {
+            what: what.1,
+            reason: "batch and epochs must be positive".to_owned(),
+        });
+    }
+    Ok(())
+}
+
 /// Trains `config` on `windows` (already normalised with `normalizer`, all of one length).
 /// `on_epoch(epoch, mean_loss)` is called after each epoch (for progress bars).
 ///
@@ -129,24 +159,13 @@ pub fn train(
     options: &TrainOptions,
     mut on_epoch: impl FnMut(usize, f64),
 ) -> Result<TrainedModel> {
-    if windows.is_empty() {
-        return Err(IntentError::InvalidArgument {
-            what: "training windows",
-            reason: "none".to_owned(),
-        });
-    }
-    if windows.iter().any(|w| w.features.len() != config.window) {
-        return Err(IntentError::InvalidArgument {
-            what: "training windows",
-            reason: format!("every window must have {} frames", config.window),
-        });
-    }
-    if options.batch == 0 || options.epochs == 0 {
-        return Err(IntentError::InvalidArgument {
-            what: "train options",
-            reason: "batch and epochs must be positive".to_owned(),
-        });
-    }
+    check_training_inputs(
+        windows,
+        config.window,
+        options.batch,
+        options.epochs,
+        ("training windows", "train options"),
+    )?;
     // burn's random generator is one per backend, shared by every thread: hold this lock for
     // the whole run so that initialisation and dropout draw the same numbers every time.
     let _serialised = TRAINING_LOCK
