@@ -168,12 +168,25 @@ enum TrackStream {
     Onnx(crate::onnx_intent::OnnxStream),
 }
 
+/// One track's model stream, detector and age.
+struct TrackState {
+    stream: TrackStream,
+    detector: OnlineDetector,
+    /// Frames seen so far.
+    frames: usize,
+}
+
 /// Per-track intent state: the model (a burn folder or an `*.onnx` file), one stream and one
 /// online detector per track id. The intent node and `replay` share it.
+///
+/// A frame's probability is the model's output for the window of T frames ending at it, as in
+/// the paper, so a track's first T − 1 frames have none: they are reported as probability 0
+/// and never count toward a decision (a person seen for a moment gives the model too little
+/// motion to read, and it would otherwise guess from a single stance).
 pub struct IntentTracks {
     backend: IntentBackend,
     detector: DetectorConfig,
-    tracks: BTreeMap<u32, (TrackStream, OnlineDetector)>,
+    tracks: BTreeMap<u32, TrackState>,
 }
 
 impl IntentTracks {
@@ -207,7 +220,7 @@ impl IntentTracks {
     ) -> anyhow::Result<Vec<TrackIntent>> {
         let mut out = Vec::with_capacity(people.len());
         for person in people {
-            let (stream, online) = match self.tracks.entry(person.track_id) {
+            let track = match self.tracks.entry(person.track_id) {
                 std::collections::btree_map::Entry::Occupied(e) => e.into_mut(),
                 std::collections::btree_map::Entry::Vacant(e) => {
                     let stream = match &self.backend {
@@ -216,10 +229,15 @@ impl IntentTracks {
                             TrackStream::Onnx(crate::onnx_intent::OnnxStream::default())
                         }
                     };
-                    e.insert((stream, OnlineDetector::new(self.detector)?))
+                    e.insert(TrackState {
+                        stream,
+                        detector: OnlineDetector::new(self.detector)?,
+                        frames: 0,
+                    })
                 }
             };
-            let probability = match (&mut self.backend, stream) {
+            track.frames += 1;
+            let model_probability = match (&mut self.backend, &mut track.stream) {
                 (IntentBackend::Burn(model), TrackStream::Burn(s)) => {
                     f64::from(s.push(model, &person.features)?)
                 }
@@ -228,7 +246,12 @@ impl IntentTracks {
                 }
                 _ => anyhow::bail!("intent: stream and model kinds differ"),
             };
-            let state = online.update(probability);
+            let probability = if track.frames >= self.detector.window {
+                model_probability
+            } else {
+                0.0
+            };
+            let state = track.detector.update(probability);
             out.push(TrackIntent {
                 track_id: person.track_id,
                 probability,

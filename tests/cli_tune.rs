@@ -47,7 +47,7 @@ fn tune_writes_a_recommendation_plots_and_a_report() {
         "traces were not cached"
     );
     let sweep: serde_json::Value =
-        serde_json::from_slice(&std::fs::read(out.join("sweep-default-gru-pose-v3.json")).unwrap())
+        serde_json::from_slice(&std::fs::read(out.join("sweep-default-gru-pose-v4.json")).unwrap())
             .unwrap();
     assert_eq!(sweep["settings"], 14 * 15);
     let best = &sweep["recommended"];
@@ -70,7 +70,7 @@ fn tune_writes_a_recommendation_plots_and_a_report() {
     assert!(html.contains("tradeoff.svg") && html.contains("Recommended"));
 
     // The snippet is what the intent node reads: `run --detector` accepts it.
-    let detector = out.join("detector-default-gru-pose-v3.toml");
+    let detector = out.join("detector-default-gru-pose-v4.toml");
     let text = std::fs::read_to_string(&detector).unwrap();
     assert!(text.contains("[detector]") && text.contains("k_run"));
     let bad = out.join("bad-detector.toml");

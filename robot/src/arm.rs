@@ -385,6 +385,12 @@ impl Arm {
         )
     }
 
+    /// Advances the arm clock by `dt` without touching the motors: what a sleeping arm does
+    /// instead of [`Self::prepare_step`].
+    pub fn advance_clock(&mut self, dt: f64) {
+        self.time += dt;
+    }
+
     /// Sets the motors toward the trajectory's state at `time + dt` and advances the arm clock.
     /// Call once before each `world.step()` whose timestep is `dt`.
     pub fn prepare_step(&mut self, world: &mut PhysicsWorld, dt: f64) {

@@ -20,7 +20,19 @@ pub struct ArmSimConfig {
     pub gravity: [f64; 3],
     /// How the arm is built.
     pub arm: ArmConfig,
+    /// Let the arm sleep once it has settled (no move planned, every joint still for
+    /// [`SETTLE_STEPS`] steps), as rapier lets resting bodies sleep; a command or a teleport
+    /// wakes it. Only while the world holds nothing but the arm: bodies added through
+    /// [`ArmSim::world_mut`] keep it stepping (default: `true`).
+    pub sleep_when_settled: bool,
 }
+
+/// Consecutive still steps after which a settled arm sleeps (0.2 s at 240 Hz).
+pub const SETTLE_STEPS: u32 = 48;
+
+/// Largest joint change over one step, rad (or m), that still counts as still: a few f32
+/// steps at a joint angle near 1 rad (rapier is single precision), 0.5 mrad/s at 240 Hz.
+const STILL_STEP: f64 = 2e-6;
 
 impl Default for ArmSimConfig {
     fn default() -> Self {
@@ -28,6 +40,7 @@ impl Default for ArmSimConfig {
             rate_hz: 240.0,
             gravity: [0.0, 0.0, -9.81],
             arm: ArmConfig::default(),
+            sleep_when_settled: true,
         }
     }
 }
@@ -44,6 +57,11 @@ pub struct ArmSim {
     /// Positions before and after the latest step, for encoder-style velocities.
     previous_positions: Vec<f64>,
     positions: Vec<f64>,
+    sleep_when_settled: bool,
+    /// Rigid bodies of the arm itself: a world with more never sleeps.
+    arm_bodies: usize,
+    /// Consecutive still steps so far; the arm sleeps at [`SETTLE_STEPS`].
+    still_steps: u32,
 }
 
 impl ArmSim {
@@ -70,6 +88,7 @@ impl ArmSim {
         };
         let arm = Arm::spawn(model, &mut world, config.arm)?;
         let positions = arm.joint_positions(&world);
+        let arm_bodies = world.bodies.len();
         Ok(Self {
             world,
             arm,
@@ -77,16 +96,39 @@ impl ArmSim {
             steps: 0,
             previous_positions: positions.clone(),
             positions,
+            sleep_when_settled: config.sleep_when_settled,
+            arm_bodies,
+            still_steps: 0,
         })
     }
 
-    /// Advances one physics step.
+    /// Advances one physics step (only the clock while the arm sleeps).
     pub fn step(&mut self) {
+        self.steps += 1;
+        if self.is_sleeping() {
+            self.arm.advance_clock(self.dt);
+            self.previous_positions.clone_from(&self.positions);
+            return;
+        }
         self.arm.prepare_step(&mut self.world, self.dt);
         self.world.step();
-        self.steps += 1;
         self.previous_positions =
             std::mem::replace(&mut self.positions, self.arm.joint_positions(&self.world));
+        let still = !self.arm.is_moving()
+            && self
+                .positions
+                .iter()
+                .zip(&self.previous_positions)
+                .all(|(now, before)| (now - before).abs() < STILL_STEP);
+        self.still_steps = if still { self.still_steps + 1 } else { 0 };
+    }
+
+    /// Whether the arm has settled and physics is skipped until the next command.
+    #[must_use]
+    pub fn is_sleeping(&self) -> bool {
+        self.sleep_when_settled
+            && self.still_steps >= SETTLE_STEPS
+            && self.world.bodies.len() == self.arm_bodies
     }
 
     /// Advances `n` steps.
@@ -150,11 +192,13 @@ impl ArmSim {
 
     /// See [`Arm::command`].
     pub fn command(&mut self, targets: &[f64]) -> Result<CommandOutcome> {
+        self.still_steps = 0;
         self.arm.command(targets)
     }
 
     /// See [`Arm::teleport`].
     pub fn teleport(&mut self, q: &[f64]) -> Result<Vec<ClampedJoint>> {
+        self.still_steps = 0;
         let clamped = self.arm.teleport(&mut self.world, q)?;
         self.positions = self.arm.joint_positions(&self.world);
         self.previous_positions.clone_from(&self.positions);

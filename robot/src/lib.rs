@@ -44,7 +44,7 @@ mod model;
 mod trajectory;
 
 pub use arm::{Arm, ArmConfig, CommandOutcome, ROBOT_COLLISION_GROUP, from_pose, to_pose};
-pub use arm_sim::{ArmSim, ArmSimConfig};
+pub use arm_sim::{ArmSim, ArmSimConfig, SETTLE_STEPS};
 pub use error::{LinkRole, LoadWarning, Result, RobotError, WarningKind};
 pub use kinematics::{LookAtOptions, optical_axis_angle};
 pub use mesh::{MeshResolver, TriMesh, load_mesh_file};

@@ -125,3 +125,56 @@ fn configurable_rate_changes_the_timestep() {
     );
     assert!(bad.is_err());
 }
+
+#[test]
+fn a_settled_arm_sleeps_where_it_rests_and_a_command_wakes_it() {
+    let model = Arc::new(RobotModel::mycobot_320().unwrap());
+    let awake_config = ArmSimConfig {
+        sleep_when_settled: false,
+        ..ArmSimConfig::default()
+    };
+    let mut sleeper = ArmSim::new(model.clone(), ArmSimConfig::default()).unwrap();
+    let mut awake = ArmSim::new(model, awake_config).unwrap();
+    let target = [0.3, -0.4, 0.5, 0.0, 0.2, 0.0];
+    for sim in [&mut sleeper, &mut awake] {
+        sim.command(&target).unwrap();
+    }
+    // Through the move and well past it: the sleeper dozes off once settled.
+    for _ in 0..(5 * 240) {
+        sleeper.step();
+        awake.step();
+    }
+    assert!(sleeper.is_sleeping(), "the arm never settled");
+    assert!(!awake.is_sleeping());
+    let gap = |a: &ArmSim, b: &ArmSim| {
+        a.joint_positions()
+            .iter()
+            .zip(b.joint_positions())
+            .map(|(x, y)| (x - y).abs())
+            .fold(0.0, f64::max)
+    };
+    assert!(
+        gap(&sleeper, &awake) < 1e-5,
+        "rest poses differ by {}",
+        gap(&sleeper, &awake)
+    );
+    assert!(sleeper.joint_velocities().iter().all(|v| *v == 0.0));
+    assert!((sleeper.time() - awake.time()).abs() < 1e-12);
+
+    // A command wakes it, and the move ends where the always-awake arm's does.
+    let back = [0.0; 6];
+    for sim in [&mut sleeper, &mut awake] {
+        sim.command(&back).unwrap();
+    }
+    assert!(!sleeper.is_sleeping());
+    for _ in 0..(5 * 240) {
+        sleeper.step();
+        awake.step();
+    }
+    assert!(
+        gap(&sleeper, &awake) < 1e-4,
+        "after the wake-up move: {}",
+        gap(&sleeper, &awake)
+    );
+    assert!(sleeper.tracking_error() < 1e-3);
+}

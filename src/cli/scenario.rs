@@ -256,7 +256,7 @@ pub(crate) fn progress_bar(len: u64, what: &str) -> ProgressBar {
 
 /// Where the default intent model lives.
 fn default_model_dir() -> PathBuf {
-    cache_dir().join("intent-model").join("default-gru-pose-v3")
+    cache_dir().join("intent-model").join("default-gru-pose-v4")
 }
 
 /// The default intent model, trained on first use by the bench's own commands: an oracle

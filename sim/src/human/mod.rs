@@ -13,7 +13,7 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
-use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, Matrix3, Point3, Translation3, UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Result, SimError};
@@ -303,12 +303,18 @@ pub struct HumanBody {
     /// Expression offsets loaded so far, body frame, metres.
     expressions: BTreeMap<String, Arc<BodyOffsets>>,
     head_bone: usize,
-    /// Coarser triangle lists over the same vertices, one per [`LOD_CELLS`] entry.
-    lods: Vec<Vec<u32>>,
+    /// Coarser triangle lists over the same vertices, one per [`LOD_CELLS`] entry; built on
+    /// first use, since truth-only runs never draw.
+    lods: std::sync::OnceLock<Vec<Vec<u32>>>,
     /// The vertices the truth reads (keypoint anchors, face, outline): all that
     /// [`HumanBody::pose_for_truth`] skins.
     truth_vertices: Vec<u32>,
+    /// Per vertex: its index in `truth_vertices`, or [`NOT_TRUTH`].
+    truth_slot: Vec<u32>,
 }
+
+/// `truth_slot` of a vertex the truth does not read.
+const NOT_TRUTH: u32 = u32::MAX;
 
 /// The state of a person at one instant.
 #[derive(Debug, Clone, Default)]
@@ -669,10 +675,10 @@ impl HumanBody {
             .collect();
         truth_vertices.sort_unstable();
         truth_vertices.dedup();
-        let lods = LOD_CELLS
-            .iter()
-            .map(|&cell| cluster_triangles(&rest, &colors, &triangles, cell))
-            .collect();
+        let mut truth_slot = vec![NOT_TRUTH; rest.len()];
+        for (slot, &v) in truth_vertices.iter().enumerate() {
+            truth_slot[v as usize] = slot as u32;
+        }
         Ok(Self {
             params: params.clone(),
             rest,
@@ -684,8 +690,19 @@ impl HumanBody {
             face,
             expressions: BTreeMap::new(),
             head_bone,
-            lods,
+            lods: std::sync::OnceLock::new(),
             truth_vertices,
+            truth_slot,
+        })
+    }
+
+    /// The levels of detail, clustered the first time they are asked for.
+    fn lods(&self) -> &[Vec<u32>] {
+        self.lods.get_or_init(|| {
+            LOD_CELLS
+                .iter()
+                .map(|&cell| cluster_triangles(&self.rest, &self.colors, &self.triangles, cell))
+                .collect()
         })
     }
 
@@ -693,7 +710,7 @@ impl HumanBody {
     #[must_use]
     pub fn triangle_counts(&self) -> Vec<usize> {
         std::iter::once(self.triangles.len())
-            .chain(self.lods.iter().map(|l| l.len() / 3))
+            .chain(self.lods().iter().map(|l| l.len() / 3))
             .collect()
     }
 
@@ -766,33 +783,9 @@ impl HumanBody {
         self.pose_impl(pose, 0, 0.0, true)
     }
 
-    fn pose_impl(
-        &self,
-        pose: &HumanPose,
-        instance_id: u32,
-        pixel_size: f64,
-        truth_only: bool,
-    ) -> Result<PosedHuman> {
-        // Morphs first (in the rest frame), then the skeleton.
-        let mut shaped = self.rest.clone();
-        for (unit, weight) in &pose.expression {
-            let offsets = self
-                .expressions
-                .get(unit)
-                .ok_or_else(|| SimError::UnknownName {
-                    kind: "expression unit (not prepared)",
-                    name: unit.clone(),
-                    known: self
-                        .expressions
-                        .keys()
-                        .cloned()
-                        .collect::<Vec<_>>()
-                        .join(", "),
-                })?;
-            for (i, d) in offsets.iter() {
-                shaped[*i as usize] += d * *weight;
-            }
-        }
+    /// Each bone's transform from the rest body frame to the world, as a rotation matrix and a
+    /// translation (cheaper per skinned vertex than a quaternion).
+    fn bone_transforms(&self, pose: &HumanPose) -> Result<Vec<(Matrix3<f64>, Vector3<f64>)>> {
         let mut local = vec![UnitQuaternion::identity(); self.bones.len()];
         for (name, rotation) in &pose.bones {
             local[self.bone(name)?] = *rotation;
@@ -808,50 +801,105 @@ impl HumanBody {
             };
             global.push(transform);
         }
-        let to_world: Vec<Isometry3<f64>> = global.iter().map(|g| pose.root * g).collect();
-        let skin = |v: usize| {
-            let point = Point3::from(shaped[v]);
+        Ok(global
+            .iter()
+            .map(|g| {
+                let world = pose.root * g;
+                (
+                    world.rotation.to_rotation_matrix().into_inner(),
+                    world.translation.vector,
+                )
+            })
+            .collect())
+    }
+
+    fn pose_impl(
+        &self,
+        pose: &HumanPose,
+        instance_id: u32,
+        pixel_size: f64,
+        truth_only: bool,
+    ) -> Result<PosedHuman> {
+        let to_world = self.bone_transforms(pose)?;
+        // Morphs first (in the rest frame), then the skeleton. Truth-only posing shapes and
+        // skins just the vertices the truth reads, in a dense list indexed by `truth_slot`.
+        let dense = |v: u32| v as usize;
+        let sparse = |v: u32| self.truth_slot[v as usize] as usize;
+        let slot: &dyn Fn(u32) -> usize = if truth_only { &sparse } else { &dense };
+        let mut shaped: Vec<Vector3<f64>> = if truth_only {
+            self.truth_vertices
+                .iter()
+                .map(|&v| self.rest[v as usize])
+                .collect()
+        } else {
+            self.rest.clone()
+        };
+        for (unit, weight) in &pose.expression {
+            let offsets = self
+                .expressions
+                .get(unit)
+                .ok_or_else(|| SimError::UnknownName {
+                    kind: "expression unit (not prepared)",
+                    name: unit.clone(),
+                    known: self
+                        .expressions
+                        .keys()
+                        .cloned()
+                        .collect::<Vec<_>>()
+                        .join(", "),
+                })?;
+            for (i, d) in offsets.iter() {
+                if !truth_only || self.truth_slot[*i as usize] != NOT_TRUTH {
+                    shaped[slot(*i)] += d * *weight;
+                }
+            }
+        }
+        let skin = |v: usize, point: &Vector3<f64>| {
             let mut out = Vector3::zeros();
             for (b, w) in &self.influences[v] {
-                out += (to_world[*b] * point).coords * f64::from(*w);
+                let (rotation, translation) = &to_world[*b];
+                out += (rotation * point + translation) * f64::from(*w);
             }
             Point3::from(out)
         };
         let skinned: Vec<Point3<f64>> = if truth_only {
-            let mut sparse = vec![Point3::origin(); shaped.len()];
-            for &v in &self.truth_vertices {
-                sparse[v as usize] = skin(v as usize);
-            }
-            sparse
+            self.truth_vertices
+                .iter()
+                .zip(&shaped)
+                .map(|(&v, p)| skin(v as usize, p))
+                .collect()
         } else {
-            (0..shaped.len()).map(skin).collect()
+            shaped.iter().enumerate().map(|(v, p)| skin(v, p)).collect()
         };
+        let at = |v: u32| skinned[slot(v)];
         // Rounded as the vertex buffer is, so the outline is the same in both modes.
-        let outline = skinned
-            .iter()
+        let outline = (0..self.rest.len() as u32)
             .step_by(OUTLINE_STRIDE)
-            .map(|p| Point3::new(p.x as f32, p.y as f32, p.z as f32).cast::<f64>())
+            .map(|v| {
+                let p = at(v);
+                Point3::new(p.x as f32, p.y as f32, p.z as f32).cast::<f64>()
+            })
             .collect();
         let centroid = |set: &[u32]| {
-            let sum: Vector3<f64> = set.iter().map(|&v| skinned[v as usize].coords).sum();
+            let sum: Vector3<f64> = set.iter().map(|&v| at(v).coords).sum();
             Point3::from(sum / set.len() as f64)
         };
         let mut keypoints = [Point3::origin(); 17];
         for (slot, anchor) in keypoints.iter_mut().zip(&self.keypoints) {
             *slot = centroid(anchor);
         }
-        let head_transform = to_world[self.head_bone];
+        let (head_rotation, head_translation) = &to_world[self.head_bone];
         let head = (
-            head_transform * Point3::from(self.bones[self.head_bone].head),
-            head_transform.rotation * Vector3::x(),
+            Point3::from(head_rotation * self.bones[self.head_bone].head + head_translation),
+            head_rotation * Vector3::x(),
         );
         let joints = self
             .bones
             .iter()
             .zip(&to_world)
-            .map(|(b, t)| (b.name.clone(), t * Point3::from(b.head)))
+            .map(|(b, (r, t))| (b.name.clone(), Point3::from(r * b.head + t)))
             .collect();
-        let face = self.face.iter().map(|&v| skinned[v as usize]).collect();
+        let face = self.face.iter().map(|&v| at(v)).collect();
         if truth_only {
             return Ok(PosedHuman {
                 mesh: SceneMesh::default(),
@@ -880,7 +928,7 @@ impl HumanBody {
             .collect();
         let level = LOD_CELLS.iter().rposition(|&cell| cell <= pixel_size);
         let indices = match level {
-            Some(l) => self.lods[l].clone(),
+            Some(l) => self.lods()[l].clone(),
             None => self.triangles.iter().flatten().copied().collect(),
         };
         let mesh = SceneMesh {
