@@ -465,3 +465,66 @@ fn a_suite_runs_case_after_case_on_the_same_nodes() {
         assert_eq!(scenario["people"], scenarios[0]["people"]);
     }
 }
+
+#[test]
+fn oracle_dataset_skips_the_regression_variants_and_is_reproducible() {
+    let suite = "scenarios/suites/library/direct-approach.toml";
+    let export = |name: &str| {
+        let dir = out_dir(name);
+        let out = bench(&[
+            "dataset",
+            "--suite",
+            suite,
+            "--oracle",
+            "--variants",
+            "3",
+            "--skip-variants",
+            "1",
+            "--out",
+            dir.to_str().unwrap(),
+        ]);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        std::fs::read_to_string(dir.join("rows.jsonl")).unwrap()
+    };
+    let first = export("dataset-a");
+    assert_eq!(first, export("dataset-b"), "same seed, same rows");
+    let mut sequences = std::collections::BTreeSet::new();
+    for line in first.lines().skip(1) {
+        let row: Value = serde_json::from_str(line).unwrap();
+        sequences.insert(row["sequence"].as_str().unwrap().to_owned());
+        assert_eq!(row["features"].as_array().unwrap().len(), 58);
+    }
+    let expected: std::collections::BTreeSet<String> = ["#1", "#2"]
+        .iter()
+        .map(|v| format!("library-direct-approach{v}"))
+        .collect();
+    assert_eq!(
+        sequences, expected,
+        "variant 0 (the regression case) left out"
+    );
+
+    // Skipping every variant is an error that says so.
+    let dir = out_dir("dataset-none");
+    let out = bench(&[
+        "dataset",
+        "--suite",
+        suite,
+        "--oracle",
+        "--variants",
+        "1",
+        "--skip-variants",
+        "1",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert!(!out.status.success());
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.contains("direct-approach.toml") && stderr.contains("skipping 1"),
+        "{stderr}"
+    );
+}

@@ -46,9 +46,10 @@ fn tune_writes_a_recommendation_plots_and_a_report() {
         String::from_utf8_lossy(&second.stderr).contains("reusing"),
         "traces were not cached"
     );
-    let sweep: serde_json::Value =
-        serde_json::from_slice(&std::fs::read(out.join("sweep-default-gru-pose-v4.json")).unwrap())
-            .unwrap();
+    let sweep: serde_json::Value = serde_json::from_slice(
+        &std::fs::read(out.join("sweep-default-gru-multimodal-v6.json")).unwrap(),
+    )
+    .unwrap();
     assert_eq!(sweep["settings"], 14 * 15);
     let best = &sweep["recommended"];
     assert!(best["false_alarms_per_min"].as_f64().unwrap() <= 0.5);
@@ -70,7 +71,7 @@ fn tune_writes_a_recommendation_plots_and_a_report() {
     assert!(html.contains("tradeoff.svg") && html.contains("Recommended"));
 
     // The snippet is what the intent node reads: `run --detector` accepts it.
-    let detector = out.join("detector-default-gru-pose-v4.toml");
+    let detector = out.join("detector-default-gru-multimodal-v6.toml");
     let text = std::fs::read_to_string(&detector).unwrap();
     assert!(text.contains("[detector]") && text.contains("k_run"));
     let bad = out.join("bad-detector.toml");

@@ -350,7 +350,9 @@ pub fn read_csv(path: &Path) -> Result<Vec<FrameRow>> {
 }
 
 /// Reads a `.jsonl` or `.csv` file by extension, or every such file in a folder (sorted by
-/// name, not recursive).
+/// name, not recursive). In a folder, a sequence name that an earlier file already used gets
+/// `@<file stem>` appended, so two files' tracks (oracle and perception rows of the same case,
+/// say) never merge into one.
 pub fn read_rows(path: &Path) -> Result<Vec<FrameRow>> {
     if path.is_dir() {
         let listing = std::fs::read_dir(path).map_err(|source| IntentError::Io {
@@ -376,8 +378,21 @@ pub fn read_rows(path: &Path) -> Result<Vec<FrameRow>> {
             });
         }
         let mut rows = Vec::new();
+        let mut seen = std::collections::BTreeSet::new();
         for file in files {
-            rows.extend(read_rows(&file)?);
+            let mut file_rows = read_rows(&file)?;
+            let names: std::collections::BTreeSet<String> =
+                file_rows.iter().map(|r| r.sequence.clone()).collect();
+            let stem = file
+                .file_stem()
+                .map_or_else(String::new, |s| s.to_string_lossy().into_owned());
+            for row in &mut file_rows {
+                if seen.contains(&row.sequence) {
+                    row.sequence = format!("{}@{stem}", row.sequence);
+                }
+            }
+            seen.extend(names);
+            rows.extend(file_rows);
         }
         return Ok(rows);
     }

@@ -109,3 +109,21 @@ fn bad_files_name_file_line_and_field() {
     );
     assert!(read_rows(&dir().join("x.parquet")).is_err());
 }
+
+#[test]
+fn a_folder_keeps_the_same_sequence_from_two_files_apart() {
+    let folder = dir().join("two-sources");
+    let _ = std::fs::remove_dir_all(&folder);
+    std::fs::create_dir_all(&folder).unwrap();
+    let original = rows();
+    write_jsonl(&folder.join("oracle.jsonl"), &original).unwrap();
+    write_jsonl(&folder.join("perception.jsonl"), &original).unwrap();
+    let read = read_rows(&folder).unwrap();
+    assert_eq!(read.len(), 2 * original.len());
+    let tracks = group_tracks(&read);
+    // 2 sequences × 2 tracks per file, none merged: each keeps its own 10 frames.
+    assert_eq!(tracks.len(), 8);
+    assert!(tracks.iter().all(|t| t.rows.len() == 10));
+    assert!(tracks.iter().any(|t| t.sequence == "seq-0@perception"));
+    assert!(tracks.iter().any(|t| t.sequence == "seq-0"));
+}

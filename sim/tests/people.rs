@@ -357,5 +357,73 @@ fn truth_only_posing_matches_the_full_pose() {
     assert_eq!(sparse.face, full.face);
     assert_eq!(sparse.outline, full.outline);
     assert_eq!(sparse.joints, full.joints);
-    assert_eq!(full.outline.len(), body.vertex_count().div_ceil(7));
+    assert_eq!(
+        full.outline.len(),
+        body.vertex_count().div_ceil(hri_sim::human::OUTLINE_STRIDE)
+    );
+}
+
+#[test]
+fn the_oracle_box_from_the_outline_matches_the_rendered_mask() {
+    // Oracle mode has no image: its box is the projected outline's extent. It must agree with
+    // the box of the rendered id mask, the truth of rendered runs.
+    let body = HumanBody::build(assets(), &BodyParams::default()).unwrap();
+    let intrinsics = Intrinsics::from_fov(640, 480, 67.0);
+    let room = Room::default();
+    let mut renderer = Renderer::new().unwrap();
+    let eye = Point3::new(0.0, 0.0, 0.45);
+    for (distance, heading) in [(1.5, 3.0), (3.0, 1.6), (3.0, 3.1), (5.0, 2.4)] {
+        let camera = Camera::look_at(intrinsics, eye, Point3::new(distance, 0.0, 0.2));
+        let root = placement(distance, 0.1, room.floor_z, heading);
+        let pose = HumanPose {
+            root,
+            bones: bone_rotations(
+                &Proportions::of(&body).unwrap(),
+                &root,
+                &MotionState {
+                    speed: 1.2,
+                    gait_phase: 0.4,
+                    ..MotionState::default()
+                },
+            ),
+            expression: Vec::new(),
+        };
+        let person = body.pose(&pose, 1).unwrap();
+        let scene = Scene {
+            meshes: vec![room.mesh(), person.mesh.clone()],
+            ..Scene::default()
+        };
+        let frame = renderer
+            .render(
+                &scene,
+                &camera,
+                RenderOptions {
+                    instance_ids: true,
+                    depth: true,
+                },
+            )
+            .unwrap();
+        let rendered = person_truth(0, &person, &camera, &frame, None)
+            .bbox
+            .unwrap();
+        let oracle = hri_sim::person_truth_unrendered(
+            0,
+            &body.pose_for_truth(&pose).unwrap(),
+            &camera,
+            None,
+        )
+        .bbox
+        .unwrap();
+        let worst = rendered
+            .iter()
+            .zip(&oracle)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        // Within 2 % of the person's height in pixels, and 3 px.
+        let allowed = (0.02 * rendered[3]).max(3.0);
+        assert!(
+            worst <= allowed,
+            "{distance} m, heading {heading}: rendered {rendered:?} vs oracle {oracle:?} ({worst:.1} px > {allowed:.1})"
+        );
+    }
 }

@@ -80,6 +80,9 @@ pub struct RunOptions {
     /// Arm controller: re-aim when the person is this far off the optical axis, degrees.
     #[arg(long, default_value_t = 6.0)]
     pub(crate) reaim_deg: f64,
+    /// Keep each case's perception rows in its score (for `dataset`; not a flag).
+    #[arg(skip)]
+    pub(crate) keep_rows: bool,
 }
 
 impl Default for RunOptions {
@@ -103,6 +106,7 @@ impl Default for RunOptions {
             no_greet: false,
             nod: 0.35,
             reaim_deg: 6.0,
+            keep_rows: false,
         }
     }
 }
@@ -158,6 +162,13 @@ pub struct DatasetArgs {
     /// Only the first N variants of each file.
     #[arg(long)]
     variants: Option<u32>,
+    /// Leave out the first N variants of each file (of the first `--variants`), e.g. 1 to keep
+    /// the regression suite's own cases (`hri-bench test` runs variant 0) out of training data.
+    #[arg(long, default_value_t = 0)]
+    skip_variants: u32,
+    /// Intent model of the full runs (what the arm reacts to; default: the bench's default).
+    #[arg(long)]
+    model: Option<PathBuf>,
 }
 
 #[derive(Debug, Args)]
@@ -209,6 +220,11 @@ fn scenarios_dir() -> PathBuf {
 
 /// Every case under `target`: a file, a folder of files, or a folder of suite folders.
 pub(crate) fn cases(target: &Path, variants: Option<u32>) -> anyhow::Result<Vec<Case>> {
+    cases_skipping(target, variants, 0)
+}
+
+/// Like [`cases`], without the first `skip` variants of each file.
+fn cases_skipping(target: &Path, variants: Option<u32>, skip: u32) -> anyhow::Result<Vec<Case>> {
     let mut files = Vec::new();
     if target.is_dir() {
         let mut entries: Vec<PathBuf> = std::fs::read_dir(target)
@@ -238,7 +254,7 @@ pub(crate) fn cases(target: &Path, variants: Option<u32>) -> anyhow::Result<Vec<
         if let Some(n) = variants {
             expanded.truncate(n as usize);
         }
-        out.extend(expanded);
+        out.extend(expanded.into_iter().skip(skip as usize));
     }
     Ok(out)
 }
@@ -256,53 +272,90 @@ pub(crate) fn progress_bar(len: u64, what: &str) -> ProgressBar {
 
 /// Where the default intent model lives.
 fn default_model_dir() -> PathBuf {
-    cache_dir().join("intent-model").join("default-gru-pose-v4")
+    cache_dir()
+        .join("intent-model")
+        .join("default-gru-multimodal-v6")
 }
 
-/// The default intent model, trained on first use by the bench's own commands: an oracle
-/// dataset of the shipped suites (first 6 variants of each file), then a seeded pose-only GRU
-/// (hidden 256, the paper's size for pose input).
-/// The default intent model folder, trained first if needed.
+/// The default intent model folder, trained first if needed (see [`ensure_default_model`]).
 pub fn default_model() -> anyhow::Result<PathBuf> {
     ensure_default_model()
 }
 
+/// Variants per scenario file in the default model's oracle rows.
+const DEFAULT_ORACLE_VARIANTS: u32 = 6;
+/// Variants per scenario file in its perception rows, after leaving out variant 0 (the
+/// regression suite's own case, so that `hri-bench test` stays unseen).
+const DEFAULT_PERCEPTION_VARIANTS: u32 = 3;
+
+/// Trains the default model on first use, with the bench's own commands, in three seeded steps:
+/// 1. `dataset --oracle` over the shipped suites (first 6 variants of each file), and a
+///    pose-only GRU on it: a bootstrap model for the next step's arm;
+/// 2. `dataset` with full perception (variants 1 and 2 of each file), the arm reacting to
+///    the bootstrap model: MoveNet's and the emotion net's real features on rendered people;
+/// 3. a multimodal GRU (the paper's best input) on both sets together. The oracle rows alone
+///    do not transfer: the emotion net reads rendered faces otherwise than the oracle's clean
+///    vectors, and MoveNet's keypoints on rendered bodies differ from the truth's.
 fn ensure_default_model() -> anyhow::Result<PathBuf> {
     let dir = default_model_dir();
     if dir.join("intent-model.json").is_file() {
         return Ok(dir);
     }
     eprintln!(
-        "training the default intent model (once; cached in {})",
+        "training the default intent model (once, about 10 minutes on 2 cores; cached in {})",
         dir.display()
     );
     // Build in a private folder and rename: concurrent first uses (parallel tests) each
     // train the same seeded model, and whichever rename lands first wins.
     let work = dir.with_extension(format!("partial-{}", std::process::id()));
-    let data = work.join("oracle-suites");
+    let data = work.join("rows");
+    let train = |data: PathBuf, input, out: PathBuf| {
+        super::intent::train_command(&super::intent::TrainArgs {
+            data,
+            arch: super::intent::Arch::Gru,
+            input,
+            hidden: None,
+            epochs: 12,
+            seed: 42,
+            out,
+            augment: None,
+            rvae_model: None,
+            rvae_epochs: 0,
+            augment_ratio: 1.0,
+        })
+    };
+    let oracle = work.join("oracle");
     dataset(&DatasetArgs {
         suite: scenarios_dir().join("suites"),
-        out: data.clone(),
+        out: oracle.clone(),
         oracle: true,
         noise: 0.01,
-        variants: Some(6),
+        variants: Some(DEFAULT_ORACLE_VARIANTS),
+        skip_variants: 0,
+        model: None,
     })?;
-    super::intent::train_command(&super::intent::TrainArgs {
-        data: data.join("rows.jsonl"),
-        arch: super::intent::Arch::Gru,
-        // Pose only (the paper's 51-value ablation): the emotion net reads rendered faces
-        // unreliably (mostly fear/surprise, see the models note), so an emotion-trained default
-        // would learn the oracle's clean emotions and not transfer.
-        input: super::intent::Input::Pose,
-        hidden: None,
-        epochs: 12,
-        seed: 42,
-        out: work.join("model"),
-        augment: None,
-        rvae_model: None,
-        rvae_epochs: 0,
-        augment_ratio: 1.0,
+    let bootstrap = work.join("bootstrap-model");
+    train(
+        oracle.join("rows.jsonl"),
+        super::intent::Input::Pose,
+        bootstrap.clone(),
+    )?;
+    let perception = work.join("perception");
+    dataset(&DatasetArgs {
+        suite: scenarios_dir().join("suites"),
+        out: perception.clone(),
+        oracle: false,
+        noise: 0.0,
+        variants: Some(DEFAULT_PERCEPTION_VARIANTS),
+        skip_variants: 1,
+        model: Some(bootstrap),
     })?;
+    std::fs::create_dir_all(&data).with_context(|| format!("{}: cannot create", data.display()))?;
+    for (from, name) in [(&oracle, "oracle.jsonl"), (&perception, "perception.jsonl")] {
+        std::fs::rename(from.join("rows.jsonl"), data.join(name))
+            .with_context(|| format!("{}: cannot move the rows", data.display()))?;
+    }
+    train(data, super::intent::Input::Multimodal, work.join("model"))?;
     if std::fs::rename(work.join("model"), &dir).is_err()
         && !dir.join("intent-model.json").is_file()
     {
@@ -436,7 +489,12 @@ pub(crate) fn run_cases(
                     }
                 }
                 latencies.extend(outcome.latencies_ms);
-                scores.push(outcome.score);
+                let mut score = outcome.score;
+                if !options.keep_rows {
+                    // Only `dataset` reads them; a long suite should not hold every frame.
+                    score.rows = Vec::new();
+                }
+                scores.push(score);
             }
             Err(e) => {
                 result = Err(e.context(format!("scenario {}", case.name)));
@@ -621,7 +679,14 @@ pub fn dataset(args: &DatasetArgs) -> anyhow::Result<()> {
             args.noise
         );
     }
-    let cases = cases(&args.suite, args.variants)?;
+    let cases = cases_skipping(&args.suite, args.variants, args.skip_variants)?;
+    if cases.is_empty() {
+        bail!(
+            "{}: no case left after skipping {} variant(s) of each file",
+            args.suite.display(),
+            args.skip_variants
+        );
+    }
     let assets = HumanAssets::load(&default_asset_dir())?;
     let total: u64 = cases
         .iter()
@@ -679,8 +744,13 @@ pub fn dataset(args: &DatasetArgs) -> anyhow::Result<()> {
 /// Rows from real perception runs: every frame's tracks matched to a scripted person, with
 /// that person's label (the matching is the scorer's IoU vote).
 fn perception_dataset(args: &DatasetArgs) -> anyhow::Result<()> {
-    let cases = cases(&args.suite, args.variants)?;
-    let report = run_cases("dataset", &cases, &RunOptions::default())?;
+    let cases = cases_skipping(&args.suite, args.variants, args.skip_variants)?;
+    let options = RunOptions {
+        model: args.model.clone(),
+        keep_rows: true,
+        ..RunOptions::default()
+    };
+    let report = run_cases("dataset", &cases, &options)?;
     let mut rows = Vec::new();
     for (scenario, case) in report.scenarios.iter().zip(&cases) {
         let environment = case

@@ -303,6 +303,8 @@ pub struct HumanBody {
     /// Expression offsets loaded so far, body frame, metres.
     expressions: BTreeMap<String, Arc<BodyOffsets>>,
     head_bone: usize,
+    /// The bones of [`crate::KEY_JOINTS`] this rig has, in that order.
+    key_bones: Vec<usize>,
     /// Coarser triangle lists over the same vertices, one per [`LOD_CELLS`] entry; built on
     /// first use, since truth-only runs never draw.
     lods: std::sync::OnceLock<Vec<Vec<u32>>>,
@@ -339,7 +341,7 @@ pub struct PosedHuman {
     pub face: Vec<Point3<f64>>,
     /// Head position and forward direction in the world (for facing tests).
     pub head: (Point3<f64>, Vector3<f64>),
-    /// World positions of the skeleton joints, by bone name (bone heads).
+    /// World positions of the key joints ([`crate::KEY_JOINTS`]), by bone name (bone heads).
     pub joints: BTreeMap<String, Point3<f64>>,
     /// Every [`OUTLINE_STRIDE`]-th vertex in the world: the extent of the body without
     /// rendering it (the oracle truth's box).
@@ -347,7 +349,7 @@ pub struct PosedHuman {
 }
 
 /// Stride of [`PosedHuman::outline`] through the mesh vertices.
-pub const OUTLINE_STRIDE: usize = 7;
+pub const OUTLINE_STRIDE: usize = 14;
 
 fn to_body(p: &[f64; 3], ground: f64) -> Vector3<f64> {
     Vector3::new(0.1 * p[2], 0.1 * p[0], 0.1 * (p[1] - ground))
@@ -668,6 +670,10 @@ impl HumanBody {
             })
             .collect();
         let head_bone = bone_index.get("head").copied().unwrap_or(0);
+        let key_bones = crate::truth::KEY_JOINTS
+            .iter()
+            .filter_map(|name| bone_index.get(*name).copied())
+            .collect();
         let mut truth_vertices: Vec<u32> = (0..rest.len() as u32)
             .step_by(OUTLINE_STRIDE)
             .chain(keypoints.iter().flatten().copied())
@@ -690,6 +696,7 @@ impl HumanBody {
             face,
             expressions: BTreeMap::new(),
             head_bone,
+            key_bones,
             lods: std::sync::OnceLock::new(),
             truth_vertices,
             truth_slot,
@@ -894,10 +901,13 @@ impl HumanBody {
             head_rotation * Vector3::x(),
         );
         let joints = self
-            .bones
+            .key_bones
             .iter()
-            .zip(&to_world)
-            .map(|(b, (r, t))| (b.name.clone(), Point3::from(r * b.head + t)))
+            .map(|&b| {
+                let (r, t) = &to_world[b];
+                let bone = &self.bones[b];
+                (bone.name.clone(), Point3::from(r * bone.head + t))
+            })
             .collect();
         let face = self.face.iter().map(|&v| at(v)).collect();
         if truth_only {
