@@ -49,6 +49,8 @@ pub struct Runner {
     /// Extra processing latency of the pipeline in sim frames (emulates a slower robot).
     pub latency_frames: u64,
     cases_started: std::sync::atomic::AtomicU64,
+    /// The renderer of the previous case, reused by the next.
+    renderer: std::sync::Mutex<Option<hri_sim::Renderer>>,
     subscriber:
         zenoh::pubsub::Subscriber<zenoh::handlers::FifoChannelHandler<zenoh::sample::Sample>>,
 }
@@ -80,6 +82,7 @@ impl Runner {
             timeout,
             latency_frames: 0,
             cases_started: std::sync::atomic::AtomicU64::new(0),
+            renderer: std::sync::Mutex::new(None),
             subscriber,
         })
     }
@@ -157,7 +160,12 @@ impl Runner {
         progress: &indicatif::ProgressBar,
     ) -> anyhow::Result<CaseRun> {
         let started = Instant::now();
-        let mut world = World::new(case, assets, true)?;
+        let reused = self.renderer.lock().ok().and_then(|mut slot| slot.take());
+        let renderer = match reused {
+            Some(renderer) => renderer,
+            None => hri_sim::Renderer::new()?,
+        };
+        let mut world = World::with_renderer(case, assets, Some(renderer))?;
         // Drain anything left from a previous case, then start the case on every node and wait
         // until each has answered (a node still loading its models would miss frame 0).
         while let Ok(Some(_)) = self.subscriber.try_recv() {}
@@ -280,6 +288,9 @@ impl Runner {
         }
         if let Some(trace) = trace {
             trace.flush()?;
+        }
+        if let Ok(mut slot) = self.renderer.lock() {
+            *slot = world.into_renderer();
         }
         let mut score = score_case(case, &records, period, true);
         score.wall_s = started.elapsed().as_secs_f64();

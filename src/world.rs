@@ -279,6 +279,18 @@ pub struct World {
 impl World {
     /// Builds the world; `render` opens a renderer (oracle mode does not).
     pub fn new(case: &Case, assets: &HumanAssets, render: bool) -> anyhow::Result<Self> {
+        let renderer = if render { Some(Renderer::new()?) } else { None };
+        Self::with_renderer(case, assets, renderer)
+    }
+
+    /// Builds the world around a renderer already open (a suite reuses one for every case:
+    /// opening a device compiles its shaders again, and lavapipe keeps some of each device's
+    /// memory), or none for oracle mode. [`Self::into_renderer`] hands it back.
+    pub fn with_renderer(
+        case: &Case,
+        assets: &HumanAssets,
+        renderer: Option<Renderer>,
+    ) -> anyhow::Result<Self> {
         let model = Arc::new(RobotModel::mycobot_320()?);
         let mut arm = ArmSim::new(model.clone(), ArmSimConfig::default())?;
         let room = room_for(case.room);
@@ -326,7 +338,7 @@ impl World {
                 case.camera.height,
                 case.camera.fov,
             ),
-            renderer: if render { Some(Renderer::new()?) } else { None },
+            renderer,
             case: case.clone(),
             model,
             arm,
@@ -336,6 +348,12 @@ impl World {
             frame: 0,
             steps_per_frame,
         })
+    }
+
+    /// The renderer, for the next case.
+    #[must_use]
+    pub fn into_renderer(self) -> Option<Renderer> {
+        self.renderer
     }
 
     /// The robot model.

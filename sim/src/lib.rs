@@ -23,7 +23,9 @@ mod world;
 
 pub use camera::{Camera, DEFAULT_HFOV_DEG, Intrinsics};
 pub use error::{Result, SimError};
-pub use render::{RenderOptions, RenderedFrame, Renderer, Scene, SceneMesh, Vertex};
+pub use render::{
+    MAX_INSTANCE_ID, RenderOptions, RenderedFrame, Renderer, Scene, SceneMesh, Vertex,
+};
 pub use shapes::{MeshBuilder, smooth_normals};
 pub use truth::{
     KEY_JOINTS, OCCLUDED, OUTSIDE, PersonTruth, VISIBILITY_DEPTH_MARGIN, VISIBLE, person_truth,

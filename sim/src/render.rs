@@ -91,8 +91,6 @@ pub struct RenderedFrame {
 #[derive(Debug, Clone, Copy, Pod, Zeroable)]
 struct Uniforms {
     clip_from_world: [[f32; 4]; 4],
-    camera_position: [f32; 4],
-    camera_forward: [f32; 4],
     light_direction: [f32; 4],
     light_color: [f32; 4],
     ambient: [f32; 4],
@@ -108,8 +106,6 @@ struct DrawConstants {
 const SHADER: &str = r"
 struct Uniforms {
     clip_from_world: mat4x4<f32>,
-    camera_position: vec4<f32>,
-    camera_forward: vec4<f32>,
     light_direction: vec4<f32>,
     light_color: vec4<f32>,
     ambient: vec4<f32>,
@@ -122,7 +118,6 @@ struct VsOut {
     @builtin(position) clip: vec4<f32>,
     @location(0) normal: vec3<f32>,
     @location(1) color: vec3<f32>,
-    @location(2) depth: f32,
 };
 
 @vertex
@@ -131,15 +126,13 @@ fn vs_main(@location(0) position: vec3<f32>, @location(1) normal: vec3<f32>, @lo
     out.clip = u.clip_from_world * vec4<f32>(position, 1.0);
     out.normal = normal;
     out.color = color;
-    out.depth = dot(position - u.camera_position.xyz, u.camera_forward.xyz);
     return out;
 }
 
 struct FsOut {
+    // The instance id rides in alpha (exact: alpha is linear and 8-bit, ids are at most 255),
+    // so one target holds colour and ids; depth comes from the depth attachment.
     @location(0) color: vec4<f32>,
-    @location(1) id: u32,
-    // f32 bits in a u32 target: R32Float is not renderable on every backend (GL), R32Uint is.
-    @location(2) depth: u32,
 };
 
 @fragment
@@ -152,25 +145,25 @@ fn fs_main(in: VsOut, @builtin(front_facing) front: bool) -> FsOut {
     let lambert = max(dot(n, -normalize(u.light_direction.xyz)), 0.0);
     let shade = (u.ambient.rgb + u.light_color.rgb * lambert) * cavity;
     var out: FsOut;
-    out.color = vec4<f32>(clamp(in.color * shade, vec3<f32>(0.0), vec3<f32>(1.0)), 1.0);
-    out.id = draw.instance_id;
-    out.depth = bitcast<u32>(in.depth);
+    out.color = vec4<f32>(
+        clamp(in.color * shade, vec3<f32>(0.0), vec3<f32>(1.0)),
+        f32(draw.instance_id) / 255.0,
+    );
     return out;
 }
 ";
 
 const COLOR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8UnormSrgb;
-const ID_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::R32Uint;
-const DEPTH_OUT_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::R32Uint;
 const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
+
+/// Largest instance id a scene may use: ids are stored in the colour target's 8-bit alpha.
+pub const MAX_INSTANCE_ID: u32 = 255;
 
 /// Render targets of one size, kept between frames.
 struct Targets {
     width: u32,
     height: u32,
     color: wgpu::Texture,
-    ids: wgpu::Texture,
-    depth_out: wgpu::Texture,
     depth: wgpu::Texture,
     readback: wgpu::Buffer,
     padded_row: u32,
@@ -264,11 +257,7 @@ impl Renderer {
                 module: &shader,
                 entry_point: Some("fs_main"),
                 compilation_options: wgpu::PipelineCompilationOptions::default(),
-                targets: &[
-                    Some(COLOR_FORMAT.into()),
-                    Some(ID_FORMAT.into()),
-                    Some(DEPTH_OUT_FORMAT.into()),
-                ],
+                targets: &[Some(COLOR_FORMAT.into())],
             }),
             multiview_mask: None,
             cache: None,
@@ -322,12 +311,13 @@ impl Renderer {
                 })
             };
             let readable = wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC;
-            // Every readable target has 4 bytes per pixel; rows are padded to 256 bytes.
+            // Both readable planes (colour, depth) have 4 bytes per pixel; rows are padded to
+            // 256 bytes.
             let padded_row = (width * 4).div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT)
                 * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
             let readback = self.device.create_buffer(&wgpu::BufferDescriptor {
                 label: Some("readback"),
-                size: u64::from(padded_row) * u64::from(height) * 3,
+                size: u64::from(padded_row) * u64::from(height) * 2,
                 usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
                 mapped_at_creation: false,
             });
@@ -335,13 +325,7 @@ impl Renderer {
                 width,
                 height,
                 color: texture("color", COLOR_FORMAT, readable),
-                ids: texture("ids", ID_FORMAT, readable),
-                depth_out: texture("depth-out", DEPTH_OUT_FORMAT, readable),
-                depth: texture(
-                    "depth",
-                    DEPTH_FORMAT,
-                    wgpu::TextureUsages::RENDER_ATTACHMENT,
-                ),
+                depth: texture("depth", DEPTH_FORMAT, readable),
                 readback,
                 padded_row,
             });
@@ -372,13 +356,9 @@ impl Renderer {
             });
         }
         let clip = camera.clip_from_world().cast::<f32>();
-        let eye = camera.world_from_camera.translation.vector.cast::<f32>();
-        let forward = (camera.world_from_camera.rotation * Vector3::z()).cast::<f32>();
         let light = scene.light_direction.normalize();
         let uniforms = Uniforms {
             clip_from_world: clip.into(),
-            camera_position: [eye.x, eye.y, eye.z, 1.0],
-            camera_forward: [forward.x, forward.y, forward.z, 0.0],
             light_direction: [light.x, light.y, light.z, 0.0],
             light_color: [
                 scene.light_color[0],
@@ -416,6 +396,15 @@ impl Renderer {
                     what: "mesh",
                     reason: "more than 2^32 indices".to_owned(),
                 })?;
+            if mesh.instance_id > MAX_INSTANCE_ID {
+                return Err(SimError::InvalidArgument {
+                    what: "mesh instance id",
+                    reason: format!(
+                        "{}; at most {MAX_INSTANCE_ID} (ids are stored in the colour target's alpha)",
+                        mesh.instance_id
+                    ),
+                });
+            }
             let constants = DrawConstants {
                 instance_id: mesh.instance_id,
                 padding: [0; 3],
@@ -451,8 +440,9 @@ impl Renderer {
         let pipeline = self.pipeline.clone();
         let queue = self.queue.clone();
         let targets = self.targets(width, height);
-        let views = [&targets.color, &targets.ids, &targets.depth_out]
-            .map(|t| t.create_view(&wgpu::TextureViewDescriptor::default()));
+        let color_view = targets
+            .color
+            .create_view(&wgpu::TextureViewDescriptor::default());
         let depth_view = targets
             .depth
             .create_view(&wgpu::TextureViewDescriptor::default());
@@ -461,41 +451,21 @@ impl Renderer {
             label: Some("frame"),
         });
         {
-            let clear = |color: wgpu::Color| wgpu::Operations {
-                load: wgpu::LoadOp::Clear(color),
-                store: wgpu::StoreOp::Store,
-            };
-            let attachments = [
-                Some(wgpu::RenderPassColorAttachment {
-                    view: &views[0],
-                    depth_slice: None,
-                    resolve_target: None,
-                    ops: clear(wgpu::Color {
+            let attachments = [Some(wgpu::RenderPassColorAttachment {
+                view: &color_view,
+                depth_slice: None,
+                resolve_target: None,
+                ops: wgpu::Operations {
+                    // Alpha 0: instance id 0, nothing drawn.
+                    load: wgpu::LoadOp::Clear(wgpu::Color {
                         r: bg[0],
                         g: bg[1],
                         b: bg[2],
-                        a: 1.0,
-                    }),
-                }),
-                Some(wgpu::RenderPassColorAttachment {
-                    view: &views[1],
-                    depth_slice: None,
-                    resolve_target: None,
-                    ops: clear(wgpu::Color::TRANSPARENT),
-                }),
-                Some(wgpu::RenderPassColorAttachment {
-                    view: &views[2],
-                    depth_slice: None,
-                    resolve_target: None,
-                    // "Nothing here": the bits of +inf (integer clear values are exact).
-                    ops: clear(wgpu::Color {
-                        r: f64::from(f32::INFINITY.to_bits()),
-                        g: 0.0,
-                        b: 0.0,
                         a: 0.0,
                     }),
-                }),
-            ];
+                    store: wgpu::StoreOp::Store,
+                },
+            })];
             let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
                 label: Some("scene"),
                 color_attachments: &attachments,
@@ -503,7 +473,11 @@ impl Renderer {
                     view: &depth_view,
                     depth_ops: Some(wgpu::Operations {
                         load: wgpu::LoadOp::Clear(1.0),
-                        store: wgpu::StoreOp::Discard,
+                        store: if options.depth {
+                            wgpu::StoreOp::Store
+                        } else {
+                            wgpu::StoreOp::Discard
+                        },
                     }),
                     stencil_ops: None,
                 }),
@@ -521,16 +495,17 @@ impl Renderer {
             }
         }
         let plane = u64::from(targets.padded_row) * u64::from(height);
-        for (i, texture) in [&targets.color, &targets.ids, &targets.depth_out]
-            .into_iter()
-            .enumerate()
-        {
+        let mut planes = vec![(&targets.color, wgpu::TextureAspect::All)];
+        if options.depth {
+            planes.push((&targets.depth, wgpu::TextureAspect::DepthOnly));
+        }
+        for (i, (texture, aspect)) in planes.into_iter().enumerate() {
             encoder.copy_texture_to_buffer(
                 wgpu::TexelCopyTextureInfo {
                     texture,
                     mip_level: 0,
                     origin: wgpu::Origin3d::ZERO,
-                    aspect: wgpu::TextureAspect::All,
+                    aspect,
                 },
                 wgpu::TexelCopyBufferInfo {
                     buffer: &targets.readback,
@@ -580,32 +555,42 @@ impl Renderer {
             let plane = padded_row * h;
             let rows = |index: usize| (0..h).map(move |y| index * plane + y * padded_row);
             let mut rgb = Vec::with_capacity(w * h * 3);
+            let mut ids = Vec::with_capacity(if options.instance_ids { w * h } else { 0 });
             for start in rows(0) {
                 for px in bytes[start..start + w * 4].chunks_exact(4) {
                     rgb.extend_from_slice(&px[..3]);
                 }
-            }
-            let words = |index: usize| {
-                let mut out = Vec::with_capacity(w * h);
-                for start in rows(index) {
-                    out.extend(
+                if options.instance_ids {
+                    ids.extend(
                         bytes[start..start + w * 4]
                             .chunks_exact(4)
-                            .map(|b| [b[0], b[1], b[2], b[3]]),
+                            .map(|px| u32::from(px[3])),
                     );
                 }
+            }
+            // Depth along the optical axis from the depth buffer's d = f/(f−n) − f·n/((f−n)·z)
+            // (see `Camera::clip_from_world`); the cleared 1.0 is "nothing here".
+            let (near, far) = (camera.near as f32, camera.far as f32);
+            let depth = options.depth.then(|| {
+                let mut out = Vec::with_capacity(w * h);
+                for start in rows(1) {
+                    out.extend(bytes[start..start + w * 4].chunks_exact(4).map(|b| {
+                        let d = f32::from_le_bytes([b[0], b[1], b[2], b[3]]);
+                        if d >= 1.0 {
+                            f32::INFINITY
+                        } else {
+                            far * near / (far - d * (far - near))
+                        }
+                    }));
+                }
                 out
-            };
+            });
             RenderedFrame {
                 width,
                 height,
                 rgb,
-                instance_ids: options
-                    .instance_ids
-                    .then(|| words(1).into_iter().map(u32::from_le_bytes).collect()),
-                depth: options
-                    .depth
-                    .then(|| words(2).into_iter().map(f32::from_le_bytes).collect()),
+                instance_ids: options.instance_ids.then_some(ids),
+                depth,
             }
         };
         readback.unmap();

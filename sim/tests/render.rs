@@ -87,6 +87,33 @@ fn ids_and_depth_of_a_box_in_front_of_the_camera() {
     assert!((depth[centre] - 2.9).abs() < 1e-3, "{}", depth[centre]);
     assert_eq!(ids[0], 0);
     assert!(depth[0].is_infinite());
+    // The colour is the same whether or not ids and depth are read back.
+    let plain = renderer
+        .render(&scene, &camera, RenderOptions::default())
+        .unwrap();
+    assert!(plain.rgb == frame.rgb && plain.instance_ids.is_none() && plain.depth.is_none());
+    // Ids live in the colour target's 8-bit alpha: the largest works, one more is refused.
+    let mut widest = scene.clone();
+    widest.meshes[0].instance_id = hri_sim::MAX_INSTANCE_ID;
+    let options = RenderOptions {
+        instance_ids: true,
+        depth: false,
+    };
+    let ids_255 = renderer
+        .render(&widest, &camera, options)
+        .unwrap()
+        .instance_ids
+        .unwrap();
+    assert_eq!(ids_255[centre], 255);
+    widest.meshes[0].instance_id = 256;
+    let error = renderer
+        .render(&widest, &camera, options)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        error.contains("instance id") && error.contains("256"),
+        "{error}"
+    );
     // The box face spans ±0.5 m at 2.9 m: ±fx·0.5/2.9 px about the centre.
     let fx = camera.intrinsics.fx;
     let half_width = fx * 0.5 / 2.9;
