@@ -19,6 +19,25 @@ fn assets() -> &'static HumanAssets {
     ASSETS.get_or_init(|| HumanAssets::load(&default_asset_dir()).expect("run scripts/setup first"))
 }
 
+/// `body` walking at 1.2 m/s at gait phase `phase`, placed at `root`.
+fn walking_pose(
+    body: &HumanBody,
+    root: nalgebra::Isometry3<f64>,
+    phase: f64,
+    expression: Vec<(String, f64)>,
+) -> HumanPose {
+    let state = MotionState {
+        speed: 1.2,
+        gait_phase: phase,
+        ..MotionState::default()
+    };
+    HumanPose {
+        root,
+        bones: bone_rotations(&Proportions::of(body).unwrap(), &root, &state),
+        expression,
+    }
+}
+
 #[test]
 fn rest_pose_skinning_reproduces_the_rest_mesh() {
     let body = HumanBody::build(assets(), &BodyParams::default()).unwrap();
@@ -243,16 +262,7 @@ fn missing_asset_folder_and_corrupt_obj_give_clear_errors() {
 fn frames_with_people_are_deterministic() {
     let body = HumanBody::build(assets(), &BodyParams::default()).unwrap();
     let root = placement(2.5, 0.2, -0.75, 3.0);
-    let state = MotionState {
-        speed: 1.2,
-        gait_phase: 0.3,
-        ..MotionState::default()
-    };
-    let pose = HumanPose {
-        root,
-        bones: bone_rotations(&Proportions::of(&body).unwrap(), &root, &state),
-        expression: Vec::new(),
-    };
+    let pose = walking_pose(&body, root, 0.3, Vec::new());
     let camera = Camera::look_at(
         Intrinsics::from_fov(320, 240, 67.0),
         Point3::new(0.0, 0.0, 0.45),
@@ -337,19 +347,7 @@ fn truth_only_posing_matches_the_full_pose() {
     let expression = expression_units("happy", 0.8).unwrap();
     body.prepare_expressions(assets(), &expression).unwrap();
     let root = placement(2.0, 0.5, -0.75, 2.0);
-    let pose = HumanPose {
-        root,
-        bones: bone_rotations(
-            &Proportions::of(&body).unwrap(),
-            &root,
-            &MotionState {
-                speed: 1.2,
-                gait_phase: 0.3,
-                ..MotionState::default()
-            },
-        ),
-        expression,
-    };
+    let pose = walking_pose(&body, root, 0.3, expression);
     let full = body.pose(&pose, 1).unwrap();
     let sparse = body.pose_for_truth(&pose).unwrap();
     assert!(sparse.mesh.vertices.is_empty() && !full.mesh.vertices.is_empty());
@@ -375,19 +373,7 @@ fn the_oracle_box_from_the_outline_matches_the_rendered_mask() {
     for (distance, heading) in [(1.5, 3.0), (3.0, 1.6), (3.0, 3.1), (5.0, 2.4)] {
         let camera = Camera::look_at(intrinsics, eye, Point3::new(distance, 0.0, 0.2));
         let root = placement(distance, 0.1, room.floor_z, heading);
-        let pose = HumanPose {
-            root,
-            bones: bone_rotations(
-                &Proportions::of(&body).unwrap(),
-                &root,
-                &MotionState {
-                    speed: 1.2,
-                    gait_phase: 0.4,
-                    ..MotionState::default()
-                },
-            ),
-            expression: Vec::new(),
-        };
+        let pose = walking_pose(&body, root, 0.4, Vec::new());
         let person = body.pose(&pose, 1).unwrap();
         let scene = Scene {
             meshes: vec![room.mesh(), person.mesh.clone()],
