@@ -2,8 +2,10 @@
 
 mod bus;
 mod cli;
+mod digest;
 mod nodes;
 mod onnx_intent;
+mod process;
 mod runner;
 mod score;
 mod topics;
@@ -15,27 +17,8 @@ use std::process::ExitCode;
 
 use clap::Parser;
 
-/// Keeps freed large blocks in the heap instead of returning them to the kernel. The renderer
-/// and perception allocate and free megabyte buffers every frame; with glibc's defaults each
-/// comes back as fresh zeroed pages, and those page faults cost about a quarter of a rendered
-/// frame on lavapipe (bench render: 45 → 35 ms with 3 people on one core).
-#[cfg(all(target_os = "linux", target_env = "gnu"))]
-#[allow(unsafe_code)]
-fn keep_large_allocations() {
-    const THRESHOLD: libc::c_int = 256 << 20;
-    // SAFETY: mallopt only sets allocator tuning values; it is called once, first thing in
-    // main, before any other thread exists.
-    unsafe {
-        libc::mallopt(libc::M_MMAP_THRESHOLD, THRESHOLD);
-        libc::mallopt(libc::M_TRIM_THRESHOLD, THRESHOLD);
-    }
-}
-
-#[cfg(not(all(target_os = "linux", target_env = "gnu")))]
-fn keep_large_allocations() {}
-
 fn main() -> ExitCode {
-    keep_large_allocations();
+    process::keep_large_allocations();
     let args = cli::Cli::parse();
     env_logger_init(args.verbose);
     // Ctrl-C: stop at the next frame, write the report and finish the trace (indexed, valid).

@@ -238,9 +238,10 @@ impl PersonRuntime {
             // Oracle mode: only what the truth reads is skinned.
             return Ok(self.body.pose_for_truth(&pose)?);
         }
-        // Full detail: a level of detail saves about 12 % of the render with 3 people but moves
-        // keypoints enough to flip marginal decisions of the default model.
-        Ok(self.body.pose(&pose, self.case.id + 1)?)
+        // The level of detail of the person's distance: most of lavapipe's frame is per
+        // triangle, and the truth is the full mesh's at every level.
+        let pixel = camera.pixel_size_at(&Point3::from(root.translation.vector));
+        Ok(self.body.pose_with_detail(&pose, self.case.id + 1, pixel)?)
     }
 }
 

@@ -47,7 +47,7 @@ fn tune_writes_a_recommendation_plots_and_a_report() {
         "traces were not cached"
     );
     let sweep: serde_json::Value = serde_json::from_slice(
-        &std::fs::read(out.join("sweep-default-gru-multimodal-v6.json")).unwrap(),
+        &std::fs::read(named(&out, "sweep-default-gru-multimodal-", ".json")).unwrap(),
     )
     .unwrap();
     assert_eq!(sweep["settings"], 14 * 15);
@@ -71,7 +71,7 @@ fn tune_writes_a_recommendation_plots_and_a_report() {
     assert!(html.contains("tradeoff.svg") && html.contains("Recommended"));
 
     // The snippet is what the intent node reads: `run --detector` accepts it.
-    let detector = out.join("detector-default-gru-multimodal-v6.toml");
+    let detector = named(&out, "detector-default-gru-multimodal-", ".toml");
     let text = std::fs::read_to_string(&detector).unwrap();
     assert!(text.contains("[detector]") && text.contains("k_run"));
     let bad = out.join("bad-detector.toml");
@@ -90,4 +90,24 @@ fn tune_writes_a_recommendation_plots_and_a_report() {
         .unwrap();
     assert!(!output.status.success());
     assert!(String::from_utf8_lossy(&output.stderr).contains("bad-detector.toml"));
+}
+
+/// The one file in `dir` named `prefix…suffix` (the default model's folder name carries a
+/// digest of the suites).
+fn named(dir: &std::path::Path, prefix: &str, suffix: &str) -> std::path::PathBuf {
+    let found: Vec<_> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| {
+            let name = p.file_name().unwrap().to_string_lossy();
+            name.starts_with(prefix) && name.ends_with(suffix)
+        })
+        .collect();
+    assert_eq!(
+        found.len(),
+        1,
+        "{prefix}*{suffix} in {}: {found:?}",
+        dir.display()
+    );
+    found[0].clone()
 }

@@ -81,8 +81,8 @@ pub struct RenderedFrame {
     pub height: u32,
     /// sRGB colour, 3 bytes per pixel, rows top to bottom.
     pub rgb: Vec<u8>,
-    /// Instance id per pixel, when asked for.
-    pub instance_ids: Option<Vec<u32>>,
+    /// Instance id per pixel, when asked for (at most [`MAX_INSTANCE_ID`], so one byte).
+    pub instance_ids: Option<Vec<u8>>,
     /// Depth per pixel, m, when asked for.
     pub depth: Option<Vec<f32>>,
 }
@@ -116,40 +116,29 @@ struct Draw { instance_id: u32, p0: u32, p1: u32, p2: u32 };
 
 struct VsOut {
     @builtin(position) clip: vec4<f32>,
-    @location(0) normal: vec3<f32>,
-    @location(1) color: vec3<f32>,
+    @location(0) color: vec3<f32>,
 };
 
+// Lambert per vertex (Gouraud) with the smooth vertex normals: exact for the flat room, and
+// on a body whose triangles cover a few pixels each the same as per pixel to within a grey
+// level, while the rasteriser interpolates one colour instead of a normal and a colour and
+// the fragment shader does no lighting (lavapipe spends most of a frame per pixel).
 @vertex
 fn vs_main(@location(0) position: vec3<f32>, @location(1) normal: vec3<f32>, @location(2) color: vec3<f32>) -> VsOut {
     var out: VsOut;
     out.clip = u.clip_from_world * vec4<f32>(position, 1.0);
-    out.normal = normal;
-    out.color = color;
+    let lambert = max(dot(normalize(normal), -normalize(u.light_direction.xyz)), 0.0);
+    let shade = u.ambient.rgb + u.light_color.rgb * lambert;
+    out.color = clamp(color * shade, vec3<f32>(0.0), vec3<f32>(1.0));
     return out;
 }
 
-struct FsOut {
-    // The instance id rides in alpha (exact: alpha is linear and 8-bit, ids are at most 255),
-    // so one target holds colour and ids; depth comes from the depth attachment.
-    @location(0) color: vec4<f32>,
-};
-
+// The instance id rides in alpha (exact: alpha is linear and 8-bit, ids are at most 255), so
+// one target holds colour and ids; depth comes from the depth attachment. Back faces are
+// culled, so every fragment is the outside of a surface.
 @fragment
-fn fs_main(in: VsOut, @builtin(front_facing) front: bool) -> FsOut {
-    var n = normalize(in.normal);
-    // Back faces are the inside of a surface (an open mouth, a sleeve): keep them dark, as a
-    // cavity is, rather than lit like the outside.
-    var cavity = 1.0;
-    if (!front) { n = -n; cavity = 0.2; }
-    let lambert = max(dot(n, -normalize(u.light_direction.xyz)), 0.0);
-    let shade = (u.ambient.rgb + u.light_color.rgb * lambert) * cavity;
-    var out: FsOut;
-    out.color = vec4<f32>(
-        clamp(in.color * shade, vec3<f32>(0.0), vec3<f32>(1.0)),
-        f32(draw.instance_id) / 255.0,
-    );
-    return out;
+fn fs_main(in: VsOut) -> @location(0) vec4<f32> {
+    return vec4<f32>(in.color, f32(draw.instance_id) / 255.0);
 }
 ";
 
@@ -215,7 +204,7 @@ impl Renderer {
         };
         let frame_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("frame"),
-            entries: &[uniform_entry(wgpu::ShaderStages::VERTEX_FRAGMENT)],
+            entries: &[uniform_entry(wgpu::ShaderStages::VERTEX)],
         });
         let draw_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("draw"),
@@ -390,7 +379,15 @@ impl Renderer {
             group: wgpu::BindGroup,
         }
         let mut draws = Vec::with_capacity(scene.meshes.len());
-        for mesh in scene.meshes.iter().filter(|m| !m.indices.is_empty()) {
+        // Instances (people) first, background last: the room behind a person then fails the
+        // depth test instead of being shaded and overwritten. Only exact depth ties could
+        // change, and the order is fixed, so frames stay deterministic.
+        let (instances, background): (Vec<&SceneMesh>, Vec<&SceneMesh>) = scene
+            .meshes
+            .iter()
+            .filter(|m| !m.indices.is_empty())
+            .partition(|m| m.instance_id != 0);
+        for mesh in instances.into_iter().chain(background) {
             let count =
                 u32::try_from(mesh.indices.len()).map_err(|_| SimError::InvalidArgument {
                     what: "mesh",
@@ -554,34 +551,37 @@ impl Renderer {
             let (w, h) = (width as usize, height as usize);
             let plane = padded_row * h;
             let rows = |index: usize| (0..h).map(move |y| index * plane + y * padded_row);
-            let mut rgb = Vec::with_capacity(w * h * 3);
-            let mut ids = Vec::with_capacity(if options.instance_ids { w * h } else { 0 });
-            for start in rows(0) {
-                for px in bytes[start..start + w * 4].chunks_exact(4) {
-                    rgb.extend_from_slice(&px[..3]);
-                }
-                if options.instance_ids {
-                    ids.extend(
-                        bytes[start..start + w * 4]
-                            .chunks_exact(4)
-                            .map(|px| u32::from(px[3])),
-                    );
+            // Written in place, row by row: a per-pixel `extend` was a tenth of a frame.
+            let mut rgb = vec![0u8; w * h * 3];
+            for (out, start) in rgb.chunks_exact_mut(w * 3).zip(rows(0)) {
+                let row = &bytes[start..start + w * 4];
+                for (o, px) in out.chunks_exact_mut(3).zip(row.chunks_exact(4)) {
+                    o.copy_from_slice(&px[..3]);
                 }
             }
+            let ids = options.instance_ids.then(|| {
+                let mut ids = vec![0u8; w * h];
+                for (out, start) in ids.chunks_exact_mut(w).zip(rows(0)) {
+                    let row = &bytes[start..start + w * 4];
+                    for (o, px) in out.iter_mut().zip(row.chunks_exact(4)) {
+                        *o = px[3];
+                    }
+                }
+                ids
+            });
             // Depth along the optical axis from the depth buffer's d = f/(f−n) − f·n/((f−n)·z)
             // (see `Camera::clip_from_world`); the cleared 1.0 is "nothing here".
             let (near, far) = (camera.near as f32, camera.far as f32);
             let depth = options.depth.then(|| {
-                let mut out = Vec::with_capacity(w * h);
-                for start in rows(1) {
-                    out.extend(bytes[start..start + w * 4].chunks_exact(4).map(|b| {
+                let mut out = vec![0f32; w * h];
+                for (out, start) in out.chunks_exact_mut(w).zip(rows(1)) {
+                    let row = &bytes[start..start + w * 4];
+                    for (o, b) in out.iter_mut().zip(row.chunks_exact(4)) {
                         let d = f32::from_le_bytes([b[0], b[1], b[2], b[3]]);
-                        if d >= 1.0 {
-                            f32::INFINITY
-                        } else {
-                            far * near / (far - d * (far - near))
-                        }
-                    }));
+                        // Computed for every pixel and selected, so the loop vectorises.
+                        let z = far * near / (far - d * (far - near));
+                        *o = if d < 1.0 { z } else { f32::INFINITY };
+                    }
                 }
                 out
             });
@@ -589,7 +589,7 @@ impl Renderer {
                 width,
                 height,
                 rgb,
-                instance_ids: options.instance_ids.then_some(ids),
+                instance_ids: ids,
                 depth,
             }
         };

@@ -79,7 +79,8 @@ pub fn person_truth(
     frame: &RenderedFrame,
     expression: Option<(String, f64)>,
 ) -> PersonTruth {
-    let instance = id + 1;
+    // Ids are stored in one byte; a larger one is never drawn, so it matches no pixel.
+    let instance = u8::try_from(id + 1).ok();
     let (w, h) = (frame.width as usize, frame.height as usize);
     let ids = frame.instance_ids.as_deref().unwrap_or(&[]);
     let depth = frame.depth.as_deref().unwrap_or(&[]);
@@ -89,7 +90,8 @@ pub fn person_truth(
         .map(|p| match camera.project(p) {
             Some(([u, v], z)) if u >= 0.0 && v >= 0.0 && u < w as f64 && v < h as f64 => {
                 let pixel = (v as usize) * w + u as usize;
-                let seen = ids.get(pixel) == Some(&instance)
+                let seen = instance.is_some()
+                    && ids.get(pixel).copied() == instance
                     && depth
                         .get(pixel)
                         .is_some_and(|&d| f64::from(d) >= z - VISIBILITY_DEPTH_MARGIN);
@@ -101,7 +103,7 @@ pub fn person_truth(
         .collect();
     let mut bounds: Option<[usize; 4]> = None;
     for (i, &pixel_id) in ids.iter().enumerate() {
-        if pixel_id == instance {
+        if Some(pixel_id) == instance {
             let (x, y) = (i % w, i / w);
             let b = bounds.get_or_insert([x, y, x, y]);
             b[0] = b[0].min(x);

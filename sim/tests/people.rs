@@ -334,8 +334,9 @@ fn levels_of_detail_keep_the_silhouette_and_the_truth() {
             .zip(&b)
             .filter(|(x, y)| (**x == 1) != (**y == 1))
             .count();
+        // The product's 3.5-pixel cells change 2.3 % at 5 m (front); full detail 0.
         assert!(
-            (differing as f64) < 0.06 * area as f64,
+            (differing as f64) < 0.04 * area as f64,
             "{distance} m: {differing} of {area} mask pixels differ"
         );
     }

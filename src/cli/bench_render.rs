@@ -27,10 +27,10 @@ pub struct RenderBenchArgs {
     /// Python with pyrender for the peer run (default: the venv that `scripts/setup --peer` makes).
     #[arg(long)]
     peer_python: Option<PathBuf>,
-    /// Draw people at the level of detail of their distance (`HumanBody::pose_with_detail`);
-    /// the scenarios draw full detail.
+    /// Draw people at full detail instead of the level of detail of their distance
+    /// (`HumanBody::pose_with_detail`), which is what the scenarios draw.
     #[arg(long)]
-    lod: bool,
+    full_detail: bool,
     /// Skip the peer run.
     #[arg(long)]
     no_peer: bool,
@@ -45,8 +45,13 @@ struct Case {
     /// Skin every person, build the scene, render colour + ids + depth, read back.
     full_frame_ms: f64,
     full_frame_fps: f64,
+    /// CPU time of the process per full frame, all threads (not counting time the machine
+    /// gave to others: on a shared machine this is the steadier figure).
+    full_frame_cpu_ms: f64,
     /// Of which: CPU skinning of the people.
     skinning_ms: f64,
+    /// Triangles drawn in the last frame (room and people).
+    triangles: usize,
     /// The same, scene fixed: render colour + ids + depth and read back.
     render_only_ms: f64,
     /// pyrender drawing the same fixed scene (colour + depth readback), when available.
@@ -194,6 +199,7 @@ pub fn run(args: &RenderBenchArgs) -> anyhow::Result<()> {
             .collect::<Result<_, _>>()?;
         let room_mesh = room.mesh();
         let mut full = Vec::with_capacity(args.frames);
+        let mut full_cpu = Vec::with_capacity(args.frames);
         let mut skinning = Vec::with_capacity(args.frames);
         let mut last_scene = Scene::default();
         let render_options = RenderOptions {
@@ -203,6 +209,7 @@ pub fn run(args: &RenderBenchArgs) -> anyhow::Result<()> {
         for frame in 0..=args.frames {
             let t = frame as f64 / 15.0;
             let start = Instant::now();
+            let cpu_start = crate::process::cpu_time_s();
             let mut meshes: Vec<SceneMesh> = vec![room_mesh.clone()];
             for (i, (body, p)) in bodies.iter().zip(&proportions).enumerate() {
                 // Walking across the view at 2.5–3.5 m, so the load stays the same every frame.
@@ -219,10 +226,10 @@ pub fn run(args: &RenderBenchArgs) -> anyhow::Result<()> {
                     bones: bone_rotations(p, &root, &state),
                     expression: Vec::new(),
                 };
-                let pixel = if args.lod {
-                    camera.pixel_size_at(&Point3::from(root.translation.vector))
-                } else {
+                let pixel = if args.full_detail {
                     0.0
+                } else {
+                    camera.pixel_size_at(&Point3::from(root.translation.vector))
                 };
                 meshes.push(body.pose_with_detail(&pose, i as u32 + 1, pixel)?.mesh);
             }
@@ -235,6 +242,7 @@ pub fn run(args: &RenderBenchArgs) -> anyhow::Result<()> {
             // Frame 0 compiles shaders and allocates targets: not measured.
             if frame > 0 {
                 full.push(start.elapsed().as_secs_f64() * 1e3);
+                full_cpu.push((crate::process::cpu_time_s() - cpu_start) * 1e3);
                 skinning.push(skinned);
                 progress.inc(1);
             }
@@ -271,7 +279,9 @@ pub fn run(args: &RenderBenchArgs) -> anyhow::Result<()> {
             people,
             full_frame_ms: full_ms,
             full_frame_fps: 1e3 / full_ms,
+            full_frame_cpu_ms: median(full_cpu),
             skinning_ms: median(skinning),
+            triangles: last_scene.meshes.iter().map(|m| m.indices.len() / 3).sum(),
             render_only_ms: render_only,
             peer_render_ms,
             peer_ratio: peer_render_ms.map(|p| p / render_only),
@@ -296,19 +306,21 @@ pub fn run(args: &RenderBenchArgs) -> anyhow::Result<()> {
         report.height,
         report.adapter,
         report.frames,
-        if args.lod {
-            "the level of detail of their distance"
-        } else {
+        if args.full_detail {
             "full detail"
+        } else {
+            "the level of detail of their distance"
         }
     );
     for case in &report.cases {
         println!(
-            "  {} people: full frame {:>6.1} ms ({:>5.1} fps; skinning {:>5.1} ms), render+readback {:>6.1} ms{}",
+            "  {} people: full frame {:>6.1} ms ({:>5.1} fps; CPU {:>5.1} ms; skinning {:>5.1} ms; {} triangles), render+readback {:>6.1} ms{}",
             case.people,
             case.full_frame_ms,
             case.full_frame_fps,
+            case.full_frame_cpu_ms,
             case.skinning_ms,
+            case.triangles,
             case.render_only_ms,
             match (case.peer_render_ms, case.peer_ratio) {
                 (Some(p), Some(r)) => format!(", pyrender {p:.1} ms (peer/ours {r:.2}x)"),

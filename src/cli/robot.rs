@@ -4,6 +4,7 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::time::Instant;
 
+use crate::digest::Digest;
 use anyhow::{Context, bail};
 use clap::{Args, Subcommand};
 use hri_robot::{
@@ -278,24 +279,6 @@ struct DemoReport {
     legs: Vec<LegReport>,
 }
 
-/// FNV-1a, 64 bit: tiny, dependency-free, stable across platforms.
-struct Digest(u64);
-
-impl Digest {
-    fn new() -> Self {
-        Self(0xcbf2_9ce4_8422_2325)
-    }
-
-    fn update(&mut self, values: &[f64]) {
-        for value in values {
-            for byte in value.to_bits().to_le_bytes() {
-                self.0 ^= u64::from(byte);
-                self.0 = self.0.wrapping_mul(0x0000_0100_0000_01b3);
-            }
-        }
-    }
-}
-
 fn demo(args: &DemoArgs) -> anyhow::Result<()> {
     if !(args.settle.is_finite() && args.settle >= 0.0) {
         bail!(
@@ -320,11 +303,11 @@ fn demo(args: &DemoArgs) -> anyhow::Result<()> {
         while sim.is_moving() {
             sim.step();
             moving_error = moving_error.max(sim.tracking_error());
-            digest.update(&sim.joint_positions());
+            digest.update_f64s(&sim.joint_positions());
         }
         for _ in 0..settle_steps {
             sim.step();
-            digest.update(&sim.joint_positions());
+            digest.update_f64s(&sim.joint_positions());
         }
         reports.push(LegReport {
             label: leg.label,
@@ -350,7 +333,7 @@ fn demo(args: &DemoArgs) -> anyhow::Result<()> {
             .map(|r| r.tracking_error_at_rest_rad)
             .fold(0.0, f64::max),
         final_joint_positions: sim.joint_positions(),
-        trajectory_digest: format!("{:016x}", digest.0),
+        trajectory_digest: format!("{:016x}", digest.value()),
         legs: reports,
     };
     if args.json {

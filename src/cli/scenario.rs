@@ -17,6 +17,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 use crate::bus::BusConfig;
+use crate::digest::Digest;
 use crate::nodes::{
     ArmBehaviour, NODE_NAMES, NodeContext, spawn_arm, spawn_intent, spawn_perception,
 };
@@ -270,11 +271,44 @@ pub(crate) fn progress_bar(len: u64, what: &str) -> ProgressBar {
     bar
 }
 
-/// Where the default intent model lives.
-fn default_model_dir() -> PathBuf {
-    cache_dir()
-        .join("intent-model")
-        .join("default-gru-multimodal-v6")
+/// The default model's folder. Its name carries the recipe version and a digest of the suite
+/// files it is trained on, so that editing a scenario retrains it instead of reusing a model
+/// of other data.
+fn default_model_dir() -> anyhow::Result<PathBuf> {
+    let suites = scenarios_dir().join("suites");
+    let mut files = Vec::new();
+    collect_scenario_files(&suites, &mut files)?;
+    files.sort();
+    let mut digest = Digest::new();
+    for file in &files {
+        let relative = file.strip_prefix(&suites).unwrap_or(file);
+        digest.update_bytes(relative.to_string_lossy().as_bytes());
+        digest.update_bytes(
+            &std::fs::read(file).with_context(|| format!("{}: cannot read", file.display()))?,
+        );
+    }
+    Ok(cache_dir().join("intent-model").join(format!(
+        "{DEFAULT_MODEL_RECIPE}-{:08x}",
+        digest.value() >> 32
+    )))
+}
+
+/// The default model's recipe (see [`ensure_default_model`]); bump it when the recipe changes.
+const DEFAULT_MODEL_RECIPE: &str = "default-gru-multimodal-v7";
+
+/// Every scenario file (`.toml`) under `dir`, recursively.
+fn collect_scenario_files(dir: &Path, files: &mut Vec<PathBuf>) -> anyhow::Result<()> {
+    for entry in
+        std::fs::read_dir(dir).with_context(|| format!("{}: cannot list", dir.display()))?
+    {
+        let path = entry?.path();
+        if path.is_dir() {
+            collect_scenario_files(&path, files)?;
+        } else if path.extension().is_some_and(|e| e == "toml") {
+            files.push(path);
+        }
+    }
+    Ok(())
 }
 
 /// The default intent model folder, trained first if needed (see [`ensure_default_model`]).
@@ -297,7 +331,7 @@ const DEFAULT_PERCEPTION_VARIANTS: u32 = 3;
 ///    do not transfer: the emotion net reads rendered faces otherwise than the oracle's clean
 ///    vectors, and MoveNet's keypoints on rendered bodies differ from the truth's.
 fn ensure_default_model() -> anyhow::Result<PathBuf> {
-    let dir = default_model_dir();
+    let dir = default_model_dir()?;
     if dir.join("intent-model.json").is_file() {
         return Ok(dir);
     }
@@ -495,6 +529,7 @@ pub(crate) fn run_cases(
                     score.rows = Vec::new();
                 }
                 scores.push(score);
+                crate::process::release_free_memory();
             }
             Err(e) => {
                 result = Err(e.context(format!("scenario {}", case.name)));

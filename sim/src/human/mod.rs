@@ -25,7 +25,14 @@ use assets::{BaseMesh, BoneAnchor, RigBone, Target, load_rig, load_target, load_
 const MAX_INFLUENCES: usize = 4;
 /// Cell sizes (m) of the precomputed levels of detail, finest first. At 640×480 and 67° a
 /// pixel spans 2 mm at 1 m, 6 mm at 3 m and 10 mm at 5 m.
-const LOD_CELLS: [f64; 5] = [0.004, 0.006, 0.009, 0.013, 0.02];
+const LOD_CELLS: [f64; 6] = [0.004, 0.006, 0.009, 0.013, 0.02, 0.03];
+/// A level of detail is drawn when its cells are at most this many pixels wide. Measured
+/// against full detail at 1.5, 3 and 5 m, front and side (640×480, 67°): 3.5 pixels change at
+/// most 3.6 % of a person's mask pixels (at 5 m, where a person is about 100 px tall: a
+/// quarter of a pixel along the outline on average) and 4.9 grey levels on average inside
+/// it, and draw 2–4× fewer triangles; lavapipe's frame is mostly per triangle (bench render,
+/// 3 people on one core: 37 ms at full detail, 24 ms at 2.5 pixels, 20.5 ms at 3.5).
+pub const LOD_CELL_PIXELS: f64 = 3.5;
 
 /// Groups of `base.obj` that are drawn, and with which material.
 const DRAWN_GROUPS: [(&str, Material); 6] = [
@@ -305,9 +312,9 @@ pub struct HumanBody {
     head_bone: usize,
     /// The bones of [`crate::KEY_JOINTS`] this rig has, in that order.
     key_bones: Vec<usize>,
-    /// Coarser triangle lists over the same vertices, one per [`LOD_CELLS`] entry; built on
-    /// first use, since truth-only runs never draw.
-    lods: std::sync::OnceLock<Vec<Vec<u32>>>,
+    /// Coarser meshes, one per [`LOD_CELLS`] entry; built on first use, since truth-only
+    /// runs never draw.
+    lods: std::sync::OnceLock<Vec<Detail>>,
     /// The vertices the truth reads (keypoint anchors, face, outline): all that
     /// [`HumanBody::pose_for_truth`] skins.
     truth_vertices: Vec<u32>,
@@ -317,6 +324,15 @@ pub struct HumanBody {
 
 /// `truth_slot` of a vertex the truth does not read.
 const NOT_TRUTH: u32 = u32::MAX;
+
+/// One level of detail: the vertices it keeps and its triangles over them.
+#[derive(Debug, Clone)]
+struct Detail {
+    /// The body vertices this level draws, ascending.
+    vertices: Vec<u32>,
+    /// Triangles, indexing `vertices`.
+    triangles: Vec<[u32; 3]>,
+}
 
 /// The state of a person at one instant.
 #[derive(Debug, Clone, Default)]
@@ -704,11 +720,29 @@ impl HumanBody {
     }
 
     /// The levels of detail, clustered the first time they are asked for.
-    fn lods(&self) -> &[Vec<u32>] {
+    fn lods(&self) -> &[Detail] {
         self.lods.get_or_init(|| {
             LOD_CELLS
                 .iter()
-                .map(|&cell| cluster_triangles(&self.rest, &self.colors, &self.triangles, cell))
+                .map(|&cell| {
+                    let triangles =
+                        cluster_triangles(&self.rest, &self.colors, &self.triangles, cell);
+                    // Only the kept vertices are skinned and uploaded at this level.
+                    let mut vertices: Vec<u32> = triangles.iter().flatten().copied().collect();
+                    vertices.sort_unstable();
+                    vertices.dedup();
+                    let mut slot = vec![0u32; self.rest.len()];
+                    for (i, &v) in vertices.iter().enumerate() {
+                        slot[v as usize] = i as u32;
+                    }
+                    Detail {
+                        triangles: triangles
+                            .iter()
+                            .map(|t| t.map(|v| slot[v as usize]))
+                            .collect(),
+                        vertices,
+                    }
+                })
                 .collect()
         })
     }
@@ -717,7 +751,7 @@ impl HumanBody {
     #[must_use]
     pub fn triangle_counts(&self) -> Vec<usize> {
         std::iter::once(self.triangles.len())
-            .chain(self.lods().iter().map(|l| l.len() / 3))
+            .chain(self.lods().iter().map(|l| l.triangles.len()))
             .collect()
     }
 
@@ -770,9 +804,10 @@ impl HumanBody {
         self.pose_with_detail(pose, instance_id, 0.0)
     }
 
-    /// Like [`Self::pose`], drawing the coarsest level of detail whose cells are no larger than
-    /// `pixel_size` (m: the width one pixel covers at the person's distance, distance / fx), so
-    /// that far people cost fewer sub-pixel triangles. Vertices, normals, keypoints and the face
+    /// Like [`Self::pose`], drawing the coarsest level of detail whose cells are at most
+    /// [`LOD_CELL_PIXELS`] pixels of `pixel_size` (m: the width one pixel covers at the
+    /// person's distance, [`crate::Camera::pixel_size_at`]), so that far people cost fewer
+    /// sub-pixel triangles; `0` draws full detail. Vertices, normals, keypoints and the face
     /// are those of the full mesh at every level: the truth does not change with the detail.
     pub fn pose_with_detail(
         &self,
@@ -828,19 +863,7 @@ impl HumanBody {
         truth_only: bool,
     ) -> Result<PosedHuman> {
         let to_world = self.bone_transforms(pose)?;
-        // Morphs first (in the rest frame), then the skeleton. Truth-only posing shapes and
-        // skins just the vertices the truth reads, in a dense list indexed by `truth_slot`.
-        let dense = |v: u32| v as usize;
-        let sparse = |v: u32| self.truth_slot[v as usize] as usize;
-        let slot: &dyn Fn(u32) -> usize = if truth_only { &sparse } else { &dense };
-        let mut shaped: Vec<Vector3<f64>> = if truth_only {
-            self.truth_vertices
-                .iter()
-                .map(|&v| self.rest[v as usize])
-                .collect()
-        } else {
-            self.rest.clone()
-        };
+        let mut morphs: Vec<(&BodyOffsets, f64)> = Vec::with_capacity(pose.expression.len());
         for (unit, weight) in &pose.expression {
             let offsets = self
                 .expressions
@@ -855,11 +878,7 @@ impl HumanBody {
                         .collect::<Vec<_>>()
                         .join(", "),
                 })?;
-            for (i, d) in offsets.iter() {
-                if !truth_only || self.truth_slot[*i as usize] != NOT_TRUTH {
-                    shaped[slot(*i)] += d * *weight;
-                }
-            }
+            morphs.push((offsets.as_ref(), *weight));
         }
         let skin = |v: usize, point: &Vector3<f64>| {
             let mut out = Vector3::zeros();
@@ -869,17 +888,29 @@ impl HumanBody {
             }
             Point3::from(out)
         };
-        let skinned: Vec<Point3<f64>> = if truth_only {
-            self.truth_vertices
-                .iter()
-                .zip(&shaped)
-                .map(|(&v, p)| skin(v as usize, p))
-                .collect()
-        } else {
-            shaped.iter().enumerate().map(|(v, p)| skin(v, p)).collect()
-        };
-        let at = |v: u32| skinned[slot(v)];
-        // Rounded as the vertex buffer is, so the outline is the same in both modes.
+        // The truth: morphs first (in the rest frame), then the skeleton, for just the vertices
+        // it reads, in a dense list indexed by `truth_slot`. Both modes read these values.
+        let mut shaped_truth: Vec<Vector3<f64>> = self
+            .truth_vertices
+            .iter()
+            .map(|&v| self.rest[v as usize])
+            .collect();
+        for (offsets, weight) in &morphs {
+            for (i, d) in offsets.iter() {
+                let slot = self.truth_slot[*i as usize];
+                if slot != NOT_TRUTH {
+                    shaped_truth[slot as usize] += d * *weight;
+                }
+            }
+        }
+        let skinned_truth: Vec<Point3<f64>> = self
+            .truth_vertices
+            .iter()
+            .zip(&shaped_truth)
+            .map(|(&v, p)| skin(v as usize, p))
+            .collect();
+        let at = |v: u32| skinned_truth[self.truth_slot[v as usize] as usize];
+        // Rounded as the vertex buffer is.
         let outline = (0..self.rest.len() as u32)
             .step_by(OUTLINE_STRIDE)
             .map(|v| {
@@ -910,41 +941,10 @@ impl HumanBody {
             })
             .collect();
         let face = self.face.iter().map(|&v| at(v)).collect();
-        if truth_only {
-            return Ok(PosedHuman {
-                mesh: SceneMesh::default(),
-                keypoints,
-                face,
-                head,
-                joints,
-                outline,
-            });
-        }
-
-        let positions: Vec<[f32; 3]> = skinned
-            .iter()
-            .map(|p| [p.x as f32, p.y as f32, p.z as f32])
-            .collect();
-        let normals = smooth_normals(&positions, &self.triangles);
-        let vertices = positions
-            .iter()
-            .zip(&normals)
-            .zip(&self.colors)
-            .map(|((p, n), c)| Vertex {
-                position: *p,
-                normal: *n,
-                color: *c,
-            })
-            .collect();
-        let level = LOD_CELLS.iter().rposition(|&cell| cell <= pixel_size);
-        let indices = match level {
-            Some(l) => self.lods()[l].clone(),
-            None => self.triangles.iter().flatten().copied().collect(),
-        };
-        let mesh = SceneMesh {
-            vertices,
-            indices,
-            instance_id,
+        let mesh = if truth_only {
+            SceneMesh::default()
+        } else {
+            self.drawable(&morphs, &skin, instance_id, pixel_size)
         };
         Ok(PosedHuman {
             mesh,
@@ -954,6 +954,61 @@ impl HumanBody {
             joints,
             outline,
         })
+    }
+
+    /// The drawn mesh at the level of detail of `pixel_size`: only that level's vertices are
+    /// shaped, skinned and uploaded, and its normals are those of its own triangles.
+    fn drawable(
+        &self,
+        morphs: &[(&BodyOffsets, f64)],
+        skin: &dyn Fn(usize, &Vector3<f64>) -> Point3<f64>,
+        instance_id: u32,
+        pixel_size: f64,
+    ) -> SceneMesh {
+        let shaped: std::borrow::Cow<'_, [Vector3<f64>]> = if morphs.is_empty() {
+            std::borrow::Cow::Borrowed(&self.rest)
+        } else {
+            let mut shaped = self.rest.clone();
+            for (offsets, weight) in morphs {
+                for (i, d) in offsets.iter() {
+                    shaped[*i as usize] += d * *weight;
+                }
+            }
+            std::borrow::Cow::Owned(shaped)
+        };
+        let skinned = |v: usize| {
+            let p = skin(v, &shaped[v]);
+            [p.x as f32, p.y as f32, p.z as f32]
+        };
+        let level = LOD_CELLS
+            .iter()
+            .rposition(|&cell| cell <= LOD_CELL_PIXELS * pixel_size);
+        // The vertices this level keeps (all at full detail) and its triangles over them.
+        let (kept, triangles): (Option<&[u32]>, &[[u32; 3]]) = match level {
+            Some(l) => {
+                let detail = &self.lods()[l];
+                (Some(&detail.vertices), &detail.triangles)
+            }
+            None => (None, &self.triangles),
+        };
+        let body_vertex = |i: usize| kept.map_or(i, |ids| ids[i] as usize);
+        let count = kept.map_or(self.rest.len(), <[u32]>::len);
+        let positions: Vec<[f32; 3]> = (0..count).map(|i| skinned(body_vertex(i))).collect();
+        let normals = smooth_normals(&positions, triangles);
+        SceneMesh {
+            vertices: positions
+                .iter()
+                .zip(&normals)
+                .enumerate()
+                .map(|(i, (p, n))| Vertex {
+                    position: *p,
+                    normal: *n,
+                    color: self.colors[body_vertex(i)],
+                })
+                .collect(),
+            indices: triangles.iter().flatten().copied().collect(),
+            instance_id,
+        }
     }
 
     /// The rest-pose mesh in the body frame with the expression-free shape (for tests).
@@ -986,13 +1041,13 @@ pub fn expression_units(name: &str, intensity: f64) -> Result<Vec<(String, f64)>
 /// Vertex clustering: vertices of one colour (material or clothing region) that share a
 /// `cell`-sized grid cube collapse onto the one nearest their mean; triangles follow and those
 /// that collapse to a line or point, or repeat, are dropped. The result indexes the original
-/// vertices, so it can be drawn from the same skinned vertex buffer. Deterministic.
+/// vertices. Deterministic.
 fn cluster_triangles(
     rest: &[Vector3<f64>],
     colors: &[[f32; 3]],
     triangles: &[[u32; 3]],
     cell: f64,
-) -> Vec<u32> {
+) -> Vec<[u32; 3]> {
     type CellKey = ([i64; 3], [u32; 3]);
     let key = |v: usize| -> CellKey {
         let p = rest[v] / cell;
@@ -1039,7 +1094,7 @@ fn cluster_triangles(
         let mut sorted = [a, b, c];
         sorted.sort_unstable();
         if seen.insert(sorted) {
-            out.extend_from_slice(&[a, b, c]);
+            out.push([a, b, c]);
         }
     }
     out
