@@ -259,9 +259,11 @@ impl Runner {
             world.advance_frame();
             progress.inc(1);
         }
-        // The last frames' answers (all of them in lockstep) complete the records.
-        if self.mode == Mode::Lockstep
-            && failure.is_none()
+        // The last frames' answers (all of them in lockstep) complete the records. In real
+        // time the frames still in flight get their latency measured (on a loaded machine a
+        // short case may otherwise end before any answer), and a node that stopped answering
+        // fails the case here as in lockstep.
+        if failure.is_none()
             && let Some(last) = records.last().map(|r| r.frame)
         {
             failure = self.collect(
