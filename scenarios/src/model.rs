@@ -471,15 +471,7 @@ pub fn load_suite(path: &Path) -> Result<Vec<Scenario>> {
     if path.is_file() {
         return Ok(vec![load(path)?]);
     }
-    let entries = std::fs::read_dir(path).map_err(|e| ScenarioError::Io {
-        path: path.to_path_buf(),
-        reason: format!("{e} (expected a scenario file or a folder of them)"),
-    })?;
-    let mut files: Vec<PathBuf> = entries
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
-        .collect();
-    files.sort();
+    let files = scenario_files(path)?;
     if files.is_empty() {
         return Err(ScenarioError::Io {
             path: path.to_path_buf(),
@@ -487,6 +479,20 @@ pub fn load_suite(path: &Path) -> Result<Vec<Scenario>> {
         });
     }
     files.iter().map(|f| load(f)).collect()
+}
+
+/// The scenario files (`*.toml`) directly in `folder`, sorted: what [`load_suite`] loads.
+pub fn scenario_files(folder: &Path) -> Result<Vec<PathBuf>> {
+    let entries = std::fs::read_dir(folder).map_err(|e| ScenarioError::Io {
+        path: folder.to_path_buf(),
+        reason: format!("{e} (expected a scenario file or a folder of them)"),
+    })?;
+    let mut files: Vec<PathBuf> = entries
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+        .collect();
+    files.sort();
+    Ok(files)
 }
 
 type Problem = (std::ops::Range<usize>, String);

@@ -276,8 +276,17 @@ pub(crate) fn progress_bar(len: u64, what: &str) -> ProgressBar {
 /// of other data.
 fn default_model_dir() -> anyhow::Result<PathBuf> {
     let suites = scenarios_dir().join("suites");
-    let mut files = Vec::new();
-    collect_scenario_files(&suites, &mut files)?;
+    // Every file of every suite folder, in path order.
+    let mut files = hri_scenarios::scenario_files(&suites)?;
+    let mut folders: Vec<PathBuf> = std::fs::read_dir(&suites)
+        .with_context(|| format!("{}: cannot list", suites.display()))?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.is_dir())
+        .collect();
+    folders.sort();
+    for folder in &folders {
+        files.extend(hri_scenarios::scenario_files(folder)?);
+    }
     files.sort();
     let mut digest = Digest::new();
     for file in &files {
@@ -295,21 +304,6 @@ fn default_model_dir() -> anyhow::Result<PathBuf> {
 
 /// The default model's recipe (see [`ensure_default_model`]); bump it when the recipe changes.
 const DEFAULT_MODEL_RECIPE: &str = "default-gru-multimodal-v7";
-
-/// Every scenario file (`.toml`) under `dir`, recursively.
-fn collect_scenario_files(dir: &Path, files: &mut Vec<PathBuf>) -> anyhow::Result<()> {
-    for entry in
-        std::fs::read_dir(dir).with_context(|| format!("{}: cannot list", dir.display()))?
-    {
-        let path = entry?.path();
-        if path.is_dir() {
-            collect_scenario_files(&path, files)?;
-        } else if path.extension().is_some_and(|e| e == "toml") {
-            files.push(path);
-        }
-    }
-    Ok(())
-}
 
 /// The default intent model folder, trained first if needed (see [`ensure_default_model`]).
 pub fn default_model() -> anyhow::Result<PathBuf> {
