@@ -1,6 +1,7 @@
 #!/usr/bin/env python3
 """Peer of `hri-bench bench perception`: the same three ONNX models through Python's
-onnxruntime on the same frames, with the same preprocessing (letterbox to 256 for MoveNet,
+onnxruntime on the same frames, with the same preprocessing (MoveNet: long side scaled to 256, short side padded to a
+multiple of 32,
 BlazeFace on the head regions Rust used, 64x64 grey emotion crops of the faces Rust found).
 
 Usage: perception_peer.py DIR THREADS ITERATIONS  (DIR holds frame-N.png + regions-N.json)
@@ -44,8 +45,9 @@ def main():
             start = time.perf_counter()
             w, h = image.size
             scale = 256 / max(w, h)
-            side = 256 / scale
-            boxed = crop(image, -(256 - w * scale) / 2 / scale, -(256 - h * scale) / 2 / scale, side, 256)
+            in_w, in_h = (-(-round(v * scale) // 32) * 32 for v in (w, h))
+            x0, y0 = -(in_w - w * scale) / 2 / scale, -(in_h - h * scale) / 2 / scale
+            boxed = image.transform((in_w, in_h), Image.Transform.EXTENT, (x0, y0, x0 + in_w / scale, y0 + in_h / scale), Image.Resampling.BILINEAR)
             pose.run(None, {pose.get_inputs()[0].name: np.asarray(boxed, dtype=np.int32)[None]})
             for x, y, s in regions["heads"]:
                 patch = np.asarray(crop(image, x, y, s, 256), dtype=np.float32) / 127.5 - 1.0

@@ -12,7 +12,7 @@ use std::time::Duration;
 
 use anyhow::Context;
 use hri_intent::{DetectorConfig, IntentStream, OnlineDetector, TrainedModel};
-use hri_perception::{Frame, Perception, PerceptionConfig};
+use hri_perception::{Frame, FramePoses, Perception, PerceptionConfig, PersonStage};
 use hri_robot::{LookAtOptions, MYCOBOT_CAMERA_LINK, RobotModel};
 use nalgebra::{Point3, Quaternion, UnitQuaternion, Vector3};
 use zenoh::Wait;
@@ -114,46 +114,114 @@ fn serve(
     Ok(())
 }
 
+/// What the perception node's pose thread hands its person thread, in frame order.
+enum PersonWork {
+    /// A new case: forget the tracks.
+    Reset,
+    /// A frame and its poses.
+    Frame {
+        header: topics::FrameHeader,
+        frame: Frame,
+        poses: FramePoses,
+    },
+}
+
 /// Perception node: `camera/image` → `perception/people`.
+///
+/// Two threads: one runs the pose network, the other faces, emotion, features and tracking,
+/// so that when frames queue up (a pipelined lockstep, real time) the pose network already
+/// works on frame k + 1 while the person stage finishes frame k. Each frame's message is the
+/// same as from one thread: the person stage sees the frames in order.
 pub fn spawn_perception(
     context: NodeContext,
     config: PerceptionConfig,
 ) -> JoinHandle<anyhow::Result<()>> {
     std::thread::spawn(move || {
-        let mut perception = match Perception::new(&config) {
-            Ok(p) => p,
+        let (mut pose_stage, person_stage) = match Perception::new(&config) {
+            Ok(p) => p.into_stages(),
             Err(e) => {
                 let error = anyhow::Error::new(e);
                 context.report("perception", &error);
                 return Err(error);
             }
         };
-        let ctx = context.clone();
-        let reset = std::cell::Cell::new(false);
-        serve(
+        // Two frames queued at most: the pose thread never runs far ahead of the sim.
+        let (work, queue) = std::sync::mpsc::sync_channel::<PersonWork>(2);
+        let person_thread = spawn_person_stage(context.clone(), person_stage, queue);
+        let served = serve(
             &context,
             "perception",
             CAMERA_IMAGE,
-            || reset.set(true),
+            || {
+                // A closed queue means the person thread failed; the next frame reports it.
+                let _ = work.send(PersonWork::Reset);
+            },
             |bytes| {
-                if reset.replace(false) {
-                    perception.reset();
-                }
                 let (header, rgb) = topics::decode_frame(bytes)?;
                 let frame = Frame::from_rgb(header.width, header.height, rgb.to_vec())?;
-                let people = perception.process(&frame)?;
-                ctx.put_json(
-                    PERCEPTION_PEOPLE,
-                    &PeopleMessage {
-                        version: WIRE_VERSION,
-                        frame: header.frame,
-                        time_ns: header.time_ns,
-                        people,
-                        timings: perception.timings(),
-                    },
-                )
+                let poses = pose_stage.estimate(&frame)?;
+                if work
+                    .send(PersonWork::Frame {
+                        header,
+                        frame,
+                        poses,
+                    })
+                    .is_err()
+                {
+                    anyhow::bail!("perception: the person stage (faces, emotion) stopped");
+                }
+                Ok(())
             },
-        )
+        );
+        drop(work);
+        let person_result = person_thread
+            .join()
+            .unwrap_or_else(|_| Err(anyhow::anyhow!("perception: the person stage panicked")));
+        // The person stage's own error says more than the pose thread's "it stopped".
+        person_result.and(served)
+    })
+}
+
+/// The perception node's second thread: faces, emotion, features, tracks; publishes.
+fn spawn_person_stage(
+    context: NodeContext,
+    mut stage: PersonStage,
+    queue: std::sync::mpsc::Receiver<PersonWork>,
+) -> JoinHandle<anyhow::Result<()>> {
+    std::thread::spawn(move || {
+        for work in queue {
+            let (header, frame, poses) = match work {
+                PersonWork::Reset => {
+                    stage.reset();
+                    continue;
+                }
+                PersonWork::Frame {
+                    header,
+                    frame,
+                    poses,
+                } => (header, frame, poses),
+            };
+            let published = stage
+                .process(&frame, poses)
+                .map_err(anyhow::Error::new)
+                .and_then(|(people, timings)| {
+                    context.put_json(
+                        PERCEPTION_PEOPLE,
+                        &PeopleMessage {
+                            version: WIRE_VERSION,
+                            frame: header.frame,
+                            time_ns: header.time_ns,
+                            people,
+                            timings,
+                        },
+                    )
+                });
+            if let Err(error) = published {
+                context.report("perception", &error);
+                return Err(error);
+            }
+        }
+        Ok(())
     })
 }
 

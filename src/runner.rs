@@ -277,6 +277,7 @@ impl Runner {
                 &mut latencies,
             )?;
         }
+        let loop_wall_s = wall_start.elapsed().as_secs_f64();
         for record in &mut records {
             if self.mode == Mode::Lockstep {
                 record.intent = answers.intents.get(&record.frame).cloned();
@@ -296,6 +297,7 @@ impl Runner {
         }
         let mut score = score_case(case, &records, period, true);
         score.wall_s = started.elapsed().as_secs_f64();
+        score.loop_wall_s = loop_wall_s;
         if let Some(reason) = failure {
             score.passed = false;
             score.reasons.insert(0, reason);

@@ -79,8 +79,11 @@ pub struct ScenarioScore {
     pub frames: u64,
     /// Sim seconds run.
     pub duration_s: f64,
-    /// Wall seconds.
+    /// Wall seconds, setting up the world and starting the nodes included.
     pub wall_s: f64,
+    /// Wall seconds of the frame loop alone (frame 0 published to the last answer): the case's
+    /// real-time factor is `duration_s / loop_wall_s`.
+    pub loop_wall_s: f64,
     /// Per person.
     pub people: Vec<PersonScore>,
     /// Per-frame (label, probability) of each person, for the suite metrics.
@@ -263,6 +266,7 @@ pub fn score_case(
         frames: frames.len() as u64,
         duration_s: frames.len() as f64 * frame_period,
         wall_s: 0.0,
+        loop_wall_s: 0.0,
         people,
         traces,
         rows,

@@ -206,6 +206,7 @@ fn the_same_seed_gives_the_same_scores() {
         let mut report = report(&report_dir);
         for scenario in report["scenarios"].as_array_mut().unwrap() {
             scenario["wall_s"] = Value::Null;
+            scenario["loop_wall_s"] = Value::Null;
         }
         reports.push(report);
     }

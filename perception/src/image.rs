@@ -109,17 +109,23 @@ impl Frame {
     /// border, which reads as black) to `size × size` RGB values in 0..255.
     #[must_use]
     pub fn crop_square(&self, x: f32, y: f32, side: f32, size: usize) -> Vec<f32> {
-        let mut out = vec![0.0; size * size * 3];
-        let step = side / size as f32;
-        for row in 0..size {
+        self.crop(x, y, side / size as f32, size, size)
+    }
+
+    /// Resamples `width × height` output pixels of `step` frame pixels each, from `(x, y)` on
+    /// (the region may extend past the border, which reads as black), to RGB values in 0..255.
+    #[must_use]
+    pub fn crop(&self, x: f32, y: f32, step: f32, width: usize, height: usize) -> Vec<f32> {
+        let mut out = vec![0.0; width * height * 3];
+        for row in 0..height {
             let sy = y + (row as f32 + 0.5) * step;
-            for col in 0..size {
+            for col in 0..width {
                 let sx = x + (col as f32 + 0.5) * step;
                 if sx < 0.0 || sy < 0.0 || sx >= self.width as f32 || sy >= self.height as f32 {
                     continue;
                 }
                 for c in 0..3 {
-                    out[(row * size + col) * 3 + c] = self.sample(sx, sy, c);
+                    out[(row * width + col) * 3 + c] = self.sample(sx, sy, c);
                 }
             }
         }
@@ -127,11 +133,13 @@ impl Frame {
     }
 }
 
-/// How an image was fitted into a square network input: `input = image × scale + pad`.
+/// How an image was fitted into a network input: `input = image × scale + pad`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Letterbox {
-    /// Input side in pixels.
-    pub size: usize,
+    /// Input width in pixels.
+    pub width: usize,
+    /// Input height in pixels.
+    pub height: usize,
     /// Input pixels per image pixel.
     pub scale: f32,
     /// Left padding in input pixels.
@@ -144,12 +152,35 @@ impl Letterbox {
     /// Fits `width × height` into a `size × size` square, centred, aspect kept.
     #[must_use]
     pub fn fit(width: u32, height: u32, size: usize) -> Self {
-        let scale = size as f32 / width.max(height) as f32;
+        Self::fit_into(width, height, size, size, size)
+    }
+
+    /// Scales `width × height` so that its long side is `long_side`, into an input whose
+    /// short side is the scaled one rounded up to a multiple of `multiple` (padding centred):
+    /// for a network that takes any multiple of 32, a 4:3 frame needs no padding rows.
+    #[must_use]
+    pub fn fit_long_side(width: u32, height: u32, long_side: usize, multiple: usize) -> Self {
+        let scale = long_side as f32 / width.max(height) as f32;
+        let short = |side: u32| {
+            let scaled = (side as f32 * scale).round() as usize;
+            scaled.div_ceil(multiple.max(1)) * multiple.max(1)
+        };
+        let (input_w, input_h) = if width >= height {
+            (long_side, short(height))
+        } else {
+            (short(width), long_side)
+        };
+        Self::fit_into(width, height, input_w, input_h, long_side)
+    }
+
+    fn fit_into(width: u32, height: u32, input_w: usize, input_h: usize, long: usize) -> Self {
+        let scale = long as f32 / width.max(height) as f32;
         Self {
-            size,
+            width: input_w,
+            height: input_h,
             scale,
-            pad_x: (size as f32 - width as f32 * scale) / 2.0,
-            pad_y: (size as f32 - height as f32 * scale) / 2.0,
+            pad_x: (input_w as f32 - width as f32 * scale) / 2.0,
+            pad_y: (input_h as f32 - height as f32 * scale) / 2.0,
         }
     }
 
@@ -159,16 +190,16 @@ impl Letterbox {
         ((x - self.pad_x) / self.scale, (y - self.pad_y) / self.scale)
     }
 
-    /// The letterboxed input as interleaved RGB values 0..255 (`size × size × 3`, HWC), padding
-    /// black.
+    /// The letterboxed input as interleaved RGB values 0..255 (`height × width × 3`, HWC),
+    /// padding black.
     #[must_use]
     pub fn apply(&self, frame: &Frame) -> Vec<f32> {
-        let side = self.size as f32 / self.scale;
-        frame.crop_square(
+        frame.crop(
             -self.pad_x / self.scale,
             -self.pad_y / self.scale,
-            side,
-            self.size,
+            1.0 / self.scale,
+            self.width,
+            self.height,
         )
     }
 }
@@ -213,6 +244,16 @@ mod tests {
         assert!((lb.pad_y - 32.0).abs() < 1e-4 && lb.pad_x.abs() < 1e-4);
         let (x, y) = lb.to_image(128.0, 128.0);
         assert!((x - 320.0).abs() < 1e-3 && (y - 240.0).abs() < 1e-3);
+        // MoveNet's fit: a 4:3 frame fills 256 × 192 with no padding.
+        let lb = Letterbox::fit_long_side(640, 480, 256, 32);
+        assert_eq!((lb.width, lb.height), (256, 192));
+        assert!(lb.pad_x.abs() < 1e-4 && lb.pad_y.abs() < 1e-4);
+        let (x, y) = lb.to_image(128.0, 96.0);
+        assert!((x - 320.0).abs() < 1e-3 && (y - 240.0).abs() < 1e-3);
+        // A portrait 100 × 300 frame: 86 px wide scaled, padded to 96.
+        let lb = Letterbox::fit_long_side(100, 300, 256, 32);
+        assert_eq!((lb.width, lb.height), (96, 256));
+        assert!((lb.pad_x - (96.0 - 100.0 * 256.0 / 300.0) / 2.0).abs() < 1e-4);
     }
 
     #[test]

@@ -21,14 +21,14 @@ pub use error::{PerceptionError, Result};
 pub use face::{EMOTION_CROP_SCALE, EmotionNet, Face, FaceDetector, emotion_crop};
 pub use image::{Frame, Letterbox, iou, nms};
 pub use pipeline::{
-    FaceStatus, NO_FACE_EMOTION, Perception, PerceptionConfig, PersonObservation, StageTimings,
-    head_region,
+    FaceStatus, FramePoses, NO_FACE_EMOTION, Perception, PerceptionConfig, PersonObservation,
+    PersonStage, PoseStage, StageTimings, head_region,
 };
 pub use pose::{
     MoveNet, PoseDetection, PoseEstimator, PoseFormat, YoloPose, decode_movenet, decode_yolov8,
 };
 pub use runtime::{
-    InputTensor, Network, OutputTensor, RuntimeConfig, cache_dir, default_library,
+    DEFAULT_THREADS, InputTensor, Network, OutputTensor, RuntimeConfig, cache_dir, default_library,
     default_models_dir, runtime_version,
 };
 pub use track::{Tracker, TrackerConfig};

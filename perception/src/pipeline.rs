@@ -127,7 +127,8 @@ pub struct PerceptionConfig {
     pub pose_model: PathBuf,
     /// Pose model output format.
     pub pose_format: PoseFormat,
-    /// Square pose input side (multiple of 32; MoveNet 256–512).
+    /// Pose input side: MoveNet's long side (multiple of 32, 256–512; the short side follows
+    /// the frame), YOLOv8's square.
     pub pose_input: usize,
     /// People below this score are dropped.
     pub min_person_score: f32,
@@ -186,19 +187,20 @@ pub fn head_region(person: &PoseDetection) -> Option<[f32; 3]> {
     Some([cx - side / 2.0, cy - side / 2.0, side])
 }
 
-/// Pose, faces, emotion, features and tracking for a camera's frames.
+/// Pose, faces, emotion, features and tracking for a camera's frames: a [`PoseStage`] then a
+/// [`PersonStage`]. [`Perception::into_stages`] splits them so that a caller can run the pose
+/// network on the next frame while the person stage still works on this one; each frame's
+/// result is the same either way.
 pub struct Perception {
-    pose: Box<dyn PoseEstimator>,
-    faces: FaceDetector,
-    emotion: EmotionNet,
-    tracker: Tracker,
+    pose: PoseStage,
+    people: PersonStage,
     timings: StageTimings,
 }
 
 impl std::fmt::Debug for Perception {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("Perception")
-            .field("pose", &self.pose.name())
+            .field("pose", &self.pose.estimator.name())
             .field("timings", &self.timings)
             .finish_non_exhaustive()
     }
@@ -213,7 +215,7 @@ impl Perception {
                 reason: format!("{}: expected 0..=1", config.min_person_score),
             });
         }
-        let pose: Box<dyn PoseEstimator> = match config.pose_format {
+        let estimator: Box<dyn PoseEstimator> = match config.pose_format {
             PoseFormat::MoveNet => {
                 let mut net =
                     MoveNet::load(&config.runtime, &config.pose_model, config.pose_input)?;
@@ -228,10 +230,12 @@ impl Perception {
             }
         };
         Ok(Self {
-            pose,
-            faces: FaceDetector::load(&config.runtime, &config.face_model)?,
-            emotion: EmotionNet::load(&config.runtime, &config.emotion_model)?,
-            tracker: Tracker::new(config.tracker),
+            pose: PoseStage { estimator },
+            people: PersonStage {
+                faces: FaceDetector::load(&config.runtime, &config.face_model)?,
+                emotion: EmotionNet::load(&config.runtime, &config.emotion_model)?,
+                tracker: Tracker::new(config.tracker),
+            },
             timings: StageTimings::default(),
         })
     }
@@ -244,16 +248,85 @@ impl Perception {
 
     /// Forgets the tracks (start of a new sequence).
     pub fn reset(&mut self) {
-        self.tracker.reset();
+        self.people.reset();
     }
 
     /// Everything about the people in one frame, in detection order.
     pub fn process(&mut self, frame: &Frame) -> Result<Vec<PersonObservation>> {
-        let mut timings = StageTimings::default();
-        let start = Instant::now();
-        let people = self.pose.estimate(frame)?;
-        timings.pose_ms = ms_since(start);
+        let poses = self.pose.estimate(frame)?;
+        let (observations, timings) = self.people.process(frame, poses)?;
+        self.timings = timings;
+        Ok(observations)
+    }
 
+    /// The two stages, to run on two threads (frames must reach the person stage in order).
+    #[must_use]
+    pub fn into_stages(self) -> (PoseStage, PersonStage) {
+        (self.pose, self.people)
+    }
+}
+
+/// The poses of one frame and the time the pose network took.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FramePoses {
+    /// People found, best score first.
+    pub people: Vec<PoseDetection>,
+    /// Milliseconds of the pose stage.
+    pub pose_ms: f64,
+}
+
+/// The first stage of [`Perception`]: the pose network and its decoding.
+pub struct PoseStage {
+    estimator: Box<dyn PoseEstimator>,
+}
+
+impl std::fmt::Debug for PoseStage {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("PoseStage")
+            .field("pose", &self.estimator.name())
+            .finish()
+    }
+}
+
+impl PoseStage {
+    /// The people in `frame` and their keypoints.
+    pub fn estimate(&mut self, frame: &Frame) -> Result<FramePoses> {
+        let start = Instant::now();
+        let people = self.estimator.estimate(frame)?;
+        Ok(FramePoses {
+            people,
+            pose_ms: ms_since(start),
+        })
+    }
+}
+
+/// The second stage of [`Perception`]: faces in the head regions, emotion, features and track
+/// ids. It keeps the tracks, so it must see a sequence's frames in order.
+#[derive(Debug)]
+pub struct PersonStage {
+    faces: FaceDetector,
+    emotion: EmotionNet,
+    tracker: Tracker,
+}
+
+impl PersonStage {
+    /// Forgets the tracks (start of a new sequence).
+    pub fn reset(&mut self) {
+        self.tracker.reset();
+    }
+
+    /// Everything about the people of `poses`, found in `frame`, in detection order, and the
+    /// time of every stage (the pose stage's from `poses`).
+    pub fn process(
+        &mut self,
+        frame: &Frame,
+        poses: FramePoses,
+    ) -> Result<(Vec<PersonObservation>, StageTimings)> {
+        let FramePoses { people, pose_ms } = poses;
+        let mut timings = StageTimings {
+            pose_ms,
+            ..StageTimings::default()
+        };
         let start = Instant::now();
         let mut faces: Vec<(Option<Face>, FaceStatus)> = Vec::with_capacity(people.len());
         for person in &people {
@@ -321,8 +394,7 @@ impl Perception {
             observation.track_id = id;
         }
         timings.tracking_ms = ms_since(start);
-        self.timings = timings;
-        Ok(observations)
+        Ok((observations, timings))
     }
 }
 

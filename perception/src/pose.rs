@@ -63,7 +63,9 @@ fn check_input_size(size: usize, range: std::ops::RangeInclusive<usize>) -> Resu
     Ok(())
 }
 
-/// MoveNet MultiPose on a letterboxed square input.
+/// MoveNet MultiPose. The network takes any input whose sides are multiples of 32: the frame
+/// is scaled to `input_size` on its long side and the short side padded to the next multiple
+/// (a 640 × 480 frame becomes 256 × 192, a quarter less work than the 256 × 256 square).
 #[derive(Debug)]
 pub struct MoveNet {
     network: Network,
@@ -73,7 +75,8 @@ pub struct MoveNet {
 }
 
 impl MoveNet {
-    /// Loads the model with a square input of `input_size` (multiple of 32, 256–512).
+    /// Loads the model with `input_size` pixels on the input's long side (multiple of 32,
+    /// 256–512).
     pub fn load(config: &RuntimeConfig, path: &Path, input_size: usize) -> Result<Self> {
         check_input_size(input_size, 256..=512)?;
         Ok(Self {
@@ -86,16 +89,16 @@ impl MoveNet {
 
 impl PoseEstimator for MoveNet {
     fn estimate(&mut self, frame: &Frame) -> Result<Vec<PoseDetection>> {
-        let letterbox = Letterbox::fit(frame.width, frame.height, self.input_size);
+        let letterbox = Letterbox::fit_long_side(frame.width, frame.height, self.input_size, 32);
         let pixels: Vec<i32> = letterbox
             .apply(frame)
             .into_iter()
             .map(|v| v.round() as i32)
             .collect();
-        let side = self.input_size as i64;
+        let shape = vec![1, letterbox.height as i64, letterbox.width as i64, 3];
         let outputs = self
             .network
-            .run("MoveNet", InputTensor::I32(vec![1, side, side, 3], pixels))?;
+            .run("MoveNet", InputTensor::I32(shape, pixels))?;
         let output = outputs.first().ok_or_else(|| PerceptionError::ModelShape {
             path: self.network.path.clone(),
             reason: "no output".to_owned(),
@@ -115,21 +118,21 @@ impl PoseEstimator for MoveNet {
 }
 
 /// Decodes MoveNet MultiPose rows of 56: 17 × (y, x, score), then y_min, x_min, y_max, x_max,
-/// person score, all normalised to the square input.
+/// person score, all normalised to the input's sides.
 #[must_use]
 pub fn decode_movenet(values: &[f32], letterbox: &Letterbox, min_score: f32) -> Vec<PoseDetection> {
-    let size = letterbox.size as f32;
+    let (input_w, input_h) = (letterbox.width as f32, letterbox.height as f32);
     let mut people: Vec<PoseDetection> = values
         .chunks_exact(56)
         .filter(|row| row[55] >= min_score)
         .map(|row| {
             let mut keypoints = [[0.0; 3]; 17];
             for (k, point) in keypoints.iter_mut().enumerate() {
-                let (x, y) = letterbox.to_image(row[3 * k + 1] * size, row[3 * k] * size);
+                let (x, y) = letterbox.to_image(row[3 * k + 1] * input_w, row[3 * k] * input_h);
                 *point = [x, y, row[3 * k + 2]];
             }
-            let (x0, y0) = letterbox.to_image(row[52] * size, row[51] * size);
-            let (x1, y1) = letterbox.to_image(row[54] * size, row[53] * size);
+            let (x0, y0) = letterbox.to_image(row[52] * input_w, row[51] * input_h);
+            let (x1, y1) = letterbox.to_image(row[54] * input_w, row[53] * input_h);
             PoseDetection {
                 bbox: [x0, y0, (x1 - x0).max(0.0), (y1 - y0).max(0.0)],
                 score: row[55],
@@ -253,7 +256,7 @@ mod tests {
 
     #[test]
     fn movenet_rows_map_back_through_the_letterbox() {
-        let letterbox = Letterbox::fit(640, 480, 256);
+        let letterbox = Letterbox::fit_long_side(640, 480, 256, 32);
         let mut row = vec![0.0f32; 56];
         row[0] = 0.5; // nose y
         row[1] = 0.25; // nose x
@@ -267,7 +270,8 @@ mod tests {
         let nose = people[0].keypoints[0];
         assert!((nose[0] - 160.0).abs() < 1e-3 && (nose[1] - 240.0).abs() < 1e-3);
         assert!((people[0].bbox[0] - 80.0).abs() < 1e-3);
-        assert!((people[0].bbox[3] - 320.0).abs() < 1e-3);
+        // Normalised to the 192-pixel input height: 0.5 × 192 / 0.4.
+        assert!((people[0].bbox[3] - 240.0).abs() < 1e-3);
     }
 
     #[test]

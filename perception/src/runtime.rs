@@ -13,18 +13,24 @@ use crate::{PerceptionError, Result};
 pub struct RuntimeConfig {
     /// `libonnxruntime.so`; default `ORT_DYLIB_PATH`, else the setup's cache link.
     pub library: PathBuf,
-    /// Intra-op threads per session (≥ 1).
+    /// Intra-op threads per session (≥ 1; default [`DEFAULT_THREADS`]).
     pub threads: usize,
     /// Let idle ONNX Runtime threads spin. Off by default: with spinning on, two threads on
     /// this two-core machine ran slower than one (models-and-assets note).
     pub spinning: bool,
 }
 
+/// Intra-op threads per network by default. On this project's 2-core machine, 2 threads run
+/// MoveNet at 24 ms against 43 ms on one (`hri-bench bench perception`) and the serial
+/// lockstep loop at 1.3× real time against 0.9–1.0×; the sim's render and the person stage
+/// still find a core while the pose network waits for its next frame.
+pub const DEFAULT_THREADS: usize = 2;
+
 impl Default for RuntimeConfig {
     fn default() -> Self {
         Self {
             library: default_library(),
-            threads: 1,
+            threads: DEFAULT_THREADS,
             spinning: false,
         }
     }

@@ -199,3 +199,47 @@ fn yolov8_decoder_reads_a_known_tensor_through_onnx_runtime() {
     );
     assert!((person.keypoints[16][2] - 0.8).abs() < 1e-6);
 }
+
+/// A photo that scikit-image ships in the setup's runtime venv.
+fn skimage_photo(name: &str) -> PathBuf {
+    let lib = hri_perception::cache_dir().join("runtime-venv/lib");
+    let python = std::fs::read_dir(&lib)
+        .unwrap_or_else(|e| panic!("{}: {e} (run scripts/setup)", lib.display()))
+        .map(|e| e.unwrap().path())
+        .find(|p| {
+            p.file_name()
+                .unwrap()
+                .to_string_lossy()
+                .starts_with("python3")
+        })
+        .unwrap();
+    python.join("site-packages/skimage/data").join(name)
+}
+
+#[test]
+fn the_two_stages_on_two_threads_give_what_process_gives() {
+    use hri_perception::{Perception, PerceptionConfig};
+    let frames: Vec<Frame> = ["astronaut.png", "camera.png", "astronaut.png"]
+        .iter()
+        .map(|name| Frame::read_png(&skimage_photo(name)).unwrap())
+        .collect();
+    let config = PerceptionConfig::default();
+    let mut whole = Perception::new(&config).unwrap();
+    let expected: Vec<_> = frames.iter().map(|f| whole.process(f).unwrap()).collect();
+    assert!(expected.iter().any(|people| !people.is_empty()));
+
+    let (mut pose, mut people) = Perception::new(&config).unwrap().into_stages();
+    let (send, receive) = std::sync::mpsc::sync_channel(2);
+    let person_thread = std::thread::spawn(move || {
+        receive
+            .into_iter()
+            .map(|(frame, poses)| people.process(&frame, poses).unwrap().0)
+            .collect::<Vec<_>>()
+    });
+    for frame in &frames {
+        let poses = pose.estimate(frame).unwrap();
+        send.send((frame.clone(), poses)).unwrap();
+    }
+    drop(send);
+    assert_eq!(person_thread.join().unwrap(), expected);
+}

@@ -2,7 +2,7 @@
 //! frame (z forward, x right, y down) in the world, and the one projection function that the
 //! renderer, the ground truth and everything else use.
 
-use nalgebra::{Isometry3, Matrix4, Point3};
+use nalgebra::{Isometry3, Matrix3, Matrix4, Point3, Vector3};
 use serde::{Deserialize, Serialize};
 
 /// Pinhole intrinsics in pixels. Pixel `(i, j)` covers `[i, i+1) × [j, j+1)`, so the centre of
@@ -67,6 +67,25 @@ pub struct Camera {
     pub far: f64,
 }
 
+/// [`Camera::project`] with the camera's pose prepared: what [`Camera::projector`] returns.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Projector {
+    rotation: Matrix3<f64>,
+    translation: Vector3<f64>,
+    intrinsics: Intrinsics,
+}
+
+impl Projector {
+    /// Pixel coordinates and depth of a world point; `None` behind the camera.
+    #[must_use]
+    pub fn project(&self, point_in_world: &Point3<f64>) -> Option<([f64; 2], f64)> {
+        let in_camera = Point3::from(self.rotation * point_in_world.coords + self.translation);
+        self.intrinsics
+            .project(&in_camera)
+            .map(|px| (px, in_camera.z))
+    }
+}
+
 impl Camera {
     /// A camera with the default clipping range.
     #[must_use]
@@ -102,12 +121,18 @@ impl Camera {
     /// `None` behind the camera. The single projection used by renderer and ground truth.
     #[must_use]
     pub fn project(&self, point_in_world: &Point3<f64>) -> Option<([f64; 2], f64)> {
-        let in_camera = self
-            .world_from_camera
-            .inverse_transform_point(point_in_world);
-        self.intrinsics
-            .project(&in_camera)
-            .map(|px| (px, in_camera.z))
+        self.projector().project(point_in_world)
+    }
+
+    /// [`Self::project`] for many points: the world-to-camera rotation is made a matrix once.
+    #[must_use]
+    pub fn projector(&self) -> Projector {
+        let camera_from_world = self.world_from_camera.inverse();
+        Projector {
+            rotation: camera_from_world.rotation.to_rotation_matrix().into_inner(),
+            translation: camera_from_world.translation.vector,
+            intrinsics: self.intrinsics,
+        }
     }
 
     /// Width in metres that one pixel covers at `point_in_world`'s depth (depth / fx); what

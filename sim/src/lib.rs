@@ -21,7 +21,7 @@ mod shapes;
 mod truth;
 mod world;
 
-pub use camera::{Camera, DEFAULT_HFOV_DEG, Intrinsics};
+pub use camera::{Camera, DEFAULT_HFOV_DEG, Intrinsics, Projector};
 pub use error::{Result, SimError};
 pub use render::{
     MAX_INSTANCE_ID, RenderOptions, RenderedFrame, Renderer, Scene, SceneMesh, Vertex,

@@ -129,8 +129,17 @@ fn vs_main(@location(0) position: vec3<f32>, @location(1) normal: vec3<f32>, @lo
     out.clip = u.clip_from_world * vec4<f32>(position, 1.0);
     let lambert = max(dot(normalize(normal), -normalize(u.light_direction.xyz)), 0.0);
     let shade = u.ambient.rgb + u.light_color.rgb * lambert;
-    out.color = clamp(color * shade, vec3<f32>(0.0), vec3<f32>(1.0));
+    out.color = srgb(clamp(color * shade, vec3<f32>(0.0), vec3<f32>(1.0)));
     return out;
+}
+
+// The sRGB transfer function, per vertex: the target is plain 8-bit, so the rasteriser writes
+// the interpolated code values as they are instead of encoding every fragment (lavapipe's
+// per-fragment encode was a large share of its per-pixel work).
+fn srgb(linear: vec3<f32>) -> vec3<f32> {
+    let low = linear * 12.92;
+    let high = 1.055 * pow(linear, vec3<f32>(1.0 / 2.4)) - 0.055;
+    return select(high, low, linear <= vec3<f32>(0.0031308));
 }
 
 // The instance id rides in alpha (exact: alpha is linear and 8-bit, ids are at most 255), so
@@ -142,7 +151,7 @@ fn fs_main(in: VsOut) -> @location(0) vec4<f32> {
 }
 ";
 
-const COLOR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8UnormSrgb;
+const COLOR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
 const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
 
 /// Largest instance id a scene may use: ids are stored in the colour target's 8-bit alpha.
@@ -443,7 +452,15 @@ impl Renderer {
         let depth_view = targets
             .depth
             .create_view(&wgpu::TextureViewDescriptor::default());
-        let bg = scene.background.map(f64::from);
+        // The target holds sRGB code values (see the shader), so the clear colour is encoded.
+        let bg = scene.background.map(|linear| {
+            let linear = f64::from(linear).clamp(0.0, 1.0);
+            if linear <= 0.003_130_8 {
+                linear * 12.92
+            } else {
+                1.055 * linear.powf(1.0 / 2.4) - 0.055
+            }
+        });
         let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
             label: Some("frame"),
         });

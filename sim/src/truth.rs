@@ -84,10 +84,11 @@ pub fn person_truth(
     let (w, h) = (frame.width as usize, frame.height as usize);
     let ids = frame.instance_ids.as_deref().unwrap_or(&[]);
     let depth = frame.depth.as_deref().unwrap_or(&[]);
+    let projector = camera.projector();
     let keypoints = person
         .keypoints
         .iter()
-        .map(|p| match camera.project(p) {
+        .map(|p| match projector.project(p) {
             Some(([u, v], z)) if u >= 0.0 && v >= 0.0 && u < w as f64 && v < h as f64 => {
                 let pixel = (v as usize) * w + u as usize;
                 let seen = instance.is_some()
@@ -158,23 +159,21 @@ fn face_box(person: &PosedHuman, camera: &Camera, w: f64, h: f64) -> Option<[f64
     if forward.dot(&to_camera) <= 0.0 {
         return None;
     }
-    let projected: Vec<[f64; 2]> = person
-        .face
-        .iter()
-        .filter_map(|p| camera.project(p).map(|(px, _)| px))
-        .collect();
-    let min_u = projected.iter().map(|p| p[0]).fold(f64::INFINITY, f64::min);
-    let max_u = projected
-        .iter()
-        .map(|p| p[0])
-        .fold(f64::NEG_INFINITY, f64::max);
-    let min_v = projected.iter().map(|p| p[1]).fold(f64::INFINITY, f64::min);
-    let max_v = projected
-        .iter()
-        .map(|p| p[1])
-        .fold(f64::NEG_INFINITY, f64::max);
+    let projector = camera.projector();
+    let (mut min_u, mut min_v, mut max_u, mut max_v) = (
+        f64::INFINITY,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::NEG_INFINITY,
+    );
+    let mut any = false;
+    for ([u, v], _) in person.face.iter().filter_map(|p| projector.project(p)) {
+        any = true;
+        (min_u, max_u) = (min_u.min(u), max_u.max(u));
+        (min_v, max_v) = (min_v.min(v), max_v.max(v));
+    }
     let inside = min_u >= 0.0 && min_v >= 0.0 && max_u <= w && max_v <= h;
-    (inside && !projected.is_empty()).then_some([min_u, min_v, max_u - min_u, max_v - min_v])
+    (inside && any).then_some([min_u, min_v, max_u - min_u, max_v - min_v])
 }
 
 /// Truth without a rendered frame (the bench's oracle mode): no depth test, so keypoints are
@@ -191,10 +190,11 @@ pub fn person_truth_unrendered(
         f64::from(camera.intrinsics.width),
         f64::from(camera.intrinsics.height),
     );
+    let projector = camera.projector();
     let keypoints = person
         .keypoints
         .iter()
-        .map(|p| match camera.project(p) {
+        .map(|p| match projector.project(p) {
             Some(([u, v], _)) if u >= 0.0 && v >= 0.0 && u < w && v < h => {
                 [u, v, f64::from(VISIBLE)]
             }
@@ -209,7 +209,7 @@ pub fn person_truth_unrendered(
         f64::NEG_INFINITY,
     );
     for p in &person.outline {
-        if let Some(([u, v], _)) = camera.project(p) {
+        if let Some(([u, v], _)) = projector.project(p) {
             x0 = x0.min(u.clamp(0.0, w));
             y0 = y0.min(v.clamp(0.0, h));
             x1 = x1.max(u.clamp(0.0, w));

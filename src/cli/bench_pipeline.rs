@@ -305,13 +305,14 @@ pub fn scenario(args: &ScenarioBenchArgs) -> anyhow::Result<()> {
         let case = hri_scenarios::load(&file)?.case(0);
         // Serial (the sim waits for each frame's command) and pipelined with one frame of
         // latency (the sim renders frame k + 1 while the nodes work on frame k).
+        // The factor is over the frame loop; the set-up (world, nodes loading their models,
+        // the first frame's shaders) is reported beside it.
         for (latency, name) in [(0u64, "lockstep"), (1, "lockstep_pipelined_1_frame")] {
-            let started = Instant::now();
-            let report = super::scenario::run_quiet(&case, latency)?;
-            let wall = started.elapsed().as_secs_f64();
-            out.insert(format!("{name}_sim_s"), json!(report.0));
-            out.insert(format!("{name}_real_time_factor"), json!(report.0 / wall));
-            out.insert(format!("{name}_passed"), json!(report.1));
+            let (sim_s, loop_s, wall_s, passed) = super::scenario::run_quiet(&case, latency)?;
+            out.insert(format!("{name}_sim_s"), json!(sim_s));
+            out.insert(format!("{name}_real_time_factor"), json!(sim_s / loop_s));
+            out.insert(format!("{name}_setup_s"), json!(wall_s - loop_s));
+            out.insert(format!("{name}_passed"), json!(passed));
         }
     }
     if args.json {

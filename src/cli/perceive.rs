@@ -46,11 +46,11 @@ pub struct PerceiveArgs {
     /// Pose model output format.
     #[arg(long, default_value = "movenet", value_parser = parse_format)]
     pose_format: PoseFormat,
-    /// Square pose input side, px (multiple of 32; MoveNet 256–512; YOLOv8 default 640).
+    /// Pose input side, px (multiple of 32): MoveNet's long side (256–512), YOLOv8's square (default 640).
     #[arg(long)]
     pose_input: Option<usize>,
     /// ONNX Runtime intra-op threads.
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = hri_perception::DEFAULT_THREADS)]
     threads: usize,
 }
 

@@ -63,8 +63,8 @@ pub struct RunOptions {
     /// Zenoh endpoint to listen on (for external nodes), e.g. tcp/127.0.0.1:7447.
     #[arg(long)]
     pub(crate) listen: Option<String>,
-    /// ONNX Runtime threads for perception.
-    #[arg(long, default_value_t = 1)]
+    /// ONNX Runtime intra-op threads per perception network.
+    #[arg(long, default_value_t = hri_perception::DEFAULT_THREADS)]
     pub(crate) threads: usize,
     /// Run id (key prefix on the bus; default: from the process id). External nodes need it.
     #[arg(long)]
@@ -101,7 +101,7 @@ impl Default for RunOptions {
             latency_frames: 0,
             external: Vec::new(),
             listen: None,
-            threads: 1,
+            threads: hri_perception::DEFAULT_THREADS,
             run_id: None,
             detector: None,
             no_greet: false,
@@ -303,7 +303,7 @@ fn default_model_dir() -> anyhow::Result<PathBuf> {
 }
 
 /// The default model's recipe (see [`ensure_default_model`]); bump it when the recipe changes.
-const DEFAULT_MODEL_RECIPE: &str = "default-gru-multimodal-v7";
+const DEFAULT_MODEL_RECIPE: &str = "default-gru-multimodal-v8";
 
 /// The default intent model folder, trained first if needed (see [`ensure_default_model`]).
 pub fn default_model() -> anyhow::Result<PathBuf> {
@@ -566,7 +566,9 @@ pub(crate) fn run_cases(
 }
 
 /// Runs one case with the default pipeline and no output files; returns (sim s, passed).
-pub fn run_quiet(case: &Case, latency_frames: u64) -> anyhow::Result<(f64, bool)> {
+/// Runs one case quietly for the benchmark: (sim seconds, frame-loop wall seconds, wall
+/// seconds with set-up, passed).
+pub fn run_quiet(case: &Case, latency_frames: u64) -> anyhow::Result<(f64, f64, f64, bool)> {
     let options = RunOptions {
         variants: Some(1),
         timeout: 30.0,
@@ -574,8 +576,15 @@ pub fn run_quiet(case: &Case, latency_frames: u64) -> anyhow::Result<(f64, bool)
         ..RunOptions::default()
     };
     let report = run_cases("bench", std::slice::from_ref(case), &options)?;
-    let sim: f64 = report.scenarios.iter().map(|s| s.duration_s).sum();
-    Ok((sim, report.summary.passed == report.summary.scenarios))
+    let sum = |field: fn(&crate::score::ScenarioScore) -> f64| -> f64 {
+        report.scenarios.iter().map(field).sum()
+    };
+    Ok((
+        sum(|s| s.duration_s),
+        sum(|s| s.loop_wall_s),
+        sum(|s| s.wall_s),
+        report.summary.passed == report.summary.scenarios,
+    ))
 }
 
 fn finish(report: &Report) -> anyhow::Result<()> {

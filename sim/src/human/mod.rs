@@ -13,7 +13,7 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
-use nalgebra::{Isometry3, Matrix3, Point3, Translation3, UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Result, SimError};
@@ -302,7 +302,7 @@ pub struct HumanBody {
     colors: Vec<[f32; 3]>,
     bones: Vec<Bone>,
     /// Per vertex: up to [`MAX_INFLUENCES`] (bone, weight), weights summing to 1.
-    influences: Vec<Vec<(usize, f32)>>,
+    influences: InfluenceTable,
     /// COCO anchors: vertex sets whose skinned centroid is the keypoint.
     keypoints: Vec<Vec<u32>>,
     /// Face vertices (front of the head), for the face box.
@@ -315,11 +315,79 @@ pub struct HumanBody {
     /// Coarser meshes, one per [`LOD_CELLS`] entry; built on first use, since truth-only
     /// runs never draw.
     lods: std::sync::OnceLock<Vec<Detail>>,
-    /// The vertices the truth reads (keypoint anchors, face, outline): all that
-    /// [`HumanBody::pose_for_truth`] skins.
-    truth_vertices: Vec<u32>,
-    /// Per vertex: its index in `truth_vertices`, or [`NOT_TRUTH`].
+    /// Per vertex: its index in `truth_rest`, or [`NOT_TRUTH`].
     truth_slot: Vec<u32>,
+    /// Rest positions and influences of the vertices the truth reads (keypoint anchors, face,
+    /// outline; all that [`HumanBody::pose_for_truth`] skins), ascending: the truth is skinned
+    /// from these contiguous copies, not by gathering from the whole mesh.
+    truth_rest: Vec<Vector3<f64>>,
+    truth_influences: InfluenceTable,
+}
+
+/// Skinning influences of many vertices in one allocation: vertex `i`'s (bone, weight) pairs
+/// are `entries[start[i]..start[i + 1]]`.
+#[derive(Debug, Clone, Default)]
+struct InfluenceTable {
+    start: Vec<u32>,
+    entries: Vec<(u32, f32)>,
+}
+
+impl InfluenceTable {
+    fn from_lists<'a>(lists: impl IntoIterator<Item = &'a [(u32, f32)]>) -> Self {
+        let mut table = Self {
+            start: vec![0],
+            entries: Vec::new(),
+        };
+        for list in lists {
+            table.entries.extend_from_slice(list);
+            table.start.push(table.entries.len() as u32);
+        }
+        table
+    }
+
+    fn of(&self, i: usize) -> &[(u32, f32)] {
+        &self.entries[self.start[i] as usize..self.start[i + 1] as usize]
+    }
+}
+
+/// A bone's rest-to-world transform as a column-major rotation matrix and a translation.
+#[derive(Debug, Clone, Copy)]
+struct BoneTransform {
+    columns: [[f64; 3]; 3],
+    translation: [f64; 3],
+}
+
+impl BoneTransform {
+    /// `R · p + t`, summed in nalgebra's order (column by column), written out so that the
+    /// per-vertex loop stays free of generic matrix code.
+    #[inline]
+    fn apply(&self, p: &Vector3<f64>) -> [f64; 3] {
+        let [c0, c1, c2] = &self.columns;
+        let t = &self.translation;
+        [
+            c0[0] * p.x + c1[0] * p.y + c2[0] * p.z + t[0],
+            c0[1] * p.x + c1[1] * p.y + c2[1] * p.z + t[1],
+            c0[2] * p.x + c1[2] * p.y + c2[2] * p.z + t[2],
+        ]
+    }
+}
+
+/// Linear-blend skinning of one vertex: the weighted sum of its bones' transforms of `point`.
+#[inline]
+fn skin_vertex(
+    influences: &[(u32, f32)],
+    transforms: &[BoneTransform],
+    point: &Vector3<f64>,
+) -> Point3<f64> {
+    let mut out = [0.0f64; 3];
+    for &(bone, weight) in influences {
+        let moved = transforms[bone as usize].apply(point);
+        let weight = f64::from(weight);
+        for (sum, coordinate) in out.iter_mut().zip(moved) {
+            *sum += coordinate * weight;
+        }
+    }
+    Point3::new(out[0], out[1], out[2])
 }
 
 /// `truth_slot` of a vertex the truth does not read.
@@ -353,7 +421,8 @@ pub struct PosedHuman {
     pub mesh: SceneMesh,
     /// World positions of the 17 COCO keypoints.
     pub keypoints: [Point3<f64>; 17],
-    /// World positions of the face vertices.
+    /// World positions of the face vertices: the rim of the face region and a quarter of its
+    /// inside (what decides the face box's extent).
     pub face: Vec<Point3<f64>>,
     /// Head position and forward direction in the world (for facing tests).
     pub head: (Point3<f64>, Vector3<f64>),
@@ -366,6 +435,11 @@ pub struct PosedHuman {
 
 /// Stride of [`PosedHuman::outline`] through the mesh vertices.
 pub const OUTLINE_STRIDE: usize = 14;
+/// Face vertices this close to the face region's limits (MakeHuman decimetres: 1.5 cm) are
+/// all in [`PosedHuman::face`]; of the others, one in [`FACE_INTERIOR_STRIDE`].
+const FACE_RIM: f64 = 0.15;
+/// See [`FACE_RIM`].
+const FACE_INTERIOR_STRIDE: usize = 4;
 
 fn to_body(p: &[f64; 3], ground: f64) -> Vector3<f64> {
     Vector3::new(0.1 * p[2], 0.1 * p[0], 0.1 * (p[1] - ground))
@@ -404,6 +478,15 @@ fn region(bone: &str) -> usize {
 impl HumanBody {
     /// Builds a body: macro morphs, rig fitted to the morphed mesh, clothes painted by region.
     pub fn build(assets: &HumanAssets, params: &BodyParams) -> Result<Self> {
+        Self::build_with_face_stride(assets, params, FACE_INTERIOR_STRIDE)
+    }
+
+    /// [`Self::build`] keeping one in `face_interior_stride` of the face's inside vertices.
+    fn build_with_face_stride(
+        assets: &HumanAssets,
+        params: &BodyParams,
+        face_interior_stride: usize,
+    ) -> Result<Self> {
         for (name, value) in [
             ("gender", params.gender),
             ("age", params.age),
@@ -557,21 +640,23 @@ impl HumanBody {
                 }
             }
         }
-        let root = bone_index.get("root").copied().unwrap_or(0);
-        let influences: Vec<Vec<(usize, f32)>> = all
+        let root = bone_index.get("root").copied().unwrap_or(0) as u32;
+        let lists: Vec<Vec<(u32, f32)>> = all
             .into_iter()
             .map(|mut list| {
                 list.sort_by(|a, b| b.1.total_cmp(&a.1).then(a.0.cmp(&b.0)));
                 list.truncate(MAX_INFLUENCES);
                 let total: f32 = list.iter().map(|(_, w)| w).sum();
                 if total > 0.0 {
-                    list.iter_mut().for_each(|(_, w)| *w /= total);
-                    list
+                    list.iter().map(|&(b, w)| (b as u32, w / total)).collect()
                 } else {
                     vec![(root, 1.0)]
                 }
             })
             .collect();
+        let influences = InfluenceTable::from_lists(lists.iter().map(Vec::as_slice));
+        // Clothes regions per bone, once, rather than per painted vertex.
+        let bone_regions: Vec<usize> = bones.iter().map(|b| region(&b.name)).collect();
 
         // Drawn triangles and their colours.
         let mut triangles = Vec::new();
@@ -587,10 +672,10 @@ impl HumanBody {
                 for &v in face {
                     colors[v as usize] = match material {
                         Material::Body => {
-                            let main = influences[v as usize].iter().fold(
+                            let main = influences.of(v as usize).iter().fold(
                                 [0.0f32; 4],
-                                |mut acc, (b, w)| {
-                                    acc[region(&bones[*b].name)] += w;
+                                |mut acc, &(b, w)| {
+                                    acc[bone_regions[b as usize]] += w;
                                     acc
                                 },
                             );
@@ -674,15 +759,30 @@ impl HumanBody {
             }
             keypoints.push(anchor);
         }
+        // The face: the front of the head between chin and brow. Its box is an extent, which
+        // the region's rim decides: every vertex within FACE_RIM of the region's limits is
+        // kept, and every FACE_INTERIOR_STRIDE-th of the rest (nose, cheeks: the extent when
+        // the head turns), a third of the vertices to skin per frame.
+        let (bottom, top, front) = (eye_height - 1.3, eye_height + 0.9, head_depth + 0.3);
+        let mut interior = 0usize;
         let face: Vec<u32> = body_vertices
             .iter()
             .copied()
             .filter(|&v| {
                 let p = positions[v as usize];
-                p[1] > eye_height - 1.3
-                    && p[1] < eye_height + 0.9
-                    && p[2] > head_depth + 0.3
-                    && p[0].abs() < 0.75
+                let margin = (p[1] - bottom)
+                    .min(top - p[1])
+                    .min(p[2] - front)
+                    .min(0.75 - p[0].abs());
+                if margin <= 0.0 {
+                    return false;
+                }
+                if margin < FACE_RIM {
+                    return true;
+                }
+                let keep = interior.is_multiple_of(face_interior_stride);
+                interior += 1;
+                keep
             })
             .collect();
         let head_bone = bone_index.get("head").copied().unwrap_or(0);
@@ -701,6 +801,9 @@ impl HumanBody {
         for (slot, &v) in truth_vertices.iter().enumerate() {
             truth_slot[v as usize] = slot as u32;
         }
+        let truth_rest = truth_vertices.iter().map(|&v| rest[v as usize]).collect();
+        let truth_influences =
+            InfluenceTable::from_lists(truth_vertices.iter().map(|&v| influences.of(v as usize)));
         Ok(Self {
             params: params.clone(),
             rest,
@@ -714,8 +817,9 @@ impl HumanBody {
             head_bone,
             key_bones,
             lods: std::sync::OnceLock::new(),
-            truth_vertices,
             truth_slot,
+            truth_rest,
+            truth_influences,
         })
     }
 
@@ -827,7 +931,7 @@ impl HumanBody {
 
     /// Each bone's transform from the rest body frame to the world, as a rotation matrix and a
     /// translation (cheaper per skinned vertex than a quaternion).
-    fn bone_transforms(&self, pose: &HumanPose) -> Result<Vec<(Matrix3<f64>, Vector3<f64>)>> {
+    fn bone_transforms(&self, pose: &HumanPose) -> Result<Vec<BoneTransform>> {
         let mut local = vec![UnitQuaternion::identity(); self.bones.len()];
         for (name, rotation) in &pose.bones {
             local[self.bone(name)?] = *rotation;
@@ -847,10 +951,13 @@ impl HumanBody {
             .iter()
             .map(|g| {
                 let world = pose.root * g;
-                (
-                    world.rotation.to_rotation_matrix().into_inner(),
-                    world.translation.vector,
-                )
+                let rotation = world.rotation.to_rotation_matrix().into_inner();
+                let column = |j: usize| [rotation[(0, j)], rotation[(1, j)], rotation[(2, j)]];
+                let t = world.translation.vector;
+                BoneTransform {
+                    columns: [column(0), column(1), column(2)],
+                    translation: [t.x, t.y, t.z],
+                }
             })
             .collect())
     }
@@ -880,34 +987,24 @@ impl HumanBody {
                 })?;
             morphs.push((offsets.as_ref(), *weight));
         }
-        let skin = |v: usize, point: &Vector3<f64>| {
-            let mut out = Vector3::zeros();
-            for (b, w) in &self.influences[v] {
-                let (rotation, translation) = &to_world[*b];
-                out += (rotation * point + translation) * f64::from(*w);
-            }
-            Point3::from(out)
-        };
+        let skin =
+            |v: usize, point: &Vector3<f64>| skin_vertex(self.influences.of(v), &to_world, point);
         // The truth: morphs first (in the rest frame), then the skeleton, for just the vertices
         // it reads, in a dense list indexed by `truth_slot`. Both modes read these values.
-        let mut shaped_truth: Vec<Vector3<f64>> = self
-            .truth_vertices
-            .iter()
-            .map(|&v| self.rest[v as usize])
-            .collect();
+        let mut shaped_truth = std::borrow::Cow::Borrowed(self.truth_rest.as_slice());
         for (offsets, weight) in &morphs {
+            let shaped = shaped_truth.to_mut();
             for (i, d) in offsets.iter() {
                 let slot = self.truth_slot[*i as usize];
                 if slot != NOT_TRUTH {
-                    shaped_truth[slot as usize] += d * *weight;
+                    shaped[slot as usize] += d * *weight;
                 }
             }
         }
-        let skinned_truth: Vec<Point3<f64>> = self
-            .truth_vertices
+        let skinned_truth: Vec<Point3<f64>> = shaped_truth
             .iter()
-            .zip(&shaped_truth)
-            .map(|(&v, p)| skin(v as usize, p))
+            .enumerate()
+            .map(|(slot, p)| skin_vertex(self.truth_influences.of(slot), &to_world, p))
             .collect();
         let at = |v: u32| skinned_truth[self.truth_slot[v as usize] as usize];
         // Rounded as the vertex buffer is.
@@ -926,18 +1023,20 @@ impl HumanBody {
         for (slot, anchor) in keypoints.iter_mut().zip(&self.keypoints) {
             *slot = centroid(anchor);
         }
-        let (head_rotation, head_translation) = &to_world[self.head_bone];
+        let head_transform = &to_world[self.head_bone];
         let head = (
-            Point3::from(head_rotation * self.bones[self.head_bone].head + head_translation),
-            head_rotation * Vector3::x(),
+            Point3::from(head_transform.apply(&self.bones[self.head_bone].head)),
+            Vector3::from(head_transform.columns[0]),
         );
         let joints = self
             .key_bones
             .iter()
             .map(|&b| {
-                let (r, t) = &to_world[b];
                 let bone = &self.bones[b];
-                (bone.name.clone(), Point3::from(r * bone.head + t))
+                (
+                    bone.name.clone(),
+                    Point3::from(to_world[b].apply(&bone.head)),
+                )
             })
             .collect();
         let face = self.face.iter().map(|&v| at(v)).collect();
@@ -1098,4 +1197,58 @@ fn cluster_triangles(
         }
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{Camera, Intrinsics};
+    use nalgebra::Translation3;
+
+    /// The face's rim and a quarter of its inside give the box of the whole face region.
+    #[test]
+    fn the_face_subset_keeps_the_face_box() {
+        let assets = HumanAssets::load(&assets::default_asset_dir()).unwrap();
+        let mut worst: f64 = 0.0;
+        for gender in [0.2, 0.8] {
+            let params = BodyParams {
+                gender,
+                ..BodyParams::default()
+            };
+            let subset = HumanBody::build(&assets, &params).unwrap();
+            let whole = HumanBody::build_with_face_stride(&assets, &params, 1).unwrap();
+            assert!(subset.face.len() * 3 < whole.face.len());
+            for distance in [1.5, 3.0, 5.0] {
+                let camera = Camera::look_at(
+                    Intrinsics::from_fov(640, 480, 67.0),
+                    Point3::new(0.0, 0.0, 1.2),
+                    Point3::new(distance, 0.0, 1.2),
+                );
+                for yaw in [-60.0f64, -30.0, 0.0, 30.0, 60.0, 80.0] {
+                    let pose = HumanPose {
+                        root: Isometry3::from_parts(
+                            Translation3::new(distance, 0.0, 0.0),
+                            UnitQuaternion::from_axis_angle(
+                                &Vector3::z_axis(),
+                                (180.0 + yaw).to_radians(),
+                            ),
+                        ),
+                        ..HumanPose::default()
+                    };
+                    let face_box = |body: &HumanBody| {
+                        let posed = body.pose_for_truth(&pose).unwrap();
+                        crate::truth::person_truth_unrendered(0, &posed, &camera, None)
+                            .face_box
+                            .unwrap()
+                    };
+                    let (a, b) = (face_box(&subset), face_box(&whole));
+                    let edges = |r: [f64; 4]| [r[0], r[1], r[0] + r[2], r[1] + r[3]];
+                    for (x, y) in edges(a).iter().zip(edges(b)) {
+                        worst = worst.max((x - y).abs());
+                    }
+                }
+            }
+        }
+        assert!(worst < 0.5, "face box edges moved by {worst:.2} px");
+    }
 }
