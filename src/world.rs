@@ -36,6 +36,14 @@ pub(crate) const SHIRTS: [[f32; 3]; 4] = [
 ];
 pub(crate) const TROUSERS: [[f32; 3]; 3] =
     [[0.15, 0.15, 0.17], [0.1, 0.12, 0.3], [0.35, 0.3, 0.25]];
+/// Hair colours (linear RGB): black, dark brown, brown, blond, grey.
+pub(crate) const HAIRS: [[f32; 3]; 5] = [
+    [0.02, 0.018, 0.016],
+    [0.06, 0.035, 0.02],
+    [0.16, 0.09, 0.045],
+    [0.5, 0.38, 0.2],
+    [0.42, 0.42, 0.4],
+];
 
 /// The room of a preset.
 #[must_use]
@@ -78,6 +86,7 @@ pub fn body_params(case: &hri_scenarios::BodyCase) -> BodyParams {
         skin: SKINS[case.skin as usize % SKINS.len()],
         shirt: SHIRTS[case.shirt as usize % SHIRTS.len()],
         trousers: TROUSERS[case.trousers as usize % TROUSERS.len()],
+        hair: case.hair.map(|h| HAIRS[h as usize % HAIRS.len()]),
         ..BodyParams::default()
     }
 }

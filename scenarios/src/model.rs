@@ -189,6 +189,9 @@ pub struct BodySpec {
     /// Palette index of the trousers colour.
     #[serde(default)]
     pub trousers: u32,
+    /// Palette index of the hair colour; absent: no hair (the shipped suites' people).
+    #[serde(default)]
+    pub hair: Option<u32>,
 }
 
 fn half() -> N {
@@ -205,6 +208,7 @@ impl Default for BodySpec {
             skin: 0,
             shirt: 0,
             trousers: 0,
+            hair: None,
         }
     }
 }
@@ -387,6 +391,9 @@ pub struct BodyCase {
     pub shirt: u32,
     /// Palette index.
     pub trousers: u32,
+    /// Palette index; `None`: no hair.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub hair: Option<u32>,
 }
 
 /// One concrete person.
@@ -634,6 +641,7 @@ impl Scenario {
                 skin: p.body.skin,
                 shirt: p.body.shirt,
                 trousers: p.body.trousers,
+                hair: p.body.hair,
             };
             let start = [draw(&p.start.x), draw(&p.start.y)];
             let heading = draw(&p.start.heading).to_radians();

@@ -41,6 +41,14 @@ fn a_good_file_expands() {
     assert_eq!(cases[0].people[0].intent_from, Some(0));
     assert!(matches!(cases[0].people[0].actions[0], Action::Walk { .. }));
     assert_eq!(cases[0].camera.rate, 15.0);
+    // Hair is opt-in: absent in the file, none in the case.
+    assert_eq!(cases[0].people[0].body.hair, None);
+    let haired = GOOD.replace(
+        "start = { x = 4.0",
+        "body = { hair = 3 }\nstart = { x = 4.0",
+    );
+    let case = load_str(&haired, Path::new("hair.toml")).unwrap().case(0);
+    assert_eq!(case.people[0].body.hair, Some(3));
 }
 
 #[test]

@@ -414,3 +414,62 @@ fn the_oracle_box_from_the_outline_matches_the_rendered_mask() {
         );
     }
 }
+
+/// Short hair recolours the top and back of the head, inside the person, and nothing from the
+/// eyes down.
+#[test]
+fn hair_paints_the_scalp_and_leaves_the_face() {
+    let intrinsics = Intrinsics::from_fov(640, 480, 67.0);
+    let room = Room::default();
+    let camera = Camera::look_at(
+        intrinsics,
+        Point3::new(0.0, 0.0, 1.5),
+        Point3::new(1.5, 0.0, 1.5),
+    );
+    let root = placement(1.5, 0.0, room.floor_z, std::f64::consts::PI);
+    let mut renderer = Renderer::new().unwrap();
+    let mut draw = |hair: Option<[f32; 3]>| {
+        let params = BodyParams {
+            hair,
+            ..BodyParams::default()
+        };
+        let body = HumanBody::build(assets(), &params).unwrap();
+        let pose = HumanPose {
+            root,
+            bones: bone_rotations(
+                &Proportions::of(&body).unwrap(),
+                &root,
+                &MotionState::default(),
+            ),
+            expression: Vec::new(),
+        };
+        let person = body.pose(&pose, 1).unwrap();
+        let scene = Scene {
+            meshes: vec![room.mesh(), person.mesh.clone()],
+            ..Scene::default()
+        };
+        let options = RenderOptions {
+            instance_ids: true,
+            depth: true,
+        };
+        let frame = renderer.render(&scene, &camera, options).unwrap();
+        let truth = person_truth(0, &person, &camera, &frame, None);
+        (frame, truth)
+    };
+    let (bald, truth) = draw(None);
+    let (haired, _) = draw(Some([0.05, 0.03, 0.02]));
+    let eyes_row = truth.keypoints[1][1].min(truth.keypoints[2][1]);
+    let ids = bald.instance_ids.as_ref().unwrap();
+    let (mut changed, mut below_eyes, mut outside) = (0, 0, 0);
+    for (i, (a, b)) in bald.rgb.chunks(3).zip(haired.rgb.chunks(3)).enumerate() {
+        if a != b {
+            changed += 1;
+            below_eyes += usize::from((i / 640) as f64 > eyes_row);
+            outside += usize::from(ids[i] != 1);
+        }
+    }
+    assert!(changed > 500, "hair changed only {changed} pixels");
+    assert_eq!((below_eyes, outside), (0, 0), "of {changed} changed pixels");
+    // The silhouette is the same: hair is paint, not geometry.
+    assert_eq!(bald.instance_ids, haired.instance_ids);
+}

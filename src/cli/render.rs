@@ -59,6 +59,9 @@ pub struct RenderArgs {
     /// Gait phase, cycles (0–1: one cycle is two steps).
     #[arg(long, default_value_t = 0.25)]
     phase: f64,
+    /// Give the people short hair (palette colours; default bald, as in the shipped suites).
+    #[arg(long)]
+    hair: bool,
     /// Raise the right hand and wave (at wave phase --phase).
     #[arg(long)]
     wave: bool,
@@ -83,14 +86,15 @@ struct TruthFile {
 }
 
 /// Body variety for the default people: alternate genders, a few skin tones and clothes.
-fn default_body(index: usize) -> BodyParams {
-    use crate::world::{SHIRTS, SKINS, TROUSERS};
+fn default_body(index: usize, hair: bool) -> BodyParams {
+    use crate::world::{HAIRS, SHIRTS, SKINS, TROUSERS};
     BodyParams {
         gender: if index.is_multiple_of(2) { 0.8 } else { 0.2 },
         height: 0.4 + 0.1 * (index % 3) as f64,
         skin: SKINS[index % SKINS.len()],
         shirt: SHIRTS[index % SHIRTS.len()],
         trousers: TROUSERS[index % TROUSERS.len()],
+        hair: hair.then(|| HAIRS[index % HAIRS.len()]),
         ..BodyParams::default()
     }
 }
@@ -136,7 +140,7 @@ pub fn run(args: &RenderArgs) -> anyhow::Result<()> {
         let expression = expression_units(&args.expression, 1.0)?;
         let spacing = 0.8;
         for i in 0..args.people {
-            let mut body = HumanBody::build(&assets, &default_body(i))?;
+            let mut body = HumanBody::build(&assets, &default_body(i, args.hair))?;
             body.prepare_expressions(&assets, &expression)?;
             let y = (i as f64 - (args.people as f64 - 1.0) / 2.0) * spacing;
             let x = eye.x + args.distance;

@@ -191,6 +191,11 @@ pub struct BodyParams {
     pub trousers: [f32; 3],
     /// Shoes linear RGB.
     pub shoes: [f32; 3],
+    /// Hair linear RGB: short hair painted on the scalp, above a hairline from the top of the
+    /// forehead to the nape. `None` (the default) paints none: the shipped suites and the
+    /// default intent model's data have bald people, so giving them hair would need a
+    /// retrained model.
+    pub hair: Option<[f32; 3]>,
 }
 
 impl Default for BodyParams {
@@ -204,6 +209,7 @@ impl Default for BodyParams {
             shirt: [0.12, 0.25, 0.55],
             trousers: [0.15, 0.15, 0.17],
             shoes: [0.06, 0.05, 0.05],
+            hair: None,
         }
     }
 }
@@ -661,6 +667,8 @@ impl HumanBody {
         // Drawn triangles and their colours.
         let mut triangles = Vec::new();
         let mut colors = vec![params.skin; rest.len()];
+        let eye_height = (cube("joint-l-eye")?[1] + cube("joint-r-eye")?[1]) / 2.0;
+        let head_depth = cube("joint-head")?[2];
         for (group, material) in DRAWN_GROUPS {
             let Some(faces) = base.groups.get(group) else {
                 continue;
@@ -717,10 +725,23 @@ impl HumanBody {
             }
         }
 
-        // COCO anchors and the face region.
+        // Short hair, painted on the scalp like the clothes (the wheel's hair helper is long
+        // hair that falls over the face): above a hairline that runs from the top of the
+        // forehead down to the nape, clear of the ears.
         let body_vertices = base.group_vertices("body")?;
-        let eye_height = (cube("joint-l-eye")?[1] + cube("joint-r-eye")?[1]) / 2.0;
-        let head_depth = cube("joint-head")?[2];
+        if let Some(hair) = params.hair {
+            for &v in &body_vertices {
+                let p = positions[v as usize];
+                let depth = ((head_depth + 0.6 - p[2]) / 1.2).clamp(0.0, 1.0);
+                let hairline = eye_height + 0.45 - 1.05 * depth;
+                let ear = p[0].abs() > 0.55 && p[1] < eye_height + 0.3;
+                if p[1] > hairline && p[1] > eye_height - 1.0 && !ear {
+                    colors[v as usize] = hair;
+                }
+            }
+        }
+
+        // COCO anchors and the face region.
         let mut keypoints = Vec::with_capacity(17);
         for (name, source) in COCO_KEYPOINTS {
             let anchor = match source {
