@@ -110,6 +110,19 @@ fn macro_targets_change_the_body() {
     assert!(matches!(bad, Err(SimError::InvalidArgument { .. })));
 }
 
+/// `body` standing relaxed at `root`, no expression.
+fn standing_pose(body: &HumanBody, root: nalgebra::Isometry3<f64>) -> HumanPose {
+    HumanPose {
+        root,
+        bones: bone_rotations(
+            &Proportions::of(body).unwrap(),
+            &root,
+            &MotionState::default(),
+        ),
+        expression: Vec::new(),
+    }
+}
+
 fn truth_fraction_inside_mask(distance: f64, turn_deg: f64) -> (usize, usize) {
     let intrinsics = Intrinsics::from_fov(640, 480, 67.0);
     let eye = Point3::new(0.0, 0.0, 1.2 - 0.75);
@@ -122,15 +135,7 @@ fn truth_fraction_inside_mask(distance: f64, turn_deg: f64) -> (usize, usize) {
         room.floor_z,
         std::f64::consts::PI + turn_deg.to_radians(),
     );
-    let pose = HumanPose {
-        root,
-        bones: bone_rotations(
-            &Proportions::of(&body).unwrap(),
-            &root,
-            &MotionState::default(),
-        ),
-        expression: Vec::new(),
-    };
+    let pose = standing_pose(&body, root);
     // The level of detail the product draws at this distance.
     let pixel = camera.pixel_size_at(&Point3::from(root.translation.vector));
     let person = body.pose_with_detail(&pose, 1, pixel).unwrap();
@@ -434,15 +439,7 @@ fn hair_paints_the_scalp_and_leaves_the_face() {
             ..BodyParams::default()
         };
         let body = HumanBody::build(assets(), &params).unwrap();
-        let pose = HumanPose {
-            root,
-            bones: bone_rotations(
-                &Proportions::of(&body).unwrap(),
-                &root,
-                &MotionState::default(),
-            ),
-            expression: Vec::new(),
-        };
+        let pose = standing_pose(&body, root);
         let person = body.pose(&pose, 1).unwrap();
         let scene = Scene {
             meshes: vec![room.mesh(), person.mesh.clone()],
