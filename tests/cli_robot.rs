@@ -140,4 +140,8 @@ fn bad_arguments_exit_non_zero() {
     let output = hri_bench(&["bench", "physics", "--seconds=0"]);
     assert!(!output.status.success());
     assert!(String::from_utf8_lossy(&output.stderr).contains("--seconds"));
+    // Zero perception threads is refused up front, not by a node that never gets ready.
+    let output = hri_bench(&["run", "scenarios/suites/library", "--threads", "0"]);
+    assert!(!output.status.success());
+    assert!(String::from_utf8_lossy(&output.stderr).contains("--threads"));
 }

@@ -50,7 +50,8 @@ pub struct PerceiveArgs {
     #[arg(long)]
     pose_input: Option<usize>,
     /// ONNX Runtime intra-op threads.
-    #[arg(long, default_value_t = hri_perception::DEFAULT_THREADS)]
+    #[arg(long, default_value_t = hri_perception::DEFAULT_THREADS,
+        value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..))]
     threads: usize,
 }
 

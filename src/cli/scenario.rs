@@ -64,7 +64,8 @@ pub struct RunOptions {
     #[arg(long)]
     pub(crate) listen: Option<String>,
     /// ONNX Runtime intra-op threads per perception network.
-    #[arg(long, default_value_t = hri_perception::DEFAULT_THREADS)]
+    #[arg(long, default_value_t = hri_perception::DEFAULT_THREADS,
+        value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..))]
     pub(crate) threads: usize,
     /// Run id (key prefix on the bus; default: from the process id). External nodes need it.
     #[arg(long)]
