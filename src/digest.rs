@@ -2,16 +2,24 @@
 //! for "same input, same bits" checks and cache keys.
 
 /// A running FNV-1a digest.
-pub(crate) struct Digest(u64);
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Digest(u64);
+
+impl Default for Digest {
+    fn default() -> Self {
+        Self::new()
+    }
+}
 
 impl Digest {
     /// The empty digest.
-    pub(crate) fn new() -> Self {
+    #[must_use]
+    pub fn new() -> Self {
         Self(0xcbf2_9ce4_8422_2325)
     }
 
     /// Adds bytes.
-    pub(crate) fn update_bytes(&mut self, bytes: &[u8]) {
+    pub fn update_bytes(&mut self, bytes: &[u8]) {
         for &byte in bytes {
             self.0 ^= u64::from(byte);
             self.0 = self.0.wrapping_mul(0x0000_0100_0000_01b3);
@@ -19,14 +27,15 @@ impl Digest {
     }
 
     /// Adds the exact bits of each value.
-    pub(crate) fn update_f64s(&mut self, values: &[f64]) {
+    pub fn update_f64s(&mut self, values: &[f64]) {
         for value in values {
             self.update_bytes(&value.to_bits().to_le_bytes());
         }
     }
 
     /// The digest so far.
-    pub(crate) fn value(&self) -> u64 {
+    #[must_use]
+    pub fn value(&self) -> u64 {
         self.0
     }
 }

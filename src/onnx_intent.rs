@@ -10,9 +10,10 @@
 use std::collections::VecDeque;
 use std::path::{Path, PathBuf};
 
-use anyhow::bail;
 use hri_intent::features::{FEATURE_DIM, WINDOW};
 use hri_perception::{InputTensor, Network, RuntimeConfig};
+
+use crate::error::{Error, Result};
 
 /// An ONNX intent model.
 pub struct OnnxIntent {
@@ -22,7 +23,7 @@ pub struct OnnxIntent {
 
 impl OnnxIntent {
     /// Loads the model and checks its output shape on a zero window.
-    pub fn load(path: &Path) -> anyhow::Result<Self> {
+    pub fn load(path: &Path) -> Result<Self> {
         let mut model = Self {
             network: Network::load(&RuntimeConfig::default(), path)?,
             path: path.to_path_buf(),
@@ -32,7 +33,7 @@ impl OnnxIntent {
     }
 
     /// The probability for the newest frame of a full window.
-    pub fn probability(&mut self, window: &[[f32; FEATURE_DIM]; WINDOW]) -> anyhow::Result<f64> {
+    pub fn probability(&mut self, window: &[[f32; FEATURE_DIM]; WINDOW]) -> Result<f64> {
         let values: Vec<f32> = window.iter().flatten().copied().collect();
         let outputs = self
             .network
@@ -41,21 +42,23 @@ impl OnnxIntent {
                 InputTensor::F32(vec![1, WINDOW as i64, FEATURE_DIM as i64], values),
             )
             .map_err(|e| {
-                anyhow::anyhow!(
-                    "{}: {e} (expected input [batch, {WINDOW}, {FEATURE_DIM}] float)",
-                    self.path.display()
+                Error::bad_file(
+                    &self.path,
+                    format!("{e} (expected input [batch, {WINDOW}, {FEATURE_DIM}] float)"),
                 )
             })?;
         let Some(output) = outputs.first() else {
-            bail!("{}: the model has no output", self.path.display());
+            return Err(Error::bad_file(&self.path, "the model has no output"));
         };
         match output.shape.as_slice() {
             [1, t] if *t == WINDOW => Ok(f64::from(output.values[WINDOW - 1])),
             [1] | [1, 1] => Ok(f64::from(output.values[0])),
-            other => bail!(
-                "{}: output shape {other:?}, expected [batch, {WINDOW}] (per frame) or [batch] / [batch, 1] (per window)",
-                self.path.display()
-            ),
+            other => Err(Error::bad_file(
+                &self.path,
+                format!(
+                    "output shape {other:?}, expected [batch, {WINDOW}] (per frame) or [batch] / [batch, 1] (per window)"
+                ),
+            )),
         }
     }
 }
@@ -68,11 +71,7 @@ pub struct OnnxStream {
 
 impl OnnxStream {
     /// Adds a frame and returns the model's probability for it.
-    pub fn push(
-        &mut self,
-        model: &mut OnnxIntent,
-        features: &[f32; FEATURE_DIM],
-    ) -> anyhow::Result<f64> {
+    pub fn push(&mut self, model: &mut OnnxIntent, features: &[f32; FEATURE_DIM]) -> Result<f64> {
         if self.frames.len() == WINDOW {
             self.frames.pop_front();
         }

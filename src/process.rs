@@ -6,7 +6,7 @@
 /// frame on lavapipe (bench render: 45 → 35 ms with 3 people on one core).
 #[cfg(all(target_os = "linux", target_env = "gnu"))]
 #[allow(unsafe_code)]
-pub(crate) fn keep_large_allocations() {
+pub fn keep_large_allocations() {
     const THRESHOLD: libc::c_int = 256 << 20;
     // SAFETY: mallopt only sets allocator tuning values; it is called once, first thing in
     // main, before any other thread exists.
@@ -17,7 +17,7 @@ pub(crate) fn keep_large_allocations() {
 }
 
 #[cfg(not(all(target_os = "linux", target_env = "gnu")))]
-pub(crate) fn keep_large_allocations() {}
+pub fn keep_large_allocations() {}
 
 /// Hands the heap's free pages back to the kernel, in every malloc arena. Called between the
 /// cases of a suite: with the thresholds above, and one arena per worker thread, freed frame
@@ -25,7 +25,7 @@ pub(crate) fn keep_large_allocations() {}
 /// its live heap does not (heaptrack: flat at 220–234 MiB over 10 cases).
 #[cfg(all(target_os = "linux", target_env = "gnu"))]
 #[allow(unsafe_code)]
-pub(crate) fn release_free_memory() {
+pub fn release_free_memory() {
     // SAFETY: malloc_trim only returns unused pages; it is thread-safe and takes no pointers.
     unsafe {
         libc::malloc_trim(0);
@@ -34,14 +34,14 @@ pub(crate) fn release_free_memory() {
 
 /// Hands the heap's free pages back to the kernel (a no-op off glibc).
 #[cfg(not(all(target_os = "linux", target_env = "gnu")))]
-pub(crate) fn release_free_memory() {}
+pub fn release_free_memory() {}
 
 /// CPU time this process has used so far, on all its threads (user + system), in seconds.
 /// Unlike wall time it does not count time the machine gave to others, so a benchmark on a
 /// shared machine can report both.
 #[cfg(unix)]
 #[allow(unsafe_code)]
-pub(crate) fn cpu_time_s() -> f64 {
+pub fn cpu_time_s() -> f64 {
     let mut now = libc::timespec {
         tv_sec: 0,
         tv_nsec: 0,
@@ -56,6 +56,6 @@ pub(crate) fn cpu_time_s() -> f64 {
 
 /// CPU time this process has used so far (not measured on this platform: NaN).
 #[cfg(not(unix))]
-pub(crate) fn cpu_time_s() -> f64 {
+pub fn cpu_time_s() -> f64 {
     f64::NAN
 }

@@ -1,31 +1,61 @@
-//! Runs scenario cases through the nodes over Zenoh. Lockstep (default): the sim publishes
-//! frame k and advances only when the arm command for frame k − L has arrived, L the pipeline
-//! latency in frames (0 by default: frame k's own command), or a timeout, which fails the case
-//! and names the node that did not answer. Real time: the sim is paced by the
-//! wall clock and applies whatever command arrived last; latencies are measured.
+//! The frame loop: runs scenario cases through the nodes over Zenoh.
+//!
+//! Lockstep (default): the sim publishes frame k and advances only when the arm command for
+//! frame k − L has arrived, L the pipeline latency in frames (0 by default: frame k's own
+//! command), or a timeout, which fails the case and names the node that did not answer. Real
+//! time: the sim is paced by the wall clock and applies whatever command arrived last;
+//! latencies are measured.
+//!
+//! [`Runner::run_case`] is the whole loop of one case: build the [`World`], start the nodes,
+//! then per frame observe → publish → collect the answers → apply the arm command → advance;
+//! finally score the frames ([`crate::score::score_case`]).
 
 use std::collections::BTreeMap;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
-use anyhow::Context;
 use hri_scenarios::Case;
 use hri_sim::human::HumanAssets;
+use hri_sim::{Observation, World};
+use indicatif::ProgressBar;
 use nalgebra::UnitQuaternion;
 use zenoh::Wait;
 
+use crate::error::{Error, Result};
+use crate::nodes::{NODE_NAMES, Participant, Subscriber};
 use crate::score::{FrameRecord, ScenarioScore, score_case};
 use crate::topics::{
     self, ARM_COMMAND, ARM_STATE, ArmCommand, ArmState, CAMERA_IMAGE, CAMERA_INFO, CameraInfo,
     Control, FrameHeader, INTENT_STATE, IntentMessage, NODE_READY, NODE_STATUS, NodeReady,
-    NodeStatus, PERCEPTION_PEOPLE, RUN_CASE, RUN_CONTROL, TRUTH_PEOPLE, TruthMessage, WIRE_VERSION,
+    NodeStatus, PERCEPTION_PEOPLE, PeopleMessage, RUN_CASE, RUN_CONTROL, TRUTH_PEOPLE,
+    TruthMessage, WIRE_VERSION,
 };
 use crate::trace::Trace;
-use crate::world::World;
+
+/// The runner's topics: it plays the sim (image, camera, arm state) and the run's control,
+/// and reads every node's answers.
+pub const PARTICIPANT: Participant = Participant {
+    name: "runner",
+    subscribes: &[
+        PERCEPTION_PEOPLE,
+        INTENT_STATE,
+        ARM_COMMAND,
+        NODE_STATUS,
+        NODE_READY,
+    ],
+    publishes: &[
+        CAMERA_IMAGE,
+        CAMERA_INFO,
+        ARM_STATE,
+        TRUTH_PEOPLE,
+        RUN_CONTROL,
+    ],
+};
 
 /// Lockstep or real time.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum Mode {
     /// Deterministic: the sim waits for each frame's answers.
     Lockstep,
@@ -33,26 +63,32 @@ pub enum Mode {
     Realtime,
 }
 
-/// Set by Ctrl-C: the runner stops at the next frame and writes what it has.
+impl Mode {
+    /// `lockstep` or `realtime`.
+    #[must_use]
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::Lockstep => "lockstep",
+            Self::Realtime => "realtime",
+        }
+    }
+}
+
+/// Set by Ctrl-C (the binary installs the handler): the runner stops at the next frame and the
+/// suite writes what it has.
 pub static INTERRUPTED: AtomicBool = AtomicBool::new(false);
 
 /// A runner on one session.
 pub struct Runner {
-    /// The session.
-    pub session: zenoh::Session,
-    /// Run id.
-    pub run: String,
-    /// Mode.
-    pub mode: Mode,
-    /// How long to wait for a node's answer to one frame.
-    pub timeout: Duration,
-    /// Extra processing latency of the pipeline in sim frames (emulates a slower robot).
-    pub latency_frames: u64,
+    session: zenoh::Session,
+    run: String,
+    mode: Mode,
+    timeout: Duration,
+    latency_frames: u64,
     cases_started: std::sync::atomic::AtomicU64,
     /// The renderer of the previous case, reused by the next.
     renderer: std::sync::Mutex<Option<hri_sim::Renderer>>,
-    subscriber:
-        zenoh::pubsub::Subscriber<zenoh::handlers::FifoChannelHandler<zenoh::sample::Sample>>,
+    subscriber: Subscriber,
 }
 
 /// Result of one case.
@@ -63,56 +99,88 @@ pub struct CaseRun {
     pub latencies_ms: Vec<f64>,
 }
 
+/// What the nodes have answered so far in one case, by frame.
+#[derive(Default)]
+struct Answers {
+    people: std::collections::BTreeSet<u64>,
+    features: BTreeMap<u64, Vec<(u32, [f32; hri_intent::features::FEATURE_DIM])>>,
+    intents: BTreeMap<u64, IntentMessage>,
+    commands: BTreeMap<u64, ArmCommand>,
+    /// When each frame was published (for the real-time latency).
+    published_at: BTreeMap<u64, Instant>,
+    latencies_ms: Vec<f64>,
+}
+
+impl Answers {
+    fn complete(&self, frame: u64) -> bool {
+        self.intents.contains_key(&frame) && self.commands.contains_key(&frame)
+    }
+}
+
 impl Runner {
-    /// Subscribes to everything of run `run`.
+    /// Subscribes to the answers of run `run`. `timeout`: how long to wait for a node's
+    /// answer to one frame; `latency_frames`: the pipeline latency L of the lockstep.
     pub fn new(
         session: zenoh::Session,
         run: &str,
         mode: Mode,
         timeout: Duration,
-    ) -> anyhow::Result<Self> {
+        latency_frames: u64,
+    ) -> Result<Self> {
         let subscriber = session
             .declare_subscriber(format!("hri/{run}/**"))
             .wait()
-            .map_err(|e| anyhow::anyhow!("subscribing to hri/{run}/**: {e}"))?;
+            .map_err(|e| Error::bus(format!("subscribing to hri/{run}/**"), e))?;
         Ok(Self {
             session,
             run: run.to_owned(),
             mode,
             timeout,
-            latency_frames: 0,
+            latency_frames,
             cases_started: std::sync::atomic::AtomicU64::new(0),
             renderer: std::sync::Mutex::new(None),
             subscriber,
         })
     }
 
-    fn put(&self, topic: &str, payload: Vec<u8>) -> anyhow::Result<()> {
+    fn put(&self, topic: &str, payload: Vec<u8>) -> Result<()> {
+        debug_assert!(PARTICIPANT.publishes.contains(&topic), "{topic}");
         self.session
             .put(topics::key(&self.run, topic), payload)
             .wait()
-            .map_err(|e| anyhow::anyhow!("zenoh put on {topic}: {e}"))
+            .map_err(|e| Error::bus(format!("runner: put on {topic}"), e))
+    }
+
+    fn put_json<T: serde::Serialize>(&self, topic: &str, message: &T) -> Result<()> {
+        let bytes = serde_json::to_vec(message).map_err(|e| Error::bad_message(topic, e))?;
+        self.put(topic, bytes)
     }
 
     /// Tells the nodes to stop.
-    pub fn stop_nodes(&self) -> anyhow::Result<()> {
-        self.put(RUN_CONTROL, serde_json::to_vec(&Control::Stop)?)
+    pub fn stop_nodes(&self) -> Result<()> {
+        self.put_json(RUN_CONTROL, &Control::Stop)
+    }
+
+    /// The topic of a sample of this run.
+    fn topic_of(&self, sample: &zenoh::sample::Sample) -> String {
+        let key = sample.key_expr().as_str();
+        let prefix = format!("hri/{}/", self.run);
+        key.strip_prefix(&prefix).unwrap_or(key).to_owned()
     }
 
     /// Sends `start` until every node has answered `node/ready` for `case`; returns the reason
     /// when one does not answer within the timeout (or reports an error).
-    fn start_nodes(&self, case: &str) -> anyhow::Result<Option<String>> {
+    fn start_nodes(&self, case: &str) -> Result<Option<String>> {
         let deadline = Instant::now() + self.timeout;
         let mut ready: Vec<String> = Vec::new();
-        let start = serde_json::to_vec(&Control::Start {
+        let start = Control::Start {
             case: case.to_owned(),
-        })?;
-        let prefix = format!("hri/{}/", self.run);
+        };
         let mut next_send = Instant::now();
-        while ready.len() < crate::nodes::NODE_NAMES.len() {
+        while ready.len() < NODE_NAMES.len() {
             let now = Instant::now();
             if now >= deadline {
-                let missing: Vec<&str> = crate::nodes::NODE_NAMES
+                let missing: Vec<&str> = NODE_NAMES
                     .iter()
                     .copied()
                     .filter(|n| !ready.iter().any(|r| r == n))
@@ -124,7 +192,7 @@ impl Runner {
                 )));
             }
             if now >= next_send {
-                self.put(RUN_CONTROL, start.clone())?;
+                self.put_json(RUN_CONTROL, &start)?;
                 next_send = now + Duration::from_millis(250);
             }
             let wait = next_send
@@ -133,15 +201,15 @@ impl Runner {
             let Ok(Some(sample)) = self.subscriber.recv_timeout(wait) else {
                 continue;
             };
-            let key = sample.key_expr().as_str().to_owned();
-            let topic = key.strip_prefix(&prefix).unwrap_or(&key);
+            let topic = self.topic_of(&sample);
+            let payload = sample.payload().to_bytes();
             if topic == NODE_READY {
-                let message: NodeReady = serde_json::from_slice(&sample.payload().to_bytes())?;
+                let message: NodeReady = crate::nodes::decode(NODE_READY, &payload)?;
                 if message.case == case && !ready.contains(&message.node) {
                     ready.push(message.node);
                 }
             } else if topic == NODE_STATUS {
-                let status: NodeStatus = serde_json::from_slice(&sample.payload().to_bytes())?;
+                let status: NodeStatus = crate::nodes::decode(NODE_STATUS, &payload)?;
                 return Ok(Some(format!(
                     "{} node failed: {}",
                     status.node, status.error
@@ -157,8 +225,8 @@ impl Runner {
         case: &Case,
         assets: &HumanAssets,
         mut trace: Option<&mut Trace>,
-        progress: &indicatif::ProgressBar,
-    ) -> anyhow::Result<CaseRun> {
+        progress: &ProgressBar,
+    ) -> Result<CaseRun> {
         let started = Instant::now();
         let reused = self.renderer.lock().ok().and_then(|mut slot| slot.take());
         let renderer = match reused {
@@ -177,15 +245,13 @@ impl Runner {
         let mut failure: Option<String> = self.start_nodes(&label)?;
         // The case itself goes into the trace first, so `replay` can score the trace again.
         if let Some(trace) = trace.as_deref_mut() {
-            trace.record(RUN_CASE, &serde_json::to_vec(case)?, 0)?;
+            let bytes = serde_json::to_vec(case).map_err(|e| Error::bad_message(RUN_CASE, e))?;
+            trace.record(RUN_CASE, &bytes, 0)?;
         }
         let frames = world.frame_count();
         let period = world.frame_period();
         let mut records: Vec<FrameRecord> = Vec::with_capacity(frames as usize);
         let mut answers = Answers::default();
-        let mut published_at: BTreeMap<u64, Instant> = BTreeMap::new();
-        let mut latencies = Vec::new();
-        let prefix = format!("hri/{}/", self.run);
         let wall_start = Instant::now();
         for k in 0..frames {
             if failure.is_some() {
@@ -198,7 +264,7 @@ impl Runner {
             let observation = world.observe()?;
             let time_ns = (observation.time * 1e9).round() as u64;
             self.publish_observation(k, &observation, &world)?;
-            published_at.insert(k, Instant::now());
+            answers.published_at.insert(k, Instant::now());
             let mut record = FrameRecord {
                 frame: k,
                 time: observation.time,
@@ -224,16 +290,8 @@ impl Runner {
             // Lockstep, first L frames: nothing to wait for yet.
             let nothing_due = self.mode == Mode::Lockstep && until.is_none();
             if !nothing_due {
-                failure = self.collect(
-                    &mut answers,
-                    until,
-                    deadline,
-                    &prefix,
-                    time_ns,
-                    trace.as_deref_mut(),
-                    &published_at,
-                    &mut latencies,
-                )?;
+                failure =
+                    self.collect(&mut answers, until, deadline, time_ns, trace.as_deref_mut())?;
             }
             if failure.is_some() {
                 records.push(record);
@@ -264,17 +322,15 @@ impl Runner {
         // short case may otherwise end before any answer), and a node that stopped answering
         // fails the case here as in lockstep.
         if failure.is_none()
-            && let Some(last) = records.last().map(|r| r.frame)
+            && let Some(last) = records.last()
         {
+            let (frame, time_ns) = (last.frame, (last.time * 1e9).round() as u64);
             failure = self.collect(
                 &mut answers,
-                Some(last),
+                Some(frame),
                 Instant::now() + self.timeout,
-                &prefix,
-                records.last().map_or(0, |r| (r.time * 1e9).round() as u64),
+                time_ns,
                 trace.as_deref_mut(),
-                &published_at,
-                &mut latencies,
             )?;
         }
         let loop_wall_s = wall_start.elapsed().as_secs_f64();
@@ -304,34 +360,12 @@ impl Runner {
         }
         Ok(CaseRun {
             score,
-            latencies_ms: latencies,
+            latencies_ms: answers.latencies_ms,
         })
     }
-}
 
-/// What the nodes have answered so far, by frame.
-#[derive(Default)]
-struct Answers {
-    people: std::collections::BTreeSet<u64>,
-    features: BTreeMap<u64, Vec<(u32, [f32; hri_intent::features::FEATURE_DIM])>>,
-    intents: BTreeMap<u64, IntentMessage>,
-    commands: BTreeMap<u64, ArmCommand>,
-}
-
-impl Answers {
-    fn complete(&self, frame: u64) -> bool {
-        self.intents.contains_key(&frame) && self.commands.contains_key(&frame)
-    }
-}
-
-impl Runner {
     /// Publishes the camera info, arm state, truth and image of frame `k`.
-    fn publish_observation(
-        &self,
-        k: u64,
-        observation: &crate::world::Observation,
-        world: &World,
-    ) -> anyhow::Result<()> {
+    fn publish_observation(&self, k: u64, observation: &Observation, world: &World) -> Result<()> {
         let time_ns = (observation.time * 1e9).round() as u64;
         let pose = observation.camera.world_from_camera;
         let q = pose.rotation.coords;
@@ -353,11 +387,11 @@ impl Runner {
             &observation.joints,
         )?
         .into_iter()
-        .enumerate()
-        .map(|(i, p)| {
+        .zip(world.model().links())
+        .map(|(p, link)| {
             let r: UnitQuaternion<f64> = p.rotation;
             (
-                world.model().links()[i].name.clone(),
+                link.name.clone(),
                 p.translation.vector.into(),
                 [r.i, r.j, r.k, r.w],
             )
@@ -377,38 +411,34 @@ impl Runner {
             time: observation.time,
             people: observation.truth.clone(),
         };
-        self.put(CAMERA_INFO, serde_json::to_vec(&info)?)?;
-        self.put(ARM_STATE, serde_json::to_vec(&arm_state)?)?;
-        self.put(TRUTH_PEOPLE, serde_json::to_vec(&truth)?)?;
+        self.put_json(CAMERA_INFO, &info)?;
+        self.put_json(ARM_STATE, &arm_state)?;
+        self.put_json(TRUTH_PEOPLE, &truth)?;
         let image = observation
             .image
             .as_ref()
-            .context("the world did not render")?;
+            .ok_or_else(|| Error::node("runner", "the world did not render"))?;
         let header = FrameHeader {
             frame: k,
             time_ns,
             width: image.width,
             height: image.height,
         };
-        self.put(CAMERA_IMAGE, topics::encode_frame(&header, &image.rgb))?;
-        Ok(())
+        self.put(CAMERA_IMAGE, topics::encode_frame(&header, &image.rgb))
     }
 
     /// Receives answers until frame `until` has its intent and arm command (lockstep) or until
-    /// `deadline` (real time, `until` = None). Returns the failure, if any: a lockstep deadline
-    /// names the first node that did not answer `until`, and a node's own failure report.
-    #[allow(clippy::too_many_arguments)]
+    /// `deadline` (real time, `until` = None), recording each message at sim time `time_ns`.
+    /// Returns the failure, if any: a lockstep deadline names the first node that did not answer
+    /// `until`, and a node's own failure report.
     fn collect(
         &self,
         answers: &mut Answers,
         until: Option<u64>,
         deadline: Instant,
-        prefix: &str,
         time_ns: u64,
         mut trace: Option<&mut Trace>,
-        published_at: &BTreeMap<u64, Instant>,
-        latencies: &mut Vec<f64>,
-    ) -> anyhow::Result<Option<String>> {
+    ) -> Result<Option<String>> {
         loop {
             if until.is_some_and(|f| answers.complete(f)) {
                 return Ok(None);
@@ -433,15 +463,14 @@ impl Runner {
             let Ok(Some(sample)) = self.subscriber.recv_timeout(deadline - now) else {
                 continue;
             };
-            let key = sample.key_expr().as_str().to_owned();
-            let topic = key.strip_prefix(prefix).unwrap_or(&key).to_owned();
+            let topic = self.topic_of(&sample);
             let payload = sample.payload().to_bytes();
             if let Some(trace) = trace.as_deref_mut() {
                 trace.record(&topic, &payload, time_ns)?;
             }
             match topic.as_str() {
                 PERCEPTION_PEOPLE => {
-                    let message: crate::topics::PeopleMessage = serde_json::from_slice(&payload)?;
+                    let message: PeopleMessage = crate::nodes::decode(&topic, &payload)?;
                     answers.people.insert(message.frame);
                     answers.features.insert(
                         message.frame,
@@ -453,18 +482,18 @@ impl Runner {
                     );
                 }
                 INTENT_STATE => {
-                    let message: IntentMessage = serde_json::from_slice(&payload)?;
-                    if let Some(at) = published_at.get(&message.frame) {
-                        latencies.push(at.elapsed().as_secs_f64() * 1e3);
+                    let message: IntentMessage = crate::nodes::decode(&topic, &payload)?;
+                    if let Some(at) = answers.published_at.get(&message.frame) {
+                        answers.latencies_ms.push(at.elapsed().as_secs_f64() * 1e3);
                     }
                     answers.intents.insert(message.frame, message);
                 }
                 ARM_COMMAND => {
-                    let command: ArmCommand = serde_json::from_slice(&payload)?;
+                    let command: ArmCommand = crate::nodes::decode(&topic, &payload)?;
                     answers.commands.insert(command.frame, command);
                 }
                 NODE_STATUS => {
-                    let status: NodeStatus = serde_json::from_slice(&payload)?;
+                    let status: NodeStatus = crate::nodes::decode(&topic, &payload)?;
                     return Ok(Some(format!(
                         "{} node failed: {}",
                         status.node, status.error

@@ -1,19 +1,15 @@
-//! Scoring: per person, the signed onset latency of the decision against the scripted truth,
-//! detection, false alarms and the arm's response; per suite, the paper's frame- and
-//! sequence-level metrics. Reports as JSON, Markdown and JUnit XML.
+//! Scoring one case: per person, the signed onset latency of the decision against the scripted
+//! truth, detection, false alarms and the arm's response, from the frame records the runner
+//! (or a replay) collected. The suite's totals and files are in [`crate::report`].
 
 use std::collections::BTreeMap;
-use std::fmt::Write as _;
-use std::path::Path;
 
-use anyhow::Context;
-use hri_intent::metrics::{SequenceRule, frame_metrics, sequence_metrics, sequence_windows};
 use hri_perception::iou;
 use hri_scenarios::Case;
+use hri_sim::LabelledTruth;
 use serde::{Deserialize, Serialize};
 
-use crate::topics::{ArmCommand, IntentMessage};
-use crate::world::LabelledTruth;
+use crate::topics::{ArmCommand, Behaviour, IntentMessage};
 
 /// What the scorer keeps of one frame.
 #[derive(Debug, Clone)]
@@ -86,9 +82,10 @@ pub struct ScenarioScore {
     pub loop_wall_s: f64,
     /// Per person.
     pub people: Vec<PersonScore>,
-    /// Per-frame (label, probability) of each person, for the suite metrics.
+    /// Per-frame (label, probability) of each person while in the scene, for the suite
+    /// metrics; the probability is `None` where no track of theirs had one.
     #[serde(skip)]
-    pub traces: Vec<(Vec<u8>, Vec<f64>)>,
+    pub traces: Vec<(Vec<u8>, Vec<Option<f64>>)>,
     /// Perception features of the tracks matched to each person, with the person's label.
     #[serde(skip)]
     pub rows: Vec<ExportRow>,
@@ -170,7 +167,7 @@ pub fn score_case(
                 decision_frame = Some(record);
             }
             labels.push(truth.label);
-            probabilities.push(mine.iter().map(|t| t.probability).fold(0.0, f64::max));
+            probabilities.push(mine.iter().filter_map(|t| t.probability).reduce(f64::max));
         }
         traces.push((labels, probabilities));
         let decision_s = decision_frame.map(|r| r.time);
@@ -187,9 +184,9 @@ pub fn score_case(
                 .filter(|r| r.frame >= decision.frame)
                 .find(|r| {
                     r.arm_moving
-                        && r.command
-                            .as_ref()
-                            .is_some_and(|c| c.behaviour.starts_with("greet"))
+                        && r.command.as_ref().is_some_and(|c| {
+                            matches!(c.behaviour, Behaviour::Greet | Behaviour::Greeted)
+                        })
                 });
             if let Some(start) = start {
                 response = Some((start.time - onset) * 1e3);
@@ -273,231 +270,214 @@ pub fn score_case(
     }
 }
 
-/// A suite's report.
-#[derive(Debug, Clone, Serialize, Deserialize)]
-pub struct Report {
-    /// What was run.
-    pub suite: String,
-    /// lockstep or realtime.
-    pub mode: String,
-    /// τ and k_run of the decision rule.
-    pub tau: f64,
-    /// k_run.
-    pub k_run: usize,
-    /// Every scenario.
-    pub scenarios: Vec<ScenarioScore>,
-    /// Totals.
-    pub summary: Summary,
-}
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used)]
+    use super::*;
+    use crate::topics::{TrackIntent, WIRE_VERSION};
 
-/// Suite totals.
-#[derive(Debug, Clone, Serialize, Deserialize)]
-pub struct Summary {
-    /// Scenario count.
-    pub scenarios: usize,
-    /// Passed.
-    pub passed: usize,
-    /// People with intent detected / people with intent.
-    pub detection_rate: Option<f64>,
-    /// Median onset latency, ms.
-    pub median_onset_latency_ms: Option<f64>,
-    /// False alarms.
-    pub false_alarms: usize,
-    /// Per minute of sim time.
-    pub false_alarms_per_min: f64,
-    /// Frame-level AUROC, macro-F1, balanced accuracy (null when a class is missing).
-    pub frame_metrics: Option<hri_intent::metrics::LevelMetrics>,
-    /// Sequence-level (15-frame windows, ≥ 7 positive; predicted by the k_run rule).
-    pub sequence_metrics: Option<hri_intent::metrics::LevelMetrics>,
-}
+    /// Frames of 0.1 s; person 0 intends from 1.0 s (frame 10), person 1 never.
+    const PERIOD: f64 = 0.1;
 
-impl Report {
-    /// Totals over `scenarios`.
-    #[must_use]
-    pub fn new(
-        suite: &str,
-        mode: &str,
-        tau: f64,
-        k_run: usize,
-        scenarios: Vec<ScenarioScore>,
-    ) -> Self {
-        let intending: Vec<&PersonScore> = scenarios
-            .iter()
-            .flat_map(|s| &s.people)
-            .filter(|p| p.intends)
-            .collect();
-        let mut latencies: Vec<f64> = intending
-            .iter()
-            .filter_map(|p| p.onset_latency_ms)
-            .collect();
-        latencies.sort_by(f64::total_cmp);
-        let false_alarms = scenarios
-            .iter()
-            .flat_map(|s| &s.people)
-            .filter(|p| p.false_alarm)
-            .count();
-        let minutes: f64 = scenarios.iter().map(|s| s.duration_s).sum::<f64>() / 60.0;
-        let (mut labels, mut probabilities) = (Vec::new(), Vec::new());
-        let (mut window_truth, mut window_scores) = (Vec::new(), Vec::new());
-        let rule = SequenceRule {
-            k_run,
-            ..SequenceRule::default()
-        };
-        for (l, p) in scenarios.iter().flat_map(|s| &s.traces) {
-            labels.extend_from_slice(l);
-            probabilities.extend_from_slice(p);
-            if let Ok((t, s)) = sequence_windows(l, p, &rule) {
-                window_truth.extend(t);
-                window_scores.extend(s);
-            }
-        }
-        let summary = Summary {
-            scenarios: scenarios.len(),
-            passed: scenarios.iter().filter(|s| s.passed).count(),
-            detection_rate: (!intending.is_empty()).then(|| {
-                intending.iter().filter(|p| p.detected).count() as f64 / intending.len() as f64
-            }),
-            median_onset_latency_ms: (!latencies.is_empty())
-                .then(|| latencies[latencies.len() / 2]),
-            false_alarms,
-            false_alarms_per_min: if minutes > 0.0 {
-                false_alarms as f64 / minutes
-            } else {
-                0.0
+    fn case(onset_window: [f64; 2], response_within: f64) -> Case {
+        let text = format!(
+            r#"name = "constructed"
+duration = 4.0
+[camera]
+rate = 10.0
+[criteria]
+onset_window = [{}, {}]
+response_within = {response_within}
+[[person]]
+start = {{ x = 4.0, y = 0.5, heading = 180 }}
+intent_from = 1
+[[person.action]]
+idle = {{ duration = 1.0 }}
+[[person.action]]
+walk = {{ to = [[1.5, 0.0]], speed = 1.0 }}
+[[person]]
+start = {{ x = 4.0, y = -1.5, heading = 90 }}
+[[person.action]]
+idle = {{ duration = 4.0 }}
+"#,
+            onset_window[0], onset_window[1]
+        );
+        hri_scenarios::load_str(&text, std::path::Path::new("constructed.toml"))
+            .unwrap()
+            .case(0)
+    }
+
+    fn truth(id: u32, frame: u64, bbox: Option<[f64; 4]>) -> LabelledTruth {
+        let time = frame as f64 * PERIOD;
+        let onset = (id == 0 && time >= 1.0).then_some(1.0);
+        LabelledTruth {
+            id,
+            label: u8::from(onset.is_some()),
+            onset,
+            intends: id == 0,
+            truth: hri_sim::PersonTruth {
+                id,
+                bbox,
+                face_box: None,
+                keypoints: Vec::new(),
+                keypoints_3d: Vec::new(),
+                joints_3d: BTreeMap::new(),
+                expression: None,
             },
-            frame_metrics: frame_metrics(&labels, &probabilities, tau).ok(),
-            sequence_metrics: sequence_metrics(&window_truth, &window_scores, tau).ok(),
-        };
-        Self {
-            suite: suite.to_owned(),
-            mode: mode.to_owned(),
-            tau,
-            k_run,
-            scenarios,
-            summary,
+            position: [0.0, 0.0],
         }
     }
 
-    /// The Markdown summary table.
-    #[must_use]
-    pub fn markdown(&self) -> String {
-        let mut out = String::new();
-        let s = &self.summary;
-        let _ = writeln!(out, "# hri-bench report: {}\n", self.suite);
-        let _ = writeln!(
-            out,
-            "{} of {} scenarios passed · mode {} · τ = {} · k_run = {}\n",
-            s.passed, s.scenarios, self.mode, self.tau, self.k_run
-        );
-        let _ = writeln!(
-            out,
-            "| scenario | result | person | intent | onset latency | detected | false alarm | arm response |"
-        );
-        let _ = writeln!(out, "|---|---|---|---|---|---|---|---|");
-        let ms = |v: Option<f64>| v.map_or("–".to_owned(), |v| format!("{:+.0} ms", v));
-        for scenario in &self.scenarios {
-            for (i, p) in scenario.people.iter().enumerate() {
-                let _ = writeln!(
-                    out,
-                    "| {} | {} | {} | {} | {} | {} | {} | {} |",
-                    if i == 0 { scenario.name.as_str() } else { "" },
-                    if i > 0 {
-                        ""
-                    } else if scenario.passed {
-                        "pass"
-                    } else {
-                        "**FAIL**"
-                    },
-                    p.id,
-                    if p.intends { "yes" } else { "no" },
-                    ms(p.onset_latency_ms),
-                    if p.detected { "yes" } else { "no" },
-                    if p.false_alarm { "**yes**" } else { "no" },
-                    ms(p.response_latency_ms),
-                );
-            }
+    const BOX_A: [f64; 4] = [100.0, 100.0, 80.0, 240.0];
+    const BOX_B: [f64; 4] = [400.0, 120.0, 70.0, 220.0];
+
+    fn track(id: u32, bbox: [f64; 4], decided: bool) -> TrackIntent {
+        TrackIntent {
+            track_id: id,
+            probability: Some(if decided { 0.9 } else { 0.2 }),
+            run: 0,
+            decided,
+            onset: false,
+            bbox: bbox.map(|v| v as f32),
         }
-        let _ = writeln!(out);
-        for scenario in self.scenarios.iter().filter(|s| !s.passed) {
-            let _ = writeln!(out, "- {}: {}", scenario.name, scenario.reasons.join("; "));
-        }
-        let metric = |m: &Option<hri_intent::metrics::LevelMetrics>| {
-            m.map_or("n/a (one class only)".to_owned(), |m| {
-                format!(
-                    "AUROC {:.3}, macro-F1 {:.3}, balanced accuracy {:.3}",
-                    m.auroc, m.macro_f1, m.balanced_accuracy
-                )
+    }
+
+    /// 40 frames; track 1 on person 0, track 2 on person 1. `decide_a`/`decide_b`: the frames
+    /// from which each track's decision holds; `greet_at`: the frame the arm starts greeting.
+    fn frames(
+        decide_a: Option<u64>,
+        decide_b: Option<u64>,
+        greet_at: Option<u64>,
+    ) -> Vec<FrameRecord> {
+        (0..40)
+            .map(|k| {
+                let tracks = vec![
+                    track(1, BOX_A, decide_a.is_some_and(|d| k >= d)),
+                    track(2, BOX_B, decide_b.is_some_and(|d| k >= d)),
+                ];
+                let greeting = greet_at.is_some_and(|g| k >= g);
+                FrameRecord {
+                    frame: k,
+                    time: k as f64 * PERIOD,
+                    truth: vec![truth(0, k, Some(BOX_A)), truth(1, k, Some(BOX_B))],
+                    intent: Some(IntentMessage {
+                        version: WIRE_VERSION,
+                        frame: k,
+                        tau: 0.5,
+                        k_run: 7,
+                        tracks,
+                    }),
+                    command: Some(ArmCommand {
+                        version: WIRE_VERSION,
+                        frame: k,
+                        behaviour: if greeting {
+                            Behaviour::Greet
+                        } else {
+                            Behaviour::Track
+                        },
+                        targets: None,
+                        track_id: Some(1),
+                    }),
+                    arm_moving: greet_at.is_some_and(|g| k >= g && k < g + 5),
+                    features: Vec::new(),
+                }
             })
-        };
-        let _ = writeln!(
-            out,
-            "\nDetection rate: {}; median onset latency: {}; false alarms: {} ({:.2}/min)",
-            s.detection_rate
-                .map_or("n/a".to_owned(), |r| format!("{:.0} %", 100.0 * r)),
-            ms(s.median_onset_latency_ms),
-            s.false_alarms,
-            s.false_alarms_per_min
-        );
-        let _ = writeln!(
-            out,
-            "\nFrame level: {}\n\nSequence level: {}",
-            metric(&s.frame_metrics),
-            metric(&s.sequence_metrics)
-        );
-        out
+            .collect()
     }
 
-    /// JUnit XML: one test case per scenario.
-    #[must_use]
-    pub fn junit(&self) -> String {
-        let escape = |s: &str| {
-            s.replace('&', "&amp;")
-                .replace('<', "&lt;")
-                .replace('>', "&gt;")
-                .replace('"', "&quot;")
-        };
-        let failures = self.scenarios.iter().filter(|s| !s.passed).count();
-        let time: f64 = self.scenarios.iter().map(|s| s.wall_s).sum();
-        let mut out = format!(
-            "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<testsuites>\n  <testsuite name=\"{}\" tests=\"{}\" failures=\"{failures}\" time=\"{time:.3}\">\n",
-            escape(&self.suite),
-            self.scenarios.len()
-        );
-        for s in &self.scenarios {
-            let _ = write!(
-                out,
-                "    <testcase classname=\"{}\" name=\"{}\" time=\"{:.3}\"",
-                escape(&s.file),
-                escape(&s.name),
-                s.wall_s
+    #[test]
+    fn latency_is_signed_and_the_window_bounds_are_inclusive() {
+        let case = case([-0.5, 0.5], 2.0);
+        // Decision at frame 15 (1.5 s): 0.5 s late, on the late bound: passes.
+        let score = score_case(&case, &frames(Some(15), None, Some(16)), PERIOD, true);
+        let person = &score.people[0];
+        assert!(score.passed, "{:?}", score.reasons);
+        assert!((person.onset_latency_ms.unwrap() - 500.0).abs() < 1e-6);
+        assert_eq!(person.onset_latency_frames, Some(5));
+        assert!(person.detected && !person.false_alarm);
+        // At frame 5 (0.5 s): 0.5 s early, negative, on the early bound: passes.
+        let score = score_case(&case, &frames(Some(5), None, Some(10)), PERIOD, true);
+        assert!((score.people[0].onset_latency_ms.unwrap() + 500.0).abs() < 1e-6);
+        assert!(score.passed, "{:?}", score.reasons);
+        // One frame past either bound fails, naming the person and the window.
+        for decided in [4, 16] {
+            let score = score_case(&case, &frames(Some(decided), None, Some(17)), PERIOD, true);
+            assert!(!score.passed);
+            assert!(
+                score.reasons[0].contains("person 0") && score.reasons[0].contains("outside"),
+                "{:?}",
+                score.reasons
             );
-            if s.passed {
-                out.push_str("/>\n");
-            } else {
-                let _ = write!(
-                    out,
-                    ">\n      <failure message=\"{}\"/>\n    </testcase>\n",
-                    escape(&s.reasons.join("; "))
-                );
+        }
+    }
+
+    #[test]
+    fn a_miss_and_a_false_alarm_fail_the_case() {
+        let case = case([-1.0, 2.0], 2.0);
+        let score = score_case(&case, &frames(None, Some(20), None), PERIOD, true);
+        assert!(!score.passed);
+        assert!(!score.people[0].detected);
+        assert_eq!(score.people[0].onset_latency_ms, None);
+        assert!(score.people[1].false_alarm);
+        assert!(
+            score.reasons.iter().any(|r| r.contains("never detected")),
+            "{:?}",
+            score.reasons
+        );
+        assert!(
+            score
+                .reasons
+                .iter()
+                .any(|r| r.contains("person 1") && r.contains("false alarm at 2.00 s")),
+            "{:?}",
+            score.reasons
+        );
+    }
+
+    #[test]
+    fn the_arm_must_start_its_greeting_in_time() {
+        let case = case([-1.0, 2.0], 1.0);
+        // Greeting from frame 18 (1.8 s): 800 ms after onset, within 1 s.
+        let score = score_case(&case, &frames(Some(14), None, Some(18)), PERIOD, true);
+        assert!(score.passed, "{:?}", score.reasons);
+        let person = &score.people[0];
+        assert!((person.response_latency_ms.unwrap() - 800.0).abs() < 1e-6);
+        // The greeting pose is reached when the arm stops (frame 23).
+        assert!((person.greeting_latency_ms.unwrap() - 1300.0).abs() < 1e-6);
+        // From frame 22: too late.
+        let score = score_case(&case, &frames(Some(14), None, Some(22)), PERIOD, true);
+        assert!(score.reasons.iter().any(|r| r.contains("more than 1 s")));
+        // Never: fails, unless the response is not checked (a replay).
+        let score = score_case(&case, &frames(Some(14), None, None), PERIOD, true);
+        assert!(score.reasons.iter().any(|r| r.contains("never started")));
+        let score = score_case(&case, &frames(Some(14), None, None), PERIOD, false);
+        assert!(score.passed, "{:?}", score.reasons);
+    }
+
+    #[test]
+    fn tracks_belong_to_the_person_whose_box_they_overlap_and_unseen_people_are_missed() {
+        let case = case([-1.0, 2.0], 2.0);
+        let mut records = frames(Some(14), None, Some(15));
+        // Person 1 leaves the view (no box) and its track disappears: never seen, no alarm.
+        for record in &mut records {
+            record.truth[1].truth.bbox = None;
+            if let Some(intent) = record.intent.as_mut() {
+                intent.tracks.retain(|t| t.track_id == 1);
             }
         }
-        out.push_str("  </testsuite>\n</testsuites>\n");
-        out
-    }
-
-    /// Writes `report.json`, `report.md` and `junit.xml` into `dir`.
-    pub fn write(&self, dir: &Path) -> anyhow::Result<()> {
-        std::fs::create_dir_all(dir)
-            .with_context(|| format!("{}: cannot create the report folder", dir.display()))?;
-        for (name, text) in [
-            ("report.json", serde_json::to_string_pretty(self)?),
-            ("report.md", self.markdown()),
-            ("junit.xml", self.junit()),
-        ] {
-            let path = dir.join(name);
-            std::fs::write(&path, text)
-                .with_context(|| format!("{}: cannot write", path.display()))?;
+        let score = score_case(&case, &records, PERIOD, true);
+        assert_eq!(score.people[0].tracks, vec![1]);
+        assert!(score.people[1].tracks.is_empty() && !score.people[1].false_alarm);
+        assert!(score.passed, "{:?}", score.reasons);
+        // A track that never overlaps anybody is nobody's.
+        for record in &mut records {
+            if let Some(intent) = record.intent.as_mut() {
+                intent.tracks[0].bbox = [600.0, 0.0, 20.0, 20.0];
+            }
         }
-        Ok(())
+        let score = score_case(&case, &records, PERIOD, true);
+        assert!(score.people[0].tracks.is_empty() && !score.people[0].detected);
+        // Per-frame probabilities: the person's traces hold None without a track.
+        assert!(score.traces[0].1.iter().all(Option::is_none));
     }
 }

@@ -9,37 +9,54 @@
 
 use serde::{Deserialize, Serialize};
 
-/// Wire version of every message.
-pub const WIRE_VERSION: u16 = 1;
+use crate::error::{Error, Result};
 
-/// (topic, producer → consumers, message type).
-pub const TOPICS: [(&str, &str, &str); 10] = [
+/// Wire version of every message (2: warm-up frames carry no probability, the arm's behaviour
+/// is an enum).
+pub const WIRE_VERSION: u16 = 2;
+
+/// Every topic with its message type and what it carries. Who publishes and who subscribes is
+/// declared by the participants themselves ([`crate::nodes::topic_flows`]).
+pub const TOPICS: [(&str, &str, &str); 11] = [
     (
         CAMERA_IMAGE,
-        "sim → perception, recorder",
         "binary FrameHeader + RGB8",
+        "the arm camera's frames",
     ),
-    (CAMERA_INFO, "sim → perception, arm, recorder", "CameraInfo"),
-    (TRUTH_PEOPLE, "sim → scorer, recorder", "TruthMessage"),
-    (ARM_STATE, "sim → arm, scorer, recorder", "ArmState"),
+    (
+        CAMERA_INFO,
+        "CameraInfo",
+        "intrinsics and pose of each frame's camera",
+    ),
+    (
+        TRUTH_PEOPLE,
+        "TruthMessage",
+        "per-person truth with the label",
+    ),
+    (ARM_STATE, "ArmState", "joint state and link poses"),
     (
         PERCEPTION_PEOPLE,
-        "perception → intent, arm, recorder",
         "PeopleMessage",
+        "tracked people with features",
     ),
     (
         INTENT_STATE,
-        "intent → arm, scorer, recorder",
         "IntentMessage",
+        "per-track probability and decision",
     ),
-    (ARM_COMMAND, "arm → sim, scorer, recorder", "ArmCommand"),
-    (RUN_CONTROL, "runner → nodes", "Control"),
-    (NODE_STATUS, "nodes → runner", "NodeStatus"),
     (
-        NODE_READY,
-        "nodes → runner (answer to each start)",
-        "NodeReady",
+        ARM_COMMAND,
+        "ArmCommand",
+        "the arm controller's answer to each frame",
     ),
+    (RUN_CONTROL, "Control", "case start and run stop"),
+    (
+        RUN_CASE,
+        "scenarios::Case",
+        "the case a trace's frames belong to",
+    ),
+    (NODE_STATUS, "NodeStatus", "a node's failure"),
+    (NODE_READY, "NodeReady", "a node has reset for a case"),
 ];
 
 /// Camera frames.
@@ -103,17 +120,17 @@ pub fn encode_frame(header: &FrameHeader, rgb: &[u8]) -> Vec<u8> {
 }
 
 /// Decodes a frame, checking magic, version, encoding and length.
-pub fn decode_frame(bytes: &[u8]) -> anyhow::Result<(FrameHeader, &[u8])> {
-    anyhow::ensure!(
-        bytes.len() >= HEADER_LEN,
-        "camera/image: {} bytes, shorter than the 32-byte header",
-        bytes.len()
-    );
-    anyhow::ensure!(
-        &bytes[..4] == MAGIC,
-        "camera/image: bad magic {:?}, expected HRIF",
-        &bytes[..4]
-    );
+pub fn decode_frame(bytes: &[u8]) -> Result<(FrameHeader, &[u8])> {
+    let bad = |reason: String| Err(Error::bad_message(CAMERA_IMAGE, reason));
+    if bytes.len() < HEADER_LEN {
+        return bad(format!(
+            "{} bytes, shorter than the {HEADER_LEN}-byte header",
+            bytes.len()
+        ));
+    }
+    if &bytes[..4] != MAGIC {
+        return bad(format!("bad magic {:?}, expected HRIF", &bytes[..4]));
+    }
     let u16_at = |i: usize| u16::from_le_bytes([bytes[i], bytes[i + 1]]);
     let u32_at =
         |i: usize| u32::from_le_bytes([bytes[i], bytes[i + 1], bytes[i + 2], bytes[i + 3]]);
@@ -122,16 +139,15 @@ pub fn decode_frame(bytes: &[u8]) -> anyhow::Result<(FrameHeader, &[u8])> {
         b.copy_from_slice(&bytes[i..i + 8]);
         u64::from_le_bytes(b)
     };
-    anyhow::ensure!(
-        u16_at(4) == WIRE_VERSION,
-        "camera/image: version {}, expected {WIRE_VERSION}",
-        u16_at(4)
-    );
-    anyhow::ensure!(
-        u16_at(6) == 1,
-        "camera/image: encoding {}, expected 1 (rgb8)",
-        u16_at(6)
-    );
+    if u16_at(4) != WIRE_VERSION {
+        return bad(format!(
+            "wire version {}, expected {WIRE_VERSION} (a node of another hri-bench version?)",
+            u16_at(4)
+        ));
+    }
+    if u16_at(6) != 1 {
+        return bad(format!("encoding {}, expected 1 (rgb8)", u16_at(6)));
+    }
     let header = FrameHeader {
         frame: u64_at(8),
         time_ns: u64_at(16),
@@ -139,13 +155,19 @@ pub fn decode_frame(bytes: &[u8]) -> anyhow::Result<(FrameHeader, &[u8])> {
         height: u32_at(28),
     };
     let body = &bytes[HEADER_LEN..];
-    anyhow::ensure!(
-        body.len() == header.width as usize * header.height as usize * 3,
-        "camera/image: {} bytes of pixels for {}×{} rgb8",
-        body.len(),
-        header.width,
-        header.height
-    );
+    // Checked: a hostile header's width × height × 3 overflows even a u64.
+    let expected = u64::from(header.width)
+        .checked_mul(u64::from(header.height))
+        .and_then(|pixels| pixels.checked_mul(3));
+    if expected != Some(body.len() as u64) {
+        return bad(format!(
+            "{} bytes of pixels for {}×{} rgb8, expected {}",
+            body.len(),
+            header.width,
+            header.height,
+            expected.map_or("more than fits in memory".to_owned(), |e| e.to_string())
+        ));
+    }
     Ok((header, body))
 }
 
@@ -184,7 +206,7 @@ pub struct TruthMessage {
     /// Sim time, s.
     pub time: f64,
     /// People in the scene.
-    pub people: Vec<crate::world::LabelledTruth>,
+    pub people: Vec<hri_sim::LabelledTruth>,
 }
 
 /// `arm/state`.
@@ -224,8 +246,10 @@ pub struct PeopleMessage {
 pub struct TrackIntent {
     /// Perception track id.
     pub track_id: u32,
-    /// Probability of intent for the newest frame.
-    pub probability: f64,
+    /// Probability of intent for the newest frame: the model's output for the window of the
+    /// T frames ending here; `null` while the track has fewer than T frames (the warm-up, see
+    /// [`hri_intent::warm_up`]).
+    pub probability: Option<f64>,
     /// Consecutive frames ≥ τ.
     pub run: usize,
     /// Decision rule holds now.
@@ -259,12 +283,26 @@ pub struct ArmCommand {
     pub version: u16,
     /// The frame this answers.
     pub frame: u64,
-    /// `idle`, `track` or `greet`.
-    pub behaviour: String,
+    /// What the arm is doing.
+    pub behaviour: Behaviour,
     /// Joint targets to move to, if any.
     pub targets: Option<Vec<f64>>,
     /// The track the arm attends to.
     pub track_id: Option<u32>,
+}
+
+/// What the arm controller is doing, as it says in each `arm/command`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Behaviour {
+    /// Nobody to attend to.
+    Idle,
+    /// Keeping the camera on the most likely person.
+    Track,
+    /// Greeting a person it decided intends to interact: turning to them, then nodding.
+    Greet,
+    /// The greeting is over; it stays with that person.
+    Greeted,
 }
 
 /// `run/control`.
@@ -298,4 +336,89 @@ pub struct NodeReady {
     pub node: String,
     /// The case it reset for.
     pub case: String,
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used)]
+    use super::*;
+
+    fn frame() -> (FrameHeader, Vec<u8>) {
+        let header = FrameHeader {
+            frame: 41,
+            time_ns: 2_733_333_333,
+            width: 4,
+            height: 3,
+        };
+        (header, (0..36).collect())
+    }
+
+    #[test]
+    fn a_frame_survives_encoding() {
+        let (header, rgb) = frame();
+        let bytes = encode_frame(&header, &rgb);
+        assert_eq!(bytes.len(), 32 + 36);
+        let (decoded, pixels) = decode_frame(&bytes).unwrap();
+        assert_eq!(decoded, header);
+        assert_eq!(pixels, rgb.as_slice());
+    }
+
+    #[test]
+    fn every_bad_header_is_refused_with_its_reason() {
+        let (header, rgb) = frame();
+        let good = encode_frame(&header, &rgb);
+        let mut cases: Vec<(Vec<u8>, &str)> = vec![
+            (good[..31].to_vec(), "shorter than the 32-byte header"),
+            (Vec::new(), "0 bytes"),
+        ];
+        let mut magic = good.clone();
+        magic[0] = b'X';
+        cases.push((magic, "bad magic"));
+        let mut version = good.clone();
+        version[4] = 9;
+        cases.push((version, "wire version 9"));
+        let mut encoding = good.clone();
+        encoding[6] = 2;
+        cases.push((encoding, "encoding 2, expected 1"));
+        cases.push((
+            good[..good.len() - 1].to_vec(),
+            "35 bytes of pixels for 4×3",
+        ));
+        let mut huge = good.clone();
+        huge[24..28].copy_from_slice(&u32::MAX.to_le_bytes());
+        huge[28..32].copy_from_slice(&u32::MAX.to_le_bytes());
+        cases.push((huge, "bytes of pixels for 4294967295×4294967295"));
+        for (bytes, expected) in cases {
+            let error = decode_frame(&bytes).err().unwrap().to_string();
+            assert!(
+                error.starts_with("camera/image: ") && error.contains(expected),
+                "{error} (expected {expected:?})"
+            );
+        }
+    }
+
+    #[test]
+    fn messages_keep_their_wire_names() {
+        let command = ArmCommand {
+            version: WIRE_VERSION,
+            frame: 3,
+            behaviour: Behaviour::Greet,
+            targets: None,
+            track_id: Some(2),
+        };
+        let text = serde_json::to_string(&command).unwrap();
+        assert!(text.contains(r#""behaviour":"greet""#), "{text}");
+        let track = TrackIntent {
+            track_id: 1,
+            probability: None,
+            run: 0,
+            decided: false,
+            onset: false,
+            bbox: [1.0, 2.0, 3.0, 4.0],
+        };
+        let text = serde_json::to_string(&track).unwrap();
+        assert!(text.contains(r#""probability":null"#) && text.contains(r#""box":"#));
+        let control: Control = serde_json::from_str(r#"{"kind":"start","case":"a@0"}"#).unwrap();
+        assert!(matches!(control, Control::Start { case } if case == "a@0"));
+    }
 }

@@ -2,17 +2,36 @@
 //! frame as `foxglove.RawImage`), plus Foxglove views built from them — keypoints and boxes
 //! over the image (`foxglove.ImageAnnotations`), arm links and camera (`foxglove.FrameTransforms`)
 //! and people in 3-D (`foxglove.SceneUpdate`). Chunked and indexed; `finish` writes the summary.
+//! [`read_trace`] reads one back: each case with its frames and truth, for `replay`.
 
 use std::collections::BTreeMap;
 use std::fs::File;
 use std::io::BufWriter;
 use std::path::{Path, PathBuf};
 
-use anyhow::Context;
 use base64::Engine;
+use hri_perception::Frame;
+use hri_scenarios::Case;
 use serde_json::{Value, json};
 
+use crate::error::{Error, Result};
 use crate::topics::{CameraInfo, IntentMessage, PeopleMessage, TruthMessage};
+
+/// Turns an MCAP error into ours, naming the file.
+fn mcap_error(path: &Path, what: &str, error: impl std::fmt::Display) -> Error {
+    Error::bad_file(path, format!("{what}: {error}"))
+}
+
+/// Decodes a recorded JSON message.
+fn json_of<T: serde::de::DeserializeOwned>(topic: &str, payload: &[u8]) -> Result<T> {
+    serde_json::from_slice(payload).map_err(|e| Error::bad_message(topic, format!("bad JSON: {e}")))
+}
+
+/// Encodes a JSON value.
+fn bytes_of(value: &Value) -> Vec<u8> {
+    // A `Value` always serialises.
+    value.to_string().into_bytes()
+}
 
 const RAW_IMAGE_SCHEMA: &str = r#"{"title":"foxglove.RawImage","type":"object","properties":{"timestamp":{"type":"object","properties":{"sec":{"type":"integer"},"nsec":{"type":"integer"}}},"frame_id":{"type":"string"},"width":{"type":"integer"},"height":{"type":"integer"},"encoding":{"type":"string"},"step":{"type":"integer"},"data":{"type":"string","contentEncoding":"base64"}}}"#;
 
@@ -31,15 +50,13 @@ fn stamp(ns: u64) -> Value {
 
 impl Trace {
     /// Creates `path`.
-    pub fn create(path: &Path) -> anyhow::Result<Self> {
+    pub fn create(path: &Path) -> Result<Self> {
         if let Some(parent) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
-            std::fs::create_dir_all(parent)
-                .with_context(|| format!("{}: cannot create the folder", parent.display()))?;
+            crate::error::create_dir(parent)?;
         }
-        let file =
-            File::create(path).with_context(|| format!("{}: cannot create", path.display()))?;
+        let file = File::create(path).map_err(|e| Error::io(path, "cannot create", e))?;
         let writer = mcap::Writer::new(BufWriter::new(file))
-            .with_context(|| format!("{}: cannot start the MCAP file", path.display()))?;
+            .map_err(|e| mcap_error(path, "cannot start the MCAP file", e))?;
         Ok(Self {
             path: path.to_path_buf(),
             writer: Some(writer),
@@ -49,20 +66,31 @@ impl Trace {
         })
     }
 
-    fn channel(&mut self, topic: &str, schema: &str, schema_text: &str) -> anyhow::Result<u16> {
+    fn writer(&mut self) -> Result<&mut mcap::Writer<BufWriter<File>>> {
+        let path = self.path.clone();
+        self.writer
+            .as_mut()
+            .ok_or_else(|| Error::bad_file(&path, "the trace is already finished"))
+    }
+
+    fn channel(&mut self, topic: &str, schema: &str, schema_text: &str) -> Result<u16> {
         if let Some(id) = self.channels.get(topic) {
             return Ok(*id);
         }
-        let writer = self.writer.as_mut().context("trace already finished")?;
-        let schema_id = match self.schemas.get(schema) {
-            Some(id) => *id,
-            None => {
-                let id = writer.add_schema(schema, "jsonschema", schema_text.as_bytes())?;
-                self.schemas.insert(schema.to_owned(), id);
-                id
-            }
+        let path = self.path.clone();
+        let known = self.schemas.get(schema).copied();
+        let writer = self.writer()?;
+        let schema_id = match known {
+            Some(id) => id,
+            None => writer
+                .add_schema(schema, "jsonschema", schema_text.as_bytes())
+                .map_err(|e| mcap_error(&path, "adding a schema", e))?,
         };
-        let id = writer.add_channel(schema_id, topic, "json", &BTreeMap::new())?;
+        self.schemas.insert(schema.to_owned(), schema_id);
+        let id = self
+            .writer()?
+            .add_channel(schema_id, topic, "json", &BTreeMap::new())
+            .map_err(|e| mcap_error(&path, "adding a channel", e))?;
         self.channels.insert(topic.to_owned(), id);
         Ok(id)
     }
@@ -74,7 +102,7 @@ impl Trace {
         schema_text: &str,
         time_ns: u64,
         data: &[u8],
-    ) -> anyhow::Result<()> {
+    ) -> Result<()> {
         let channel_id = self.channel(topic, schema, schema_text)?;
         self.sequence += 1;
         let header = mcap::records::MessageHeader {
@@ -83,16 +111,15 @@ impl Trace {
             log_time: time_ns,
             publish_time: time_ns,
         };
-        self.writer
-            .as_mut()
-            .context("trace already finished")?
+        let path = self.path.clone();
+        self.writer()?
             .write_to_known_channel(&header, data)
-            .with_context(|| format!("{}: writing {topic}", self.path.display()))
+            .map_err(|e| mcap_error(&path, &format!("writing {topic}"), e))
     }
 
     /// Records one bus message (`topic` without the run prefix) at sim time `time_ns`, plus the
     /// Foxglove views derived from it.
-    pub fn record(&mut self, topic: &str, payload: &[u8], time_ns: u64) -> anyhow::Result<()> {
+    pub fn record(&mut self, topic: &str, payload: &[u8], time_ns: u64) -> Result<()> {
         match topic {
             crate::topics::CAMERA_IMAGE => {
                 let (header, rgb) = crate::topics::decode_frame(payload)?;
@@ -110,7 +137,7 @@ impl Trace {
                     "foxglove.RawImage",
                     RAW_IMAGE_SCHEMA,
                     time_ns,
-                    &serde_json::to_vec(&message)?,
+                    &bytes_of(&message),
                 )
             }
             crate::topics::CAMERA_INFO => {
@@ -121,7 +148,7 @@ impl Trace {
                     time_ns,
                     payload,
                 )?;
-                let info: CameraInfo = serde_json::from_slice(payload)?;
+                let info: CameraInfo = json_of(topic, payload)?;
                 let transform =
                     transform_json(time_ns, "world", "camera", info.translation, info.rotation);
                 self.write(
@@ -129,7 +156,7 @@ impl Trace {
                     "foxglove.FrameTransforms",
                     OBJECT_SCHEMA,
                     time_ns,
-                    &serde_json::to_vec(&json!({"transforms": [transform]}))?,
+                    &bytes_of(&json!({"transforms": [transform]})),
                 )
             }
             crate::topics::ARM_STATE => {
@@ -140,7 +167,7 @@ impl Trace {
                     time_ns,
                     payload,
                 )?;
-                let state: crate::topics::ArmState = serde_json::from_slice(payload)?;
+                let state: crate::topics::ArmState = json_of(topic, payload)?;
                 let transforms: Vec<Value> = state
                     .links
                     .iter()
@@ -151,7 +178,7 @@ impl Trace {
                     "foxglove.FrameTransforms",
                     OBJECT_SCHEMA,
                     time_ns,
-                    &serde_json::to_vec(&json!({"transforms": transforms}))?,
+                    &bytes_of(&json!({"transforms": transforms})),
                 )
             }
             crate::topics::TRUTH_PEOPLE => {
@@ -162,7 +189,7 @@ impl Trace {
                     time_ns,
                     payload,
                 )?;
-                let truth: TruthMessage = serde_json::from_slice(payload)?;
+                let truth: TruthMessage = json_of(topic, payload)?;
                 let entities: Vec<Value> = truth.people.iter().map(|p| {
                     let spheres: Vec<Value> = p.truth.keypoints_3d.iter().map(|k| json!({
                         "pose": {"position": {"x": k[0], "y": k[1], "z": k[2]}, "orientation": {"x": 0, "y": 0, "z": 0, "w": 1}},
@@ -181,7 +208,7 @@ impl Trace {
                     "foxglove.SceneUpdate",
                     OBJECT_SCHEMA,
                     time_ns,
-                    &serde_json::to_vec(&json!({"deletions": [], "entities": entities}))?,
+                    &bytes_of(&json!({"deletions": [], "entities": entities})),
                 )?;
                 let labels: Vec<Value> = truth
                     .people
@@ -193,7 +220,7 @@ impl Trace {
                     "hri.TruthLabels",
                     OBJECT_SCHEMA,
                     time_ns,
-                    &serde_json::to_vec(&json!({"frame": truth.frame, "people": labels}))?,
+                    &bytes_of(&json!({"frame": truth.frame, "people": labels})),
                 )
             }
             crate::topics::PERCEPTION_PEOPLE => {
@@ -204,7 +231,7 @@ impl Trace {
                     time_ns,
                     payload,
                 )?;
-                let people: PeopleMessage = serde_json::from_slice(payload)?;
+                let people: PeopleMessage = json_of(topic, payload)?;
                 let mut points = Vec::new();
                 let mut texts = Vec::new();
                 for person in &people.people {
@@ -237,7 +264,7 @@ impl Trace {
                     "foxglove.ImageAnnotations",
                     OBJECT_SCHEMA,
                     time_ns,
-                    &serde_json::to_vec(&json!({"circles": [], "points": points, "texts": texts}))?,
+                    &bytes_of(&json!({"circles": [], "points": points, "texts": texts})),
                 )
             }
             crate::topics::INTENT_STATE => {
@@ -249,14 +276,14 @@ impl Trace {
                     payload,
                 )?;
                 // A flat, plottable view: /intent/probability.tracks[:]{track_id==1}.probability
-                let intent: IntentMessage = serde_json::from_slice(payload)?;
+                let intent: IntentMessage = json_of(topic, payload)?;
                 let max = intent
                     .tracks
                     .iter()
-                    .map(|t| t.probability)
+                    .filter_map(|t| t.probability)
                     .fold(0.0, f64::max);
                 let decided = intent.tracks.iter().any(|t| t.decided);
-                self.write("/intent/probability", "hri.IntentProbability", OBJECT_SCHEMA, time_ns, &serde_json::to_vec(&json!({"frame": intent.frame, "max_probability": max, "decided": u8::from(decided), "tracks": intent.tracks}))?)
+                self.write("/intent/probability", "hri.IntentProbability", OBJECT_SCHEMA, time_ns, &bytes_of(&json!({"frame": intent.frame, "max_probability": max, "decided": u8::from(decided), "tracks": intent.tracks})))
             }
             other => {
                 let name = format!("hri.{}", other.replace('/', "_"));
@@ -266,19 +293,22 @@ impl Trace {
     }
 
     /// Flushes what is buffered (the file stays readable up to here if the process dies).
-    pub fn flush(&mut self) -> anyhow::Result<()> {
+    pub fn flush(&mut self) -> Result<()> {
+        let path = self.path.clone();
         if let Some(writer) = self.writer.as_mut() {
-            writer.flush()?;
+            writer
+                .flush()
+                .map_err(|e| mcap_error(&path, "flushing", e))?;
         }
         Ok(())
     }
 
     /// Writes the summary and index; the file is complete after this.
-    pub fn finish(&mut self) -> anyhow::Result<()> {
+    pub fn finish(&mut self) -> Result<()> {
         if let Some(mut writer) = self.writer.take() {
             writer
                 .finish()
-                .with_context(|| format!("{}: finishing the MCAP file", self.path.display()))?;
+                .map_err(|e| mcap_error(&self.path, "finishing the MCAP file", e))?;
         }
         Ok(())
     }
@@ -287,7 +317,7 @@ impl Trace {
 impl Drop for Trace {
     fn drop(&mut self) {
         if let Err(e) = self.finish() {
-            log::error!("{e:#}");
+            log::error!("{e}");
         }
     }
 }
@@ -300,4 +330,68 @@ fn transform_json(time_ns: u64, parent: &str, child: &str, t: [f64; 3], q: [f64;
         "translation": {"x": t[0], "y": t[1], "z": t[2]},
         "rotation": {"x": q[0], "y": q[1], "z": q[2], "w": q[3]},
     })
+}
+
+/// One case read back from a trace: the case, its frames and truth by sim time (ns).
+pub struct RecordedCase {
+    /// The case, as the runner recorded it first.
+    pub case: Case,
+    /// Camera frames by sim time.
+    pub images: BTreeMap<u64, Frame>,
+    /// Truth by sim time.
+    pub truth: BTreeMap<u64, TruthMessage>,
+}
+
+/// Reads every case of a trace written by `run --record` (or `demo`).
+pub fn read_trace(path: &Path) -> Result<Vec<RecordedCase>> {
+    let bytes = crate::error::read(path)?;
+    let mut cases: Vec<RecordedCase> = Vec::new();
+    let stream =
+        mcap::MessageStream::new(&bytes).map_err(|e| mcap_error(path, "not an MCAP file", e))?;
+    for message in stream {
+        let message = message.map_err(|e| mcap_error(path, "corrupt MCAP record", e))?;
+        let topic = message.channel.topic.as_str();
+        let data = &message.data;
+        match topic {
+            "/run/case" => cases.push(RecordedCase {
+                case: serde_json::from_slice(data).map_err(|e| {
+                    Error::bad_file(path, format!("/run/case is not a scenario case: {e}"))
+                })?,
+                images: BTreeMap::new(),
+                truth: BTreeMap::new(),
+            }),
+            "/camera/image" | "/truth/people" => {
+                let Some(current) = cases.last_mut() else {
+                    return Err(Error::bad_file(
+                        path,
+                        format!("{topic} before any /run/case (not written by hri-bench?)"),
+                    ));
+                };
+                if topic == "/truth/people" {
+                    let truth: TruthMessage = json_of(topic, data)?;
+                    current.truth.insert(message.log_time, truth);
+                } else {
+                    let image: Value = json_of(topic, data)?;
+                    let pixels = base64::engine::general_purpose::STANDARD
+                        .decode(image["data"].as_str().unwrap_or_default())
+                        .map_err(|e| {
+                            Error::bad_file(path, format!("/camera/image data is not base64: {e}"))
+                        })?;
+                    let width = image["width"].as_u64().unwrap_or(0) as u32;
+                    let height = image["height"].as_u64().unwrap_or(0) as u32;
+                    current
+                        .images
+                        .insert(message.log_time, Frame::from_rgb(width, height, pixels)?);
+                }
+            }
+            _ => {}
+        }
+    }
+    if cases.is_empty() {
+        return Err(Error::bad_file(
+            path,
+            "no /run/case in this trace (record it with `hri-bench run --record`)",
+        ));
+    }
+    Ok(cases)
 }

@@ -94,9 +94,44 @@ impl OnlineDetector {
         }
     }
 
+    /// Feeds the next frame of a track, which may have no probability (its warm-up, see
+    /// [`crate::warm_up`], or a frame its person was not tracked): such a frame ends any run.
+    pub fn update_frame(&mut self, probability: Option<f64>) -> DetectorState {
+        match probability {
+            Some(p) => self.update(p),
+            None => {
+                self.run = 0;
+                DetectorState {
+                    run: 0,
+                    decided: false,
+                    onset: false,
+                }
+            }
+        }
+    }
+
     /// Frame index of the first decision over a whole probability trace, if any.
     pub fn first_decision(config: DetectorConfig, probabilities: &[f64]) -> Result<Option<usize>> {
         let mut detector = Self::new(config)?;
         Ok(probabilities.iter().position(|&p| detector.update(p).onset))
+    }
+
+    /// The frames at which the decision rule rises (held after not holding) over a whole
+    /// trace of optional probabilities: every decision the detector makes, in order.
+    pub fn rising_edges(
+        config: DetectorConfig,
+        probabilities: &[Option<f64>],
+    ) -> Result<Vec<usize>> {
+        let mut detector = Self::new(config)?;
+        let mut held = false;
+        let mut edges = Vec::new();
+        for (i, &p) in probabilities.iter().enumerate() {
+            let decided = detector.update_frame(p).decided;
+            if decided && !held {
+                edges.push(i);
+            }
+            held = decided;
+        }
+        Ok(edges)
     }
 }

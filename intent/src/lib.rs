@@ -4,7 +4,8 @@
 //! the 58-value feature layout ([`features`]), the on-disk row format with CSV import/export
 //! ([`data`]), z-normalisation with training statistics ([`Normalizer`]), 15-frame windows
 //! ([`windows()`]), the paper's metrics at frame and sequence level ([`metrics`]) and the online
-//! decision rule the intent node runs ([`OnlineDetector`]); MINT-RVAE, the paper's generator
+//! decision rule the intent node runs ([`OnlineDetector`]) with its one warm-up rule
+//! ([`warm_up`]: a track's first T − 1 frames have no probability); MINT-RVAE, the paper's generator
 //! of synthetic windows against class imbalance ([`rvae`]), its realism check ([`realism`]), and
 //! the paper's evaluation protocol and tables ([`protocol`]).
 //!
@@ -24,6 +25,7 @@ pub mod protocol;
 pub mod realism;
 pub mod rvae;
 mod train;
+pub mod warm_up;
 mod windows;
 
 pub use detector::{DetectorConfig, DetectorState, OnlineDetector};

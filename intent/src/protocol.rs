@@ -132,6 +132,12 @@ pub struct RunMetrics {
     pub frame: LevelMetrics,
     /// Per 15-frame window.
     pub sequence: LevelMetrics,
+    /// Frames scored (every track's frames after its warm-up, [`crate::warm_up`]).
+    #[serde(default)]
+    pub frames: usize,
+    /// Windows scored.
+    #[serde(default)]
+    pub windows: usize,
 }
 
 /// Mean and sample standard deviation.
@@ -225,7 +231,9 @@ pub fn stratified_folds(tracks: &[Track], folds: usize, seed: u64) -> BTreeMap<S
     out
 }
 
-/// Frame- and sequence-level metrics of `model` on `tracks`.
+/// Frame- and sequence-level metrics of `model` on `tracks`, over the frames each track has a
+/// probability for (its frames after the warm-up, [`crate::warm_up`]); the sequence windows are
+/// windows of those frames.
 pub fn evaluate_model(
     model: &TrainedModel,
     tracks: &[Track],
@@ -236,8 +244,8 @@ pub fn evaluate_model(
     let (mut truth, mut scores) = (Vec::new(), Vec::new());
     for track in tracks {
         let features: Vec<[f32; FEATURE_DIM]> = track.rows.iter().map(|r| r.features).collect();
-        let p = model.track_probabilities(&features)?;
-        let l = track.labels();
+        let windowed = model.windowed_probabilities(&features)?;
+        let (l, p) = crate::warm_up::scored(&track.labels(), &windowed);
         let (t, s) = sequence_windows(&l, &p, rule)?;
         labels.extend(l);
         probabilities.extend(p);
@@ -247,6 +255,8 @@ pub fn evaluate_model(
     Ok(RunMetrics {
         frame: frame_metrics(&labels, &probabilities, tau)?,
         sequence: frame_metrics(&truth, &scores, tau)?,
+        frames: labels.len(),
+        windows: truth.len(),
     })
 }
 

@@ -280,6 +280,17 @@ impl TrainedModel {
         Ok(out)
     }
 
+    /// The probabilities of one track's frames under the warm-up rule ([`crate::warm_up`]):
+    /// the model's output for the window of T frames ending at each frame, `None` for the first
+    /// T − 1 frames.
+    pub fn windowed_probabilities(
+        &self,
+        features: &[[f32; FEATURE_DIM]],
+    ) -> Result<Vec<Option<f64>>> {
+        let outputs = self.track_probabilities(features)?;
+        Ok(crate::warm_up::mask(&outputs, self.config.window))
+    }
+
     /// Saves the model folder (created if missing; retraining into it replaces the model).
     pub fn save(&self, dir: &Path) -> Result<()> {
         let file = ModelFile {

@@ -230,12 +230,15 @@ fn the_two_stages_on_two_threads_give_what_process_gives() {
 
     let (mut pose, mut people) = Perception::new(&config).unwrap().into_stages();
     let (send, receive) = std::sync::mpsc::sync_channel(2);
-    let person_thread = std::thread::spawn(move || {
-        receive
-            .into_iter()
-            .map(|(frame, poses)| people.process(&frame, poses).unwrap().0)
-            .collect::<Vec<_>>()
-    });
+    let person_thread = std::thread::Builder::new()
+        .name("person-stage".to_owned())
+        .spawn(move || {
+            receive
+                .into_iter()
+                .map(|(frame, poses)| people.process(&frame, poses).unwrap().0)
+                .collect::<Vec<_>>()
+        })
+        .unwrap();
     for frame in &frames {
         let poses = pose.estimate(frame).unwrap();
         send.send((frame.clone(), poses)).unwrap();

@@ -42,6 +42,7 @@ mod kinematics;
 mod mesh;
 mod model;
 mod trajectory;
+mod urdf;
 
 pub use arm::{Arm, ArmConfig, CommandOutcome, ROBOT_COLLISION_GROUP, from_pose, to_pose};
 pub use arm_sim::{ArmSim, ArmSimConfig, SETTLE_STEPS};

@@ -440,6 +440,15 @@ pub struct Case {
     pub people: Vec<PersonCase>,
 }
 
+impl Case {
+    /// Frames in the whole case: `duration × camera.rate`, rounded down (the last partial
+    /// frame period is not run).
+    #[must_use]
+    pub fn frame_count(&self) -> u64 {
+        (self.duration * self.camera.rate).floor() as u64
+    }
+}
+
 /// Reads and validates one scenario file.
 pub fn load(path: &Path) -> Result<Scenario> {
     let source = std::fs::read_to_string(path).map_err(|e| ScenarioError::Io {

@@ -62,6 +62,16 @@ pub enum SimError {
         /// The I/O error.
         source: std::io::Error,
     },
+    /// A scenario case asks for something the world cannot do (a start pose out of reach, ...).
+    #[error("{path}: {field}: {reason}")]
+    Case {
+        /// The scenario file.
+        path: PathBuf,
+        /// The field, e.g. `robot.start`.
+        field: &'static str,
+        /// What went wrong.
+        reason: String,
+    },
     /// An error from the robot crate.
     #[error(transparent)]
     Robot(#[from] hri_robot::RobotError),

@@ -1,160 +1,494 @@
-//! The static part of the world (room, props) and the arm as drawn, plus the camera taken from
-//! the arm's `camera_link` by forward kinematics.
+//! The simulated world of one scenario case: the arm in rapier, the camera on it (or fixed),
+//! MakeHuman people following their scripts, the renderer, and the per-frame truth with the
+//! intent label. Deterministic: the same case gives the same frames and truth.
+//!
+//! This is where a scenario file becomes pixels and truth; the bench's runner only publishes
+//! what [`World::observe`] returns and applies the arm commands it gets back.
 
-use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
+use std::sync::Arc;
+
+use hri_robot::{ArmSim, ArmSimConfig, LookAtOptions, MYCOBOT_CAMERA_LINK, RobotModel};
+use hri_scenarios::{Action, Case, Gaze, PersonCase, RoomPreset};
+use nalgebra::{Isometry3, Point3};
 use serde::{Deserialize, Serialize};
 
-use hri_robot::{Geometry, RobotModel};
-
 use crate::camera::{Camera, Intrinsics};
-use crate::error::Result;
-use crate::render::SceneMesh;
-use crate::shapes::MeshBuilder;
+use crate::error::{Result, SimError};
+use crate::human::motion::{
+    MotionState, PathFollower, Proportions, Waypoint, bone_rotations, placement, ramp,
+};
+use crate::human::{BodyParams, HumanAssets, HumanBody, HumanPose, PosedHuman, expression_units};
+use crate::render::{RenderOptions, RenderedFrame, Renderer, Scene};
+use crate::room::{Prop, Room, arm_mesh, link_poses_in_world};
+use crate::truth::{PersonTruth, person_truth, person_truth_unrendered};
 
-/// A box-shaped prop (table, shelf, pillar).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Prop {
-    /// Centre of the box in the world, m.
-    pub center: [f64; 3],
-    /// Rotation about the vertical axis, rad.
-    #[serde(default)]
-    pub yaw: f64,
-    /// Full extents, m.
-    pub size: [f64; 3],
-    /// Linear RGB.
-    pub color: [f32; 3],
-}
+/// Physics rate, Hz.
+pub const PHYSICS_HZ: f64 = 240.0;
 
-/// A rectangular room: floor, four walls, props. The arm's base is at the world origin.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Room {
-    /// Extent along x, m; the room spans `[x_min, x_min + length]`.
-    pub length: f64,
-    /// Start of the room along x, m (behind the robot).
-    pub x_min: f64,
-    /// Extent along y, m, centred on y = 0.
-    pub width: f64,
-    /// Wall height, m.
-    pub height: f64,
-    /// Floor height, m (the arm stands on a table above it).
-    pub floor_z: f64,
-    /// Floor linear RGB.
-    pub floor_color: [f32; 3],
-    /// Wall linear RGB.
-    pub wall_color: [f32; 3],
-    /// Props.
-    pub props: Vec<Prop>,
-}
+/// Skin tones (linear RGB) that a scenario body's `skin` index picks from.
+pub const SKINS: [[f32; 3]; 4] = [
+    [0.72, 0.5, 0.38],
+    [0.45, 0.3, 0.2],
+    [0.85, 0.66, 0.55],
+    [0.3, 0.2, 0.14],
+];
+/// Shirt colours (linear RGB) that a scenario body's `shirt` index picks from.
+pub const SHIRTS: [[f32; 3]; 4] = [
+    [0.12, 0.25, 0.55],
+    [0.55, 0.12, 0.1],
+    [0.2, 0.45, 0.2],
+    [0.6, 0.55, 0.2],
+];
+/// Trouser colours (linear RGB) that a scenario body's `trousers` index picks from.
+pub const TROUSERS: [[f32; 3]; 3] = [[0.15, 0.15, 0.17], [0.1, 0.12, 0.3], [0.35, 0.3, 0.25]];
+/// Hair colours (linear RGB): black, dark brown, brown, blond, grey.
+pub const HAIRS: [[f32; 3]; 5] = [
+    [0.02, 0.018, 0.016],
+    [0.06, 0.035, 0.02],
+    [0.16, 0.09, 0.045],
+    [0.5, 0.38, 0.2],
+    [0.42, 0.42, 0.4],
+];
 
-impl Default for Room {
-    /// A 12 × 8 m hall, 3 m high, the arm on a 0.75 m table near the back wall.
-    fn default() -> Self {
-        Self {
-            length: 12.0,
-            x_min: -1.5,
-            width: 8.0,
-            height: 3.0,
-            floor_z: -0.75,
-            floor_color: [0.32, 0.3, 0.27],
-            wall_color: [0.62, 0.6, 0.55],
-            props: vec![Prop {
-                center: [0.1, 0.0, -0.375],
-                yaw: 0.0,
-                size: [0.6, 1.0, 0.75],
-                color: [0.35, 0.22, 0.12],
-            }],
-        }
-    }
-}
-
-impl Room {
-    /// Floor, walls and props as one mesh (instance id 0: background).
-    #[must_use]
-    pub fn mesh(&self) -> SceneMesh {
-        let mut builder = MeshBuilder::new(0);
-        let thickness = 0.05;
-        let x_mid = self.x_min + self.length / 2.0;
-        let z_mid = self.floor_z + self.height / 2.0;
-        let at = |x: f64, y: f64, z: f64| Isometry3::translation(x, y, z);
-        builder.add_box(
-            &at(x_mid, 0.0, self.floor_z - thickness / 2.0),
-            [self.length, self.width, thickness],
-            self.floor_color,
-        );
-        for x in [self.x_min, self.x_min + self.length] {
-            builder.add_box(
-                &at(x, 0.0, z_mid),
-                [thickness, self.width, self.height],
-                self.wall_color,
-            );
-        }
-        for y in [-self.width / 2.0, self.width / 2.0] {
-            builder.add_box(
-                &at(x_mid, y, z_mid),
-                [self.length, thickness, self.height],
-                self.wall_color,
-            );
-        }
-        for prop in &self.props {
-            let pose = Isometry3::from_parts(
-                Translation3::new(prop.center[0], prop.center[1], prop.center[2]),
-                UnitQuaternion::from_axis_angle(&Vector3::z_axis(), prop.yaw),
-            );
-            builder.add_box(&pose, prop.size, prop.color);
-        }
-        builder.finish()
-    }
-}
-
-/// The arm's visual shapes at the given link poses (world frame, indexed like the model's
-/// links), as one mesh with instance id 0.
+/// The room of a preset.
 #[must_use]
-pub fn arm_mesh(model: &RobotModel, link_poses_in_world: &[Isometry3<f64>]) -> SceneMesh {
-    let mut builder = MeshBuilder::new(0);
-    for (link, pose) in model.links().iter().zip(link_poses_in_world) {
-        for visual in &link.visuals {
-            let at = pose * visual.origin;
-            let color = visual.color.map_or([0.8, 0.8, 0.8], |c| [c[0], c[1], c[2]]);
-            match &visual.geometry {
-                Geometry::Box { size } => builder.add_box(&at, *size, color),
-                Geometry::Cylinder { radius, length } => {
-                    builder.add_cylinder(&at, *radius, *length, color)
-                }
-                Geometry::Sphere { radius } => builder.add_capsule(&at, *radius, 0.0, color),
-                Geometry::Capsule { radius, length } => {
-                    builder.add_capsule(&at, *radius, *length, color)
-                }
-                Geometry::Mesh { mesh, .. } => {
-                    builder.add_triangles(&at, &mesh.vertices, &mesh.triangles, color)
+pub fn room_for(preset: RoomPreset) -> Room {
+    let mut room = Room::default();
+    match preset {
+        RoomPreset::Empty => {}
+        RoomPreset::Library => {
+            for (i, y) in [-3.7, 3.7].into_iter().enumerate() {
+                for x in [3.0, 6.0] {
+                    room.props.push(Prop {
+                        center: [x, y, room.floor_z + 0.9],
+                        yaw: 0.0,
+                        size: [1.6, 0.4, 1.8],
+                        color: if i == 0 {
+                            [0.3, 0.2, 0.12]
+                        } else {
+                            [0.28, 0.18, 0.1]
+                        },
+                    });
                 }
             }
         }
+        RoomPreset::Corridor => {
+            room.wall_color = [0.7, 0.72, 0.75];
+            room.floor_color = [0.25, 0.25, 0.28];
+        }
     }
-    builder.finish()
+    room
 }
 
-/// World poses of every link of `model` at `q`, for an arm whose base sits at `base_pose`.
-pub fn link_poses_in_world(
-    model: &RobotModel,
-    base_pose: &Isometry3<f64>,
-    q: &[f64],
-) -> Result<Vec<Isometry3<f64>>> {
-    Ok(model
-        .forward_kinematics(q)?
-        .into_iter()
-        .map(|pose| base_pose * pose)
-        .collect())
+/// Body parameters of a scenario body.
+#[must_use]
+pub fn body_params(case: &hri_scenarios::BodyCase) -> BodyParams {
+    BodyParams {
+        gender: case.gender,
+        age: case.age,
+        height: case.height,
+        weight: case.weight,
+        skin: SKINS[case.skin as usize % SKINS.len()],
+        shirt: SHIRTS[case.shirt as usize % SHIRTS.len()],
+        trousers: TROUSERS[case.trousers as usize % TROUSERS.len()],
+        hair: case.hair.map(|h| HAIRS[h as usize % HAIRS.len()]),
+        ..BodyParams::default()
+    }
 }
 
-/// The camera on the arm: `camera_link`'s pose at `q` by forward kinematics, so the view moves
-/// when the arm moves.
-pub fn arm_camera(
-    model: &RobotModel,
-    base_pose: &Isometry3<f64>,
-    q: &[f64],
-    camera_link: &str,
+/// Truth for one person in one frame, with the intent label.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct LabelledTruth {
+    /// Person id (index in the scenario).
+    pub id: u32,
+    /// 1 from the truth onset on.
+    pub label: u8,
+    /// Truth onset, s of sim time, once it has happened.
+    pub onset: Option<f64>,
+    /// Whether the scenario gives this person an intent at all.
+    pub intends: bool,
+    /// Boxes, keypoints, expression.
+    pub truth: PersonTruth,
+    /// Floor position, m.
+    pub position: [f64; 2],
+}
+
+struct PersonRuntime {
+    case: PersonCase,
+    body: HumanBody,
+    proportions: Proportions,
+    follower: PathFollower,
+    action: usize,
+    action_started: Option<f64>,
+    gaze: Option<Gaze>,
+    wave: Option<(f64, f64)>,
+    expression: Option<(String, f64, f64, f64, f64)>,
+    onset: Option<f64>,
+    gone: bool,
+    idle_phase: f64,
+}
+
+impl PersonRuntime {
+    fn step(&mut self, t: f64, dt: f64) {
+        if self.gone {
+            return;
+        }
+        if t >= self.case.delay {
+            self.advance_script(t);
+        }
+        self.follower.step(dt, &self.proportions);
+        self.idle_phase += dt * 0.25;
+    }
+
+    fn advance_script(&mut self, t: f64) {
+        while let Some(action) = self.case.actions.get(self.action).cloned() {
+            let start = if let Some(start) = self.action_started {
+                start
+            } else {
+                self.action_started = Some(t);
+                if self.case.intent_from == Some(self.action) {
+                    self.onset = Some(t);
+                }
+                let position = self.follower.position();
+                let heading = self.follower.heading();
+                match &action {
+                    Action::Walk { to, speed } => {
+                        let waypoints = to
+                            .iter()
+                            .map(|&p| Waypoint {
+                                position: p,
+                                speed: *speed,
+                            })
+                            .collect();
+                        self.follower = PathFollower::new(position, heading, waypoints);
+                    }
+                    Action::Leave { to, speed } => {
+                        self.follower = PathFollower::new(
+                            position,
+                            heading,
+                            vec![Waypoint {
+                                position: *to,
+                                speed: *speed,
+                            }],
+                        );
+                    }
+                    Action::Turn { heading } => self.follower.turn_in_place(*heading),
+                    Action::Look { at } => self.gaze = Some(at.clone()),
+                    Action::Wave { duration } => self.wave = Some((t, t + duration)),
+                    Action::Expression {
+                        name,
+                        intensity,
+                        ramp,
+                    } => {
+                        let from = self.current_expression(t).map_or(0.0, |(_, v)| v);
+                        self.expression = Some((name.clone(), from, *intensity, t, *ramp));
+                    }
+                    Action::Idle { .. } => {}
+                }
+                t
+            };
+            let done = match &action {
+                Action::Walk { .. } | Action::Turn { .. } => self.follower.is_done(),
+                Action::Leave { .. } => {
+                    let done = self.follower.is_done();
+                    self.gone |= done;
+                    done
+                }
+                Action::Idle { duration } | Action::Wave { duration } => t - start >= *duration,
+                Action::Look { .. } | Action::Expression { .. } => true,
+            };
+            if !done {
+                break;
+            }
+            self.action += 1;
+            self.action_started = None;
+        }
+    }
+
+    fn current_expression(&self, t: f64) -> Option<(String, f64)> {
+        self.expression
+            .as_ref()
+            .map(|(name, from, to, start, duration)| {
+                (name.clone(), ramp(t, *start, *duration, *from, *to))
+            })
+    }
+
+    fn pose(&self, t: f64, floor_z: f64, camera: &Camera, rendered: bool) -> Result<PosedHuman> {
+        let camera_eye = Point3::from(camera.world_from_camera.translation.vector);
+        let [x, y] = self.follower.position();
+        let root = placement(x, y, floor_z, self.follower.heading());
+        let look_at = match &self.gaze {
+            Some(Gaze::Named(name)) if name == "robot" => Some(camera_eye),
+            Some(Gaze::Point(p)) => Some(Point3::new(p[0], p[1], p[2])),
+            _ => None,
+        };
+        let wave_phase = self
+            .wave
+            .filter(|(start, end)| t >= *start && t < *end)
+            .map(|(start, _)| (t - start) * 1.5);
+        let state = MotionState {
+            speed: self.follower.speed(),
+            gait_phase: self.follower.gait_phase(),
+            look_at,
+            wave_phase,
+            idle_phase: self.idle_phase,
+        };
+        let expression = match self.current_expression(t) {
+            Some((name, intensity)) if intensity > 0.0 => expression_units(&name, intensity)?,
+            _ => Vec::new(),
+        };
+        let pose = HumanPose {
+            root,
+            bones: bone_rotations(&self.proportions, &root, &state),
+            expression,
+        };
+        if !rendered {
+            // Oracle mode: only what the truth reads is skinned.
+            return self.body.pose_for_truth(&pose);
+        }
+        // The level of detail of the person's distance: most of lavapipe's frame is per
+        // triangle, and the truth is the full mesh's at every level.
+        let pixel = camera.pixel_size_at(&Point3::from(root.translation.vector));
+        self.body.pose_with_detail(&pose, self.case.id + 1, pixel)
+    }
+}
+
+/// One frame's observation of the world.
+pub struct Observation {
+    /// Frame index.
+    pub frame: u64,
+    /// Sim time, s.
+    pub time: f64,
+    /// The camera this frame was taken with.
+    pub camera: Camera,
+    /// The rendered frame, when rendering.
+    pub image: Option<RenderedFrame>,
+    /// Truth per person still in the scene.
+    pub truth: Vec<LabelledTruth>,
+    /// Joint positions, rad.
+    pub joints: Vec<f64>,
+    /// Whether the arm is executing a move.
+    pub arm_moving: bool,
+}
+
+/// The world of one case.
+pub struct World {
+    case: Case,
+    model: Arc<RobotModel>,
+    arm: ArmSim,
+    room: Room,
+    people: Vec<PersonRuntime>,
     intrinsics: Intrinsics,
-) -> Result<Camera> {
-    let pose = base_pose * model.link_pose(q, camera_link)?;
-    Ok(Camera::new(intrinsics, pose))
+    renderer: Option<Renderer>,
+    time: f64,
+    frame: u64,
+    steps_per_frame: u64,
+}
+
+impl World {
+    /// Builds the world; `render` opens a renderer (oracle mode does not).
+    pub fn new(case: &Case, assets: &HumanAssets, render: bool) -> Result<Self> {
+        let renderer = if render { Some(Renderer::new()?) } else { None };
+        Self::with_renderer(case, assets, renderer)
+    }
+
+    /// Builds the world around a renderer already open (a suite reuses one for every case:
+    /// opening a device compiles its shaders again, and lavapipe keeps some of each device's
+    /// memory), or none for oracle mode. [`Self::into_renderer`] hands it back.
+    pub fn with_renderer(
+        case: &Case,
+        assets: &HumanAssets,
+        renderer: Option<Renderer>,
+    ) -> Result<Self> {
+        let model = Arc::new(RobotModel::mycobot_320()?);
+        let mut arm = ArmSim::new(model.clone(), ArmSimConfig::default())?;
+        let room = room_for(case.room);
+        let start = match &case.robot_start {
+            Some(q) => q.clone(),
+            None => model.look_at(
+                MYCOBOT_CAMERA_LINK,
+                &Point3::new(3.0, 0.0, room.floor_z + 1.3),
+                &[0.0, -0.6, 1.2, 0.9, 0.0, 0.0],
+                &LookAtOptions::default(),
+            )?,
+        };
+        arm.teleport(&start).map_err(|e| SimError::Case {
+            path: case.source.clone(),
+            field: "robot.start",
+            reason: e.to_string(),
+        })?;
+        let mut people = Vec::with_capacity(case.people.len());
+        for person in &case.people {
+            let mut body = HumanBody::build(assets, &body_params(&person.body))?;
+            let mut units = Vec::new();
+            for action in &person.actions {
+                if let Action::Expression { name, .. } = action {
+                    units.extend(expression_units(name, 1.0)?);
+                }
+            }
+            body.prepare_expressions(assets, &units)?;
+            let proportions = Proportions::of(&body)?;
+            people.push(PersonRuntime {
+                follower: PathFollower::new(person.start, person.heading, Vec::new()),
+                case: person.clone(),
+                body,
+                proportions,
+                action: 0,
+                action_started: None,
+                gaze: None,
+                wave: None,
+                expression: None,
+                onset: None,
+                gone: false,
+                idle_phase: f64::from(person.id) * 0.37,
+            });
+        }
+        let steps_per_frame = (PHYSICS_HZ / case.camera.rate).round().max(1.0) as u64;
+        Ok(Self {
+            intrinsics: Intrinsics::from_fov(
+                case.camera.width,
+                case.camera.height,
+                case.camera.fov,
+            ),
+            renderer,
+            case: case.clone(),
+            model,
+            arm,
+            room,
+            people,
+            time: 0.0,
+            frame: 0,
+            steps_per_frame,
+        })
+    }
+
+    /// The renderer, for the next case.
+    #[must_use]
+    pub fn into_renderer(self) -> Option<Renderer> {
+        self.renderer
+    }
+
+    /// The robot model.
+    #[must_use]
+    pub fn model(&self) -> &Arc<RobotModel> {
+        &self.model
+    }
+
+    /// Frames in the whole case ([`Case::frame_count`]).
+    #[must_use]
+    pub fn frame_count(&self) -> u64 {
+        self.case.frame_count()
+    }
+
+    /// Frame period, s.
+    #[must_use]
+    pub fn frame_period(&self) -> f64 {
+        self.steps_per_frame as f64 / PHYSICS_HZ
+    }
+
+    /// The camera at the current arm pose.
+    pub fn camera(&self) -> Result<Camera> {
+        Ok(match self.case.camera.mount {
+            hri_scenarios::CameraMount::Arm => {
+                let pose = self.arm.link_pose_world(MYCOBOT_CAMERA_LINK)?;
+                Camera::new(self.intrinsics, pose)
+            }
+            hri_scenarios::CameraMount::Fixed => {
+                let [x, y, z] = self.case.camera.position;
+                let [a, b, c] = self.case.camera.look_at;
+                Camera::look_at(self.intrinsics, Point3::new(x, y, z), Point3::new(a, b, c))
+            }
+        })
+    }
+
+    /// Joint targets for the arm (a planned move replacing any under way).
+    pub fn command_arm(&mut self, targets: &[f64]) -> Result<()> {
+        self.arm.command(targets)?;
+        Ok(())
+    }
+
+    /// Renders (if rendering) and takes the truth of the current instant.
+    pub fn observe(&mut self) -> Result<Observation> {
+        let camera = self.camera()?;
+        let rendered = self.renderer.is_some();
+        let mut posed = Vec::new();
+        for person in &self.people {
+            if !person.gone {
+                posed.push((
+                    person.case.id,
+                    person.pose(self.time, self.room.floor_z, &camera, rendered)?,
+                ));
+            }
+        }
+        let joints = self.arm.joint_positions();
+        let image = match &mut self.renderer {
+            Some(renderer) => {
+                let base = Isometry3::identity();
+                let mut scene = Scene {
+                    meshes: vec![
+                        self.room.mesh(),
+                        arm_mesh(
+                            &self.model,
+                            &link_poses_in_world(&self.model, &base, &joints)?,
+                        ),
+                    ],
+                    ..Scene::default()
+                };
+                scene
+                    .meshes
+                    .extend(posed.iter().map(|(_, p)| p.mesh.clone()));
+                Some(renderer.render(
+                    &scene,
+                    &camera,
+                    RenderOptions {
+                        instance_ids: true,
+                        depth: true,
+                    },
+                )?)
+            }
+            None => None,
+        };
+        let mut truth = Vec::with_capacity(posed.len());
+        for (id, person) in &posed {
+            let runtime = &self.people[*id as usize];
+            let expression = runtime
+                .current_expression(self.time)
+                .filter(|(_, v)| *v > 0.0);
+            let person_truth = match &image {
+                Some(frame) => person_truth(*id, person, &camera, frame, expression),
+                None => person_truth_unrendered(*id, person, &camera, expression),
+            };
+            let label = u8::from(runtime.onset.is_some_and(|onset| self.time >= onset));
+            truth.push(LabelledTruth {
+                id: *id,
+                label,
+                onset: runtime.onset,
+                intends: runtime.case.intent_from.is_some(),
+                truth: person_truth,
+                position: runtime.follower.position(),
+            });
+        }
+        Ok(Observation {
+            frame: self.frame,
+            time: self.time,
+            camera,
+            image,
+            truth,
+            joints,
+            arm_moving: self.arm.is_moving(),
+        })
+    }
+
+    /// Advances physics and people by one frame period.
+    pub fn advance_frame(&mut self) {
+        let dt = 1.0 / PHYSICS_HZ;
+        for _ in 0..self.steps_per_frame {
+            self.arm.step();
+            for person in &mut self.people {
+                person.step(self.time, dt);
+            }
+            self.time += dt;
+        }
+        self.frame += 1;
+    }
 }

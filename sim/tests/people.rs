@@ -16,7 +16,10 @@ use nalgebra::Point3;
 
 fn assets() -> &'static HumanAssets {
     static ASSETS: OnceLock<HumanAssets> = OnceLock::new();
-    ASSETS.get_or_init(|| HumanAssets::load(&default_asset_dir()).expect("run scripts/setup first"))
+    ASSETS.get_or_init(|| {
+        HumanAssets::load(&default_asset_dir(&hri_perception::cache_dir()))
+            .expect("run scripts/setup first")
+    })
 }
 
 /// `body` walking at 1.2 m/s at gait phase `phase`, placed at `root`.

@@ -1,17 +1,17 @@
-//! `hri-bench bench physics`: rerunnable physics throughput figures.
+//! `hri-bench bench …`: rerunnable speed measurements (the library's [`hri_bench::bench`]),
+//! printed as text or as JSON alone on stdout (`--json`).
 
-use std::sync::Arc;
-use std::time::{Duration, Instant};
+use std::path::PathBuf;
 
-use anyhow::bail;
 use clap::{Args, Subcommand};
-use hri_robot::rapier3d::prelude::{
-    ColliderBuilder, Group, InteractionGroups, InteractionTestMode, Pose, RigidBodyBuilder,
-    RigidBodyHandle, Vec3,
-};
-use hri_robot::{ArmSim, ArmSimConfig, RobotModel};
-use indicatif::{ProgressBar, ProgressStyle};
-use serde::Serialize;
+use hri_bench::bench::intent::IntentBenchOptions;
+use hri_bench::bench::perception::PerceptionBenchOptions;
+use hri_bench::bench::physics::PhysicsOptions;
+use hri_bench::bench::render::RenderBenchOptions;
+use hri_bench::bench::scenario::ScenarioBenchOptions;
+use hri_bench::{default_model, progress};
+use hri_intent::features::WINDOW;
+use serde_json::json;
 
 #[derive(Debug, Subcommand)]
 pub enum BenchCommand {
@@ -19,15 +19,15 @@ pub enum BenchCommand {
     Physics(PhysicsArgs),
     /// Frames/s of skinning + render + readback at 640×480 with 1 and 3 walking people,
     /// and the same scene drawn by pyrender (the peer) when it is installed.
-    Render(crate::cli::bench_render::RenderBenchArgs),
+    Render(RenderBenchArgs),
     /// Training windows/s of each backbone at the paper's sizes and streaming µs per frame.
-    Intent(crate::cli::bench_intent::IntentBenchArgs),
+    Intent(IntentBenchArgs),
     /// Per-stage perception latency for 1 and 3 people, 1 and 2 threads, vs. Python's
     /// onnxruntime running the same models on the same frames.
-    Perception(crate::cli::bench_pipeline::PerceptionBenchArgs),
+    Perception(PerceptionBenchArgs),
     /// Closed loop: lockstep real-time factor with full perception, oracle real-time factor,
     /// Zenoh frame latency on loopback, memory over a 100-scenario oracle run.
-    Scenario(crate::cli::bench_pipeline::ScenarioBenchArgs),
+    Scenario(ScenarioBenchArgs),
 }
 
 #[derive(Debug, Args)]
@@ -43,180 +43,111 @@ pub struct PhysicsArgs {
     json: bool,
 }
 
+#[derive(Debug, Args)]
+pub struct RenderBenchArgs {
+    /// Frames measured per case.
+    #[arg(long, default_value_t = 40)]
+    frames: usize,
+    /// Image width, px.
+    #[arg(long, default_value_t = 640)]
+    width: u32,
+    /// Image height, px.
+    #[arg(long, default_value_t = 480)]
+    height: u32,
+    /// Python with pyrender for the peer run (default: the venv that `scripts/setup --peer` makes).
+    #[arg(long)]
+    peer_python: Option<PathBuf>,
+    /// Draw people at full detail instead of the level of detail of their distance, which is
+    /// what the scenarios draw.
+    #[arg(long)]
+    full_detail: bool,
+    /// Skip the peer run.
+    #[arg(long)]
+    no_peer: bool,
+    /// Print JSON instead of text.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(Debug, Args)]
+pub struct IntentBenchArgs {
+    /// Windows in the synthetic training set.
+    #[arg(long, default_value_t = 640)]
+    windows: usize,
+    /// Frames streamed for the latency figure.
+    #[arg(long, default_value_t = 300)]
+    frames: usize,
+    /// Python with PyTorch for the peer (default: the venv `scripts/setup --peer` makes).
+    #[arg(long)]
+    peer_python: Option<PathBuf>,
+    /// Skip the peer run.
+    #[arg(long)]
+    no_peer: bool,
+    /// Print JSON instead of text.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(Debug, Args)]
+pub struct PerceptionBenchArgs {
+    /// Timed iterations per frame and thread count (median reported).
+    #[arg(long, default_value_t = 20)]
+    iterations: usize,
+    /// Skip the Python onnxruntime peer.
+    #[arg(long)]
+    no_peer: bool,
+    /// Print JSON.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(Debug, Args)]
+pub struct ScenarioBenchArgs {
+    /// Scenarios for the oracle memory run.
+    #[arg(long, default_value_t = 100)]
+    cases: usize,
+    /// Frames for the Zenoh latency measurement.
+    #[arg(long, default_value_t = 150)]
+    frames: usize,
+    /// Skip the full-perception lockstep run (the slow part).
+    #[arg(long)]
+    no_perception: bool,
+    /// Intent model of the full-perception runs (default: the bench's default model).
+    #[arg(long)]
+    model: Option<PathBuf>,
+    /// Print JSON.
+    #[arg(long)]
+    json: bool,
+}
+
 pub fn run(command: BenchCommand) -> anyhow::Result<()> {
     match command {
         BenchCommand::Physics(args) => physics(&args),
-        BenchCommand::Render(args) => crate::cli::bench_render::run(&args),
-        BenchCommand::Intent(args) => crate::cli::bench_intent::run(&args),
-        BenchCommand::Perception(args) => crate::cli::bench_pipeline::perception(&args),
-        BenchCommand::Scenario(args) => crate::cli::bench_pipeline::scenario(&args),
+        BenchCommand::Render(args) => render(&args),
+        BenchCommand::Intent(args) => intent(&args),
+        BenchCommand::Perception(args) => perception(&args),
+        BenchCommand::Scenario(args) => scenario(&args),
     }
-}
-
-#[derive(Debug, Serialize)]
-struct CaseResult {
-    case: &'static str,
-    steps: u64,
-    wall_s: f64,
-    steps_per_second: f64,
-    real_time_factor: f64,
-}
-
-#[derive(Debug, Serialize)]
-struct PhysicsReport {
-    rate_hz: f64,
-    cases: Vec<CaseResult>,
-    /// Steps/s with people ÷ steps/s alone, from this one run.
-    ratio_with_people_to_alone: f64,
-}
-
-/// A person-sized kinematic capsule walking a circle around the arm.
-struct Walker {
-    body: RigidBodyHandle,
-    radius: f32,
-    phase: f32,
-    angular_speed: f32,
-}
-
-const PERSON_RADIUS: f32 = 0.18;
-/// Half of the cylindrical part: 2 × 0.7 + 2 × 0.18 = 1.76 m tall.
-const PERSON_HALF_HEIGHT: f32 = 0.7;
-
-fn add_walkers(sim: &mut ArmSim) -> Vec<Walker> {
-    let people_group = InteractionGroups::new(Group::GROUP_2, Group::ALL, InteractionTestMode::And);
-    let world = sim.world_mut();
-    [(0.8f32, 0.0f32, 0.6f32), (1.0, 2.1, -0.5), (1.25, 4.2, 0.4)]
-        .into_iter()
-        .map(|(radius, phase, angular_speed)| {
-            let start = Vec3::new(
-                radius * phase.cos(),
-                radius * phase.sin(),
-                PERSON_HALF_HEIGHT + PERSON_RADIUS,
-            );
-            let body = world.bodies.insert(
-                RigidBodyBuilder::kinematic_position_based()
-                    .pose(Pose::from_translation(start))
-                    .build(),
-            );
-            let collider = ColliderBuilder::capsule_z(PERSON_HALF_HEIGHT, PERSON_RADIUS)
-                .collision_groups(people_group)
-                .build();
-            world
-                .colliders
-                .insert_with_parent(collider, body, &mut world.bodies);
-            Walker {
-                body,
-                radius,
-                phase,
-                angular_speed,
-            }
-        })
-        .collect()
-}
-
-fn move_walkers(sim: &mut ArmSim, walkers: &[Walker]) {
-    let t = sim.time() as f32;
-    let world = sim.world_mut();
-    for walker in walkers {
-        let angle = walker.phase + walker.angular_speed * t;
-        let position = Vec3::new(
-            walker.radius * angle.cos(),
-            walker.radius * angle.sin(),
-            PERSON_HALF_HEIGHT + PERSON_RADIUS,
-        );
-        if let Some(body) = world.bodies.get_mut(walker.body) {
-            body.set_next_kinematic_position(Pose::from_translation(position));
-        }
-    }
-}
-
-/// Cycles the arm between two poses so the solver always has work.
-fn keep_arm_moving(sim: &mut ArmSim, leg: &mut usize) -> anyhow::Result<()> {
-    const POSES: [[f64; 6]; 2] = [
-        [0.9, -0.8, 1.3, 0.7, -0.5, 0.6],
-        [-0.9, -0.3, 0.7, 1.1, 0.5, -0.6],
-    ];
-    if !sim.is_moving() {
-        sim.command(&POSES[*leg % 2])?;
-        *leg += 1;
-    }
-    Ok(())
-}
-
-fn measure(
-    case: &'static str,
-    with_people: bool,
-    args: &PhysicsArgs,
-    model: &Arc<RobotModel>,
-    progress: &ProgressBar,
-) -> anyhow::Result<CaseResult> {
-    let config = ArmSimConfig {
-        rate_hz: args.rate,
-        ..ArmSimConfig::default()
-    };
-    let mut sim = ArmSim::new(Arc::clone(model), config)?;
-    let walkers = if with_people {
-        add_walkers(&mut sim)
-    } else {
-        Vec::new()
-    };
-    let mut leg = 0;
-    let mut run_for = |duration: Duration, sim: &mut ArmSim| -> anyhow::Result<(u64, f64)> {
-        let start = Instant::now();
-        let mut steps = 0u64;
-        while start.elapsed() < duration {
-            // Check the clock every 64 steps only: reading it costs more than a step's share.
-            for _ in 0..64 {
-                keep_arm_moving(sim, &mut leg)?;
-                move_walkers(sim, &walkers);
-                sim.step();
-            }
-            steps += 64;
-            progress.set_position(progress.position().max(start.elapsed().as_millis() as u64));
-        }
-        Ok((steps, start.elapsed().as_secs_f64()))
-    };
-    progress.set_message(format!("{case}: warm-up"));
-    progress.set_position(0);
-    run_for(Duration::from_millis(500), &mut sim)?;
-    progress.set_message(case.to_owned());
-    progress.set_position(0);
-    let (steps, wall) = run_for(Duration::from_secs_f64(args.seconds), &mut sim)?;
-    let steps_per_second = steps as f64 / wall;
-    Ok(CaseResult {
-        case,
-        steps,
-        wall_s: wall,
-        steps_per_second,
-        real_time_factor: steps_per_second / args.rate,
-    })
 }
 
 fn physics(args: &PhysicsArgs) -> anyhow::Result<()> {
-    if !(args.seconds.is_finite() && args.seconds > 0.0) {
-        bail!("--seconds {}: expected a positive duration", args.seconds);
-    }
-    let model = Arc::new(RobotModel::mycobot_320()?);
-    let progress = ProgressBar::new((args.seconds * 1000.0) as u64);
-    progress.set_style(
-        ProgressStyle::with_template("{spinner} {msg:<32} [{bar:30}] {pos}/{len} ms")
-            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    let bar = progress::bar(0, "physics (ms)");
+    let report = hri_bench::bench::physics::measure_physics(
+        &PhysicsOptions {
+            seconds: args.seconds,
+            rate: args.rate,
+        },
+        &bar,
     );
-    let alone = measure("arm alone", false, args, &model, &progress)?;
-    let with_people = measure("arm + 3 kinematic people", true, args, &model, &progress)?;
-    progress.finish_and_clear();
-    let report = PhysicsReport {
-        rate_hz: args.rate,
-        ratio_with_people_to_alone: with_people.steps_per_second / alone.steps_per_second,
-        cases: vec![alone, with_people],
-    };
+    bar.finish_and_clear();
+    let report = report?;
     if args.json {
         println!("{}", serde_json::to_string_pretty(&report)?);
         return Ok(());
     }
     println!(
         "physics benchmark, MyCobot 320 at {} Hz, {} s per case, single thread",
-        args.rate, args.seconds
+        report.rate_hz, report.seconds
     );
     for case in &report.cases {
         println!(
@@ -228,5 +159,172 @@ fn physics(args: &PhysicsArgs) -> anyhow::Result<()> {
         "  ratio with people / alone: {:.3}",
         report.ratio_with_people_to_alone
     );
+    Ok(())
+}
+
+fn render(args: &RenderBenchArgs) -> anyhow::Result<()> {
+    let bar = progress::bar(0, "render (frames)");
+    let report = hri_bench::bench::render::measure(
+        &RenderBenchOptions {
+            frames: args.frames,
+            width: args.width,
+            height: args.height,
+            peer_python: args.peer_python.clone(),
+            full_detail: args.full_detail,
+            no_peer: args.no_peer,
+        },
+        &bar,
+    );
+    bar.finish_and_clear();
+    let report = report?;
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&report)?);
+        return Ok(());
+    }
+    println!(
+        "render benchmark, {}×{} on {}, median of {} frames, people at {}",
+        report.width,
+        report.height,
+        report.adapter,
+        report.frames,
+        if report.full_detail {
+            "full detail"
+        } else {
+            "the level of detail of their distance"
+        }
+    );
+    for case in &report.cases {
+        println!(
+            "  {} people: full frame {:>6.1} ms ({:>5.1} fps; CPU {:>5.1} ms; skinning {:>5.1} ms; {} triangles), render+readback {:>6.1} ms{}",
+            case.people,
+            case.full_frame_ms,
+            case.full_frame_fps,
+            case.full_frame_cpu_ms,
+            case.skinning_ms,
+            case.triangles,
+            case.render_only_ms,
+            match (case.peer_render_ms, case.peer_ratio) {
+                (Some(p), Some(r)) => format!(", pyrender {p:.1} ms (peer/ours {r:.2}x)"),
+                _ => String::new(),
+            }
+        );
+    }
+    println!("  peer: {}", report.peer);
+    Ok(())
+}
+
+fn intent(args: &IntentBenchArgs) -> anyhow::Result<()> {
+    let bar = progress::bar(0, "intent");
+    let report = hri_bench::bench::intent::measure(
+        &IntentBenchOptions {
+            windows: args.windows,
+            frames: args.frames,
+            peer_python: args.peer_python.clone(),
+            no_peer: args.no_peer,
+        },
+        &bar,
+    );
+    bar.finish_and_clear();
+    let report = report?;
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&report)?);
+        return Ok(());
+    }
+    println!(
+        "intent benchmark: pose+emotion (58 inputs), T = {WINDOW}, batch 64, burn flex CPU backend"
+    );
+    for row in &report.backbones {
+        println!(
+            "  {:<12} hidden {:>3}: training {:>7.0} windows/s; streaming {:>7.0} µs/frame median, {:>7.0} p90",
+            format!("{:?}", row.architecture),
+            row.hidden,
+            row.train_windows_per_second,
+            row.stream_median_us_per_frame,
+            row.stream_p90_us_per_frame
+        );
+    }
+    let r = &report.mint_rvae;
+    println!(
+        "  MINT-RVAE (MLP 256-128-64, GRU 128, latent 32): training {:.0} windows/s over {} windows",
+        r.train_windows_per_second, r.windows
+    );
+    match (
+        r.peer_windows_per_second_1_thread,
+        r.peer_windows_per_second_all_threads,
+    ) {
+        (Some(one), Some(all)) => println!(
+            "  peer, the same epoch in {}: {one:.0} windows/s on 1 thread (ours/peer {:.2}), {all:.0} on all threads (ours/peer {:.2})",
+            r.peer,
+            r.train_windows_per_second / one,
+            r.train_windows_per_second / all
+        ),
+        _ => println!("  peer: {}", r.peer),
+    }
+    Ok(())
+}
+
+fn perception(args: &PerceptionBenchArgs) -> anyhow::Result<()> {
+    let bar = progress::bar(0, "perception");
+    let rows = hri_bench::bench::perception::measure(
+        &PerceptionBenchOptions {
+            iterations: args.iterations,
+            no_peer: args.no_peer,
+        },
+        &bar,
+    );
+    bar.finish_and_clear();
+    let rows = rows?;
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&json!({"rows": rows}))?);
+        return Ok(());
+    }
+    println!(
+        "perception at 640×480 (median of {} runs; ms)",
+        args.iterations
+    );
+    println!("people threads  pose   face  emotion features tracking  total | python  rust/python");
+    for r in &rows {
+        println!(
+            "{:>6} {:>7} {:>6.1} {:>6.1} {:>8.2} {:>8.3} {:>8.3} {:>6.1} | {:>6} {:>8}",
+            r["people"],
+            r["threads"],
+            r["pose_ms"].as_f64().unwrap_or(0.0),
+            r["face_ms"].as_f64().unwrap_or(0.0),
+            r["emotion_ms"].as_f64().unwrap_or(0.0),
+            r["features_ms"].as_f64().unwrap_or(0.0),
+            r["tracking_ms"].as_f64().unwrap_or(0.0),
+            r["total_ms"].as_f64().unwrap_or(0.0),
+            r["python_total_ms"]
+                .as_f64()
+                .map_or("–".to_owned(), |v| format!("{v:.1}")),
+            r["rust_over_python"]
+                .as_f64()
+                .map_or("–".to_owned(), |v| format!("{v:.3}")),
+        );
+    }
+    Ok(())
+}
+
+fn scenario(args: &ScenarioBenchArgs) -> anyhow::Result<()> {
+    let model = default_model::resolve_with_progress(args.model.as_deref())?;
+    let bar = progress::bar(0, "scenario");
+    let out = hri_bench::bench::scenario::measure(
+        &ScenarioBenchOptions {
+            cases: args.cases,
+            frames: args.frames,
+            no_perception: args.no_perception,
+            model,
+        },
+        &bar,
+    );
+    bar.finish_and_clear();
+    let out = out?;
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&out)?);
+    } else {
+        for (key, value) in &out {
+            println!("{key:<28} {value}");
+        }
+    }
     Ok(())
 }

@@ -4,18 +4,17 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, bail};
 use clap::{Args, Subcommand, ValueEnum};
+use hri_bench::training::{Augmentation, TrainRequest, fit_rvae, train_on_rows};
+use hri_bench::{default_model, plot, progress};
 use hri_intent::data::{FrameRow, group_tracks, read_rows, write_csv, write_jsonl};
 use hri_intent::features::{InputVariant, WINDOW};
-use hri_intent::metrics::{SequenceRule, frame_metrics, sequence_windows};
-use hri_intent::protocol::{ProtocolOptions, Variant, run_protocol, tables_markdown};
+use hri_intent::metrics::SequenceRule;
+use hri_intent::protocol::{
+    ProtocolOptions, Variant, evaluate_model, run_protocol, tables_markdown,
+};
 use hri_intent::realism::{DiscriminatorOptions, discriminative_score, pca_embedding};
-use hri_intent::rvae::{
-    RvaeConfig, RvaeTrainOptions, SampleClass, TrainedRvae, train_rvae, window_is_positive,
-};
-use hri_intent::{
-    Architecture, ModelConfig, Normalizer, TrainOptions, TrainedModel, Window, train, windows,
-};
-use indicatif::{ProgressBar, ProgressStyle};
+use hri_intent::rvae::{RvaeTrainOptions, SampleClass, TrainedRvae, window_is_positive};
+use hri_intent::{Architecture, Normalizer, TrainedModel, Window, windows};
 use serde::Serialize;
 
 #[derive(Debug, Subcommand)]
@@ -33,14 +32,14 @@ pub enum IntentCommand {
 }
 
 #[derive(Debug, Clone, Copy, ValueEnum)]
-pub(crate) enum Arch {
+pub enum Arch {
     Gru,
     Lstm,
     Transformer,
 }
 
 #[derive(Debug, Clone, Copy, ValueEnum)]
-pub(crate) enum Input {
+pub enum Input {
     Pose,
     Emotion,
     Multimodal,
@@ -48,7 +47,7 @@ pub(crate) enum Input {
 
 /// Augmentation of the training windows.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
-pub(crate) enum Augment {
+pub enum Augment {
     /// Rebalance the minority class with MINT-RVAE windows.
     MintRvae,
 }
@@ -57,38 +56,38 @@ pub(crate) enum Augment {
 pub struct TrainArgs {
     /// Feature rows: the native .jsonl format or CSV (see hri_intent::data).
     #[arg(long)]
-    pub(crate) data: PathBuf,
+    data: PathBuf,
     /// Backbone.
     #[arg(long, value_enum, default_value = "gru")]
-    pub(crate) arch: Arch,
+    arch: Arch,
     /// Features the model reads.
     #[arg(long, value_enum, default_value = "multimodal")]
-    pub(crate) input: Input,
+    input: Input,
     /// Hidden size (default: the paper's for this backbone and input).
     #[arg(long)]
-    pub(crate) hidden: Option<usize>,
+    hidden: Option<usize>,
     /// Epochs.
     #[arg(long, default_value_t = 30)]
-    pub(crate) epochs: usize,
+    epochs: usize,
     /// Seed of initialisation and shuffling.
     #[arg(long, default_value_t = 42)]
-    pub(crate) seed: u64,
+    seed: u64,
     /// Model folder to write.
     #[arg(long)]
-    pub(crate) out: PathBuf,
+    out: PathBuf,
     /// Rebalance the training windows before training.
     #[arg(long, value_enum)]
-    pub(crate) augment: Option<Augment>,
+    augment: Option<Augment>,
     /// A MINT-RVAE folder (`intent rvae train`) to augment with; without it one is trained on
     /// the same rows first.
     #[arg(long, requires = "augment")]
-    pub(crate) rvae_model: Option<PathBuf>,
+    rvae_model: Option<PathBuf>,
     /// Epochs of that MINT-RVAE (paper: 700).
     #[arg(long, default_value_t = 700)]
-    pub(crate) rvae_epochs: usize,
+    rvae_epochs: usize,
     /// Minority / majority window ratio after augmentation (1.0: balanced).
     #[arg(long, default_value_t = 1.0)]
-    pub(crate) augment_ratio: f64,
+    augment_ratio: f64,
 }
 
 /// Evaluation protocols.
@@ -242,56 +241,39 @@ pub fn run(command: IntentCommand) -> anyhow::Result<()> {
         IntentCommand::Rvae(RvaeCommand::Sample(args)) => rvae_sample_command(&args),
         IntentCommand::Rvae(RvaeCommand::Score(args)) => rvae_score_command(&args),
         IntentCommand::DefaultModel => {
-            println!("{}", super::scenario::default_model()?.display());
+            println!("{}", default_model::resolve_with_progress(None)?.display());
             Ok(())
         }
     }
 }
 
-pub(crate) fn train_command(args: &TrainArgs) -> anyhow::Result<()> {
+fn train_command(args: &TrainArgs) -> anyhow::Result<()> {
     let rows = read_rows(&args.data)?;
     if rows.is_empty() {
         bail!("{}: no rows", args.data.display());
     }
-    let architecture = architecture(args.arch);
-    let input = match args.input {
-        Input::Pose => InputVariant::Pose,
-        Input::Emotion => InputVariant::Emotion,
-        Input::Multimodal => InputVariant::Multimodal,
+    let request = TrainRequest {
+        architecture: architecture(args.arch),
+        input: match args.input {
+            Input::Pose => InputVariant::Pose,
+            Input::Emotion => InputVariant::Emotion,
+            Input::Multimodal => InputVariant::Multimodal,
+        },
+        hidden: args.hidden,
+        epochs: args.epochs,
+        seed: args.seed,
+        augment: (args.augment == Some(Augment::MintRvae)).then(|| Augmentation {
+            rvae_model: args.rvae_model.clone(),
+            rvae_epochs: args.rvae_epochs,
+            ratio: args.augment_ratio,
+        }),
     };
-    let mut config = ModelConfig::paper(architecture, input);
-    if let Some(hidden) = args.hidden {
-        config.hidden = hidden;
-    }
-    // Training statistics only: the rows given here are the training split.
-    let normalizer = Normalizer::fit(&rows)?;
-    let tracks = group_tracks(&rows);
-    let mut training_windows = windows(&tracks, WINDOW, &normalizer);
-    if training_windows.is_empty() {
-        bail!(
-            "{}: no track has {WINDOW} frames, so there is no window to train on",
-            args.data.display()
-        );
-    }
-    if args.augment == Some(Augment::MintRvae) {
-        let rvae = match &args.rvae_model {
-            Some(dir) => TrainedRvae::load(dir)?,
-            None => fit_rvae(
-                &normalizer,
-                &training_windows,
-                &RvaeTrainOptions {
-                    epochs: args.rvae_epochs,
-                    seed: args.seed,
-                    ..RvaeTrainOptions::default()
-                },
-            )?,
-        };
-        let (augmented, report) = rvae.augment(
-            &training_windows,
-            &normalizer,
-            args.augment_ratio,
-            args.seed,
-        )?;
+    let bar = progress::bar(args.epochs as u64, "training");
+    let trained = train_on_rows(&rows, &request, &bar)
+        .with_context(|| format!("training on {}", args.data.display()));
+    bar.finish_and_clear();
+    let trained = trained?;
+    if let Some(report) = &trained.augmentation {
         println!(
             "MINT-RVAE augmentation: {} positive / {} negative windows; added {} {} windows ({} generated); minority/majority {:.2}",
             report.real_positive,
@@ -305,40 +287,19 @@ pub(crate) fn train_command(args: &TrainArgs) -> anyhow::Result<()> {
             report.generated,
             report.ratio_after
         );
-        training_windows = augmented;
     }
-    let options = TrainOptions {
-        epochs: args.epochs,
-        seed: args.seed,
-        ..TrainOptions::default()
-    };
-    let progress = ProgressBar::new(args.epochs as u64);
-    progress.set_style(
-        ProgressStyle::with_template("{spinner} training [{bar:30}] epoch {pos}/{len} {msg}")
-            .unwrap_or_else(|_| ProgressStyle::default_bar()),
-    );
-    let model = train(
-        &config,
-        normalizer,
-        &training_windows,
-        &options,
-        |_, loss| {
-            progress.set_message(format!("loss {loss:.4}"));
-            progress.inc(1);
-        },
-    )?;
-    progress.finish_and_clear();
-    model
+    trained
+        .model
         .save(&args.out)
         .with_context(|| format!("saving the model to {}", args.out.display()))?;
-    let losses = &model.training.epoch_losses;
+    let losses = &trained.model.training.epoch_losses;
     println!(
         "trained {:?} ({:?} input, hidden {}) on {} windows from {} tracks: loss {:.4} → {:.4}; saved {}",
-        config.architecture,
-        config.input,
-        config.hidden,
-        training_windows.len(),
-        tracks.len(),
+        trained.config.architecture,
+        trained.config.input,
+        trained.config.hidden,
+        trained.windows,
+        trained.tracks,
         losses.first().copied().unwrap_or(f64::NAN),
         losses.last().copied().unwrap_or(f64::NAN),
         args.out.display()
@@ -367,37 +328,27 @@ fn eval_command(args: &EvalArgs) -> anyhow::Result<()> {
         k_run: args.k_run,
         ..SequenceRule::default()
     };
-    let (mut frame_labels, mut frame_probabilities) = (Vec::new(), Vec::new());
-    let (mut window_truth, mut window_scores) = (Vec::new(), Vec::new());
-    for track in &tracks {
-        // The probability of each frame is the model's output for the window ending there.
-        let mut stream = hri_intent::IntentStream::new(&model);
-        let mut probabilities = Vec::with_capacity(track.rows.len());
-        for row in &track.rows {
-            probabilities.push(f64::from(stream.push(&model, &row.features)?));
-        }
-        let labels = track.labels();
-        let (truth, scores) = sequence_windows(&labels, &probabilities, &rule)?;
-        frame_labels.extend(labels);
-        frame_probabilities.extend(probabilities);
-        window_truth.extend(truth);
-        window_scores.extend(scores);
-    }
+    // The protocol's evaluation: every track's frames after its warm-up.
+    let metrics = evaluate_model(&model, &tracks, args.tau, &rule)?;
     let report = EvalReport {
-        frames: frame_labels.len(),
-        windows: window_truth.len(),
+        frames: metrics.frames,
+        windows: metrics.windows,
         tau: args.tau,
         k_run: args.k_run,
-        frame: frame_metrics(&frame_labels, &frame_probabilities, args.tau)?,
-        sequence: frame_metrics(&window_truth, &window_scores, args.tau)?,
+        frame: metrics.frame,
+        sequence: metrics.sequence,
     };
     if args.json {
         println!("{}", serde_json::to_string_pretty(&report)?);
         return Ok(());
     }
     println!(
-        "{} frames, {} windows, τ = {}, k_run = {}",
-        report.frames, report.windows, report.tau, report.k_run
+        "{} frames, {} windows, τ = {}, k_run = {} (each track's first {} frames have no probability)",
+        report.frames,
+        report.windows,
+        report.tau,
+        report.k_run,
+        WINDOW - 1
     );
     for (level, m) in [("frame", report.frame), ("sequence", report.sequence)] {
         println!(
@@ -406,41 +357,6 @@ fn eval_command(args: &EvalArgs) -> anyhow::Result<()> {
         );
     }
     Ok(())
-}
-
-fn progress_bar(length: u64, template: &str) -> ProgressBar {
-    let bar = ProgressBar::new(length);
-    bar.set_style(
-        ProgressStyle::with_template(template).unwrap_or_else(|_| ProgressStyle::default_bar()),
-    );
-    bar
-}
-
-/// Trains MINT-RVAE with a progress bar.
-fn fit_rvae(
-    normalizer: &Normalizer,
-    training: &[Window],
-    options: &RvaeTrainOptions,
-) -> anyhow::Result<TrainedRvae> {
-    let bar = progress_bar(
-        options.epochs as u64,
-        "{spinner} MINT-RVAE [{bar:30}] epoch {pos}/{len} {msg} ({eta} left)",
-    );
-    let model = train_rvae(
-        &RvaeConfig::default(),
-        normalizer.clone(),
-        training,
-        options,
-        |_, e| {
-            bar.set_message(format!(
-                "loss {:.3} (pose {:.3} emo {:.3} label {:.3} KL {:.2}, β {:.3}, tf {:.2})",
-                e.total, e.pose, e.emotion, e.label, e.kl, e.beta, e.teacher_forcing
-            ));
-            bar.inc(1);
-        },
-    )?;
-    bar.finish_and_clear();
-    Ok(model)
 }
 
 fn rows_and_windows(data: &Path) -> anyhow::Result<(Normalizer, Vec<Window>)> {
@@ -465,52 +381,15 @@ fn rvae_train_command(args: &RvaeTrainArgs) -> anyhow::Result<()> {
         ..RvaeTrainOptions::default()
     };
     options.loss.warmup_epochs = args.warmup_epochs;
-    let model = fit_rvae(&normalizer, &training, &options)?;
+    let bar = progress::bar(options.epochs as u64, "MINT-RVAE");
+    let model = fit_rvae(&normalizer, &training, &options, &bar);
+    bar.finish_and_clear();
+    let model = model?;
     model
         .save(&args.out)
         .with_context(|| format!("saving MINT-RVAE to {}", args.out.display()))?;
+    plot::write_rvae_loss(&model.training, &args.out.join("loss.png"))?;
     let epochs = &model.training.epochs;
-    let weights = &model.training.options.loss;
-    let series = |name: &'static str,
-                  color: &'static str,
-                  f: &dyn Fn(&hri_intent::rvae::RvaeEpoch) -> f64| {
-        crate::tune::Series {
-            name,
-            color,
-            points: epochs
-                .iter()
-                .enumerate()
-                .map(|(i, e)| ((i + 1) as f64, f(e)))
-                .collect(),
-            markers: false,
-            band: Vec::new(),
-        }
-    };
-    let curves = [
-        series("total", "#222222", &|e| e.total),
-        series("λp·L_pose", "#1f77b4", &|e| weights.pose_weight * e.pose),
-        series("λe·L_emo", "#2ca02c", &|e| {
-            weights.emotion_weight * e.emotion
-        }),
-        series("λy·L_label", "#d62728", &|e| {
-            weights.label_weight * e.label
-        }),
-        series("β·L_KL", "#9467bd", &|e| e.beta * e.kl),
-    ];
-    let top = curves
-        .iter()
-        .flat_map(|c| c.points.iter().map(|p| p.1))
-        .filter(|v| v.is_finite())
-        .fold(0.0f64, f64::max);
-    let svg = crate::tune::line_chart(
-        "MINT-RVAE training loss",
-        "epoch",
-        "loss",
-        &curves,
-        (1.0, epochs.len().max(2) as f64),
-        (0.0, top.max(1e-6) * 1.05),
-    );
-    crate::tune::svg_to_png(&svg, &args.out.join("loss.png"))?;
     let first = epochs.first().map_or(f64::NAN, |e| e.total);
     let last = epochs.last().map_or(f64::NAN, |e| e.total);
     println!(
@@ -595,8 +474,7 @@ fn rvae_score_command(args: &RvaeScoreArgs) -> anyhow::Result<()> {
         SampleClass::NoIntent,
         args.seed.wrapping_add(1),
     )?);
-    let bar = progress_bar(1, "{spinner} training the real-vs-synthetic discriminator…");
-    bar.enable_steady_tick(std::time::Duration::from_millis(200));
+    let bar = progress::spinner("training the real-vs-synthetic discriminator");
     let report = discriminative_score(
         &real,
         &synthetic,
@@ -613,40 +491,7 @@ fn rvae_score_command(args: &RvaeScoreArgs) -> anyhow::Result<()> {
     std::fs::write(&json, serde_json::to_string_pretty(&report)?)
         .with_context(|| format!("writing {}", json.display()))?;
     let points = pca_embedding(&[&real, &synthetic]);
-    let all: Vec<[f64; 2]> = points.iter().flatten().copied().collect();
-    let range = |axis: usize| {
-        let lo = all.iter().map(|p| p[axis]).fold(f64::INFINITY, f64::min);
-        let hi = all
-            .iter()
-            .map(|p| p[axis])
-            .fold(f64::NEG_INFINITY, f64::max);
-        let pad = (hi - lo).max(1e-6) * 0.05;
-        (lo - pad, hi + pad)
-    };
-    let series = |name: &'static str, color: &'static str, group: usize| crate::tune::Series {
-        name,
-        color,
-        points: points[group].iter().map(|p| (p[0], p[1])).collect(),
-        markers: true,
-        band: Vec::new(),
-    };
-    let title = format!(
-        "Real vs MINT-RVAE windows (PCA); discriminative score {:.3}",
-        report.discriminative_score
-    );
-    let svg = crate::tune::line_chart(
-        &title,
-        "principal axis 1",
-        "principal axis 2",
-        &[
-            series("real", "#1f77b4", 0),
-            series("synthetic", "#ff7f0e", 1),
-        ],
-        range(0),
-        range(1),
-    );
-    std::fs::write(args.out.join("embedding.svg"), &svg)?;
-    crate::tune::svg_to_png(&svg, &args.out.join("embedding.png"))?;
+    plot::write_embedding(&points, report.discriminative_score, &args.out)?;
     println!(
         "discriminative score D = |0.5 − accuracy| = {:.3} (accuracy {:.3} on {} test windows; {} real + {} synthetic); wrote {} (realism.json, embedding.png)",
         report.discriminative_score,
@@ -681,10 +526,7 @@ fn protocol_command(args: &EvalArgs) -> anyhow::Result<()> {
     options.train.seed = args.seed;
     options.rvae_train.epochs = args.rvae_epochs;
     options.rvae_train.seed = args.seed;
-    let bar = progress_bar(
-        1,
-        "{spinner} paper protocol [{bar:30}] run {pos}/{len} {msg} ({elapsed}, {eta} left)",
-    );
+    let bar = progress::bar(1, "paper protocol");
     let results = run_protocol(&rows, &options, |done, total, what| {
         bar.set_length(total as u64);
         bar.set_position(done as u64);

@@ -1,15 +1,15 @@
-//! Subcommands. Each module holds one family (`robot`, `bench`) and returns `anyhow::Result`.
+//! Subcommands. Each module holds one family, parses its arguments into the library's options,
+//! shows progress, prints, and returns `anyhow::Result`; no module here imports another.
 
 mod bench;
-mod bench_intent;
-mod bench_pipeline;
-mod bench_render;
+mod dataset;
 mod intent;
+mod node;
 mod perceive;
 mod render;
 mod replay;
 mod robot;
-mod scenario;
+mod run;
 mod tune;
 
 use clap::{Parser, Subcommand};
@@ -39,22 +39,22 @@ enum Command {
     /// People, keypoints, faces and emotions in one image (ONNX Runtime).
     Perceive(perceive::PerceiveArgs),
     /// Run a scenario file or suite through the nodes over Zenoh; score, report, trace.
-    Run(scenario::RunArgs),
+    Run(run::RunArgs),
     /// The shipped regression suite (first variant of every scenario) as a CI gate.
-    Test(scenario::TestArgs),
+    Test(run::TestArgs),
     /// The README's main job: a library scenario end to end; report and trace.
-    Demo(scenario::DemoArgs),
+    Demo(run::DemoArgs),
     /// Run scenarios and write every topic to an MCAP trace (no pass/fail exit).
-    Record(scenario::RecordArgs),
+    Record(run::RecordArgs),
     /// Rerun perception and intent on a trace's frames and score again (a new model, an old trace).
     Replay(replay::ReplayArgs),
     /// Sweep τ × k_run over a suite's recorded probabilities: trade-offs, Pareto front, plots,
     /// and a recommended detector config.
     Tune(tune::TuneArgs),
     /// Export per-frame features and labels of a suite (oracle mode: truth + noise).
-    Dataset(scenario::DatasetArgs),
+    Dataset(dataset::DatasetArgs),
     /// Run one node (perception, intent, arm) as its own process on a runner's bus.
-    Node(scenario::NodeArgs),
+    Node(node::NodeArgs),
     /// The bus's topics and message types (for writing your own node).
     Topics,
     /// Rerunnable speed measurements (physics steps/s, ...).
@@ -69,18 +69,36 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Render(args) => render::run(&args),
         Command::Intent(command) => intent::run(command),
         Command::Perceive(args) => perceive::run(&args),
-        Command::Run(args) => scenario::run(&args),
-        Command::Test(args) => scenario::test(&args),
-        Command::Demo(args) => scenario::demo(&args),
-        Command::Dataset(args) => scenario::dataset(&args),
-        Command::Record(args) => scenario::record(&args),
+        Command::Run(args) => run::run(&args),
+        Command::Test(args) => run::test(&args),
+        Command::Demo(args) => run::demo(&args),
+        Command::Dataset(args) => dataset::run(&args),
+        Command::Record(args) => run::record(&args),
         Command::Replay(args) => replay::run(&args),
         Command::Tune(args) => tune::run(&args),
-        Command::Node(args) => scenario::node(&args),
+        Command::Node(args) => node::run(&args),
         Command::Topics => {
-            println!("keys are hri/<run-id>/<topic>; see src/topics.rs for the wire format");
-            for (topic, flow, message) in crate::topics::TOPICS {
-                println!("{topic:<20} {flow:<38} {message}");
+            println!(
+                "keys are hri/<run-id>/<topic>, wire version {}; see src/topics.rs for the format",
+                hri_bench::topics::WIRE_VERSION
+            );
+            for flow in hri_bench::nodes::topic_flows() {
+                let publishers = if flow.publishers.is_empty() {
+                    "recorder (in-process)".to_owned()
+                } else {
+                    flow.publishers.join(", ")
+                };
+                let subscribers = if flow.subscribers.is_empty() {
+                    "trace only".to_owned()
+                } else {
+                    flow.subscribers.join(", ")
+                };
+                println!(
+                    "{:<18} {:<34} {}",
+                    flow.topic,
+                    format!("{publishers} → {subscribers}"),
+                    flow.message
+                );
             }
             Ok(())
         }
@@ -88,11 +106,23 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
     }
 }
 
+/// Library warnings (`log::warn!`) go to stderr; `-v` adds info, `-vv` debug.
+pub fn install_logger(verbosity: u8) {
+    let level = match verbosity {
+        0 => log::LevelFilter::Warn,
+        1 => log::LevelFilter::Info,
+        _ => log::LevelFilter::Debug,
+    };
+    log::set_max_level(level);
+    // A failure here only means a logger was already installed.
+    let _ = log::set_logger(&STDERR_LOGGER);
+}
+
 /// Prints `log` records to stderr as `warning: ...`.
-pub struct StderrLogger;
+struct StderrLogger;
 
 /// The process-wide logger instance.
-pub static STDERR_LOGGER: StderrLogger = StderrLogger;
+static STDERR_LOGGER: StderrLogger = StderrLogger;
 
 impl log::Log for StderrLogger {
     fn enabled(&self, metadata: &log::Metadata) -> bool {

@@ -8,9 +8,7 @@ use anyhow::{Context, bail};
 use clap::Args;
 use hri_robot::{LookAtOptions, MYCOBOT_CAMERA_LINK, RobotModel};
 use hri_sim::human::motion::{MotionState, Proportions, bone_rotations, placement};
-use hri_sim::human::{
-    BodyParams, HumanAssets, HumanBody, HumanPose, assets::default_asset_dir, expression_units,
-};
+use hri_sim::human::{BodyParams, HumanAssets, HumanBody, HumanPose, expression_units};
 use hri_sim::{
     Intrinsics, RenderOptions, Renderer, Room, Scene, arm_camera, arm_mesh, link_poses_in_world,
     person_truth,
@@ -87,7 +85,7 @@ struct TruthFile {
 
 /// Body variety for the default people: alternate genders, a few skin tones and clothes.
 fn default_body(index: usize, hair: bool) -> BodyParams {
-    use crate::world::{HAIRS, SHIRTS, SKINS, TROUSERS};
+    use hri_sim::{HAIRS, SHIRTS, SKINS, TROUSERS};
     BodyParams {
         gender: if index.is_multiple_of(2) { 0.8 } else { 0.2 },
         height: 0.4 + 0.1 * (index % 3) as f64,
@@ -133,7 +131,10 @@ pub fn run(args: &RenderArgs) -> anyhow::Result<()> {
         ],
         ..Scene::default()
     };
-    let assets_dir = args.assets.clone().unwrap_or_else(default_asset_dir);
+    let assets_dir = args
+        .assets
+        .clone()
+        .unwrap_or_else(hri_bench::paths::asset_dir);
     let mut posed = Vec::with_capacity(args.people);
     if args.people > 0 {
         let assets = HumanAssets::load(&assets_dir)?;

@@ -4,9 +4,9 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::time::Instant;
 
-use crate::digest::Digest;
 use anyhow::{Context, bail};
 use clap::{Args, Subcommand};
+use hri_bench::digest::Digest;
 use hri_robot::{
     ArmSim, ArmSimConfig, LoadOptions, LookAtOptions, MYCOBOT_CAMERA_LINK, MeshResolver, RobotModel,
 };

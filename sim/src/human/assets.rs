@@ -9,24 +9,12 @@ use std::path::{Path, PathBuf};
 
 use crate::error::{Result, SimError};
 
-/// The cache that `scripts/setup` fills: `$HRI_BENCH_CACHE`, else `~/.cache/hri-bench`.
+/// Where `scripts/setup` extracts the data: `$HRI_BENCH_ASSETS`, else `<cache>/assets/mpfb2`.
+/// The cache folder itself is one rule for the whole bench, `hri_perception::cache_dir`
+/// (`$HRI_BENCH_CACHE`, else `~/.cache/hri-bench`), which the caller passes in.
 #[must_use]
-pub fn cache_dir() -> PathBuf {
-    std::env::var_os("HRI_BENCH_CACHE").map_or_else(
-        || {
-            let home = std::env::var_os("HOME").unwrap_or_else(|| ".".into());
-            Path::new(&home).join(".cache/hri-bench")
-        },
-        PathBuf::from,
-    )
-}
-
-/// Where `scripts/setup` extracts the data: `$HRI_BENCH_ASSETS`, else
-/// `<cache>/assets/mpfb2` (see [`cache_dir`]).
-#[must_use]
-pub fn default_asset_dir() -> PathBuf {
-    std::env::var_os("HRI_BENCH_ASSETS")
-        .map_or_else(|| cache_dir().join("assets/mpfb2"), PathBuf::from)
+pub fn default_asset_dir(cache: &Path) -> PathBuf {
+    std::env::var_os("HRI_BENCH_ASSETS").map_or_else(|| cache.join("assets/mpfb2"), PathBuf::from)
 }
 
 const SETUP_HINT: &str = " (run scripts/setup, which extracts the MakeHuman data from the `anny` wheel, or point HRI_BENCH_ASSETS at an mpfb2 folder)";

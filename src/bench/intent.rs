@@ -2,94 +2,105 @@
 //! one MINT-RVAE epoch next to the same epoch in PyTorch (the peer) when it is installed.
 
 use std::path::{Path, PathBuf};
-use std::process::Command;
 use std::time::Instant;
 
-use anyhow::{Context, bail};
-use clap::Args;
 use hri_intent::data::{FrameRow, group_tracks};
 use hri_intent::features::{FEATURE_DIM, InputVariant, WINDOW};
 use hri_intent::rvae::{FRAME_DIM, RvaeConfig, RvaeTrainOptions, train_rvae};
 use hri_intent::{
     Architecture, IntentStream, ModelConfig, Normalizer, TrainOptions, train, windows,
 };
-use indicatif::{ProgressBar, ProgressStyle};
+use indicatif::ProgressBar;
 use serde::Serialize;
 
-#[derive(Debug, Args)]
-pub struct IntentBenchArgs {
+use super::run_peer_script;
+use crate::error::{Error, Result};
+
+/// What `bench intent` measures.
+#[derive(Debug, Clone)]
+pub struct IntentBenchOptions {
     /// Windows in the synthetic training set.
-    #[arg(long, default_value_t = 640)]
-    windows: usize,
+    pub windows: usize,
     /// Frames streamed for the latency figure.
-    #[arg(long, default_value_t = 300)]
-    frames: usize,
+    pub frames: usize,
     /// Python with PyTorch for the peer (default: the venv `scripts/setup --peer` makes).
-    #[arg(long)]
-    peer_python: Option<PathBuf>,
+    pub peer_python: Option<PathBuf>,
     /// Skip the peer run.
-    #[arg(long)]
-    no_peer: bool,
-    /// Print JSON instead of text.
-    #[arg(long)]
-    json: bool,
+    pub no_peer: bool,
 }
 
-#[derive(Debug, Serialize)]
-struct RvaeRow {
-    windows: usize,
-    train_windows_per_second: f64,
-    peer: String,
-    peer_windows_per_second_1_thread: Option<f64>,
-    peer_windows_per_second_all_threads: Option<f64>,
+impl Default for IntentBenchOptions {
+    fn default() -> Self {
+        Self {
+            windows: 640,
+            frames: 300,
+            peer_python: None,
+            no_peer: false,
+        }
+    }
+}
+
+/// One MINT-RVAE epoch, ours and PyTorch's.
+#[derive(Debug, Clone, Serialize)]
+pub struct RvaeRow {
+    /// Windows in the epoch.
+    pub windows: usize,
+    /// Ours, windows/s.
+    pub train_windows_per_second: f64,
+    /// How the peer ran, or why not.
+    pub peer: String,
+    /// PyTorch on one thread, windows/s.
+    pub peer_windows_per_second_1_thread: Option<f64>,
+    /// PyTorch on all threads, windows/s.
+    pub peer_windows_per_second_all_threads: Option<f64>,
     /// Ours / PyTorch on one thread, from this run (> 1: we are faster).
-    ratio_vs_peer_1_thread: Option<f64>,
+    pub ratio_vs_peer_1_thread: Option<f64>,
     /// Ours / PyTorch on all threads.
-    ratio_vs_peer_all_threads: Option<f64>,
+    pub ratio_vs_peer_all_threads: Option<f64>,
 }
 
-#[derive(Debug, Serialize)]
-struct Report {
-    backbones: Vec<Row>,
-    mint_rvae: RvaeRow,
+/// `bench intent`'s figures.
+#[derive(Debug, Clone, Serialize)]
+pub struct IntentReport {
+    /// Each backbone at the paper's multimodal size.
+    pub backbones: Vec<Row>,
+    /// MINT-RVAE.
+    pub mint_rvae: RvaeRow,
 }
 
 fn default_peer_python() -> PathBuf {
-    hri_perception::cache_dir().join("torch-venv/bin/python")
+    crate::paths::cache_dir().join("torch-venv/bin/python")
 }
 
-fn run_peer(python: &Path, windows: &Path, count: usize, threads: usize) -> anyhow::Result<f64> {
-    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("scripts/peer_mint_rvae.py");
-    let output = Command::new(python)
-        .arg(&script)
-        .arg(windows)
-        .arg(count.to_string())
-        .arg(threads.to_string())
-        .output()
-        .with_context(|| format!("cannot run {}", python.display()))?;
-    if !output.status.success() {
-        bail!(
-            "PyTorch peer failed: {}",
-            String::from_utf8_lossy(&output.stderr)
-                .lines()
-                .last()
-                .unwrap_or("no output")
-        );
-    }
-    let value: serde_json::Value =
-        serde_json::from_slice(&output.stdout).context("the PyTorch peer printed no JSON")?;
+fn run_peer(python: &Path, windows: &Path, count: usize, threads: usize) -> Result<f64> {
+    let value = run_peer_script(
+        python,
+        "scripts/peer_mint_rvae.py",
+        &[
+            windows.as_os_str(),
+            count.to_string().as_ref(),
+            threads.to_string().as_ref(),
+        ],
+        &[],
+    )?;
     value["windows_per_second"]
         .as_f64()
-        .context("no windows_per_second in the peer's output")
+        .ok_or_else(|| Error::invalid("PyTorch peer", "no windows_per_second in its output"))
 }
 
-#[derive(Debug, Serialize)]
-struct Row {
-    architecture: Architecture,
-    hidden: usize,
-    train_windows_per_second: f64,
-    stream_median_us_per_frame: f64,
-    stream_p90_us_per_frame: f64,
+/// One backbone.
+#[derive(Debug, Clone, Serialize)]
+pub struct Row {
+    /// Backbone.
+    pub architecture: Architecture,
+    /// Hidden size.
+    pub hidden: usize,
+    /// One training epoch, windows/s.
+    pub train_windows_per_second: f64,
+    /// Streaming inference per frame (full windows), median µs.
+    pub stream_median_us_per_frame: f64,
+    /// 90th percentile µs.
+    pub stream_p90_us_per_frame: f64,
 }
 
 /// Deterministic pseudo-features: the benchmark measures speed, not learning.
@@ -114,17 +125,15 @@ fn rows(count: usize) -> Vec<FrameRow> {
         .collect()
 }
 
-pub fn run(args: &IntentBenchArgs) -> anyhow::Result<()> {
+/// Training and streaming speed of each backbone, and one MINT-RVAE epoch beside PyTorch's.
+pub fn measure(options: &IntentBenchOptions, progress: &ProgressBar) -> Result<IntentReport> {
+    let args = options;
     // Each 30-frame track gives 16 windows of 15.
     let all = rows((args.windows.div_ceil(16) * (WINDOW + 15)).max(WINDOW + 15));
     let normalizer = Normalizer::fit(&all)?;
     let mut training = windows(&group_tracks(&all), WINDOW, &normalizer);
     training.truncate(args.windows.max(1));
-    let progress = ProgressBar::new(5);
-    progress.set_style(
-        ProgressStyle::with_template("{spinner} {msg:<40} [{bar:20}] {pos}/{len}")
-            .unwrap_or_else(|_| ProgressStyle::default_bar()),
-    );
+    progress.set_length(5);
     let mut table = Vec::new();
     for architecture in [
         Architecture::Gru,
@@ -197,7 +206,7 @@ pub fn run(args: &IntentBenchArgs) -> anyhow::Result<()> {
                 }
             }
         }
-        std::fs::write(&file, &bytes).with_context(|| format!("writing {}", file.display()))?;
+        crate::error::write(&file, &bytes)?;
         let threads = std::thread::available_parallelism().map_or(1, usize::from);
         let outcome = run_peer(&python, &file, training.len(), 1)
             .and_then(|one| Ok((one, run_peer(&python, &file, training.len(), threads)?)));
@@ -208,11 +217,10 @@ pub fn run(args: &IntentBenchArgs) -> anyhow::Result<()> {
                 peer_all = Some(all);
                 format!("PyTorch via {} (1 and {threads} threads)", python.display())
             }
-            Err(e) => format!("failed: {e:#}"),
+            Err(e) => format!("failed: {e}"),
         }
     };
     progress.inc(1);
-    progress.finish_and_clear();
     let mint_rvae = RvaeRow {
         windows: training.len(),
         train_windows_per_second: rvae_rate,
@@ -222,43 +230,9 @@ pub fn run(args: &IntentBenchArgs) -> anyhow::Result<()> {
         ratio_vs_peer_1_thread: peer_1.map(|p| rvae_rate / p),
         ratio_vs_peer_all_threads: peer_all.map(|p| rvae_rate / p),
     };
-    let report = Report {
+    let report = IntentReport {
         backbones: table,
         mint_rvae,
     };
-    if args.json {
-        println!("{}", serde_json::to_string_pretty(&report)?);
-        return Ok(());
-    }
-    println!(
-        "intent benchmark: pose+emotion (58 inputs), T = {WINDOW}, batch 64, burn flex CPU backend"
-    );
-    for row in &report.backbones {
-        println!(
-            "  {:<12} hidden {:>3}: training {:>7.0} windows/s; streaming {:>7.0} µs/frame median, {:>7.0} p90",
-            format!("{:?}", row.architecture),
-            row.hidden,
-            row.train_windows_per_second,
-            row.stream_median_us_per_frame,
-            row.stream_p90_us_per_frame
-        );
-    }
-    let r = &report.mint_rvae;
-    println!(
-        "  MINT-RVAE (MLP 256-128-64, GRU 128, latent 32): training {:.0} windows/s over {} windows",
-        r.train_windows_per_second, r.windows
-    );
-    match (
-        r.peer_windows_per_second_1_thread,
-        r.peer_windows_per_second_all_threads,
-    ) {
-        (Some(one), Some(all)) => println!(
-            "  peer, the same epoch in {}: {one:.0} windows/s on 1 thread (ours/peer {:.2}), {all:.0} on all threads (ours/peer {:.2})",
-            r.peer,
-            r.train_windows_per_second / one,
-            r.train_windows_per_second / all
-        ),
-        _ => println!("  peer: {}", r.peer),
-    }
-    Ok(())
+    Ok(report)
 }

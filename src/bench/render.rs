@@ -1,82 +1,94 @@
 //! `hri-bench bench render`: frames/s of the render side, side by side with pyrender.
 
 use std::path::{Path, PathBuf};
-use std::process::Command;
 use std::time::Instant;
 
-use anyhow::{Context, bail};
-use clap::Args;
 use hri_sim::human::motion::{MotionState, Proportions, bone_rotations, placement};
-use hri_sim::human::{BodyParams, HumanAssets, HumanBody, HumanPose, assets::default_asset_dir};
+use hri_sim::human::{BodyParams, HumanAssets, HumanBody, HumanPose};
 use hri_sim::{Camera, Intrinsics, RenderOptions, Renderer, Room, Scene, SceneMesh};
-use indicatif::{ProgressBar, ProgressStyle};
+use indicatif::ProgressBar;
 use nalgebra::Point3;
 use serde::Serialize;
 
-#[derive(Debug, Args)]
-pub struct RenderBenchArgs {
+use super::{median, run_peer_script};
+use crate::error::{Error, Result};
+
+/// What `bench render` measures.
+#[derive(Debug, Clone)]
+pub struct RenderBenchOptions {
     /// Frames measured per case.
-    #[arg(long, default_value_t = 40)]
-    frames: usize,
+    pub frames: usize,
     /// Image width, px.
-    #[arg(long, default_value_t = 640)]
-    width: u32,
+    pub width: u32,
     /// Image height, px.
-    #[arg(long, default_value_t = 480)]
-    height: u32,
+    pub height: u32,
     /// Python with pyrender for the peer run (default: the venv that `scripts/setup --peer` makes).
-    #[arg(long)]
-    peer_python: Option<PathBuf>,
+    pub peer_python: Option<PathBuf>,
     /// Draw people at full detail instead of the level of detail of their distance
     /// (`HumanBody::pose_with_detail`), which is what the scenarios draw.
-    #[arg(long)]
-    full_detail: bool,
+    pub full_detail: bool,
     /// Skip the peer run.
-    #[arg(long)]
-    no_peer: bool,
-    /// Print JSON instead of text.
-    #[arg(long)]
-    json: bool,
+    pub no_peer: bool,
 }
 
-#[derive(Debug, Serialize)]
-struct Case {
-    people: usize,
+impl Default for RenderBenchOptions {
+    fn default() -> Self {
+        Self {
+            frames: 40,
+            width: 640,
+            height: 480,
+            peer_python: None,
+            full_detail: false,
+            no_peer: false,
+        }
+    }
+}
+
+/// One scene size.
+#[derive(Debug, Clone, Serialize)]
+pub struct RenderCase {
+    /// People in the scene.
+    pub people: usize,
     /// Skin every person, build the scene, render colour + ids + depth, read back.
-    full_frame_ms: f64,
-    full_frame_fps: f64,
+    pub full_frame_ms: f64,
+    /// Frames per second of full frames.
+    pub full_frame_fps: f64,
     /// CPU time of the process per full frame, all threads (not counting time the machine
     /// gave to others: on a shared machine this is the steadier figure).
-    full_frame_cpu_ms: f64,
+    pub full_frame_cpu_ms: f64,
     /// Of which: CPU skinning of the people.
-    skinning_ms: f64,
+    pub skinning_ms: f64,
     /// Triangles drawn in the last frame (room and people).
-    triangles: usize,
+    pub triangles: usize,
     /// The same, scene fixed: render colour + ids + depth and read back.
-    render_only_ms: f64,
+    pub render_only_ms: f64,
     /// pyrender drawing the same fixed scene (colour + depth readback), when available.
-    peer_render_ms: Option<f64>,
+    pub peer_render_ms: Option<f64>,
     /// peer_render_ms / render_only_ms, from this run.
-    peer_ratio: Option<f64>,
+    pub peer_ratio: Option<f64>,
 }
 
-#[derive(Debug, Serialize)]
-struct Report {
-    adapter: String,
-    width: u32,
-    height: u32,
-    frames: usize,
-    cases: Vec<Case>,
-    peer: String,
+/// `bench render`'s figures.
+#[derive(Debug, Clone, Serialize)]
+pub struct RenderReport {
+    /// The wgpu adapter.
+    pub adapter: String,
+    /// px.
+    pub width: u32,
+    /// px.
+    pub height: u32,
+    /// Frames measured per case.
+    pub frames: usize,
+    /// Whether people were drawn at full detail.
+    pub full_detail: bool,
+    /// 1 and 3 people.
+    pub cases: Vec<RenderCase>,
+    /// How the peer ran, or why not.
+    pub peer: String,
 }
 
-fn median(mut values: Vec<f64>) -> f64 {
-    values.sort_by(f64::total_cmp);
-    values.get(values.len() / 2).copied().unwrap_or(f64::NAN)
-}
-
-fn write_scene(dir: &Path, scene: &Scene, camera: &Camera) -> anyhow::Result<()> {
-    std::fs::create_dir_all(dir)?;
+fn write_scene(dir: &Path, scene: &Scene, camera: &Camera) -> Result<()> {
+    crate::error::create_dir(dir)?;
     let mut names = Vec::new();
     for (k, mesh) in scene.meshes.iter().enumerate() {
         let name = format!("mesh_{k}.bin");
@@ -94,7 +106,7 @@ fn write_scene(dir: &Path, scene: &Scene, camera: &Camera) -> anyhow::Result<()>
         for i in &mesh.indices {
             bytes.extend(i.to_le_bytes());
         }
-        std::fs::write(dir.join(&name), bytes)?;
+        crate::error::write(&dir.join(&name), bytes)?;
         names.push(name);
     }
     let m = camera.world_from_camera.to_homogeneous();
@@ -110,51 +122,34 @@ fn write_scene(dir: &Path, scene: &Scene, camera: &Camera) -> anyhow::Result<()>
         "background": scene.background,
         "light_direction": [scene.light_direction.x, scene.light_direction.y, scene.light_direction.z],
     });
-    std::fs::write(dir.join("scene.json"), serde_json::to_string(&desc)?)?;
+    crate::error::write(&dir.join("scene.json"), desc.to_string())?;
     Ok(())
 }
 
 fn default_peer_python() -> PathBuf {
-    let cache = std::env::var_os("HRI_BENCH_CACHE").map_or_else(
-        || {
-            Path::new(&std::env::var_os("HOME").unwrap_or_else(|| ".".into()))
-                .join(".cache/hri-bench")
-        },
-        PathBuf::from,
-    );
-    cache.join("peer-venv/bin/python")
+    crate::paths::cache_dir().join("peer-venv/bin/python")
 }
 
-fn run_peer(python: &Path, dir: &Path, frames: usize) -> anyhow::Result<f64> {
-    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("scripts/peer_render.py");
-    let output = Command::new(python)
-        .arg(&script)
-        .arg(dir)
-        .arg(frames.to_string())
-        .env("PYOPENGL_PLATFORM", "egl")
-        .output()
-        .with_context(|| format!("cannot run {}", python.display()))?;
-    if !output.status.success() {
-        bail!(
-            "pyrender failed: {}",
-            String::from_utf8_lossy(&output.stderr)
-                .lines()
-                .last()
-                .unwrap_or("no output")
-        );
-    }
-    let value: serde_json::Value =
-        serde_json::from_slice(&output.stdout).context("pyrender printed no JSON")?;
+fn run_peer(python: &Path, dir: &Path, frames: usize) -> Result<f64> {
+    let value = run_peer_script(
+        python,
+        "scripts/peer_render.py",
+        &[dir.as_os_str(), frames.to_string().as_ref()],
+        &[("PYOPENGL_PLATFORM", "egl")],
+    )?;
     value["median_ms"]
         .as_f64()
-        .context("no median_ms in pyrender's output")
+        .ok_or_else(|| Error::invalid("pyrender", "no median_ms in its output"))
 }
 
-pub fn run(args: &RenderBenchArgs) -> anyhow::Result<()> {
+/// Skinning, render and readback per frame with 1 and 3 walking people, and pyrender on the
+/// same scene when it is installed. `progress` counts frames.
+pub fn measure(options: &RenderBenchOptions, progress: &ProgressBar) -> Result<RenderReport> {
+    let args = options;
     if args.frames == 0 {
-        bail!("--frames must be at least 1");
+        return Err(Error::invalid("--frames", "0; expected at least 1"));
     }
-    let assets = HumanAssets::load(&default_asset_dir())?;
+    let assets = HumanAssets::load(&crate::paths::asset_dir())?;
     let room = Room::default();
     let camera = Camera::look_at(
         Intrinsics::from_fov(args.width, args.height, hri_sim::DEFAULT_HFOV_DEG),
@@ -164,11 +159,7 @@ pub fn run(args: &RenderBenchArgs) -> anyhow::Result<()> {
     let mut renderer = Renderer::new()?;
     let peer_python = args.peer_python.clone().unwrap_or_else(default_peer_python);
     let peer_available = !args.no_peer && peer_python.is_file();
-    let progress = ProgressBar::new((args.frames * 2 * 2) as u64);
-    progress.set_style(
-        ProgressStyle::with_template("{spinner} {msg:<28} [{bar:30}] {pos}/{len} frames")
-            .unwrap_or_else(|_| ProgressStyle::default_bar()),
-    );
+    progress.set_length((args.frames * 2 * 2) as u64);
     let mut cases = Vec::new();
     let mut peer_note = if peer_available {
         format!("pyrender via {}", peer_python.display())
@@ -275,7 +266,7 @@ pub fn run(args: &RenderBenchArgs) -> anyhow::Result<()> {
             None
         };
         let full_ms = median(full);
-        cases.push(Case {
+        cases.push(RenderCase {
             people,
             full_frame_ms: full_ms,
             full_frame_fps: 1e3 / full_ms,
@@ -287,47 +278,13 @@ pub fn run(args: &RenderBenchArgs) -> anyhow::Result<()> {
             peer_ratio: peer_render_ms.map(|p| p / render_only),
         });
     }
-    progress.finish_and_clear();
-    let report = Report {
+    Ok(RenderReport {
         adapter: renderer.adapter_description(),
         width: args.width,
         height: args.height,
         frames: args.frames,
+        full_detail: args.full_detail,
         cases,
         peer: peer_note,
-    };
-    if args.json {
-        println!("{}", serde_json::to_string_pretty(&report)?);
-        return Ok(());
-    }
-    println!(
-        "render benchmark, {}×{} on {}, median of {} frames, people at {}",
-        report.width,
-        report.height,
-        report.adapter,
-        report.frames,
-        if args.full_detail {
-            "full detail"
-        } else {
-            "the level of detail of their distance"
-        }
-    );
-    for case in &report.cases {
-        println!(
-            "  {} people: full frame {:>6.1} ms ({:>5.1} fps; CPU {:>5.1} ms; skinning {:>5.1} ms; {} triangles), render+readback {:>6.1} ms{}",
-            case.people,
-            case.full_frame_ms,
-            case.full_frame_fps,
-            case.full_frame_cpu_ms,
-            case.skinning_ms,
-            case.triangles,
-            case.render_only_ms,
-            match (case.peer_render_ms, case.peer_ratio) {
-                (Some(p), Some(r)) => format!(", pyrender {p:.1} ms (peer/ours {r:.2}x)"),
-                _ => String::new(),
-            }
-        );
-    }
-    println!("  peer: {}", report.peer);
-    Ok(())
+    })
 }

@@ -1,12 +1,24 @@
 //! Threshold tuning on recorded probability traces: every (τ, k_run, window) setting scored
 //! for detection rate, onset latency, false alarms per minute and the paper's frame- and
 //! sequence-level metrics; the Pareto front of latency against false alarms; a recommended
-//! setting under a constraint; SVG plots and an HTML report. Nothing here reruns a network.
+//! setting under a constraint; SVG plots and an HTML report ([`write_report`]). The traces are
+//! recorded once per model ([`person_traces`]); nothing in the sweep reruns a network.
 
-use std::fmt::Write as _;
+mod detector_file;
+mod report;
+mod traces;
+
+pub use detector_file::{
+    DetectorFile, DetectorSection, config_snippet, detector_config, read_detector,
+};
+pub use report::{TuneOptions, TuneOutcome, write_report};
+pub use traces::{TraceSource, person_traces};
 
 use hri_intent::metrics::{Confusion, SequenceRule, roc_curve, sequence_windows};
+use hri_intent::{DetectorConfig, OnlineDetector, warm_up};
 use serde::{Deserialize, Serialize};
+
+use crate::error::{Error, Result};
 
 /// One person's recorded trace in one scenario.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -23,8 +35,17 @@ pub struct PersonTrace {
     pub frame_period: f64,
     /// Truth label per frame.
     pub labels: Vec<u8>,
-    /// Intent probability per frame (0 where the person had no track).
-    pub probabilities: Vec<f64>,
+    /// Intent probability per frame: `None` where the person had no track, or their track
+    /// was in its warm-up ([`hri_intent::warm_up`]).
+    pub probabilities: Vec<Option<f64>>,
+}
+
+impl PersonTrace {
+    /// The frames with a probability: `(labels, probabilities)`.
+    #[must_use]
+    pub fn scored(&self) -> (Vec<u8>, Vec<f64>) {
+        warm_up::scored(&self.labels, &self.probabilities)
+    }
 }
 
 /// One setting of the decision rule.
@@ -61,17 +82,21 @@ pub struct Evaluation {
     pub sequence_balanced_accuracy: f64,
 }
 
-/// First frame at which `k_run` consecutive probabilities are ≥ `tau`.
-#[must_use]
-pub fn first_decision(probabilities: &[f64], tau: f64, k_run: usize) -> Option<usize> {
-    let mut run = 0;
-    probabilities.iter().position(|&p| {
-        run = if p >= tau { run + 1 } else { 0 };
-        run >= k_run.max(1)
-    })
+/// The first frame at which the intent node's detector ([`OnlineDetector`]) decides on
+/// `probabilities` under `setting`.
+fn first_decision(probabilities: &[Option<f64>], setting: Setting) -> Option<usize> {
+    let config = DetectorConfig {
+        tau: setting.tau,
+        k_run: setting.k_run,
+        window: setting.window.max(setting.k_run),
+    };
+    OnlineDetector::rising_edges(config, probabilities)
+        .ok()
+        .and_then(|edges| edges.first().copied())
 }
 
-fn percentile(sorted: &[f64], q: f64) -> Option<f64> {
+/// The `q` quantile of sorted values by nearest rank.
+pub(crate) fn percentile(sorted: &[f64], q: f64) -> Option<f64> {
     if sorted.is_empty() {
         return None;
     }
@@ -95,7 +120,7 @@ pub fn evaluate(traces: &[PersonTrace], setting: Setting) -> Evaluation {
     };
     for trace in traces {
         minutes += trace.labels.len() as f64 * trace.frame_period / 60.0;
-        let decision = first_decision(&trace.probabilities, setting.tau, setting.k_run);
+        let decision = first_decision(&trace.probabilities, setting);
         if trace.intends {
             intending += 1;
             if let (Some(d), Some(onset)) = (decision, trace.onset_frame) {
@@ -105,9 +130,11 @@ pub fn evaluate(traces: &[PersonTrace], setting: Setting) -> Evaluation {
         } else if decision.is_some() {
             false_alarms += 1;
         }
-        labels.extend_from_slice(&trace.labels);
-        predictions.extend(trace.probabilities.iter().map(|&p| p >= setting.tau));
-        if let Ok((truth, scores)) = sequence_windows(&trace.labels, &trace.probabilities, &rule) {
+        let (scored_labels, scored) = trace.scored();
+        predictions.extend(scored.iter().map(|&p| p >= setting.tau));
+        let windows = sequence_windows(&scored_labels, &scored, &rule);
+        labels.extend(scored_labels);
+        if let Ok((truth, scores)) = windows {
             window_truth.extend(truth);
             window_predictions.extend(scores.iter().map(|&s| s >= setting.tau));
         }
@@ -133,27 +160,39 @@ pub fn evaluate(traces: &[PersonTrace], setting: Setting) -> Evaluation {
 }
 
 /// `a:b:step` (inclusive, rounded to the step) or a single value.
-pub fn parse_range(text: &str, what: &str) -> anyhow::Result<Vec<f64>> {
+pub fn parse_range(text: &str, what: &str) -> Result<Vec<f64>> {
+    let option = format!("--{what} {text:?}");
     let parts: Vec<&str> = text.split(':').collect();
     let number = |s: &str| {
-        s.trim().parse::<f64>().map_err(|_| {
-            anyhow::anyhow!(
-                "--{what} {text:?}: {s:?} is not a number (expected a:b:step, a:b or a)"
-            )
-        })
+        s.trim()
+            .parse::<f64>()
+            .ok()
+            .filter(|v| v.is_finite())
+            .ok_or_else(|| {
+                Error::invalid(
+                    &option,
+                    format!("{s:?} is not a number (expected a:b:step, a:b or a)"),
+                )
+            })
     };
     let (start, end, step) = match parts.as_slice() {
         [a] => (number(a)?, number(a)?, 1.0),
         [a, b] => (number(a)?, number(b)?, 1.0),
         [a, b, c] => (number(a)?, number(b)?, number(c)?),
-        _ => anyhow::bail!("--{what} {text:?}: expected a:b:step, a:b or a"),
+        _ => return Err(Error::invalid(&option, "expected a:b:step, a:b or a")),
     };
     if !(step > 0.0 && start <= end) {
-        anyhow::bail!("--{what} {text:?}: expected start <= end and a positive step");
+        return Err(Error::invalid(
+            &option,
+            "expected start <= end and a positive step",
+        ));
     }
     let count = ((end - start) / step + 1e-9).floor() as usize + 1;
     if count > 10_000 {
-        anyhow::bail!("--{what} {text:?}: {count} values, more than 10000");
+        return Err(Error::invalid(
+            &option,
+            format!("{count} values, more than 10000"),
+        ));
     }
     Ok((0..count)
         .map(|i| ((start + i as f64 * step) * 1e9).round() / 1e9)
@@ -230,243 +269,6 @@ pub fn recommend(evaluations: &[Evaluation], constraint: Constraint) -> Option<E
     ok.first().map(|e| **e)
 }
 
-/// The detector config snippet (`run --detector FILE` and `node intent --detector FILE` read it).
-#[must_use]
-pub fn config_snippet(best: &Evaluation, why: &str) -> String {
-    format!(
-        "# hri-bench detector settings, chosen by `hri-bench tune` ({why})\n[detector]\ntau = {}\nk_run = {}\nwindow = {}\n",
-        best.setting.tau, best.setting.k_run, best.setting.window
-    )
-}
-
-/// The detector section of a config file.
-#[derive(Debug, Clone, Copy, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct DetectorFile {
-    /// Settings.
-    pub detector: DetectorSection,
-}
-
-/// `[detector]`.
-#[derive(Debug, Clone, Copy, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct DetectorSection {
-    /// τ.
-    pub tau: f64,
-    /// k_run.
-    pub k_run: usize,
-    /// Window.
-    #[serde(default = "default_window")]
-    pub window: usize,
-}
-
-fn default_window() -> usize {
-    hri_intent::features::WINDOW
-}
-
-/// Reads a detector config snippet.
-pub fn read_detector(path: &std::path::Path) -> anyhow::Result<hri_intent::DetectorConfig> {
-    let text =
-        std::fs::read_to_string(path).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
-    let file: DetectorFile = toml::from_str(&text).map_err(|e| {
-        let (line, column) = e
-            .span()
-            .map(|s| {
-                let before = &text[..s.start.min(text.len())];
-                (
-                    before.matches('\n').count() + 1,
-                    before.rsplit('\n').next().map_or(0, str::len) + 1,
-                )
-            })
-            .unwrap_or((1, 1));
-        anyhow::anyhow!("{}:{line}:{column}: {}", path.display(), e.message().trim())
-    })?;
-    let config = hri_intent::DetectorConfig {
-        tau: file.detector.tau,
-        k_run: file.detector.k_run,
-        window: file.detector.window,
-    };
-    config
-        .validate()
-        .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
-    Ok(config)
-}
-
-// --- Plots (SVG) ------------------------------------------------------------------------------
-
-/// A line series for [`line_chart`].
-pub struct Series<'a> {
-    /// Legend.
-    pub name: &'a str,
-    /// Colour (CSS).
-    pub color: &'a str,
-    /// Points.
-    pub points: Vec<(f64, f64)>,
-    /// Draw markers instead of a line.
-    pub markers: bool,
-    /// Optional band (x, low, high) drawn under the line.
-    pub band: Vec<(f64, f64, f64)>,
-}
-
-/// A self-contained SVG line chart with axes, ticks, labels and a legend.
-#[must_use]
-pub fn line_chart(
-    title: &str,
-    x_label: &str,
-    y_label: &str,
-    series: &[Series<'_>],
-    x_range: (f64, f64),
-    y_range: (f64, f64),
-) -> String {
-    let (w, h, left, right, top, bottom) = (640.0, 420.0, 64.0, 20.0, 36.0, 52.0);
-    let (x0, x1) = x_range;
-    let (y0, y1) = y_range;
-    let sx = |x: f64| left + (x - x0) / (x1 - x0).max(1e-12) * (w - left - right);
-    let sy = |y: f64| h - bottom - (y - y0) / (y1 - y0).max(1e-12) * (h - top - bottom);
-    let mut svg = String::new();
-    let _ = write!(
-        svg,
-        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{w}" height="{h}" viewBox="0 0 {w} {h}" font-family="sans-serif" font-size="12">"#
-    );
-    let _ = write!(
-        svg,
-        r#"<rect width="{w}" height="{h}" fill="white"/><text x="{}" y="22" text-anchor="middle" font-size="15">{}</text>"#,
-        w / 2.0,
-        escape(title)
-    );
-    for i in 0..=5 {
-        let fx = x0 + (x1 - x0) * i as f64 / 5.0;
-        let fy = y0 + (y1 - y0) * i as f64 / 5.0;
-        let _ = write!(
-            svg,
-            r##"<line x1="{0}" y1="{1}" x2="{0}" y2="{2}" stroke="#e5e5e5"/><text x="{0}" y="{3}" text-anchor="middle">{4}</text>"##,
-            sx(fx),
-            top,
-            h - bottom,
-            h - bottom + 16.0,
-            tick(fx)
-        );
-        let _ = write!(
-            svg,
-            r##"<line x1="{0}" y1="{1}" x2="{2}" y2="{1}" stroke="#e5e5e5"/><text x="{3}" y="{4}" text-anchor="end">{5}</text>"##,
-            left,
-            sy(fy),
-            w - right,
-            left - 6.0,
-            sy(fy) + 4.0,
-            tick(fy)
-        );
-    }
-    let _ = write!(
-        svg,
-        r##"<rect x="{left}" y="{top}" width="{}" height="{}" fill="none" stroke="#333"/>"##,
-        w - left - right,
-        h - top - bottom
-    );
-    let _ = write!(
-        svg,
-        r#"<text x="{}" y="{}" text-anchor="middle">{}</text>"#,
-        (left + w - right) / 2.0,
-        h - 12.0,
-        escape(x_label)
-    );
-    let _ = write!(
-        svg,
-        r#"<text transform="translate(16 {}) rotate(-90)" text-anchor="middle">{}</text>"#,
-        (top + h - bottom) / 2.0,
-        escape(y_label)
-    );
-    for (i, s) in series.iter().enumerate() {
-        if !s.band.is_empty() {
-            let mut path = String::new();
-            for (x, _, hi) in &s.band {
-                let _ = write!(path, "{:.1},{:.1} ", sx(*x), sy(*hi));
-            }
-            for (x, lo, _) in s.band.iter().rev() {
-                let _ = write!(path, "{:.1},{:.1} ", sx(*x), sy(*lo));
-            }
-            let _ = write!(
-                svg,
-                r#"<polygon points="{path}" fill="{}" fill-opacity="0.2" stroke="none"/>"#,
-                s.color
-            );
-        }
-        // A line needs two points; a single point is drawn as a marker.
-        if s.markers || s.points.len() < 2 {
-            for (x, y) in &s.points {
-                let _ = write!(
-                    svg,
-                    r#"<circle cx="{:.1}" cy="{:.1}" r="3" fill="{}"/>"#,
-                    sx(*x),
-                    sy(*y),
-                    s.color
-                );
-            }
-        } else {
-            let points: String = s
-                .points
-                .iter()
-                .map(|(x, y)| format!("{:.1},{:.1} ", sx(*x), sy(*y)))
-                .collect();
-            let _ = write!(
-                svg,
-                r#"<polyline points="{points}" fill="none" stroke="{}" stroke-width="2"/>"#,
-                s.color
-            );
-        }
-        let ly = top + 14.0 + 16.0 * i as f64;
-        let _ = write!(
-            svg,
-            r#"<rect x="{}" y="{}" width="12" height="4" fill="{}"/><text x="{}" y="{}">{}</text>"#,
-            left + 12.0,
-            ly - 4.0,
-            s.color,
-            left + 30.0,
-            ly + 1.0,
-            escape(s.name)
-        );
-    }
-    svg.push_str("</svg>\n");
-    svg
-}
-
-/// Rasterises an SVG chart to PNG (text in the system's sans-serif font; the setup installs
-/// DejaVu).
-pub fn svg_to_png(svg: &str, path: &std::path::Path) -> anyhow::Result<()> {
-    let mut options = resvg::usvg::Options::default();
-    options.fontdb_mut().load_system_fonts();
-    options.fontdb_mut().set_sans_serif_family("DejaVu Sans");
-    options.font_family = "DejaVu Sans".to_owned();
-    let tree = resvg::usvg::Tree::from_str(svg, &options)
-        .map_err(|e| anyhow::anyhow!("{}: bad SVG: {e}", path.display()))?;
-    let size = tree.size().to_int_size();
-    let mut pixmap = resvg::tiny_skia::Pixmap::new(size.width(), size.height())
-        .ok_or_else(|| anyhow::anyhow!("{}: empty chart", path.display()))?;
-    resvg::render(
-        &tree,
-        resvg::tiny_skia::Transform::default(),
-        &mut pixmap.as_mut(),
-    );
-    let png = pixmap
-        .encode_png()
-        .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
-    std::fs::write(path, png).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))
-}
-
-fn tick(v: f64) -> String {
-    if v.abs() >= 100.0 || v == v.round() {
-        format!("{v:.0}")
-    } else {
-        format!("{v:.2}")
-    }
-}
-
-fn escape(s: &str) -> String {
-    s.replace('&', "&amp;")
-        .replace('<', "&lt;")
-        .replace('>', "&gt;")
-}
-
 /// (false positive rate, true positive rate) points of a curve.
 pub type Curve = Vec<(f64, f64)>;
 
@@ -481,9 +283,11 @@ pub fn roc_points(traces: &[PersonTrace], window: usize, k_run: usize) -> (Curve
         k_run: k_run.min(window),
     };
     for t in traces {
-        labels.extend_from_slice(&t.labels);
-        scores.extend_from_slice(&t.probabilities);
-        if let Ok((truth, s)) = sequence_windows(&t.labels, &t.probabilities, &rule) {
+        let (l, p) = t.scored();
+        let windows = sequence_windows(&l, &p, &rule);
+        labels.extend(l);
+        scores.extend(p);
+        if let Ok((truth, s)) = windows {
             window_truth.extend(truth);
             window_scores.extend(s.into_iter().map(|v| if v.is_finite() { v } else { 0.0 }));
         }
@@ -516,7 +320,7 @@ pub fn aligned_at_onset(
                 let onset = t.onset_frame? as i64;
                 let i = onset + offset;
                 (i >= 0)
-                    .then(|| t.probabilities.get(i as usize).copied())
+                    .then(|| t.probabilities.get(i as usize).copied().flatten())
                     .flatten()
             })
             .collect();
@@ -533,14 +337,12 @@ pub fn aligned_at_onset(
 /// Frame-level precision and recall at each τ.
 #[must_use]
 pub fn precision_recall(traces: &[PersonTrace], taus: &[f64]) -> Vec<(f64, f64, f64)> {
-    let labels: Vec<u8> = traces
-        .iter()
-        .flat_map(|t| t.labels.iter().copied())
-        .collect();
-    let probabilities: Vec<f64> = traces
-        .iter()
-        .flat_map(|t| t.probabilities.iter().copied())
-        .collect();
+    let (mut labels, mut probabilities) = (Vec::new(), Vec::new());
+    for trace in traces {
+        let (l, p) = trace.scored();
+        labels.extend(l);
+        probabilities.extend(p);
+    }
     taus.iter()
         .map(|&tau| {
             let predictions: Vec<bool> = probabilities.iter().map(|&p| p >= tau).collect();
@@ -557,18 +359,18 @@ mod tests {
 
     /// Two people with intent (onsets at frames 10 and 5) and one without, 0.1 s per frame.
     fn constructed() -> Vec<PersonTrace> {
-        let ramp = |onset: usize, rise: usize, len: usize| -> (Vec<u8>, Vec<f64>) {
+        let ramp = |onset: usize, rise: usize, len: usize| -> (Vec<u8>, Vec<Option<f64>>) {
             let labels = (0..len).map(|i| u8::from(i >= onset)).collect();
             let probs = (0..len)
-                .map(|i| if i >= onset + rise { 0.9 } else { 0.2 })
+                .map(|i| Some(if i >= onset + rise { 0.9 } else { 0.2 }))
                 .collect();
             (labels, probs)
         };
         let (l0, p0) = ramp(10, 3, 40); // p ≥ 0.5 from frame 13
         let (l1, p1) = ramp(5, 8, 40); // from frame 13 as well
-        let mut p2 = vec![0.1; 40];
+        let mut p2 = vec![Some(0.1); 40];
         for p in &mut p2[20..24] {
-            *p = 0.8; // a 4-frame blip: an alarm only for k_run <= 4
+            *p = Some(0.8); // a 4-frame blip: an alarm only for k_run <= 4
         }
         vec![
             PersonTrace {
@@ -713,31 +515,27 @@ mod tests {
     }
 
     #[test]
-    fn charts_are_svg_with_their_labels() {
-        let traces = constructed();
+    fn curves_skip_frames_without_a_probability() {
+        let mut traces = constructed();
         let (frame, _) = roc_points(&traces, 15, 7);
-        let svg = line_chart(
-            "ROC",
-            "FPR",
-            "TPR",
-            &[Series {
-                name: "frame",
-                color: "#1f77b4",
-                points: frame,
-                markers: false,
-                band: vec![],
-            }],
-            (0.0, 1.0),
-            (0.0, 1.0),
-        );
-        assert!(svg.starts_with("<svg") && svg.contains("polyline") && svg.contains(">FPR<"));
-        let png = std::env::temp_dir().join(format!("roc-{}.png", std::process::id()));
-        svg_to_png(&svg, &png).unwrap();
-        let bytes = std::fs::read(&png).unwrap();
-        assert_eq!(&bytes[1..4], b"PNG");
-        assert!(bytes.len() > 2000, "{} bytes", bytes.len());
+        assert!(frame.len() > 2);
         let aligned = aligned_at_onset(&traces, 5, 10);
         assert_eq!(aligned.len(), 16);
         assert!((aligned[5].2 - 0.2).abs() < 1e-9, "{aligned:?}");
+        // A gap (no probability) in the middle of a run ends it, as in the intent node: with
+        // frame 16 missing, k_run = 5 first holds at frame 21 for person a (17..=21).
+        traces[0].probabilities[16] = None;
+        let e = evaluate(
+            &traces[..1],
+            Setting {
+                tau: 0.5,
+                k_run: 5,
+                window: 15,
+            },
+        );
+        assert!((e.median_latency_s.unwrap() - 1.1).abs() < 1e-9, "{e:?}");
+        // And the frame metrics leave it out: 39 frames scored.
+        let (l, _) = traces[0].scored();
+        assert_eq!(l.len(), 39);
     }
 }

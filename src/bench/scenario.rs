@@ -1,0 +1,170 @@
+//! `hri-bench bench scenario`: the closed loop's real-time factors (full perception in serial
+//! and pipelined lockstep, the oracle), Zenoh frame latency on loopback and memory over a long
+//! oracle run.
+
+use std::time::{Duration, Instant};
+
+use hri_sim::World;
+use hri_sim::human::HumanAssets;
+use indicatif::ProgressBar;
+use serde_json::{Map, Value, json};
+use zenoh::Wait;
+
+use super::median;
+use crate::error::{Error, Result};
+use crate::suite::{SuiteOptions, run_suite};
+
+/// What `bench scenario` measures.
+#[derive(Debug, Clone)]
+pub struct ScenarioBenchOptions {
+    /// Scenarios for the oracle memory run.
+    pub cases: usize,
+    /// Frames for the Zenoh latency measurement.
+    pub frames: usize,
+    /// Skip the full-perception lockstep run (the slow part).
+    pub no_perception: bool,
+    /// The intent model of the full-perception runs.
+    pub model: std::path::PathBuf,
+}
+
+fn rss_kib(field: &str) -> Option<u64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    status
+        .lines()
+        .find(|l| l.starts_with(field))
+        .and_then(|l| l.split_whitespace().nth(1))
+        .and_then(|v| v.parse().ok())
+}
+
+/// The figures, by name.
+pub fn measure(
+    options: &ScenarioBenchOptions,
+    progress: &ProgressBar,
+) -> Result<Map<String, Value>> {
+    let args = options;
+    let mut out = Map::new();
+    // 1. Zenoh frame latency between two sessions on loopback TCP (one process).
+    let port = 17447 + (std::process::id() % 1000) as u16;
+    let endpoint = format!("tcp/127.0.0.1:{port}");
+    let a = crate::bus::BusConfig {
+        listen: vec![endpoint.clone()],
+        connect: Vec::new(),
+    }
+    .open()?;
+    let b = crate::bus::BusConfig {
+        listen: Vec::new(),
+        connect: vec![endpoint],
+    }
+    .open()?;
+    let subscriber = b
+        .declare_subscriber("bench/frames")
+        .wait()
+        .map_err(|e| Error::bus("bench: subscribing", e))?;
+    std::thread::sleep(Duration::from_millis(500));
+    let origin = Instant::now();
+    let frame = vec![127u8; 640 * 480 * 3 + 8];
+    let mut latencies = Vec::new();
+    for _ in 0..args.frames {
+        let mut payload = frame.clone();
+        let sent = origin.elapsed().as_nanos() as u64;
+        payload[..8].copy_from_slice(&sent.to_le_bytes());
+        a.put("bench/frames", payload)
+            .wait()
+            .map_err(|e| Error::bus("bench: put", e))?;
+        if let Ok(Some(sample)) = subscriber.recv_timeout(Duration::from_secs(2)) {
+            let bytes = sample.payload().to_bytes();
+            let mut stamp = [0u8; 8];
+            stamp.copy_from_slice(&bytes[..8]);
+            latencies.push(
+                (origin.elapsed().as_nanos() as u64 - u64::from_le_bytes(stamp)) as f64 / 1e6,
+            );
+        }
+        std::thread::sleep(Duration::from_millis(33));
+    }
+    latencies.sort_by(f64::total_cmp);
+    let p99 = latencies
+        .get((latencies.len() * 99 / 100).min(latencies.len().saturating_sub(1)))
+        .copied();
+    out.insert("zenoh_frames".into(), json!(latencies.len()));
+    out.insert("zenoh_median_ms".into(), json!(median(latencies.clone())));
+    out.insert("zenoh_p99_ms".into(), json!(p99));
+    drop(subscriber);
+    let _ = (a.close().wait(), b.close().wait());
+
+    // 2. Oracle mode real-time factor and memory over many scenarios.
+    let assets = HumanAssets::load(&crate::paths::asset_dir())?;
+    let suite = crate::paths::suites_dir();
+    let mut cases = Vec::new();
+    for scenario in ["library", "corridor", "two-person", "negatives"] {
+        for file in hri_scenarios::load_suite(&suite.join(scenario))? {
+            cases.extend(file.expand());
+        }
+    }
+    cases.truncate(args.cases);
+    progress.set_length(cases.len() as u64);
+    progress.set_position(0);
+    let bar = progress;
+    let (mut sim_s, started) = (0.0, Instant::now());
+    let mut rss = Vec::new();
+    for case in &cases {
+        let mut world = World::new(case, &assets, false)?;
+        for _ in 0..world.frame_count() {
+            let _ = world.observe()?;
+            world.advance_frame();
+        }
+        sim_s += world.frame_count() as f64 * world.frame_period();
+        rss.push(rss_kib("VmRSS:").unwrap_or(0));
+        bar.inc(1);
+    }
+    let wall = started.elapsed().as_secs_f64();
+    out.insert("oracle_cases".into(), json!(cases.len()));
+    out.insert("oracle_real_time_factor".into(), json!(sim_s / wall));
+    let tenth = (rss.len() / 10).max(1);
+    out.insert(
+        "rss_mib_after_first_tenth".into(),
+        json!(rss.get(tenth - 1).copied().unwrap_or(0) as f64 / 1024.0),
+    );
+    out.insert(
+        "rss_mib_at_end".into(),
+        json!(rss.last().copied().unwrap_or(0) as f64 / 1024.0),
+    );
+    out.insert(
+        "peak_rss_mib".into(),
+        json!(rss_kib("VmHWM:").unwrap_or(0) as f64 / 1024.0),
+    );
+
+    // 3. Lockstep with full perception: one library scenario through every node.
+    if !args.no_perception {
+        let file = suite.join("library/direct-approach.toml");
+        let case = hri_scenarios::load(&file)?.case(0);
+        // Serial (the sim waits for each frame's command) and pipelined with one frame of
+        // latency (the sim renders frame k + 1 while the nodes work on frame k).
+        // The factor is over the frame loop; the set-up (world, nodes loading their models,
+        // the first frame's shaders) is reported beside it.
+        for (latency, name) in [(0u64, "lockstep"), (1, "lockstep_pipelined_1_frame")] {
+            let mut options = SuiteOptions::new(args.model.clone());
+            options.timeout = Duration::from_secs(30);
+            options.latency_frames = latency;
+            let run = run_suite(
+                "bench",
+                std::slice::from_ref(&case),
+                &options,
+                &ProgressBar::hidden(),
+            )?;
+            let sum = |field: fn(&crate::score::ScenarioScore) -> f64| -> f64 {
+                run.report.scenarios.iter().map(field).sum()
+            };
+            let (sim_s, loop_s, wall_s) = (
+                sum(|s| s.duration_s),
+                sum(|s| s.loop_wall_s),
+                sum(|s| s.wall_s),
+            );
+            let passed = run.report.summary.passed == run.report.summary.scenarios;
+            out.insert(format!("{name}_sim_s"), json!(sim_s));
+            out.insert(format!("{name}_real_time_factor"), json!(sim_s / loop_s));
+            out.insert(format!("{name}_setup_s"), json!(wall_s - loop_s));
+            out.insert(format!("{name}_passed"), json!(passed));
+        }
+    }
+    Ok(out)
+}

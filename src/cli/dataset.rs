@@ -1,0 +1,66 @@
+//! `dataset`: per-frame features and labels of a suite, from the oracle or full perception.
+
+use std::path::PathBuf;
+
+use clap::Args;
+use hri_bench::dataset::{oracle_rows, perception_rows};
+use hri_bench::suite::{SuiteOptions, load_cases, total_frames};
+use hri_bench::{default_model, progress};
+
+#[derive(Debug, Args)]
+pub struct DatasetArgs {
+    /// A scenario file or folder.
+    #[arg(long)]
+    suite: PathBuf,
+    /// Output folder (rows.jsonl).
+    #[arg(long)]
+    out: PathBuf,
+    /// Oracle mode: the sim's truth keypoints plus noise instead of rendering and perception
+    /// (without it: full runs, perception's features of the tracks matched to each person).
+    #[arg(long)]
+    oracle: bool,
+    /// Keypoint noise, as a fraction of the box height (oracle mode).
+    #[arg(long, default_value_t = hri_bench::dataset::DEFAULT_ORACLE_NOISE)]
+    noise: f64,
+    /// Only the first N variants of each file.
+    #[arg(long)]
+    variants: Option<u32>,
+    /// Leave out the first N variants of each file (of the first `--variants`).
+    #[arg(long, default_value_t = 0)]
+    skip_variants: u32,
+    /// Intent model of the full runs (what the arm reacts to; default: the bench's default).
+    #[arg(long)]
+    model: Option<PathBuf>,
+}
+
+pub fn run(args: &DatasetArgs) -> anyhow::Result<()> {
+    let cases = load_cases(&args.suite, args.variants, args.skip_variants)?;
+    let rows = if args.oracle {
+        let bar = progress::bar(total_frames(&cases), "oracle dataset");
+        let rows = oracle_rows(&cases, args.noise, &bar);
+        bar.finish_and_clear();
+        rows?
+    } else {
+        let model = default_model::resolve_with_progress(args.model.as_deref())?;
+        let bar = progress::bar(total_frames(&cases), "dataset");
+        let rows = perception_rows(&cases, &SuiteOptions::new(model), &bar);
+        bar.finish_and_clear();
+        rows?
+    };
+    hri_bench::error::create_dir(&args.out)?;
+    let path = args.out.join("rows.jsonl");
+    hri_intent::data::write_jsonl(&path, &rows)?;
+    println!(
+        "{} rows from {} cases ({} positive, {}) → {}",
+        rows.len(),
+        cases.len(),
+        rows.iter().filter(|r| r.label == 1).count(),
+        if args.oracle {
+            "oracle"
+        } else {
+            "real perception"
+        },
+        path.display()
+    );
+    Ok(())
+}

@@ -1,0 +1,70 @@
+//! `node`: one node (perception, intent, arm) as its own process on a runner's bus.
+
+use std::path::PathBuf;
+
+use anyhow::bail;
+use clap::Args;
+use hri_bench::bus::BusConfig;
+use hri_bench::nodes::{
+    ArmConfig, NODE_NAMES, NodeContext, join, spawn_arm, spawn_intent, spawn_perception,
+};
+use hri_bench::runner::stop_flag;
+use hri_bench::{default_model, tune};
+use hri_perception::PerceptionConfig;
+
+#[derive(Debug, Args)]
+pub struct NodeArgs {
+    /// perception, intent or arm.
+    name: String,
+    /// Zenoh endpoint of the runner, e.g. tcp/127.0.0.1:7447.
+    #[arg(long)]
+    connect: String,
+    /// Run id of the runner (printed by `run --listen`).
+    #[arg(long)]
+    run_id: String,
+    /// Intent model folder (intent node).
+    #[arg(long)]
+    model: Option<PathBuf>,
+    /// τ (intent node).
+    #[arg(long, default_value_t = 0.5)]
+    tau: f64,
+    /// k_run (intent node).
+    #[arg(long, default_value_t = 7)]
+    k_run: usize,
+    /// Detector settings file written by `hri-bench tune` (intent node; overrides τ, k_run).
+    #[arg(long)]
+    detector: Option<PathBuf>,
+}
+
+pub fn run(args: &NodeArgs) -> anyhow::Result<()> {
+    if !NODE_NAMES.contains(&args.name.as_str()) {
+        bail!(
+            "node {:?}: expected one of {}",
+            args.name,
+            NODE_NAMES.join(", ")
+        );
+    }
+    let bus = BusConfig {
+        listen: Vec::new(),
+        connect: vec![args.connect.clone()],
+    };
+    let context = NodeContext {
+        session: bus.open()?,
+        run: args.run_id.clone(),
+        stop: stop_flag(),
+    };
+    let handle = match args.name.as_str() {
+        "perception" => spawn_perception(context, PerceptionConfig::default())?,
+        "intent" => {
+            let model = default_model::resolve_with_progress(args.model.as_deref())?;
+            let detector = tune::detector_config(args.detector.as_deref(), args.tau, args.k_run)?;
+            spawn_intent(context, model, detector)?
+        }
+        _ => spawn_arm(context, ArmConfig::default())?,
+    };
+    eprintln!(
+        "node {} connected to {} (run {})",
+        args.name, args.connect, args.run_id
+    );
+    Ok(join(&args.name, handle)?)
+}

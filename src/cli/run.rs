@@ -1,0 +1,234 @@
+//! `run`, `test`, `demo` and `record`: scenarios through the nodes over Zenoh.
+
+use std::path::PathBuf;
+use std::time::Duration;
+
+use anyhow::bail;
+use clap::Args;
+use hri_bench::default_model;
+use hri_bench::nodes::ArmConfig;
+use hri_bench::progress;
+use hri_bench::report::Report;
+use hri_bench::runner::{Mode, run_id};
+use hri_bench::suite::{SuiteOptions, SuiteRun, load_cases, run_suite, total_frames};
+
+/// Lockstep or real time.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum ModeArg {
+    /// Deterministic: the sim waits for each frame's answers.
+    Lockstep,
+    /// Paced by the wall clock; the pipeline runs asynchronously.
+    Realtime,
+}
+
+/// Options shared by `run`, `test` and `demo`.
+#[derive(Debug, Args, Clone)]
+pub struct RunOptions {
+    /// Folder for report.json, report.md and junit.xml.
+    #[arg(long)]
+    report: Option<PathBuf>,
+    /// MCAP trace of every topic (default: failed scenarios get `<report>/failed-<name>.mcap`).
+    #[arg(long)]
+    record: Option<PathBuf>,
+    /// Lockstep (deterministic) or real time.
+    #[arg(long, value_enum, default_value = "lockstep")]
+    mode: ModeArg,
+    /// Intent model: a folder from `intent train`, or an ONNX file (`*.onnx`, input
+    /// [batch, 15, 58] raw features; default: the bench's default model, trained on first use).
+    #[arg(long)]
+    model: Option<PathBuf>,
+    /// Decision threshold τ.
+    #[arg(long, default_value_t = 0.5)]
+    tau: f64,
+    /// Consecutive frames ≥ τ for a decision (paper: 7).
+    #[arg(long, default_value_t = 7)]
+    k_run: usize,
+    /// Run only the first N variants of each file.
+    #[arg(long)]
+    variants: Option<u32>,
+    /// Seconds to wait for a node's answer to one frame before failing the scenario.
+    #[arg(long, default_value_t = 20.0)]
+    timeout: f64,
+    /// Extra pipeline latency in frames of sim time (emulates the robot's compute).
+    #[arg(long, default_value_t = 0)]
+    latency_frames: u64,
+    /// Nodes NOT started in this process (run them with `hri-bench node NAME --connect ...`).
+    #[arg(long, value_delimiter = ',')]
+    external: Vec<String>,
+    /// Zenoh endpoint to listen on (for external nodes), e.g. tcp/127.0.0.1:7447.
+    #[arg(long)]
+    listen: Option<String>,
+    /// ONNX Runtime intra-op threads per perception network.
+    #[arg(long, default_value_t = hri_perception::DEFAULT_THREADS,
+        value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..))]
+    threads: usize,
+    /// Run id (key prefix on the bus; default: from the process id). External nodes need it.
+    #[arg(long)]
+    run_id: Option<String>,
+    /// Detector settings file written by `hri-bench tune` (overrides --tau and --k-run).
+    #[arg(long)]
+    detector: Option<PathBuf>,
+    /// Arm controller: only keep the camera on the person, never greet.
+    #[arg(long)]
+    no_greet: bool,
+    /// Arm controller: nod amplitude of the greeting (joint 5), rad.
+    #[arg(long, default_value_t = 0.35)]
+    nod: f64,
+    /// Arm controller: re-aim when the person is this far off the optical axis, degrees.
+    #[arg(long, default_value_t = 6.0)]
+    reaim_deg: f64,
+}
+
+#[derive(Debug, Args)]
+pub struct RunArgs {
+    /// A scenario file or a folder of them (searched recursively one level).
+    target: PathBuf,
+    #[command(flatten)]
+    options: RunOptions,
+}
+
+#[derive(Debug, Args)]
+pub struct RecordArgs {
+    /// A scenario file or folder.
+    target: PathBuf,
+    /// The MCAP file to write.
+    #[arg(long, default_value = "trace.mcap")]
+    out: PathBuf,
+    /// Only the first N variants of each file.
+    #[arg(long)]
+    variants: Option<u32>,
+}
+
+#[derive(Debug, Args)]
+pub struct TestArgs {
+    #[command(flatten)]
+    options: RunOptions,
+}
+
+#[derive(Debug, Args)]
+pub struct DemoArgs {
+    /// Folder for the report and the trace.
+    #[arg(long, default_value = "demo-report")]
+    report: PathBuf,
+}
+
+impl RunOptions {
+    fn suite_options(&self) -> anyhow::Result<SuiteOptions> {
+        let mut options =
+            SuiteOptions::new(default_model::resolve_with_progress(self.model.as_deref())?);
+        options.detector =
+            hri_bench::tune::detector_config(self.detector.as_deref(), self.tau, self.k_run)?;
+        options.report.clone_from(&self.report);
+        options.record.clone_from(&self.record);
+        options.mode = match self.mode {
+            ModeArg::Lockstep => Mode::Lockstep,
+            ModeArg::Realtime => Mode::Realtime,
+        };
+        if !(self.timeout.is_finite() && self.timeout > 0.0) {
+            bail!(
+                "--timeout {}: expected a positive number of seconds",
+                self.timeout
+            );
+        }
+        options.timeout = Duration::from_secs_f64(self.timeout);
+        options.latency_frames = self.latency_frames;
+        options.external.clone_from(&self.external);
+        options.listen.clone_from(&self.listen);
+        options.threads = self.threads;
+        options.run_id.clone_from(&self.run_id);
+        options.arm = ArmConfig {
+            greet: !self.no_greet,
+            nod: self.nod,
+            reaim_deg: self.reaim_deg,
+            ..ArmConfig::default()
+        };
+        if let Some(endpoint) = &options.listen {
+            let run = options.run_id.get_or_insert_with(run_id);
+            eprintln!(
+                "run id {run}; external nodes: hri-bench node NAME --connect {endpoint} --run-id {run}"
+            );
+        }
+        Ok(options)
+    }
+}
+
+/// Runs `cases` with a progress bar and prints the report.
+fn run_and_print(
+    label: &str,
+    cases: &[hri_scenarios::Case],
+    options: &SuiteOptions,
+) -> anyhow::Result<Report> {
+    let bar = progress::bar(total_frames(cases), label);
+    let outcome = run_suite(label, cases, options, &bar);
+    bar.finish_and_clear();
+    let SuiteRun {
+        report,
+        mut latencies_ms,
+        ..
+    } = outcome?;
+    print!("{}", report.markdown());
+    if options.mode == Mode::Realtime && !latencies_ms.is_empty() {
+        latencies_ms.sort_by(f64::total_cmp);
+        println!(
+            "\nend-to-end latency (image → intent state): median {:.1} ms, p99 {:.1} ms over {} frames",
+            latencies_ms[latencies_ms.len() / 2],
+            latencies_ms[(latencies_ms.len() * 99 / 100).min(latencies_ms.len() - 1)],
+            latencies_ms.len()
+        );
+    }
+    Ok(report)
+}
+
+/// A non-zero exit when a scenario failed.
+fn finish(report: &Report) -> anyhow::Result<()> {
+    if report.summary.passed < report.summary.scenarios {
+        bail!(
+            "{} of {} scenarios failed",
+            report.summary.scenarios - report.summary.passed,
+            report.summary.scenarios
+        );
+    }
+    Ok(())
+}
+
+pub fn run(args: &RunArgs) -> anyhow::Result<()> {
+    let cases = load_cases(&args.target, args.options.variants, 0)?;
+    let options = args.options.suite_options()?;
+    let report = run_and_print(&args.target.display().to_string(), &cases, &options)?;
+    finish(&report)
+}
+
+pub fn record(args: &RecordArgs) -> anyhow::Result<()> {
+    let cases = load_cases(&args.target, args.variants, 0)?;
+    let mut options = SuiteOptions::new(default_model::resolve_with_progress(None)?);
+    options.record = Some(args.out.clone());
+    run_and_print(&args.target.display().to_string(), &cases, &options)?;
+    println!("trace: {}", args.out.display());
+    Ok(())
+}
+
+pub fn test(args: &TestArgs) -> anyhow::Result<()> {
+    // The shipped regression suite: the first variant of every scenario file.
+    let variants = Some(args.options.variants.unwrap_or(1));
+    let cases = load_cases(&hri_bench::paths::suites_dir(), variants, 0)?;
+    let options = args.options.suite_options()?;
+    let report = run_and_print("regression", &cases, &options)?;
+    finish(&report)
+}
+
+pub fn demo(args: &DemoArgs) -> anyhow::Result<()> {
+    let file = hri_bench::paths::suites_dir().join("library/direct-approach.toml");
+    let cases = load_cases(&file, Some(1), 0)?;
+    let trace = args.report.join("demo.mcap");
+    let mut options = SuiteOptions::new(default_model::resolve_with_progress(None)?);
+    options.report = Some(args.report.clone());
+    options.record = Some(trace.clone());
+    options.timeout = Duration::from_secs(30);
+    let report = run_and_print("demo (library direct approach)", &cases, &options)?;
+    println!(
+        "\nreport: {} (report.json, report.md, junit.xml); trace: {} (open it in Foxglove Studio)",
+        args.report.display(),
+        trace.display()
+    );
+    finish(&report)
+}

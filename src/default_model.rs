@@ -1,0 +1,159 @@
+//! The bench's default intent model: trained on first use by the bench's own steps, cached in
+//! `<cache>/intent-model/<recipe>-<digest>`, the digest taken over every scenario file it is
+//! trained on, so that editing one of them retrains it instead of reusing a model of other data.
+
+use std::path::{Path, PathBuf};
+
+use hri_intent::Architecture;
+use hri_intent::data::write_jsonl;
+use hri_intent::features::InputVariant;
+use indicatif::ProgressBar;
+
+use crate::dataset::{DEFAULT_ORACLE_NOISE, oracle_rows, perception_rows};
+use crate::digest::Digest;
+use crate::error::{Error, Result};
+use crate::suite::{SuiteOptions, load_cases};
+use crate::training::{TrainRequest, train_on_rows};
+
+/// The recipe's name; bump it when the recipe changes.
+pub const RECIPE: &str = "default-gru-multimodal-v8";
+
+/// Variants per scenario file in the oracle rows.
+const ORACLE_VARIANTS: u32 = 6;
+/// Variants per scenario file in the perception rows, after leaving out variant 0 (the
+/// regression suite's own case).
+const PERCEPTION_VARIANTS: u32 = 3;
+/// Epochs of each training step.
+const EPOCHS: usize = 12;
+/// Seed of every step.
+const SEED: u64 = 42;
+
+/// The scenario folders the default model is trained on.
+#[must_use]
+pub fn training_scenarios() -> PathBuf {
+    crate::paths::suites_dir()
+}
+
+/// FNV-1a over every scenario file under `root` (its suite folders included), path and bytes,
+/// in path order.
+pub fn scenarios_digest(root: &Path) -> Result<u64> {
+    let mut files = hri_scenarios::scenario_files(root)?;
+    let mut folders: Vec<PathBuf> = std::fs::read_dir(root)
+        .map_err(|e| Error::io(root, "cannot list", e))?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.is_dir())
+        .collect();
+    folders.sort();
+    for folder in &folders {
+        files.extend(hri_scenarios::scenario_files(folder)?);
+    }
+    files.sort();
+    let mut digest = Digest::new();
+    for file in &files {
+        let relative = file.strip_prefix(root).unwrap_or(file);
+        digest.update_bytes(relative.to_string_lossy().as_bytes());
+        digest.update_bytes(&crate::error::read(file)?);
+    }
+    Ok(digest.value())
+}
+
+/// The default model's folder (it may not exist yet).
+pub fn folder() -> Result<PathBuf> {
+    let digest = scenarios_digest(&training_scenarios())?;
+    Ok(crate::paths::cache_dir()
+        .join("intent-model")
+        .join(format!("{RECIPE}-{:08x}", digest >> 32)))
+}
+
+/// `model` when given, else the default model (trained first if needed, with `progress`).
+pub fn resolve(model: Option<&Path>, progress: &ProgressBar) -> Result<PathBuf> {
+    match model {
+        Some(path) => Ok(path.to_path_buf()),
+        None => ensure(progress),
+    }
+}
+
+/// [`resolve`] with the bench's progress bar on stderr while the default model trains.
+pub fn resolve_with_progress(model: Option<&Path>) -> Result<PathBuf> {
+    if model.is_some() || is_cached()? {
+        return resolve(model, &ProgressBar::hidden());
+    }
+    let bar = crate::progress::bar(0, "training the default intent model once (about 10 min)");
+    let dir = ensure(&bar);
+    bar.finish_and_clear();
+    dir
+}
+
+/// Whether a trained default model is in the cache.
+pub fn is_cached() -> Result<bool> {
+    Ok(folder()?.join("intent-model.json").is_file())
+}
+
+/// The default intent model folder, trained first if it is not cached, in three seeded steps:
+/// 1. oracle rows over the training scenarios (first 6 variants of each file), and a pose-only
+///    GRU on them: a bootstrap model for the next step's arm;
+/// 2. full-perception rows (variants 1 and 2 of each file), the arm reacting to the bootstrap
+///    model: MoveNet's and the emotion net's real features on rendered people;
+/// 3. a multimodal GRU (the paper's best input) on both sets together. The oracle rows alone
+///    do not transfer: the emotion net reads rendered faces otherwise than the oracle's clean
+///    vectors, and MoveNet's keypoints on rendered bodies differ from the truth's.
+///
+/// `progress` shows each step. Concurrent first uses (parallel tests) each train the same
+/// seeded model in a private folder; whichever lands first wins.
+pub fn ensure(progress: &ProgressBar) -> Result<PathBuf> {
+    let dir = folder()?;
+    if dir.join("intent-model.json").is_file() {
+        return Ok(dir);
+    }
+    let work = dir.with_extension(format!("partial-{}", std::process::id()));
+    let scenarios = training_scenarios();
+    let rows_dir = work.join("rows");
+    crate::error::create_dir(&rows_dir)?;
+
+    progress.set_prefix("1/3 oracle rows");
+    let oracle_cases = load_cases(&scenarios, Some(ORACLE_VARIANTS), 0)?;
+    progress.set_length(crate::suite::total_frames(&oracle_cases));
+    progress.set_position(0);
+    let oracle = oracle_rows(&oracle_cases, DEFAULT_ORACLE_NOISE, progress)?;
+    let request = |input| TrainRequest {
+        architecture: Architecture::Gru,
+        input,
+        hidden: None,
+        epochs: EPOCHS,
+        seed: SEED,
+        augment: None,
+    };
+    progress.set_prefix("1/3 bootstrap model");
+    let bootstrap = train_on_rows(&oracle, &request(InputVariant::Pose), progress)?;
+    let bootstrap_dir = work.join("bootstrap-model");
+    bootstrap.model.save(&bootstrap_dir)?;
+
+    progress.set_prefix("2/3 perception rows");
+    let perception_cases = load_cases(&scenarios, Some(PERCEPTION_VARIANTS), 1)?;
+    progress.set_length(crate::suite::total_frames(&perception_cases));
+    progress.set_position(0);
+    let perception = perception_rows(
+        &perception_cases,
+        &SuiteOptions::new(bootstrap_dir),
+        progress,
+    )?;
+    write_jsonl(&rows_dir.join("oracle.jsonl"), &oracle)?;
+    write_jsonl(&rows_dir.join("perception.jsonl"), &perception)?;
+
+    progress.set_prefix("3/3 multimodal model");
+    // Read back as a folder: the oracle and perception rows of one case share a sequence
+    // name, and a folder keeps each file's sequences apart (`@<file stem>`).
+    let rows = hri_intent::data::read_rows(&rows_dir)?;
+    let model = train_on_rows(&rows, &request(InputVariant::Multimodal), progress)?;
+    model.model.save(&work.join("model"))?;
+    if std::fs::rename(work.join("model"), &dir).is_err()
+        && !dir.join("intent-model.json").is_file()
+    {
+        return Err(Error::bad_file(
+            &dir,
+            "cannot move the trained default model into place",
+        ));
+    }
+    let _ = std::fs::remove_dir_all(&work);
+    Ok(dir)
+}

@@ -1,0 +1,101 @@
+//! Replaying a trace: the recorded frames through the perception and intent nodes' logic again
+//! (a new model against an old trace), scored against the recorded truth. The arm is not
+//! rerun, so the arm-response criterion is left out of a replay's pass/fail.
+
+use std::path::Path;
+
+use hri_intent::DetectorConfig;
+use hri_perception::PerceptionConfig;
+use indicatif::ProgressBar;
+
+use crate::error::Result;
+use crate::nodes::{IntentTask, PerceptionTask};
+use crate::report::Report;
+use crate::score::{FrameRecord, score_case};
+use crate::topics::{CAMERA_IMAGE, FrameHeader, INTENT_STATE, PERCEPTION_PEOPLE};
+use crate::trace::{Trace, read_trace};
+
+/// Replays `trace` with `model` and `detector`; `record` writes what the nodes say again (the
+/// case, truth, frames, people and intent of every frame) as a new trace.
+pub fn replay(
+    trace: &Path,
+    model: &Path,
+    detector: DetectorConfig,
+    record: Option<&Path>,
+    progress: &ProgressBar,
+) -> Result<Report> {
+    let recorded = read_trace(trace)?;
+    let mut intent = IntentTask::load(model, detector)?;
+    let mut perception = PerceptionTask::new(&PerceptionConfig::default())?;
+    let mut out = match record {
+        Some(path) => Some(Trace::create(path)?),
+        None => None,
+    };
+    progress.set_length(recorded.iter().map(|c| c.images.len() as u64).sum());
+    let mut scores = Vec::new();
+    for recorded in &recorded {
+        perception.reset();
+        intent.reset();
+        if let Some(out) = out.as_mut() {
+            let case = serde_json::to_vec(&recorded.case)
+                .map_err(|e| crate::error::Error::bad_message(crate::topics::RUN_CASE, e))?;
+            out.record(crate::topics::RUN_CASE, &case, 0)?;
+        }
+        let mut records = Vec::new();
+        for (frame_index, (time_ns, frame)) in recorded.images.iter().enumerate() {
+            let Some(truth) = recorded.truth.get(time_ns) else {
+                continue;
+            };
+            let header = FrameHeader {
+                frame: frame_index as u64,
+                time_ns: *time_ns,
+                width: frame.width,
+                height: frame.height,
+            };
+            let people = perception.step(&header, frame)?;
+            let message = intent.step(&people)?;
+            if let Some(out) = out.as_mut() {
+                out.record(crate::topics::TRUTH_PEOPLE, &json(truth)?, *time_ns)?;
+                out.record(
+                    CAMERA_IMAGE,
+                    &crate::topics::encode_frame(&header, &frame.rgb),
+                    *time_ns,
+                )?;
+                out.record(PERCEPTION_PEOPLE, &json(&people)?, *time_ns)?;
+                out.record(INTENT_STATE, &json(&message)?, *time_ns)?;
+            }
+            records.push(FrameRecord {
+                frame: frame_index as u64,
+                time: truth.time,
+                truth: truth.people.clone(),
+                features: people
+                    .people
+                    .iter()
+                    .map(|p| (p.track_id, p.features))
+                    .collect(),
+                intent: Some(message),
+                command: None,
+                arm_moving: false,
+            });
+            progress.inc(1);
+        }
+        let period = 1.0 / recorded.case.camera.rate;
+        scores.push(score_case(&recorded.case, &records, period, false));
+    }
+    if let Some(out) = out.as_mut() {
+        out.finish()?;
+    }
+    Ok(Report::new(
+        &format!("replay of {}", trace.display()),
+        "replay",
+        detector.tau,
+        detector.k_run,
+        scores,
+    ))
+}
+
+/// JSON bytes of a message the replay records.
+fn json<T: serde::Serialize>(message: &T) -> Result<Vec<u8>> {
+    serde_json::to_vec(message)
+        .map_err(|e| crate::error::Error::invalid("replayed message", e.to_string()))
+}

@@ -1,0 +1,310 @@
+//! Running a list of cases through the nodes: open the bus, start the nodes the run does not
+//! leave to external processes, run every case with a [`Runner`], trace and report.
+//! `run`, `test`, `demo`, `record`, `dataset` (full perception), `tune` and the benchmarks all
+//! come here, with the intent model given explicitly.
+
+use std::path::{Path, PathBuf};
+use std::sync::atomic::Ordering;
+use std::time::Duration;
+
+use hri_intent::DetectorConfig;
+use hri_perception::{PerceptionConfig, RuntimeConfig};
+use hri_scenarios::Case;
+use hri_sim::human::HumanAssets;
+use indicatif::ProgressBar;
+
+use crate::bus::BusConfig;
+use crate::error::{Context, Error, Result};
+use crate::nodes::{
+    ArmConfig, NODE_NAMES, NodeContext, join, spawn_arm, spawn_intent, spawn_perception,
+};
+use crate::report::Report;
+use crate::runner::{INTERRUPTED, Mode, Runner, run_id, stop_flag};
+use crate::trace::Trace;
+
+/// How to run a suite. [`SuiteOptions::new`] gives the embedded defaults for a model.
+#[derive(Debug, Clone)]
+pub struct SuiteOptions {
+    /// Intent model: a folder from `intent train`, or an ONNX file (`*.onnx`).
+    pub model: PathBuf,
+    /// The decision rule (default τ = 0.5, k_run = 7, window 15).
+    pub detector: DetectorConfig,
+    /// Folder for report.json, report.md and junit.xml (default none).
+    pub report: Option<PathBuf>,
+    /// One MCAP trace of every case (default none: failed cases get
+    /// `<report>/failed-trace-<name>.mcap` when there is a report folder).
+    pub record: Option<PathBuf>,
+    /// Lockstep (default) or real time.
+    pub mode: Mode,
+    /// How long to wait for a node's answer to one frame (default 20 s).
+    pub timeout: Duration,
+    /// Pipeline latency in frames of sim time (default 0).
+    pub latency_frames: u64,
+    /// Nodes not started in this process (run with `hri-bench node NAME`; default none).
+    pub external: Vec<String>,
+    /// Zenoh endpoint to listen on for external nodes (default none: in-process only).
+    pub listen: Option<String>,
+    /// ONNX Runtime intra-op threads per perception network (default
+    /// [`hri_perception::DEFAULT_THREADS`]).
+    pub threads: usize,
+    /// Run id (key prefix on the bus; default from the process id).
+    pub run_id: Option<String>,
+    /// The arm controller's behaviour.
+    pub arm: ArmConfig,
+    /// Keep each case's perception rows in its score (for datasets; default false: a long
+    /// suite should not hold every frame).
+    pub keep_rows: bool,
+}
+
+impl SuiteOptions {
+    /// The embedded defaults with `model`.
+    #[must_use]
+    pub fn new(model: PathBuf) -> Self {
+        Self {
+            model,
+            detector: DetectorConfig::default(),
+            report: None,
+            record: None,
+            mode: Mode::Lockstep,
+            timeout: Duration::from_secs(20),
+            latency_frames: 0,
+            external: Vec::new(),
+            listen: None,
+            threads: hri_perception::DEFAULT_THREADS,
+            run_id: None,
+            arm: ArmConfig::default(),
+            keep_rows: false,
+        }
+    }
+
+    /// Checks the options before anything starts.
+    pub fn validate(&self) -> Result<()> {
+        for name in &self.external {
+            if !NODE_NAMES.contains(&name.as_str()) {
+                return Err(Error::invalid(
+                    format!("--external {name}"),
+                    format!("expected one of {}", NODE_NAMES.join(", ")),
+                ));
+            }
+        }
+        if self.threads == 0 {
+            return Err(Error::invalid("--threads", "0; expected at least 1"));
+        }
+        if self.timeout.is_zero() {
+            return Err(Error::invalid("--timeout", "expected a positive duration"));
+        }
+        self.detector.validate()?;
+        self.arm.validate()
+    }
+
+    fn runs_here(&self, node: &str) -> bool {
+        !self.external.iter().any(|n| n == node)
+    }
+}
+
+/// A suite's outcome: the report (also written to `report` when asked) and, in real time,
+/// every frame's image → intent latency.
+pub struct SuiteRun {
+    /// Scores and totals.
+    pub report: Report,
+    /// Real-time mode: image → intent state latencies, ms.
+    pub latencies_ms: Vec<f64>,
+    /// The run id the nodes used.
+    pub run_id: String,
+}
+
+/// Every case under `target` (a file, a folder of files, or a folder of suite folders), the
+/// first `variants` of each file (all when `None`), without the first `skip` of them.
+pub fn load_cases(target: &Path, variants: Option<u32>, skip: u32) -> Result<Vec<Case>> {
+    let mut files = Vec::new();
+    if target.is_dir() {
+        let mut entries: Vec<PathBuf> = std::fs::read_dir(target)
+            .map_err(|e| Error::io(target, "cannot list", e))?
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .collect();
+        entries.sort();
+        for entry in entries {
+            if entry.is_dir() {
+                files.extend(hri_scenarios::load_suite(&entry)?);
+            } else if entry.extension().is_some_and(|x| x == "toml") {
+                files.push(hri_scenarios::load(&entry)?);
+            }
+        }
+        if files.is_empty() {
+            return Err(Error::bad_file(
+                target,
+                "no scenario files (*.toml) here or one folder down",
+            ));
+        }
+    } else {
+        files.push(hri_scenarios::load(target)?);
+    }
+    let mut out = Vec::new();
+    for scenario in &files {
+        let mut expanded = scenario.expand();
+        if let Some(n) = variants {
+            expanded.truncate(n as usize);
+        }
+        out.extend(expanded.into_iter().skip(skip as usize));
+    }
+    if out.is_empty() {
+        return Err(Error::bad_file(
+            target,
+            format!("no case left after skipping {skip} variant(s) of each file"),
+        ));
+    }
+    Ok(out)
+}
+
+/// Frames in all of `cases`.
+#[must_use]
+pub fn total_frames(cases: &[Case]) -> u64 {
+    cases.iter().map(Case::frame_count).sum()
+}
+
+/// Runs `cases` through the nodes and scores them; writes the report when `options.report` is
+/// set (also when a case errors or the run is interrupted: what was scored is kept).
+pub fn run_suite(
+    label: &str,
+    cases: &[Case],
+    options: &SuiteOptions,
+    progress: &ProgressBar,
+) -> Result<SuiteRun> {
+    if cases.is_empty() {
+        return Err(Error::invalid(label, "no scenario to run"));
+    }
+    options.validate()?;
+    let assets = HumanAssets::load(&crate::paths::asset_dir())?;
+    let bus = BusConfig {
+        listen: options.listen.iter().cloned().collect(),
+        connect: Vec::new(),
+    };
+    let session = bus.open()?;
+    let run = options.run_id.clone().unwrap_or_else(run_id);
+    let stop = stop_flag();
+    let context = NodeContext {
+        session: session.clone(),
+        run: run.clone(),
+        stop: stop.clone(),
+    };
+    let mut handles = Vec::new();
+    if options.runs_here("perception") {
+        let config = PerceptionConfig {
+            runtime: RuntimeConfig {
+                threads: options.threads,
+                ..RuntimeConfig::default()
+            },
+            ..PerceptionConfig::default()
+        };
+        handles.push(("perception", spawn_perception(context.clone(), config)?));
+    }
+    if options.runs_here("intent") {
+        handles.push((
+            "intent",
+            spawn_intent(context.clone(), options.model.clone(), options.detector)?,
+        ));
+    }
+    if options.runs_here("arm") {
+        handles.push(("arm", spawn_arm(context.clone(), options.arm)?));
+    }
+    let runner = Runner::new(
+        session.clone(),
+        &run,
+        options.mode,
+        options.timeout,
+        options.latency_frames,
+    )?;
+    let mut trace = match &options.record {
+        Some(path) => Some(Trace::create(path)?),
+        None => None,
+    };
+    let mut scores = Vec::new();
+    let mut latencies = Vec::new();
+    let mut result = Ok(());
+    for case in cases {
+        progress.set_message(case.name.clone());
+        match run_one(&runner, case, &assets, trace.as_mut(), options, progress) {
+            Ok((mut score, case_latencies)) => {
+                latencies.extend(case_latencies);
+                if !options.keep_rows {
+                    score.rows = Vec::new();
+                }
+                scores.push(score);
+                crate::process::release_free_memory();
+            }
+            Err(e) => {
+                result = Err(e).with_context(|| format!("scenario {}", case.name));
+                break;
+            }
+        }
+        if INTERRUPTED.load(Ordering::Relaxed) {
+            break;
+        }
+    }
+    stop.store(true, Ordering::Relaxed);
+    let _ = runner.stop_nodes();
+    for (name, handle) in handles {
+        if let Err(e) = join(name, handle) {
+            log::debug!("{e}");
+        }
+    }
+    if let Some(t) = trace.as_mut() {
+        t.finish()?;
+    }
+    let report = Report::new(
+        label,
+        options.mode.as_str(),
+        options.detector.tau,
+        options.detector.k_run,
+        scores,
+    );
+    if let Some(dir) = &options.report {
+        report.write(dir)?;
+    }
+    result?;
+    Ok(SuiteRun {
+        report,
+        latencies_ms: latencies,
+        run_id: run,
+    })
+}
+
+/// One case, with its own trace kept only if it fails (when there is a report folder and no
+/// suite-wide trace).
+fn run_one(
+    runner: &Runner,
+    case: &Case,
+    assets: &HumanAssets,
+    suite_trace: Option<&mut Trace>,
+    options: &SuiteOptions,
+    progress: &ProgressBar,
+) -> Result<(crate::score::ScenarioScore, Vec<f64>)> {
+    let own = match (&suite_trace, &options.report) {
+        (None, Some(dir)) => {
+            let path = dir.join(format!("trace-{}.mcap", case.name.replace(['#', '/'], "-")));
+            Some((Trace::create(&path)?, path))
+        }
+        _ => None,
+    };
+    let (outcome, own) = match own {
+        Some((mut trace, path)) => {
+            let outcome = runner.run_case(case, assets, Some(&mut trace), progress)?;
+            trace.finish()?;
+            (outcome, Some(path))
+        }
+        None => (runner.run_case(case, assets, suite_trace, progress)?, None),
+    };
+    if let Some(path) = own {
+        if outcome.score.passed {
+            let _ = std::fs::remove_file(&path);
+        } else {
+            let name = path
+                .file_name()
+                .map(|n| n.to_string_lossy().into_owned())
+                .unwrap_or_default();
+            let failed = path.with_file_name(format!("failed-{name}"));
+            std::fs::rename(&path, &failed).map_err(|e| Error::io(&failed, "cannot rename", e))?;
+        }
+    }
+    Ok((outcome.score, outcome.latencies_ms))
+}

@@ -1,0 +1,368 @@
+//! The sweep's report: per model the evaluations, the Pareto front and the recommended
+//! detector file; plots of every model side by side (frame and sequence ROC, precision and
+//! recall against τ, the latency/false-alarm trade-off, the probability aligned at onset) as
+//! SVG and PNG; and `report.html` linking them.
+
+use std::fmt::Write as _;
+use std::path::PathBuf;
+use std::time::Instant;
+
+use indicatif::ProgressBar;
+
+use super::{
+    Constraint, Evaluation, PersonTrace, Setting, aligned_at_onset, config_snippet, evaluate,
+    pareto_front, precision_recall, recommend, roc_points,
+};
+use crate::error::{Error, Result};
+use crate::plot::{Series, escape, line_chart, svg_to_png};
+
+const COLORS: [&str; 4] = ["#1f77b4", "#d62728", "#2ca02c", "#9467bd"];
+const RECALL_COLORS: [&str; 4] = ["#ff7f0e", "#e377c2", "#8c564b", "#17becf"];
+
+/// What to sweep and where to write it.
+#[derive(Debug, Clone)]
+pub struct TuneOptions {
+    /// The suite's name, for the report's title.
+    pub suite: String,
+    /// τ values.
+    pub taus: Vec<f64>,
+    /// k_run values.
+    pub k_runs: Vec<usize>,
+    /// Sequence windows.
+    pub windows: Vec<usize>,
+    /// What the recommendation must satisfy.
+    pub constraint: Constraint,
+    /// Output folder.
+    pub out: PathBuf,
+}
+
+/// What the sweep found for one model.
+#[derive(Debug, Clone)]
+pub struct ModelOutcome {
+    /// The model's name (its folder or file name).
+    pub name: String,
+    /// Person traces swept.
+    pub traces: usize,
+    /// Settings evaluated.
+    pub settings: usize,
+    /// Seconds the sweep took.
+    pub sweep_s: f64,
+    /// Settings on the Pareto front.
+    pub front: usize,
+    /// The recommended setting, if one satisfies the constraint.
+    pub recommended: Option<Evaluation>,
+    /// The detector file written for it.
+    pub detector_file: PathBuf,
+}
+
+/// What `tune` wrote.
+#[derive(Debug, Clone)]
+pub struct TuneOutcome {
+    /// Per model.
+    pub models: Vec<ModelOutcome>,
+    /// The constraint in words.
+    pub constraint: String,
+    /// The HTML report.
+    pub report: PathBuf,
+}
+
+/// The constraint in words.
+#[must_use]
+pub fn describe(constraint: Constraint) -> String {
+    match constraint {
+        Constraint::MaxFalseAlarmsPerMin(f) => format!("at most {f} false alarms/min"),
+        Constraint::MaxLatency(l) => format!("median onset latency at most {l} s"),
+    }
+}
+
+/// Sweeps every setting over each model's traces and writes `sweep-<model>.json`,
+/// `detector-<model>.toml`, the plots (SVG and PNG) and `report.html` into `options.out`.
+pub fn write_report(
+    options: &TuneOptions,
+    models: &[(String, Vec<PersonTrace>)],
+    progress: &ProgressBar,
+) -> Result<TuneOutcome> {
+    let (taus, k_runs, windows) = (&options.taus, &options.k_runs, &options.windows);
+    if taus.is_empty() || k_runs.is_empty() || windows.is_empty() {
+        return Err(Error::invalid("tune", "no setting to sweep"));
+    }
+    crate::error::create_dir(&options.out)?;
+    let constraint = options.constraint;
+    let mut html = String::from(
+        "<!doctype html><meta charset=\"utf-8\"><title>hri-bench tune</title><body style=\"font-family:sans-serif;max-width:1100px\">\n",
+    );
+    let _ = writeln!(
+        html,
+        "<h1>Tuning onset thresholds: {}</h1>",
+        escape(&options.suite)
+    );
+    let mut all_traces = Vec::new();
+    let mut summary = Vec::new();
+    let mut outcomes = Vec::new();
+    for (name, traces) in models {
+        if traces.is_empty() {
+            return Err(Error::invalid(
+                &options.suite,
+                "the suite produced no person traces",
+            ));
+        }
+        let started = Instant::now();
+        let mut settings = Vec::new();
+        for &tau in taus.iter() {
+            for &k_run in k_runs.iter() {
+                for &window in windows.iter() {
+                    settings.push(Setting { tau, k_run, window });
+                }
+            }
+        }
+        progress.set_length(settings.len() as u64);
+        progress.set_position(0);
+        progress.set_message(name.clone());
+        let evaluations: Vec<Evaluation> = settings
+            .iter()
+            .map(|s| {
+                progress.inc(1);
+                evaluate(traces, *s)
+            })
+            .collect();
+        let sweep_s = started.elapsed().as_secs_f64();
+        let front = pareto_front(&evaluations);
+        let best = recommend(&evaluations, constraint);
+        let sweep = serde_json::json!({
+            "model": name, "settings": evaluations.len(), "sweep_seconds": sweep_s,
+            "evaluations": evaluations, "pareto_front": front, "recommended": best,
+        });
+        crate::error::write(
+            &options.out.join(format!("sweep-{name}.json")),
+            format!("{sweep:#}"),
+        )?;
+        let why = describe(constraint);
+        let detector_file = options.out.join(format!("detector-{name}.toml"));
+        if let Some(best) = &best {
+            crate::error::write(&detector_file, config_snippet(best, &why))?;
+        }
+        outcomes.push(ModelOutcome {
+            name: name.clone(),
+            traces: traces.len(),
+            settings: evaluations.len(),
+            sweep_s,
+            front: front.len(),
+            recommended: best,
+            detector_file,
+        });
+        let _ = writeln!(
+            html,
+            "<h2>{name}</h2><p>{} person traces; {} settings in {:.3} s. Recommended ({why}): <b>{}</b> (<code>detector-{name}.toml</code>)</p>",
+            traces.len(),
+            evaluations.len(),
+            sweep_s,
+            best.map_or("none".to_owned(), |b| format!(
+                "τ = {}, k_run = {}, window = {}",
+                b.setting.tau, b.setting.k_run, b.setting.window
+            ))
+        );
+        let _ = writeln!(
+            html,
+            "<table border=1 cellpadding=3><tr><th>τ</th><th>k_run</th><th>window</th><th>detection</th><th>median latency s</th><th>p90 s</th><th>false alarms/min</th><th>frame F1</th><th>frame BA</th><th>seq F1</th><th>seq BA</th></tr>"
+        );
+        for e in &front {
+            let _ = writeln!(
+                html,
+                "<tr><td>{}</td><td>{}</td><td>{}</td><td>{:.2}</td><td>{}</td><td>{}</td><td>{:.3}</td><td>{:.3}</td><td>{:.3}</td><td>{:.3}</td><td>{:.3}</td></tr>",
+                e.setting.tau,
+                e.setting.k_run,
+                e.setting.window,
+                e.detection_rate.unwrap_or(0.0),
+                e.median_latency_s
+                    .map_or("–".into(), |v| format!("{v:+.2}")),
+                e.p90_latency_s.map_or("–".into(), |v| format!("{v:+.2}")),
+                e.false_alarms_per_min,
+                e.frame_macro_f1,
+                e.frame_balanced_accuracy,
+                e.sequence_macro_f1,
+                e.sequence_balanced_accuracy
+            );
+        }
+        html.push_str("</table>\n");
+        summary.push((name.clone(), evaluations, front));
+        all_traces.push(traces);
+    }
+    // Plots: every model side by side.
+    let mut plots = Vec::new();
+    let window = windows[0];
+    let k_default = if k_runs.contains(&7) { 7 } else { k_runs[0] };
+    let mut frame_roc = Vec::new();
+    let mut seq_roc = Vec::new();
+    let mut pr = Vec::new();
+    let mut aligned = Vec::new();
+    let mut tradeoff = Vec::new();
+    let names: Vec<String> = summary.iter().map(|s| s.0.clone()).collect();
+    let labels: Vec<[String; 4]> = names
+        .iter()
+        .map(|n| {
+            [
+                format!("{n} precision"),
+                format!("{n} recall"),
+                format!("{n} settings"),
+                format!("{n} Pareto front"),
+            ]
+        })
+        .collect();
+    for (i, traces) in all_traces.iter().enumerate() {
+        let color = COLORS[i % COLORS.len()];
+        let (f, s) = roc_points(traces, window, k_default);
+        frame_roc.push(Series {
+            name: &names[i],
+            color,
+            points: f,
+            markers: false,
+            band: vec![],
+        });
+        seq_roc.push(Series {
+            name: &names[i],
+            color,
+            points: s,
+            markers: false,
+            band: vec![],
+        });
+        let curve = precision_recall(traces, taus);
+        pr.push(Series {
+            name: &labels[i][0],
+            color,
+            points: curve.iter().map(|c| (c.0, c.1)).collect(),
+            markers: false,
+            band: vec![],
+        });
+        pr.push(Series {
+            name: &labels[i][1],
+            color: RECALL_COLORS[i % RECALL_COLORS.len()],
+            points: curve.iter().map(|c| (c.0, c.2)).collect(),
+            markers: false,
+            band: vec![],
+        });
+        let a = aligned_at_onset(traces, 45, 75);
+        aligned.push(Series {
+            name: &names[i],
+            color,
+            points: a.iter().map(|p| (p.0, p.2)).collect(),
+            markers: false,
+            band: a.iter().map(|p| (p.0, p.1, p.3)).collect(),
+        });
+        let (_, evaluations, front) = &summary[i];
+        tradeoff.push(Series {
+            name: &labels[i][2],
+            color: "#bbbbbb",
+            points: evaluations
+                .iter()
+                .filter_map(|e| e.median_latency_s.map(|l| (l, e.false_alarms_per_min)))
+                .collect(),
+            markers: true,
+            band: vec![],
+        });
+        tradeoff.push(Series {
+            name: &labels[i][3],
+            color,
+            points: front
+                .iter()
+                .filter_map(|e| e.median_latency_s.map(|l| (l, e.false_alarms_per_min)))
+                .collect(),
+            markers: false,
+            band: vec![],
+        });
+    }
+    let range_of = |series: &[Series<'_>], pad: f64| {
+        let xs = series.iter().flat_map(|s| s.points.iter().map(|p| p.0));
+        let ys = series.iter().flat_map(|s| s.points.iter().map(|p| p.1));
+        let (x0, x1) = xs.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+            (a.min(v), b.max(v))
+        });
+        let (y0, y1) = ys.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+            (a.min(v), b.max(v))
+        });
+        if x0.is_finite() {
+            ((x0 - pad, x1 + pad), (y0.min(0.0), (y1 * 1.1).max(0.1)))
+        } else {
+            ((0.0, 1.0), (0.0, 1.0))
+        }
+    };
+    let (tx, ty) = range_of(&tradeoff, 0.1);
+    let (ax, _) = range_of(&aligned, 0.0);
+    for (file, svg) in [
+        (
+            "roc-frame.svg",
+            line_chart(
+                "ROC, frame level",
+                "false positive rate",
+                "true positive rate",
+                &frame_roc,
+                (0.0, 1.0),
+                (0.0, 1.0),
+            ),
+        ),
+        (
+            "roc-sequence.svg",
+            line_chart(
+                &format!("ROC, sequence level (window {window}, k_run {k_default})"),
+                "false positive rate",
+                "true positive rate",
+                &seq_roc,
+                (0.0, 1.0),
+                (0.0, 1.0),
+            ),
+        ),
+        (
+            "precision-recall.svg",
+            line_chart(
+                "Frame-level precision and recall vs τ",
+                "τ",
+                "value",
+                &pr,
+                (taus[0], taus[taus.len() - 1]),
+                (0.0, 1.0),
+            ),
+        ),
+        (
+            "tradeoff.svg",
+            line_chart(
+                "Median onset latency vs false alarms",
+                "median onset latency, s",
+                "false alarms per minute",
+                &tradeoff,
+                tx,
+                ty,
+            ),
+        ),
+        (
+            "aligned-at-onset.svg",
+            line_chart(
+                "Median P(intent) aligned at onset (quartile band)",
+                "time from onset, s",
+                "P(intent)",
+                &aligned,
+                ax,
+                (0.0, 1.0),
+            ),
+        ),
+    ] {
+        let path = options.out.join(file);
+        crate::error::write(&path, &svg)?;
+        svg_to_png(&svg, &path.with_extension("png"))?;
+        plots.push(file);
+    }
+    html.push_str("<h2>Plots</h2>\n");
+    for file in &plots {
+        let png = file.replace(".svg", ".png");
+        let _ = writeln!(
+            html,
+            "<p><img src=\"{file}\" alt=\"{file}\"> <a href=\"{png}\">PNG</a></p>"
+        );
+    }
+    html.push_str("</body>\n");
+    let report = options.out.join("report.html");
+    crate::error::write(&report, html)?;
+    Ok(TuneOutcome {
+        models: outcomes,
+        constraint: describe(constraint),
+        report,
+    })
+}
