@@ -1,6 +1,8 @@
-//! The bench's default intent model: trained on first use by the bench's own steps, cached in
-//! `<cache>/intent-model/<recipe>-<digest>`, the digest taken over every scenario file it is
-//! trained on, so that editing one of them retrains it instead of reusing a model of other data.
+//! The bench's default intent model: trained on first use by the bench's own steps, only on
+//! the training scripts (`scenarios/training/`, never a regression scenario), cached in
+//! `<cache>/intent-model/<recipe>-<digest>`, the digest taken over every training script, so
+//! that editing one of them retrains it (and editing a regression scenario does not). The
+//! folder lists every case its rows came from (`training-cases.json`).
 
 use std::path::{Path, PathBuf};
 
@@ -16,23 +18,47 @@ use crate::suite::{SuiteOptions, load_cases};
 use crate::training::{TrainRequest, train_on_rows};
 
 /// The recipe's name; bump it when the recipe changes.
-pub const RECIPE: &str = "default-gru-multimodal-v8";
+pub const RECIPE: &str = "default-gru-multimodal-v9";
 
-/// Variants per scenario file in the oracle rows.
+/// Variants per training script in the oracle rows.
 const ORACLE_VARIANTS: u32 = 6;
-/// Variants per scenario file in the perception rows, after leaving out variant 0 (the
-/// regression suite's own case).
-const PERCEPTION_VARIANTS: u32 = 3;
+/// Variants per training script in the full-perception rows.
+const PERCEPTION_VARIANTS: u32 = 2;
 /// Epochs of each training step.
 const EPOCHS: usize = 12;
 /// Seed of every step.
 const SEED: u64 = 42;
 
-/// The scenario folders the default model is trained on.
+/// The scenario folders the default model is trained on (`scenarios/training`).
 #[must_use]
 pub fn training_scenarios() -> PathBuf {
-    crate::paths::suites_dir()
+    crate::paths::scenarios_dir().join("training")
 }
+
+/// One case the default model's rows came from.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct TrainingCase {
+    /// Case name (`name#variant`).
+    pub name: String,
+    /// Its scenario file.
+    pub file: PathBuf,
+    /// Its seed.
+    pub seed: u64,
+    /// Which rows: `oracle` or `perception`.
+    pub rows: String,
+}
+
+/// The cases of each step of the recipe: (oracle cases, perception cases).
+pub fn training_cases() -> Result<(Vec<hri_scenarios::Case>, Vec<hri_scenarios::Case>)> {
+    let scenarios = training_scenarios();
+    Ok((
+        load_cases(&scenarios, Some(ORACLE_VARIANTS), 0)?,
+        load_cases(&scenarios, Some(PERCEPTION_VARIANTS), 0)?,
+    ))
+}
+
+/// The file in a model folder that lists the cases of its rows.
+pub const TRAINING_CASES_FILE: &str = "training-cases.json";
 
 /// FNV-1a over every scenario file under `root` (its suite folders included), path and bytes,
 /// in path order.
@@ -90,9 +116,9 @@ pub fn is_cached() -> Result<bool> {
 }
 
 /// The default intent model folder, trained first if it is not cached, in three seeded steps:
-/// 1. oracle rows over the training scenarios (first 6 variants of each file), and a pose-only
+/// 1. oracle rows over the training scripts (first 6 variants of each file), and a pose-only
 ///    GRU on them: a bootstrap model for the next step's arm;
-/// 2. full-perception rows (variants 1 and 2 of each file), the arm reacting to the bootstrap
+/// 2. full-perception rows (variants 0 and 1 of each file), the arm reacting to the bootstrap
 ///    model: MoveNet's and the emotion net's real features on rendered people;
 /// 3. a multimodal GRU (the paper's best input) on both sets together. The oracle rows alone
 ///    do not transfer: the emotion net reads rendered faces otherwise than the oracle's clean
@@ -106,12 +132,11 @@ pub fn ensure(progress: &ProgressBar) -> Result<PathBuf> {
         return Ok(dir);
     }
     let work = dir.with_extension(format!("partial-{}", std::process::id()));
-    let scenarios = training_scenarios();
     let rows_dir = work.join("rows");
     crate::error::create_dir(&rows_dir)?;
+    let (oracle_cases, perception_cases) = training_cases()?;
 
     progress.set_prefix("1/3 oracle rows");
-    let oracle_cases = load_cases(&scenarios, Some(ORACLE_VARIANTS), 0)?;
     progress.set_length(crate::suite::total_frames(&oracle_cases));
     progress.set_position(0);
     let oracle = oracle_rows(&oracle_cases, DEFAULT_ORACLE_NOISE, progress)?;
@@ -129,7 +154,6 @@ pub fn ensure(progress: &ProgressBar) -> Result<PathBuf> {
     bootstrap.model.save(&bootstrap_dir)?;
 
     progress.set_prefix("2/3 perception rows");
-    let perception_cases = load_cases(&scenarios, Some(PERCEPTION_VARIANTS), 1)?;
     progress.set_length(crate::suite::total_frames(&perception_cases));
     progress.set_position(0);
     let perception = perception_rows(
@@ -146,6 +170,20 @@ pub fn ensure(progress: &ProgressBar) -> Result<PathBuf> {
     let rows = hri_intent::data::read_rows(&rows_dir)?;
     let model = train_on_rows(&rows, &request(InputVariant::Multimodal), progress)?;
     model.model.save(&work.join("model"))?;
+    let listed: Vec<TrainingCase> = [("oracle", &oracle_cases), ("perception", &perception_cases)]
+        .into_iter()
+        .flat_map(|(rows, cases)| {
+            cases.iter().map(move |c| TrainingCase {
+                name: c.name.clone(),
+                file: c.source.clone(),
+                seed: c.seed,
+                rows: rows.to_owned(),
+            })
+        })
+        .collect();
+    let listing = serde_json::to_string_pretty(&listed)
+        .map_err(|e| Error::invalid("training cases", e.to_string()))?;
+    crate::error::write(&work.join("model").join(TRAINING_CASES_FILE), listing)?;
     if std::fs::rename(work.join("model"), &dir).is_err()
         && !dir.join("intent-model.json").is_file()
     {

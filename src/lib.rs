@@ -25,10 +25,13 @@
 
 pub mod bench;
 pub mod bus;
+pub mod compare;
 pub mod dataset;
 pub mod default_model;
 pub mod digest;
 pub mod error;
+pub mod fixtures;
+pub mod html;
 pub mod nodes;
 pub mod onnx_intent;
 pub mod paths;
@@ -39,6 +42,7 @@ pub mod replay;
 pub mod report;
 pub mod runner;
 pub mod score;
+pub mod stats;
 pub mod suite;
 pub mod topics;
 pub mod trace;

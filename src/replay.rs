@@ -10,7 +10,7 @@ use indicatif::ProgressBar;
 
 use crate::error::Result;
 use crate::nodes::{IntentTask, PerceptionTask};
-use crate::report::Report;
+use crate::report::{Report, RunSettings};
 use crate::score::{FrameRecord, score_case};
 use crate::topics::{CAMERA_IMAGE, FrameHeader, INTENT_STATE, PERCEPTION_PEOPLE};
 use crate::trace::{Trace, read_trace};
@@ -76,6 +76,7 @@ pub fn replay(
                 intent: Some(message),
                 command: None,
                 arm_moving: false,
+                compute_ms: None,
             });
             progress.inc(1);
         }
@@ -86,10 +87,14 @@ pub fn replay(
         out.finish()?;
     }
     Ok(Report::new(
-        &format!("replay of {}", trace.display()),
-        "replay",
-        detector.tau,
-        detector.k_run,
+        RunSettings {
+            suite: format!("replay of {}", trace.display()),
+            mode: "replay".to_owned(),
+            tau: detector.tau,
+            k_run: detector.k_run,
+            latency_frames: 0,
+            model: model.display().to_string(),
+        },
         scores,
     ))
 }

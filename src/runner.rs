@@ -34,7 +34,9 @@ use crate::topics::{
 use crate::trace::Trace;
 
 /// The runner's topics: it plays the sim (image, camera, arm state) and the run's control,
-/// and reads every node's answers.
+/// and reads every node's answers. The truth (labels, onsets, intent flags) is not among them:
+/// it never travels on the bus, where a node could read it; the runner hands it to the scorer
+/// and the recorder in-process.
 pub const PARTICIPANT: Participant = Participant {
     name: "runner",
     subscribes: &[
@@ -44,13 +46,7 @@ pub const PARTICIPANT: Participant = Participant {
         NODE_STATUS,
         NODE_READY,
     ],
-    publishes: &[
-        CAMERA_IMAGE,
-        CAMERA_INFO,
-        ARM_STATE,
-        TRUTH_PEOPLE,
-        RUN_CONTROL,
-    ],
+    publishes: &[CAMERA_IMAGE, CAMERA_INFO, ARM_STATE, RUN_CONTROL],
 };
 
 /// Lockstep or real time.
@@ -95,7 +91,7 @@ pub struct Runner {
 pub struct CaseRun {
     /// Score.
     pub score: ScenarioScore,
-    /// Real-time mode: image → intent state latencies, ms.
+    /// Every frame's image → intent state latency, ms (in lockstep: the processing time).
     pub latencies_ms: Vec<f64>,
 }
 
@@ -106,14 +102,21 @@ struct Answers {
     features: BTreeMap<u64, Vec<(u32, [f32; hri_intent::features::FEATURE_DIM])>>,
     intents: BTreeMap<u64, IntentMessage>,
     commands: BTreeMap<u64, ArmCommand>,
-    /// When each frame was published (for the real-time latency).
+    /// When each frame was published.
     published_at: BTreeMap<u64, Instant>,
-    latencies_ms: Vec<f64>,
+    /// Image published → its intent state received, ms, by frame.
+    compute_ms: BTreeMap<u64, f64>,
+    /// Sim time of each published frame, ns.
+    frame_ns: BTreeMap<u64, u64>,
+    /// Every frame the arm has answered. Real time applies and drops commands as they come,
+    /// so `commands` alone cannot tell the end-of-case drain that the last frame's answer
+    /// already came (it waited for it in vain, and the case failed on the drain's timeout).
+    commanded: std::collections::BTreeSet<u64>,
 }
 
 impl Answers {
     fn complete(&self, frame: u64) -> bool {
-        self.intents.contains_key(&frame) && self.commands.contains_key(&frame)
+        self.intents.contains_key(&frame) && self.commanded.contains(&frame)
     }
 }
 
@@ -263,8 +266,20 @@ impl Runner {
             }
             let observation = world.observe()?;
             let time_ns = (observation.time * 1e9).round() as u64;
-            self.publish_observation(k, &observation, &world)?;
+            if let Some(trace) = trace.as_deref_mut() {
+                let truth = TruthMessage {
+                    version: WIRE_VERSION,
+                    frame: k,
+                    time: observation.time,
+                    people: observation.truth.clone(),
+                };
+                let bytes =
+                    serde_json::to_vec(&truth).map_err(|e| Error::bad_message(TRUTH_PEOPLE, e))?;
+                trace.record(TRUTH_PEOPLE, &bytes, time_ns)?;
+            }
+            self.publish_observation(k, &observation, &world, trace.as_deref_mut())?;
             answers.published_at.insert(k, Instant::now());
+            answers.frame_ns.insert(k, time_ns);
             let mut record = FrameRecord {
                 frame: k,
                 time: observation.time,
@@ -273,6 +288,7 @@ impl Runner {
                 command: None,
                 arm_moving: observation.arm_moving,
                 features: Vec::new(),
+                compute_ms: None,
             };
             // The command decided on frame k − latency is applied now. In lockstep the sim waits
             // for exactly that frame's answers, so with a latency of L frames it renders the
@@ -344,6 +360,7 @@ impl Runner {
             if let Some(features) = answers.features.remove(&record.frame) {
                 record.features = features;
             }
+            record.compute_ms = answers.compute_ms.get(&record.frame).copied();
         }
         if let Some(trace) = trace {
             trace.flush()?;
@@ -360,12 +377,19 @@ impl Runner {
         }
         Ok(CaseRun {
             score,
-            latencies_ms: answers.latencies_ms,
+            latencies_ms: answers.compute_ms.into_values().collect(),
         })
     }
 
-    /// Publishes the camera info, arm state, truth and image of frame `k`.
-    fn publish_observation(&self, k: u64, observation: &Observation, world: &World) -> Result<()> {
+    /// Publishes the camera info, arm state and image of frame `k` (never the truth), and
+    /// records them as published, at the frame's sim time.
+    fn publish_observation(
+        &self,
+        k: u64,
+        observation: &Observation,
+        world: &World,
+        mut trace: Option<&mut Trace>,
+    ) -> Result<()> {
         let time_ns = (observation.time * 1e9).round() as u64;
         let pose = observation.camera.world_from_camera;
         let q = pose.rotation.coords;
@@ -405,15 +429,15 @@ impl Runner {
             moving: observation.arm_moving,
             links,
         };
-        let truth = TruthMessage {
-            version: WIRE_VERSION,
-            frame: k,
-            time: observation.time,
-            people: observation.truth.clone(),
-        };
-        self.put_json(CAMERA_INFO, &info)?;
-        self.put_json(ARM_STATE, &arm_state)?;
-        self.put_json(TRUTH_PEOPLE, &truth)?;
+        let info = serde_json::to_vec(&info).map_err(|e| Error::bad_message(CAMERA_INFO, e))?;
+        let arm_state =
+            serde_json::to_vec(&arm_state).map_err(|e| Error::bad_message(ARM_STATE, e))?;
+        if let Some(trace) = trace.as_deref_mut() {
+            trace.record(CAMERA_INFO, &info, time_ns)?;
+            trace.record(ARM_STATE, &arm_state, time_ns)?;
+        }
+        self.put(CAMERA_INFO, info)?;
+        self.put(ARM_STATE, arm_state)?;
         let image = observation
             .image
             .as_ref()
@@ -424,7 +448,11 @@ impl Runner {
             width: image.width,
             height: image.height,
         };
-        self.put(CAMERA_IMAGE, topics::encode_frame(&header, &image.rgb))
+        let encoded = topics::encode_frame(&header, &image.rgb);
+        if let Some(trace) = trace {
+            trace.record(CAMERA_IMAGE, &encoded, time_ns)?;
+        }
+        self.put(CAMERA_IMAGE, encoded)
     }
 
     /// Receives answers until frame `until` has its intent and arm command (lockstep) or until
@@ -465,8 +493,27 @@ impl Runner {
             };
             let topic = self.topic_of(&sample);
             let payload = sample.payload().to_bytes();
-            if let Some(trace) = trace.as_deref_mut() {
-                trace.record(&topic, &payload, time_ns)?;
+            // Each answer is recorded at the sim time of the frame it answers, not of the frame
+            // being collected when it arrived (arrival order across nodes is the machine's):
+            // two recordings of a case are then identical. The runner's own messages were
+            // recorded as published; the start handshake's stragglers (a late `ready`, the
+            // runner's repeated `start`) say nothing about the case.
+            let answered = match topic.as_str() {
+                PERCEPTION_PEOPLE | INTENT_STATE | ARM_COMMAND => {
+                    let frame: FrameOf = crate::nodes::decode(&topic, &payload)?;
+                    Some(
+                        answers
+                            .frame_ns
+                            .get(&frame.frame)
+                            .copied()
+                            .unwrap_or(time_ns),
+                    )
+                }
+                NODE_STATUS => Some(time_ns),
+                _ => None,
+            };
+            if let (Some(trace), Some(at)) = (trace.as_deref_mut(), answered) {
+                trace.record(&topic, &payload, at)?;
             }
             match topic.as_str() {
                 PERCEPTION_PEOPLE => {
@@ -484,12 +531,15 @@ impl Runner {
                 INTENT_STATE => {
                     let message: IntentMessage = crate::nodes::decode(&topic, &payload)?;
                     if let Some(at) = answers.published_at.get(&message.frame) {
-                        answers.latencies_ms.push(at.elapsed().as_secs_f64() * 1e3);
+                        answers
+                            .compute_ms
+                            .insert(message.frame, at.elapsed().as_secs_f64() * 1e3);
                     }
                     answers.intents.insert(message.frame, message);
                 }
                 ARM_COMMAND => {
                     let command: ArmCommand = crate::nodes::decode(&topic, &payload)?;
+                    answers.commanded.insert(command.frame);
                     answers.commands.insert(command.frame, command);
                 }
                 NODE_STATUS => {
@@ -503,6 +553,12 @@ impl Runner {
             }
         }
     }
+}
+
+/// The frame a node's answer is for (every answer message has one).
+#[derive(serde::Deserialize)]
+struct FrameOf {
+    frame: u64,
 }
 
 /// A fresh run id (process id and a counter): keeps concurrent runs apart on one bus.

@@ -1,6 +1,18 @@
-//! Scoring one case: per person, the signed onset latency of the decision against the scripted
-//! truth, detection, false alarms and the arm's response, from the frame records the runner
-//! (or a replay) collected. The suite's totals and files are in [`crate::report`].
+//! Scoring one case from the frame records the runner (or a replay) collected.
+//!
+//! **Every decision counts.** Each rising edge of a track's decided state is a decision,
+//! attributed to the person whose truth box matches the track *at that frame* (IoU ≥ 0.3, one
+//! track per person per frame, greedily by overlap). A decision that matches nobody is a
+//! spurious false alarm; one on a person without intent is a false alarm; one on an intending
+//! person before onset + `onset_window.0` is an early false alarm; the first one inside the
+//! window is the detection; later ones are re-decisions; one after the late bound without an
+//! earlier detection is late (a miss). The arm's greeting counts only if the track it serves is
+//! the intending person's at that frame ("wrong person" otherwise).
+//!
+//! **Metrics of the detector, not of the gating.** Each person's per-frame probability is the
+//! matched track's; frames where the person is not seen, not tracked, or their track is in its
+//! warm-up have none, are left out of the frame and sequence metrics, and are reported as
+//! coverage ([`Coverage`]). The suite's totals are in [`crate::report`].
 
 use std::collections::BTreeMap;
 
@@ -9,7 +21,10 @@ use hri_scenarios::Case;
 use hri_sim::LabelledTruth;
 use serde::{Deserialize, Serialize};
 
-use crate::topics::{ArmCommand, Behaviour, IntentMessage};
+use crate::topics::{ArmCommand, Behaviour, IntentMessage, TrackIntent};
+
+/// Overlap a track needs with a person's truth box to be theirs in a frame.
+pub const MATCH_IOU: f32 = 0.3;
 
 /// What the scorer keeps of one frame.
 #[derive(Debug, Clone)]
@@ -28,10 +43,89 @@ pub struct FrameRecord {
     pub arm_moving: bool,
     /// Perception's raw 58 features per track id (for dataset export).
     pub features: Vec<(u32, [f32; hri_intent::features::FEATURE_DIM])>,
+    /// Measured processing time of this frame: its image published → its `intent/state`
+    /// received, ms (`None` in a replay).
+    pub compute_ms: Option<f64>,
 }
 
 /// One exported feature row: person, frame, time, the track's features, the person's label.
 pub type ExportRow = (u32, u64, f64, [f32; hri_intent::features::FEATURE_DIM], u8);
+
+/// What a decision was, by whom it was made and when.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum DecisionKind {
+    /// The first decision on an intending person inside the onset window.
+    Detection,
+    /// A later decision on a person already detected.
+    Repeat,
+    /// On an intending person before the onset window opened.
+    EarlyFalseAlarm,
+    /// On an intending person after the late bound, never detected before.
+    Late,
+    /// On a person without intent.
+    FalseAlarm,
+    /// On a track that matched nobody at that frame.
+    Spurious,
+}
+
+impl DecisionKind {
+    /// Whether it counts as a false alarm.
+    #[must_use]
+    pub fn is_false_alarm(self) -> bool {
+        matches!(
+            self,
+            Self::EarlyFalseAlarm | Self::FalseAlarm | Self::Spurious
+        )
+    }
+}
+
+/// One rising edge of a track's decided state.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Decision {
+    /// Frame index.
+    pub frame: u64,
+    /// Sim time, s.
+    pub time_s: f64,
+    /// The track.
+    pub track: u32,
+    /// The person it matched at that frame, if any.
+    pub person: Option<u32>,
+    /// What it was.
+    pub kind: DecisionKind,
+}
+
+/// Frames of one person, by whether the detector had its chance.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Coverage {
+    /// Frames the person was in the scene.
+    pub frames: usize,
+    /// Of which no pixel of them was in view.
+    pub not_seen: usize,
+    /// In view, but no track matched them.
+    pub not_tracked: usize,
+    /// Tracked, but the track had fewer than T frames ([`hri_intent::warm_up`]).
+    pub warming_up: usize,
+    /// Tracked with a probability: the frames the metrics score.
+    pub scored: usize,
+}
+
+impl Coverage {
+    /// Adds another person's or case's frames.
+    pub fn add(&mut self, other: &Self) {
+        self.frames += other.frames;
+        self.not_seen += other.not_seen;
+        self.not_tracked += other.not_tracked;
+        self.warming_up += other.warming_up;
+        self.scored += other.scored;
+    }
+
+    /// Scored frames / frames (`None` without frames).
+    #[must_use]
+    pub fn share(&self) -> Option<f64> {
+        (self.frames > 0).then(|| self.scored as f64 / self.frames as f64)
+    }
+}
 
 /// Score of one person.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -42,22 +136,55 @@ pub struct PersonScore {
     pub intends: bool,
     /// Truth onset, s.
     pub onset_s: Option<f64>,
-    /// First decision on one of their tracks, s.
+    /// When they arrived (the end of their last walk from the onset on), s.
+    pub arrival_s: Option<f64>,
+    /// The onset window in sim time, s: `[onset + early, late bound]`.
+    pub window_s: Option<[f64; 2]>,
+    /// The detection's time (intending) or the first false alarm's (otherwise), s.
     pub decision_s: Option<f64>,
-    /// decision − onset, ms (negative = early); null if missed or no intent.
+    /// detection − onset, ms (negative = before it); null if missed or no intent.
     pub onset_latency_ms: Option<f64>,
     /// The same in frames.
     pub onset_latency_frames: Option<i64>,
-    /// A decision was made for a person with intent.
+    /// The detection's latency plus the measured processing time of its frame (image
+    /// published → intent answered), ms: what a robot whose pipeline takes that long would
+    /// see. Lockstep applies no processing time to the sim, so the plain latency leaves it out.
+    pub onset_latency_with_compute_ms: Option<f64>,
+    /// Detected inside the onset window.
     pub detected: bool,
-    /// A decision was made for a person without intent.
+    /// Any false alarm on this person (early, or without intent).
     pub false_alarm: bool,
-    /// onset → the arm starts its greeting, ms.
+    /// False alarms on this person.
+    pub false_alarms: usize,
+    /// Decisions after the detection.
+    pub repeats: usize,
+    /// Decided only after the late bound.
+    pub late: bool,
+    /// Distance from the robot's base at the detection (or the first false alarm), m.
+    pub distance_at_decision_m: Option<f64>,
+    /// Intending: from the onset until the detector's decision holds on them for good, ms.
+    /// Without intent: from their first frame until it never holds on them again (0 if it
+    /// never did). Null when it never settles.
+    pub time_to_correct_ms: Option<f64>,
+    /// onset → the arm starts greeting this person, ms.
     pub response_latency_ms: Option<f64>,
     /// onset → greeting pose reached, ms.
     pub greeting_latency_ms: Option<f64>,
-    /// Perception track ids matched to this person.
+    /// Perception track ids matched to this person in some frame.
     pub tracks: Vec<u32>,
+    /// Whether the detector had its chance, frame by frame.
+    pub coverage: Coverage,
+}
+
+/// One person's per-frame truth and probability, for the suite metrics and `tune`.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct PersonFrames {
+    /// Label per frame in the scene.
+    pub labels: Vec<u8>,
+    /// The matched track's probability per frame (`None`: not seen, not tracked, warming up).
+    pub probabilities: Vec<Option<f64>>,
+    /// Sim time of each frame, s.
+    pub times: Vec<f64>,
 }
 
 /// Score of one scenario case.
@@ -82,17 +209,56 @@ pub struct ScenarioScore {
     pub loop_wall_s: f64,
     /// Per person.
     pub people: Vec<PersonScore>,
-    /// Per-frame (label, probability) of each person while in the scene, for the suite
-    /// metrics; the probability is `None` where no track of theirs had one.
+    /// Every decision the detector made, in order.
+    pub decisions: Vec<Decision>,
+    /// The share of its script's cases that must pass (the file's `min_pass_rate`).
+    #[serde(default = "one")]
+    pub min_pass_rate: f64,
+    /// Median processing time of a frame (image → intent), ms, when measured.
+    pub median_compute_ms: Option<f64>,
+    /// The MCAP trace that holds this case, relative to the report folder, when one was kept.
+    #[serde(default)]
+    pub trace: Option<String>,
+    /// Per person, their frames for the suite metrics.
     #[serde(skip)]
-    pub traces: Vec<(Vec<u8>, Vec<Option<f64>>)>,
+    pub traces: Vec<PersonFrames>,
     /// Perception features of the tracks matched to each person, with the person's label.
     #[serde(skip)]
     pub rows: Vec<ExportRow>,
 }
 
-/// Associates tracks to people by box IoU votes and scores every person. `check_response`:
-/// whether the arm's response is part of the criteria (not in a replay, which has no arm).
+fn one() -> f64 {
+    1.0
+}
+
+/// Track → person of one frame: pairs with IoU ≥ [`MATCH_IOU`], the largest overlap first,
+/// one track per person and one person per track.
+#[must_use]
+pub fn match_tracks(tracks: &[TrackIntent], truth: &[LabelledTruth]) -> BTreeMap<u32, u32> {
+    let mut pairs: Vec<(f32, u32, u32)> = Vec::new();
+    for track in tracks {
+        for person in truth {
+            if let Some(b) = person.truth.bbox {
+                let overlap = iou(track.bbox, b.map(|v| v as f32));
+                if overlap >= MATCH_IOU {
+                    pairs.push((overlap, track.track_id, person.id));
+                }
+            }
+        }
+    }
+    pairs.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)).then(a.2.cmp(&b.2)));
+    let mut owner = BTreeMap::new();
+    let mut taken = std::collections::BTreeSet::new();
+    for (_, track, person) in pairs {
+        if !owner.contains_key(&track) && taken.insert(person) {
+            owner.insert(track, person);
+        }
+    }
+    owner
+}
+
+/// Scores every person and decision of a case. `check_response`: whether the arm's response
+/// is part of the criteria (not in a replay, which has no arm).
 #[must_use]
 pub fn score_case(
     case: &Case,
@@ -100,152 +266,283 @@ pub fn score_case(
     frame_period: f64,
     check_response: bool,
 ) -> ScenarioScore {
-    let mut votes: BTreeMap<u32, BTreeMap<u32, usize>> = BTreeMap::new();
-    for record in frames {
+    let owners: Vec<BTreeMap<u32, u32>> = frames
+        .iter()
+        .map(|r| {
+            r.intent
+                .as_ref()
+                .map(|i| match_tracks(&i.tracks, &r.truth))
+                .unwrap_or_default()
+        })
+        .collect();
+    let end = frames.last().map_or(0.0, |r| r.time + frame_period);
+    let criteria = &case.criteria;
+    // Each person's onset and arrival, as the truth reports them once they have happened.
+    let truth_of = |id: u32, f: fn(&LabelledTruth) -> Option<f64>| {
+        frames
+            .iter()
+            .flat_map(|r| r.truth.iter())
+            .filter(|t| t.id == id)
+            .find_map(f)
+    };
+    let windows: BTreeMap<u32, (f64, f64)> = case
+        .people
+        .iter()
+        .filter_map(|p| {
+            let onset = truth_of(p.id, |t| t.onset)?;
+            let arrival = truth_of(p.id, |t| t.arrival);
+            let late = criteria.onset_window.1.resolve(onset, arrival, end);
+            Some((p.id, (onset + criteria.onset_window.0, late)))
+        })
+        .collect();
+
+    // Every rising edge of every track, attributed to the person it matches at that frame.
+    let mut decisions: Vec<Decision> = Vec::new();
+    let mut held: BTreeMap<u32, bool> = BTreeMap::new();
+    let mut detected: BTreeMap<u32, usize> = BTreeMap::new();
+    for (record, owner) in frames.iter().zip(&owners) {
         let Some(intent) = &record.intent else {
             continue;
         };
         for track in &intent.tracks {
-            let bbox = track.bbox;
-            let best = record
-                .truth
-                .iter()
-                .filter_map(|t| {
-                    t.truth.bbox.map(|b| {
-                        let b = b.map(|v| v as f32);
-                        (t.id, iou(bbox, b))
-                    })
-                })
-                .filter(|(_, overlap)| *overlap >= 0.3)
-                .max_by(|a, b| a.1.total_cmp(&b.1));
-            if let Some((person, _)) = best {
-                *votes
-                    .entry(track.track_id)
-                    .or_default()
-                    .entry(person)
-                    .or_default() += 1;
+            let was = held.insert(track.track_id, track.decided).unwrap_or(false);
+            if !track.decided || was {
+                continue;
             }
+            let person = owner.get(&track.track_id).copied();
+            let intends = person
+                .and_then(|p| case.people.iter().find(|c| c.id == p))
+                .is_some_and(|c| c.intent_from.is_some());
+            let kind = match person {
+                None => DecisionKind::Spurious,
+                Some(_) if !intends => DecisionKind::FalseAlarm,
+                Some(p) if detected.contains_key(&p) => DecisionKind::Repeat,
+                Some(p) => match windows.get(&p) {
+                    Some(&(open, _)) if record.time < open - 1e-9 => DecisionKind::EarlyFalseAlarm,
+                    Some(&(_, close)) if record.time > close + 1e-9 => DecisionKind::Late,
+                    Some(_) => DecisionKind::Detection,
+                    // The onset never came within the case: every decision is early.
+                    None => DecisionKind::EarlyFalseAlarm,
+                },
+            };
+            if kind == DecisionKind::Detection
+                && let Some(p) = person
+            {
+                detected.insert(p, decisions.len());
+            }
+            decisions.push(Decision {
+                frame: record.frame,
+                time_s: record.time,
+                track: track.track_id,
+                person,
+                kind,
+            });
         }
     }
-    let owner: BTreeMap<u32, u32> = votes
-        .iter()
-        .filter_map(|(track, people)| {
-            people
-                .iter()
-                .max_by(|a, b| a.1.cmp(b.1).then(b.0.cmp(a.0)))
-                .map(|(person, _)| (*track, *person))
-        })
-        .collect();
+
+    let greeting = greeting_start(frames, &owners);
     let mut people = Vec::new();
     let mut traces = Vec::new();
     let mut reasons = Vec::new();
     for person in &case.people {
-        let tracks: Vec<u32> = owner
-            .iter()
-            .filter(|(_, p)| **p == person.id)
-            .map(|(t, _)| *t)
-            .collect();
+        let id = person.id;
         let intends = person.intent_from.is_some();
-        let onset = frames
-            .iter()
-            .flat_map(|f| f.truth.iter())
-            .find(|t| t.id == person.id && t.onset.is_some())
-            .and_then(|t| t.onset);
-        let mut decision_frame = None;
-        let (mut labels, mut probabilities) = (Vec::new(), Vec::new());
-        for record in frames {
-            let Some(truth) = record.truth.iter().find(|t| t.id == person.id) else {
+        let onset = truth_of(id, |t| t.onset);
+        let arrival = truth_of(id, |t| t.arrival);
+        let mine: Vec<&Decision> = decisions.iter().filter(|d| d.person == Some(id)).collect();
+        let detection = detected.get(&id).map(|&i| &decisions[i]);
+        let false_alarms: Vec<&&Decision> =
+            mine.iter().filter(|d| d.kind.is_false_alarm()).collect();
+        let late = mine.iter().find(|d| d.kind == DecisionKind::Late);
+        // Per-frame coverage, probability, and whether a decision held on them.
+        let (mut coverage, mut trace) = (Coverage::default(), PersonFrames::default());
+        let mut decided_frames: Vec<(f64, bool)> = Vec::new();
+        let mut tracks: Vec<u32> = Vec::new();
+        let mut detection_record = None;
+        for (record, owner) in frames.iter().zip(&owners) {
+            let Some(truth) = record.truth.iter().find(|t| t.id == id) else {
                 continue;
             };
-            let mine: Vec<_> = record
-                .intent
-                .iter()
-                .flat_map(|i| i.tracks.iter())
-                .filter(|t| tracks.contains(&t.track_id))
-                .collect();
-            if decision_frame.is_none() && mine.iter().any(|t| t.decided) {
-                decision_frame = Some(record);
+            coverage.frames += 1;
+            let track = owner.iter().find(|(_, p)| **p == id).and_then(|(t, _)| {
+                record
+                    .intent
+                    .as_ref()?
+                    .tracks
+                    .iter()
+                    .find(|x| x.track_id == *t)
+            });
+            if let Some(track) = track
+                && !tracks.contains(&track.track_id)
+            {
+                tracks.push(track.track_id);
             }
-            labels.push(truth.label);
-            probabilities.push(mine.iter().filter_map(|t| t.probability).reduce(f64::max));
+            let probability = track.and_then(|t| t.probability);
+            match (truth.truth.bbox, track, probability) {
+                (None, _, _) => coverage.not_seen += 1,
+                (Some(_), None, _) => coverage.not_tracked += 1,
+                (Some(_), Some(_), None) => coverage.warming_up += 1,
+                (Some(_), Some(_), Some(_)) => coverage.scored += 1,
+            }
+            trace.labels.push(truth.label);
+            trace.probabilities.push(probability);
+            trace.times.push(record.time);
+            decided_frames.push((record.time, track.is_some_and(|t| t.decided)));
+            let decision_frame = detection
+                .map(|d| d.frame)
+                .or_else(|| false_alarms.first().map(|d| d.frame));
+            if decision_frame == Some(record.frame) {
+                detection_record = Some((record, truth.position));
+            }
         }
-        traces.push((labels, probabilities));
-        let decision_s = decision_frame.map(|r| r.time);
-        let detected = intends && decision_s.is_some();
-        let false_alarm = !intends && decision_s.is_some();
-        let latency = match (onset, decision_s) {
-            (Some(o), Some(d)) if intends => Some(d - o),
+        tracks.sort_unstable();
+        traces.push(trace);
+        let latency = match (onset, detection) {
+            (Some(o), Some(d)) => Some(d.time_s - o),
             _ => None,
         };
-        let (mut response, mut greeting) = (None, None);
-        if let (Some(onset), Some(decision)) = (onset, decision_frame) {
-            let start = frames
-                .iter()
-                .filter(|r| r.frame >= decision.frame)
-                .find(|r| {
-                    r.arm_moving
-                        && r.command.as_ref().is_some_and(|c| {
-                            matches!(c.behaviour, Behaviour::Greet | Behaviour::Greeted)
-                        })
-                });
-            if let Some(start) = start {
-                response = Some((start.time - onset) * 1e3);
-                greeting = frames
-                    .iter()
-                    .filter(|r| r.frame > start.frame)
-                    .find(|r| !r.arm_moving)
-                    .map(|r| (r.time - onset) * 1e3);
+        let compute_ms = detection
+            .and_then(|d| frames.iter().find(|r| r.frame == d.frame))
+            .and_then(|r| r.compute_ms);
+        // When the decision last became right and stayed so.
+        let settled_from = |want: bool| {
+            let mut from = decided_frames.first().map(|f| f.0);
+            for (time, decided) in &decided_frames {
+                if *decided != want {
+                    from = None;
+                } else if from.is_none() {
+                    from = Some(*time);
+                }
             }
+            from
+        };
+        let time_to_correct_ms = if intends {
+            onset.and_then(|o| {
+                let settled = settled_from(true)?;
+                Some((settled - o).max(0.0) * 1e3)
+            })
+        } else {
+            let first = decided_frames.first().map(|f| f.0);
+            match (first, settled_from(false)) {
+                (Some(first), Some(settled)) => Some((settled - first) * 1e3),
+                (None, _) => None,
+                (Some(_), None) => None,
+            }
+        };
+        let (mut response, mut greeting_reached) = (None, None);
+        if let (Some(onset), Some(_)) = (onset, detection)
+            && let Some(start) = &greeting
+            && start.person == Some(id)
+            && let Some(moving_at) = start.moving_at
+        {
+            response = Some((moving_at - onset) * 1e3);
+            greeting_reached = start.reached_at.map(|t| (t - onset) * 1e3);
         }
-        let criteria = &case.criteria;
         if intends {
-            match latency {
-                None => reasons.push(format!("person {}: intent never detected", person.id)),
-                Some(l) if l < criteria.onset_window[0] || l > criteria.onset_window[1] => reasons
-                    .push(format!(
-                        "person {}: detected {l:+.2} s from onset, outside [{}, {}] s",
-                        person.id, criteria.onset_window[0], criteria.onset_window[1]
-                    )),
-                Some(_) => {}
+            let window = windows.get(&id);
+            match (detection, late, window) {
+                (Some(_), _, _) => {}
+                (None, Some(late), Some(&(_, close))) => reasons.push(format!(
+                    "person {id}: decided at {:.2} s, after the late bound {close:.2} s ({}); a miss",
+                    late.time_s, criteria.onset_window.1
+                )),
+                (None, _, None) => reasons.push(format!(
+                    "person {id}: the onset never happened within the case"
+                )),
+                (None, _, Some(_)) => {
+                    reasons.push(format!("person {id}: intent never detected"));
+                }
             }
-            if detected && check_response {
-                match response {
-                    None => reasons.push(format!(
-                        "person {}: the arm never started a greeting",
-                        person.id
+            if detection.is_some()
+                && check_response
+                && let Some(onset) = onset
+            {
+                let deadline = criteria.response_within.resolve(onset, arrival, end);
+                match &greeting {
+                    None => reasons.push(format!("person {id}: the arm never started a greeting")),
+                    Some(start) if start.person == Some(id) && start.moving_at.is_none() => {
+                        reasons.push(format!(
+                            "person {id}: the arm never started a greeting (commanded at {:.2} s, never moved)",
+                            start.time
+                        ));
+                    }
+                    Some(start) if start.person != Some(id) => reasons.push(format!(
+                        "person {id}: wrong person: the arm greeted track {} ({}) at {:.2} s",
+                        start.track.map_or("none".to_owned(), |t| t.to_string()),
+                        start
+                            .person
+                            .map_or("nobody".to_owned(), |p| format!("person {p}")),
+                        start.time
                     )),
-                    Some(ms) if ms / 1e3 > criteria.response_within => reasons.push(format!(
-                        "person {}: arm responded {:.2} s after onset, more than {} s",
-                        person.id,
-                        ms / 1e3,
-                        criteria.response_within
-                    )),
+                    Some(start) if start.moving_at.is_some_and(|t| t > deadline + 1e-9) => {
+                        reasons.push(format!(
+                            "person {id}: arm responded {:.2} s after onset, after its deadline ({} = {:.2} s)",
+                            start.moving_at.unwrap_or(f64::NAN) - onset,
+                            criteria.response_within,
+                            deadline - onset
+                        ));
+                    }
                     Some(_) => {}
                 }
             }
-        } else if false_alarm && !criteria.allow_false_alarms {
-            reasons.push(format!(
-                "person {}: false alarm at {:.2} s (no intent in the script)",
-                person.id,
-                decision_s.unwrap_or_default()
-            ));
         }
+        if !criteria.allow_false_alarms {
+            for alarm in &false_alarms {
+                reasons.push(match alarm.kind {
+                    DecisionKind::EarlyFalseAlarm => format!(
+                        "person {id}: early false alarm at {:.2} s (the onset window opens at {:.2} s)",
+                        alarm.time_s,
+                        windows.get(&id).map_or(f64::NAN, |w| w.0)
+                    ),
+                    _ => format!(
+                        "person {id}: false alarm at {:.2} s (no intent in the script)",
+                        alarm.time_s
+                    ),
+                });
+            }
+        }
+        let decision_s = detection
+            .map(|d| d.time_s)
+            .or_else(|| false_alarms.first().map(|d| d.time_s));
         people.push(PersonScore {
-            id: person.id,
+            id,
             intends,
             onset_s: onset,
+            arrival_s: arrival,
+            window_s: windows.get(&id).map(|w| [w.0, w.1]),
             decision_s,
             onset_latency_ms: latency.map(|l| l * 1e3),
             onset_latency_frames: latency.map(|l| (l / frame_period).round() as i64),
-            detected,
-            false_alarm,
+            onset_latency_with_compute_ms: latency.and_then(|l| compute_ms.map(|c| l * 1e3 + c)),
+            detected: detection.is_some(),
+            false_alarm: !false_alarms.is_empty(),
+            false_alarms: false_alarms.len(),
+            repeats: mine
+                .iter()
+                .filter(|d| d.kind == DecisionKind::Repeat)
+                .count(),
+            late: late.is_some() && detection.is_none(),
+            distance_at_decision_m: detection_record.map(|(_, [x, y])| (x * x + y * y).sqrt()),
+            time_to_correct_ms,
             response_latency_ms: response,
-            greeting_latency_ms: greeting,
+            greeting_latency_ms: greeting_reached,
             tracks,
+            coverage,
         });
     }
+    if !criteria.allow_false_alarms {
+        for spurious in decisions
+            .iter()
+            .filter(|d| d.kind == DecisionKind::Spurious)
+        {
+            reasons.push(format!(
+                "spurious false alarm at {:.2} s: track {} matched nobody's truth box",
+                spurious.time_s, spurious.track
+            ));
+        }
+    }
     let mut rows = Vec::new();
-    for record in frames {
+    for (record, owner) in frames.iter().zip(&owners) {
         for (track, features) in &record.features {
             let Some(person) = owner.get(track) else {
                 continue;
@@ -255,6 +552,8 @@ pub fn score_case(
             }
         }
     }
+    let mut compute: Vec<f64> = frames.iter().filter_map(|r| r.compute_ms).collect();
+    compute.sort_by(f64::total_cmp);
     ScenarioScore {
         name: case.name.clone(),
         file: case.source.display().to_string(),
@@ -265,32 +564,80 @@ pub fn score_case(
         wall_s: 0.0,
         loop_wall_s: 0.0,
         people,
+        decisions,
+        min_pass_rate: criteria.min_pass_rate,
+        median_compute_ms: compute.get(compute.len() / 2).copied(),
+        trace: None,
         traces,
         rows,
     }
+}
+
+/// The arm's first greeting: when the command said so, whom it served, when the arm moved and
+/// when it came to rest.
+struct GreetingStart {
+    time: f64,
+    track: Option<u32>,
+    person: Option<u32>,
+    /// When the arm first moved in the greeting (`None`: it never did).
+    moving_at: Option<f64>,
+    reached_at: Option<f64>,
+}
+
+fn greeting_start(frames: &[FrameRecord], owners: &[BTreeMap<u32, u32>]) -> Option<GreetingStart> {
+    let is_greeting = |r: &FrameRecord| {
+        r.command
+            .as_ref()
+            .is_some_and(|c| matches!(c.behaviour, Behaviour::Greet | Behaviour::Greeted))
+    };
+    let start = frames.iter().position(is_greeting)?;
+    let record = &frames[start];
+    let track = record.command.as_ref().and_then(|c| c.track_id);
+    let person = track.and_then(|t| owners[start].get(&t).copied());
+    let moving = frames[start..]
+        .iter()
+        .position(|r| r.arm_moving && is_greeting(r))
+        .map(|i| start + i);
+    let moving_at = moving.map(|i| frames[i].time);
+    let reached_at = moving.and_then(|i| {
+        frames[i + 1..]
+            .iter()
+            .find(|r| !r.arm_moving)
+            .map(|r| r.time)
+    });
+    Some(GreetingStart {
+        time: record.time,
+        track,
+        person,
+        moving_at,
+        reached_at,
+    })
 }
 
 #[cfg(test)]
 mod tests {
     #![allow(clippy::unwrap_used)]
     use super::*;
-    use crate::topics::{TrackIntent, WIRE_VERSION};
+    use crate::topics::WIRE_VERSION;
 
-    /// Frames of 0.1 s; person 0 intends from 1.0 s (frame 10), person 1 never.
+    /// Frames of 0.1 s. Person 0 stands for 1 s, then walks up (intent from 1.0 s, frame 10);
+    /// person 1 never intends.
     const PERIOD: f64 = 0.1;
+    const FRAMES: u64 = 40;
+    const BOX_A: [f64; 4] = [100.0, 100.0, 80.0, 240.0];
+    const BOX_B: [f64; 4] = [400.0, 120.0, 70.0, 220.0];
 
-    fn case(onset_window: [f64; 2], response_within: f64) -> Case {
+    fn scenario(criteria: &str) -> Case {
         let text = format!(
             r#"name = "constructed"
 duration = 4.0
 [camera]
 rate = 10.0
 [criteria]
-onset_window = [{}, {}]
-response_within = {response_within}
+{criteria}
 [[person]]
 start = {{ x = 4.0, y = 0.5, heading = 180 }}
-intent_from = 1
+intent_from = 2
 [[person.action]]
 idle = {{ duration = 1.0 }}
 [[person.action]]
@@ -299,14 +646,14 @@ walk = {{ to = [[1.5, 0.0]], speed = 1.0 }}
 start = {{ x = 4.0, y = -1.5, heading = 90 }}
 [[person.action]]
 idle = {{ duration = 4.0 }}
-"#,
-            onset_window[0], onset_window[1]
+"#
         );
         hri_scenarios::load_str(&text, std::path::Path::new("constructed.toml"))
             .unwrap()
             .case(0)
     }
 
+    /// Person 0 is 3 m away, arrives (truth) at 2.5 s.
     fn truth(id: u32, frame: u64, bbox: Option<[f64; 4]>) -> LabelledTruth {
         let time = frame as f64 * PERIOD;
         let onset = (id == 0 && time >= 1.0).then_some(1.0);
@@ -315,6 +662,7 @@ idle = {{ duration = 4.0 }}
             label: u8::from(onset.is_some()),
             onset,
             intends: id == 0,
+            arrival: (id == 0 && time >= 2.5).then_some(2.5),
             truth: hri_sim::PersonTruth {
                 id,
                 bbox,
@@ -324,12 +672,9 @@ idle = {{ duration = 4.0 }}
                 joints_3d: BTreeMap::new(),
                 expression: None,
             },
-            position: [0.0, 0.0],
+            position: if id == 0 { [3.0, 0.0] } else { [4.0, -1.5] },
         }
     }
-
-    const BOX_A: [f64; 4] = [100.0, 100.0, 80.0, 240.0];
-    const BOX_B: [f64; 4] = [400.0, 120.0, 70.0, 220.0];
 
     fn track(id: u32, bbox: [f64; 4], decided: bool) -> TrackIntent {
         TrackIntent {
@@ -337,147 +682,354 @@ idle = {{ duration = 4.0 }}
             probability: Some(if decided { 0.9 } else { 0.2 }),
             run: 0,
             decided,
-            onset: false,
+            first_decision: false,
             bbox: bbox.map(|v| v as f32),
         }
     }
 
-    /// 40 frames; track 1 on person 0, track 2 on person 1. `decide_a`/`decide_b`: the frames
-    /// from which each track's decision holds; `greet_at`: the frame the arm starts greeting.
-    fn frames(
-        decide_a: Option<u64>,
-        decide_b: Option<u64>,
-        greet_at: Option<u64>,
-    ) -> Vec<FrameRecord> {
-        (0..40)
-            .map(|k| {
-                let tracks = vec![
-                    track(1, BOX_A, decide_a.is_some_and(|d| k >= d)),
-                    track(2, BOX_B, decide_b.is_some_and(|d| k >= d)),
-                ];
-                let greeting = greet_at.is_some_and(|g| k >= g);
-                FrameRecord {
-                    frame: k,
-                    time: k as f64 * PERIOD,
-                    truth: vec![truth(0, k, Some(BOX_A)), truth(1, k, Some(BOX_B))],
-                    intent: Some(IntentMessage {
-                        version: WIRE_VERSION,
-                        frame: k,
-                        tau: 0.5,
-                        k_run: 7,
-                        tracks,
-                    }),
-                    command: Some(ArmCommand {
-                        version: WIRE_VERSION,
-                        frame: k,
-                        behaviour: if greeting {
-                            Behaviour::Greet
-                        } else {
-                            Behaviour::Track
-                        },
-                        targets: None,
-                        track_id: Some(1),
-                    }),
-                    arm_moving: greet_at.is_some_and(|g| k >= g && k < g + 5),
-                    features: Vec::new(),
-                }
-            })
-            .collect()
+    /// (track id, box, decided) of each track in a frame.
+    type Tracks = Vec<(u32, [f64; 4], bool)>;
+
+    /// A script of the frames: for each frame, its tracks, and the arm's command.
+    struct Script {
+        /// The tracks of each frame.
+        tracks: Box<dyn Fn(u64) -> Tracks>,
+        /// The frame the arm starts greeting and the track it serves.
+        greet: Option<(u64, u32)>,
     }
 
-    #[test]
-    fn latency_is_signed_and_the_window_bounds_are_inclusive() {
-        let case = case([-0.5, 0.5], 2.0);
-        // Decision at frame 15 (1.5 s): 0.5 s late, on the late bound: passes.
-        let score = score_case(&case, &frames(Some(15), None, Some(16)), PERIOD, true);
-        let person = &score.people[0];
-        assert!(score.passed, "{:?}", score.reasons);
-        assert!((person.onset_latency_ms.unwrap() - 500.0).abs() < 1e-6);
-        assert_eq!(person.onset_latency_frames, Some(5));
-        assert!(person.detected && !person.false_alarm);
-        // At frame 5 (0.5 s): 0.5 s early, negative, on the early bound: passes.
-        let score = score_case(&case, &frames(Some(5), None, Some(10)), PERIOD, true);
-        assert!((score.people[0].onset_latency_ms.unwrap() + 500.0).abs() < 1e-6);
-        assert!(score.passed, "{:?}", score.reasons);
-        // One frame past either bound fails, naming the person and the window.
-        for decided in [4, 16] {
-            let score = score_case(&case, &frames(Some(decided), None, Some(17)), PERIOD, true);
-            assert!(!score.passed);
-            assert!(
-                score.reasons[0].contains("person 0") && score.reasons[0].contains("outside"),
-                "{:?}",
-                score.reasons
-            );
+    impl Script {
+        /// Track 1 on person 0, track 2 on person 1, decided from the given frames.
+        fn decisions(a: Vec<(u64, u64)>, b: Vec<(u64, u64)>) -> Self {
+            Self {
+                tracks: Box::new(move |k| {
+                    let on = |spans: &[(u64, u64)]| spans.iter().any(|&(s, e)| k >= s && k < e);
+                    vec![(1, BOX_A, on(&a)), (2, BOX_B, on(&b))]
+                }),
+                greet: None,
+            }
+        }
+
+        fn greet(mut self, frame: u64, track: u32) -> Self {
+            self.greet = Some((frame, track));
+            self
+        }
+
+        fn frames(&self) -> Vec<FrameRecord> {
+            (0..FRAMES)
+                .map(|k| {
+                    let tracks = (self.tracks)(k)
+                        .into_iter()
+                        .map(|(id, b, d)| track(id, b, d))
+                        .collect();
+                    let greeting = self.greet.filter(|(g, _)| k >= *g);
+                    FrameRecord {
+                        frame: k,
+                        time: k as f64 * PERIOD,
+                        truth: vec![truth(0, k, Some(BOX_A)), truth(1, k, Some(BOX_B))],
+                        intent: Some(IntentMessage {
+                            version: WIRE_VERSION,
+                            frame: k,
+                            tau: 0.5,
+                            k_run: 7,
+                            tracks,
+                        }),
+                        command: Some(ArmCommand {
+                            version: WIRE_VERSION,
+                            frame: k,
+                            behaviour: if greeting.is_some() {
+                                Behaviour::Greet
+                            } else {
+                                Behaviour::Track
+                            },
+                            targets: None,
+                            track_id: Some(greeting.map_or(1, |g| g.1)),
+                        }),
+                        arm_moving: greeting.is_some_and(|(g, _)| k < g + 5),
+                        features: Vec::new(),
+                        compute_ms: Some(40.0),
+                    }
+                })
+                .collect()
         }
     }
 
+    const WINDOW: &str = "onset_window = [-0.5, 1.0]\nresponse_within = 2.0";
+
     #[test]
-    fn a_miss_and_a_false_alarm_fail_the_case() {
-        let case = case([-1.0, 2.0], 2.0);
-        let score = score_case(&case, &frames(None, Some(20), None), PERIOD, true);
+    fn latency_is_signed_and_the_window_bounds_are_inclusive() {
+        let case = scenario(WINDOW);
+        // Decision at frame 20 (2.0 s): 1.0 s late, on the late bound: a detection.
+        let score = score_case(
+            &case,
+            &Script::decisions(vec![(20, 40)], vec![])
+                .greet(21, 1)
+                .frames(),
+            PERIOD,
+            true,
+        );
+        let person = &score.people[0];
+        assert!(score.passed, "{:?}", score.reasons);
+        assert!((person.onset_latency_ms.unwrap() - 1000.0).abs() < 1e-6);
+        assert_eq!(person.onset_latency_frames, Some(10));
+        assert!((person.onset_latency_with_compute_ms.unwrap() - 1040.0).abs() < 1e-6);
+        assert_eq!(person.window_s, Some([0.5, 2.0]));
+        assert!(person.detected && !person.false_alarm);
+        assert!((person.distance_at_decision_m.unwrap() - 3.0).abs() < 1e-9);
+        // At frame 5 (0.5 s): 0.5 s before the onset, on the early bound: a detection.
+        let score = score_case(
+            &case,
+            &Script::decisions(vec![(5, 40)], vec![])
+                .greet(6, 1)
+                .frames(),
+            PERIOD,
+            true,
+        );
+        assert!((score.people[0].onset_latency_ms.unwrap() + 500.0).abs() < 1e-6);
+        assert!(score.passed, "{:?}", score.reasons);
+    }
+
+    #[test]
+    fn an_early_decision_is_a_false_alarm_and_a_later_one_the_detection() {
+        let case = scenario(WINDOW);
+        // Decided at 0.4 s (before the window opens at 0.5 s), dropped, decided again at 1.5 s
+        // and again at 3.0 s.
+        let script = Script::decisions(vec![(4, 8), (15, 25), (30, 40)], vec![]).greet(16, 1);
+        let score = score_case(&case, &script.frames(), PERIOD, true);
+        let kinds: Vec<DecisionKind> = score.decisions.iter().map(|d| d.kind).collect();
+        assert_eq!(
+            kinds,
+            vec![
+                DecisionKind::EarlyFalseAlarm,
+                DecisionKind::Detection,
+                DecisionKind::Repeat
+            ]
+        );
+        let person = &score.people[0];
+        assert!(person.detected && person.false_alarm);
+        assert_eq!((person.false_alarms, person.repeats), (1, 1));
+        assert!((person.onset_latency_ms.unwrap() - 500.0).abs() < 1e-6);
         assert!(!score.passed);
-        assert!(!score.people[0].detected);
-        assert_eq!(score.people[0].onset_latency_ms, None);
-        assert!(score.people[1].false_alarm);
         assert!(
-            score.reasons.iter().any(|r| r.contains("never detected")),
+            score.reasons[0].contains("early false alarm at 0.40 s"),
             "{:?}",
             score.reasons
+        );
+        // Only after the late bound: a miss, said so.
+        let score = score_case(
+            &case,
+            &Script::decisions(vec![(21, 40)], vec![]).frames(),
+            PERIOD,
+            true,
+        );
+        assert!(!score.people[0].detected && score.people[0].late);
+        assert!(
+            score.reasons[0].contains("after the late bound"),
+            "{:?}",
+            score.reasons
+        );
+    }
+
+    #[test]
+    fn decisions_on_people_without_intent_and_on_nobody_are_false_alarms() {
+        let case = scenario(WINDOW);
+        let score = score_case(
+            &case,
+            &Script::decisions(vec![], vec![(10, 15), (20, 40)]).frames(),
+            PERIOD,
+            true,
         );
         assert!(
             score
                 .reasons
                 .iter()
-                .any(|r| r.contains("person 1") && r.contains("false alarm at 2.00 s")),
+                .any(|r| r.contains("intent never detected"))
+        );
+        let passer = &score.people[1];
+        assert_eq!(passer.false_alarms, 2);
+        assert!(
+            score
+                .reasons
+                .iter()
+                .any(|r| r.contains("person 1: false alarm at 2.00 s")),
             "{:?}",
             score.reasons
         );
+        // A decided track far from everybody: spurious.
+        let spurious = Script {
+            tracks: Box::new(|k| vec![(9, [600.0, 0.0, 20.0, 20.0], k >= 12)]),
+            greet: None,
+        };
+        let score = score_case(&case, &spurious.frames(), PERIOD, true);
+        assert_eq!(score.decisions[0].kind, DecisionKind::Spurious);
+        assert_eq!(score.decisions[0].person, None);
+        assert!(
+            score
+                .reasons
+                .iter()
+                .any(|r| r.contains("spurious false alarm at 1.20 s"))
+        );
+        // Tolerated when the scenario says so.
+        let lenient = scenario(&format!("{WINDOW}\nallow_false_alarms = true"));
+        let score = score_case(&lenient, &spurious.frames(), PERIOD, true);
+        assert!(score.reasons.iter().all(|r| !r.contains("false alarm")));
     }
 
     #[test]
-    fn the_arm_must_start_its_greeting_in_time() {
-        let case = case([-1.0, 2.0], 1.0);
-        // Greeting from frame 18 (1.8 s): 800 ms after onset, within 1 s.
-        let score = score_case(&case, &frames(Some(14), None, Some(18)), PERIOD, true);
+    fn a_decision_belongs_to_whom_the_track_covers_at_that_frame() {
+        let case = scenario(WINDOW);
+        // One track sits on the passer until frame 14 (deciding at frame 12, a false alarm),
+        // then on the approacher for the rest: a case-wide majority would have given the
+        // passer's decision to the approacher. Then it drops and decides again on the
+        // approacher at frame 18: the detection.
+        let script = Script {
+            tracks: Box::new(|k| {
+                let bbox = if k < 14 { BOX_B } else { BOX_A };
+                vec![(5, bbox, (12..16).contains(&k) || k >= 18)]
+            }),
+            greet: Some((19, 5)),
+        };
+        let score = score_case(&case, &script.frames(), PERIOD, true);
+        let kinds: Vec<(Option<u32>, DecisionKind)> =
+            score.decisions.iter().map(|d| (d.person, d.kind)).collect();
+        assert_eq!(
+            kinds,
+            vec![
+                (Some(1), DecisionKind::FalseAlarm),
+                (Some(0), DecisionKind::Detection)
+            ]
+        );
+        assert_eq!(score.people[0].tracks, vec![5]);
+        assert_eq!(score.people[1].tracks, vec![5]);
+        assert!((score.people[0].onset_latency_ms.unwrap() - 800.0).abs() < 1e-6);
+        // Two tracks on one person: the better overlap is theirs, the other matches nobody.
+        let truth = vec![truth(0, 0, Some(BOX_A))];
+        let tracks = vec![
+            track(1, [110.0, 110.0, 80.0, 240.0], false),
+            track(2, BOX_A, false),
+        ];
+        let owners = match_tracks(&tracks, &truth);
+        assert_eq!(owners.get(&2), Some(&0));
+        assert_eq!(owners.get(&1), None);
+    }
+
+    #[test]
+    fn the_arm_must_greet_the_intending_person_in_time() {
+        let case = scenario(WINDOW);
+        // Greeting track 1 (person 0) from 1.8 s: 800 ms after the onset.
+        let script = Script::decisions(vec![(14, 40)], vec![]).greet(18, 1);
+        let score = score_case(&case, &script.frames(), PERIOD, true);
         assert!(score.passed, "{:?}", score.reasons);
         let person = &score.people[0];
         assert!((person.response_latency_ms.unwrap() - 800.0).abs() < 1e-6);
         // The greeting pose is reached when the arm stops (frame 23).
         assert!((person.greeting_latency_ms.unwrap() - 1300.0).abs() < 1e-6);
-        // From frame 22: too late.
-        let score = score_case(&case, &frames(Some(14), None, Some(22)), PERIOD, true);
-        assert!(score.reasons.iter().any(|r| r.contains("more than 1 s")));
-        // Never: fails, unless the response is not checked (a replay).
-        let score = score_case(&case, &frames(Some(14), None, None), PERIOD, true);
+        // Greeting the passer's track: wrong person.
+        let score = score_case(
+            &case,
+            &Script::decisions(vec![(14, 40)], vec![])
+                .greet(18, 2)
+                .frames(),
+            PERIOD,
+            true,
+        );
+        assert!(
+            score
+                .reasons
+                .iter()
+                .any(|r| r.contains("wrong person") && r.contains("person 1")),
+            "{:?}",
+            score.reasons
+        );
+        assert_eq!(score.people[0].response_latency_ms, None);
+        // From frame 31: 2.1 s, after the 2 s deadline.
+        let score = score_case(
+            &case,
+            &Script::decisions(vec![(14, 40)], vec![])
+                .greet(31, 1)
+                .frames(),
+            PERIOD,
+            true,
+        );
+        assert!(
+            score
+                .reasons
+                .iter()
+                .any(|r| r.contains("after its deadline"))
+        );
+        // "arrival" (2.5 s): 1.8 s passes, 2.6 s does not.
+        let by_arrival =
+            scenario("onset_window = [-0.5, \"arrival\"]\nresponse_within = \"arrival\"");
+        let on_time = Script::decisions(vec![(14, 40)], vec![]).greet(18, 1);
+        assert!(score_case(&by_arrival, &on_time.frames(), PERIOD, true).passed);
+        let late = Script::decisions(vec![(14, 40)], vec![]).greet(26, 1);
+        let score = score_case(&by_arrival, &late.frames(), PERIOD, true);
+        assert!(
+            score
+                .reasons
+                .iter()
+                .any(|r| r.contains("after its deadline (arrival"))
+        );
+        // A decision after the arrival is late.
+        let score = score_case(
+            &by_arrival,
+            &Script::decisions(vec![(26, 40)], vec![]).frames(),
+            PERIOD,
+            false,
+        );
+        assert!(score.people[0].late, "{:?}", score.reasons);
+        // Never greeting fails, unless the response is not checked (a replay).
+        let never = Script::decisions(vec![(14, 40)], vec![]);
+        let score = score_case(&case, &never.frames(), PERIOD, true);
         assert!(score.reasons.iter().any(|r| r.contains("never started")));
-        let score = score_case(&case, &frames(Some(14), None, None), PERIOD, false);
-        assert!(score.passed, "{:?}", score.reasons);
+        assert!(score_case(&case, &never.frames(), PERIOD, false).passed);
     }
 
     #[test]
-    fn tracks_belong_to_the_person_whose_box_they_overlap_and_unseen_people_are_missed() {
-        let case = case([-1.0, 2.0], 2.0);
-        let mut records = frames(Some(14), None, Some(15));
-        // Person 1 leaves the view (no box) and its track disappears: never seen, no alarm.
+    fn coverage_says_why_frames_are_not_scored_and_unseen_people_are_missed() {
+        let case = scenario(WINDOW);
+        // Person 0: out of view for frames 0–9, untracked for 10–14, warming up for 15–19.
+        let mut records = Script::decisions(vec![], vec![]).frames();
         for record in &mut records {
-            record.truth[1].truth.bbox = None;
+            let k = record.frame;
+            if k < 10 {
+                record.truth[0].truth.bbox = None;
+            }
             if let Some(intent) = record.intent.as_mut() {
-                intent.tracks.retain(|t| t.track_id == 1);
+                if k < 15 {
+                    intent.tracks.retain(|t| t.track_id != 1);
+                } else if k < 20 {
+                    intent.tracks[0].probability = None;
+                }
             }
         }
         let score = score_case(&case, &records, PERIOD, true);
-        assert_eq!(score.people[0].tracks, vec![1]);
-        assert!(score.people[1].tracks.is_empty() && !score.people[1].false_alarm);
-        assert!(score.passed, "{:?}", score.reasons);
-        // A track that never overlaps anybody is nobody's.
-        for record in &mut records {
-            if let Some(intent) = record.intent.as_mut() {
-                intent.tracks[0].bbox = [600.0, 0.0, 20.0, 20.0];
-            }
-        }
-        let score = score_case(&case, &records, PERIOD, true);
-        assert!(score.people[0].tracks.is_empty() && !score.people[0].detected);
-        // Per-frame probabilities: the person's traces hold None without a track.
-        assert!(score.traces[0].1.iter().all(Option::is_none));
+        let coverage = score.people[0].coverage;
+        assert_eq!(
+            (
+                coverage.frames,
+                coverage.not_seen,
+                coverage.not_tracked,
+                coverage.warming_up,
+                coverage.scored
+            ),
+            (40, 10, 5, 5, 20)
+        );
+        assert_eq!(score.traces[0].probabilities.iter().flatten().count(), 20);
+        assert!(score.reasons.iter().any(|r| r.contains("never detected")));
+        // The passer, never decided, was right from their first frame.
+        assert_eq!(score.people[1].time_to_correct_ms, Some(0.0));
+    }
+
+    #[test]
+    fn time_to_correct_is_when_the_decision_holds_for_good() {
+        let case = scenario(WINDOW);
+        // Decided 1.5–2.0 s, dropped, decided again from 2.5 s to the end: correct for good
+        // from 2.5 s, 1.5 s after the onset.
+        let script = Script::decisions(vec![(15, 20), (25, 40)], vec![(30, 33)]).greet(16, 1);
+        let score = score_case(&case, &script.frames(), PERIOD, true);
+        assert!((score.people[0].time_to_correct_ms.unwrap() - 1500.0).abs() < 1e-6);
+        // The passer's last false alarm ends at 3.3 s: right for good from there.
+        assert!((score.people[1].time_to_correct_ms.unwrap() - 3300.0).abs() < 1e-6);
     }
 }

@@ -18,7 +18,7 @@ use crate::error::{Context, Error, Result};
 use crate::nodes::{
     ArmConfig, NODE_NAMES, NodeContext, join, spawn_arm, spawn_intent, spawn_perception,
 };
-use crate::report::Report;
+use crate::report::{Report, RunSettings};
 use crate::runner::{INTERRUPTED, Mode, Runner, run_id, stop_flag};
 use crate::trace::Trace;
 
@@ -252,10 +252,14 @@ pub fn run_suite(
         t.finish()?;
     }
     let report = Report::new(
-        label,
-        options.mode.as_str(),
-        options.detector.tau,
-        options.detector.k_run,
+        RunSettings {
+            suite: label.to_owned(),
+            mode: options.mode.as_str().to_owned(),
+            tau: options.detector.tau,
+            k_run: options.detector.k_run,
+            latency_frames: options.latency_frames,
+            model: options.model.display().to_string(),
+        },
         scores,
     );
     if let Some(dir) = &options.report {
@@ -294,8 +298,9 @@ fn run_one(
         }
         None => (runner.run_case(case, assets, suite_trace, progress)?, None),
     };
+    let mut score = outcome.score;
     if let Some(path) = own {
-        if outcome.score.passed {
+        if score.passed {
             let _ = std::fs::remove_file(&path);
         } else {
             let name = path
@@ -304,7 +309,10 @@ fn run_one(
                 .unwrap_or_default();
             let failed = path.with_file_name(format!("failed-{name}"));
             std::fs::rename(&path, &failed).map_err(|e| Error::io(&failed, "cannot rename", e))?;
+            score.trace = Some(format!("failed-{name}"));
         }
+    } else if let Some(record) = &options.record {
+        score.trace = Some(record.display().to_string());
     }
-    Ok((outcome.score, outcome.latencies_ms))
+    Ok((score, outcome.latencies_ms))
 }

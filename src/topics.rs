@@ -63,7 +63,8 @@ pub const TOPICS: [(&str, &str, &str); 11] = [
 pub const CAMERA_IMAGE: &str = "camera/image";
 /// Intrinsics and extrinsics of each frame.
 pub const CAMERA_INFO: &str = "camera/info";
-/// Ground truth per person, with the intent label.
+/// Ground truth per person, with the intent label. Written into traces by the recorder
+/// in-process; never published, so no node can read the answers.
 pub const TRUTH_PEOPLE: &str = "truth/people";
 /// Joint state and behaviour.
 pub const ARM_STATE: &str = "arm/state";
@@ -254,8 +255,9 @@ pub struct TrackIntent {
     pub run: usize,
     /// Decision rule holds now.
     pub decided: bool,
-    /// First frame of this track's decision.
-    pub onset: bool,
+    /// The first frame at which the rule holds on this track (the detector's own onset, not
+    /// the truth's).
+    pub first_decision: bool,
     /// Box, px (for the arm and the scorer).
     #[serde(rename = "box")]
     pub bbox: [f32; 4],
@@ -413,7 +415,7 @@ mod tests {
             probability: None,
             run: 0,
             decided: false,
-            onset: false,
+            first_decision: false,
             bbox: [1.0, 2.0, 3.0, 4.0],
         };
         let text = serde_json::to_string(&track).unwrap();

@@ -221,6 +221,34 @@ impl Trace {
                     OBJECT_SCHEMA,
                     time_ns,
                     &bytes_of(&json!({"frame": truth.frame, "people": labels})),
+                )?;
+                // The truth boxes over the image, magenta (perception's are green), with the
+                // label: what the detector should have seen.
+                let mut boxes = Vec::new();
+                let mut texts = Vec::new();
+                for person in &truth.people {
+                    let Some([x, y, w, h]) = person.truth.bbox else {
+                        continue;
+                    };
+                    boxes.push(json!({
+                        "timestamp": stamp(time_ns), "type": 2,
+                        "points": [{"x": x, "y": y}, {"x": x + w, "y": y}, {"x": x + w, "y": y + h}, {"x": x, "y": y + h}],
+                        "outline_color": {"r": 1.0, "g": 0.1, "b": 0.9, "a": 1.0}, "outline_colors": [],
+                        "fill_color": {"r": 0, "g": 0, "b": 0, "a": 0}, "thickness": 1,
+                    }));
+                    texts.push(json!({
+                        "timestamp": stamp(time_ns), "position": {"x": x, "y": y + h + 14.0},
+                        "text": format!("truth {} · {}", person.id, if person.label == 1 { "intent" } else { "no intent" }),
+                        "font_size": 12,
+                        "text_color": {"r": 1.0, "g": 0.1, "b": 0.9, "a": 1.0}, "background_color": {"r": 0, "g": 0, "b": 0, "a": 0.6},
+                    }));
+                }
+                self.write(
+                    "/truth/annotations",
+                    "foxglove.ImageAnnotations",
+                    OBJECT_SCHEMA,
+                    time_ns,
+                    &bytes_of(&json!({"circles": [], "points": boxes, "texts": texts})),
                 )
             }
             crate::topics::PERCEPTION_PEOPLE => {
@@ -283,7 +311,7 @@ impl Trace {
                     .filter_map(|t| t.probability)
                     .fold(0.0, f64::max);
                 let decided = intent.tracks.iter().any(|t| t.decided);
-                self.write("/intent/probability", "hri.IntentProbability", OBJECT_SCHEMA, time_ns, &bytes_of(&json!({"frame": intent.frame, "max_probability": max, "decided": u8::from(decided), "tracks": intent.tracks})))
+                self.write("/intent/probability", "hri.IntentProbability", OBJECT_SCHEMA, time_ns, &bytes_of(&json!({"frame": intent.frame, "tau": intent.tau, "max_probability": max, "decided": u8::from(decided), "tracks": intent.tracks})))
             }
             other => {
                 let name = format!("hri.{}", other.replace('/', "_"));

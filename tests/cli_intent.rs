@@ -8,11 +8,13 @@ use std::process::Command;
 use hri_intent::data::{FrameRow, write_jsonl};
 use hri_intent::features::FEATURE_DIM;
 
+/// 8 tracks of 45 frames, onsets at frames 22–26: after each track's warm-up (its first 14
+/// frames have no probability) both classes remain to be scored.
 fn rows() -> Vec<FrameRow> {
     let mut out = Vec::new();
     for t in 0..8u32 {
-        let onset = 10 + (t as usize % 5);
-        for f in 0..30usize {
+        let onset = 22 + (t as usize % 5);
+        for f in 0..45usize {
             let positive = f >= onset;
             let mut features = [0.3f32; FEATURE_DIM];
             features[0] =
@@ -68,8 +70,9 @@ fn train_then_eval_from_the_command_line() {
         String::from_utf8_lossy(&output.stderr)
     );
     let report: serde_json::Value = serde_json::from_slice(&output.stdout).unwrap();
-    assert_eq!(report["frames"].as_u64(), Some(240));
-    assert_eq!(report["windows"].as_u64(), Some(8 * 16));
+    // Scored: each track's 31 frames after its warm-up, and the 17 windows over them.
+    assert_eq!(report["frames"].as_u64(), Some(8 * 31));
+    assert_eq!(report["windows"].as_u64(), Some(8 * 17));
     // A separable rule: the trained model ranks frames well above chance.
     assert!(report["frame"]["auroc"].as_f64().unwrap() > 0.8, "{report}");
     for level in ["frame", "sequence"] {

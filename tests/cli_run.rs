@@ -31,6 +31,23 @@ fn report(dir: &Path) -> Value {
     serde_json::from_slice(&std::fs::read(dir.join("report.json")).unwrap()).unwrap()
 }
 
+/// The report without its wall-clock figures (set-up and loop seconds, processing times and
+/// the compute-inclusive latencies built on them), which a busy machine changes.
+fn without_wall_clock(mut report: Value) -> Value {
+    for scenario in report["scenarios"].as_array_mut().unwrap() {
+        for key in ["wall_s", "loop_wall_s", "median_compute_ms"] {
+            scenario[key] = Value::Null;
+        }
+        for person in scenario["people"].as_array_mut().unwrap() {
+            person["onset_latency_with_compute_ms"] = Value::Null;
+        }
+    }
+    for key in ["median_compute_ms", "median_onset_latency_with_compute_ms"] {
+        report["summary"][key] = Value::Null;
+    }
+    report
+}
+
 fn cache() -> PathBuf {
     std::env::var_os("HRI_BENCH_CACHE").map_or_else(
         || PathBuf::from(std::env::var_os("HOME").unwrap()).join(".cache/hri-bench"),
@@ -38,13 +55,18 @@ fn cache() -> PathBuf {
     )
 }
 
-/// A short scenario: one person walks toward the robot for 3 s.
+/// A short scenario: one person stands for 1 s (looking ahead), then looks at the robot and
+/// walks toward it (intent from then on); 4 s.
 const SHORT: &str = r#"name = "short-walk"
 seed = 5
-duration = 3.0
+duration = 4.0
 [[person]]
 start = { x = 4.0, y = 0.3, heading = 180 }
-intent_from = 1
+intent_from = 3
+[[person.action]]
+look = { at = "ahead" }
+[[person.action]]
+idle = { duration = 1.0 }
 [[person.action]]
 look = { at = "robot" }
 [[person.action]]
@@ -144,10 +166,46 @@ fn direct_approach_is_detected_the_arm_greets_and_the_trace_opens() {
         "/intent/probability",
         "/arm/state",
         "/arm/command",
+        "/truth/annotations",
     ] {
         assert!(
             seen["counts"][topic].as_u64().unwrap_or(0) > 0,
             "{topic} missing: {seen}"
+        );
+    }
+    // The repository's Foxglove layout shows only topics the trace has.
+    let layout: Value = serde_json::from_slice(
+        &std::fs::read(Path::new(env!("CARGO_MANIFEST_DIR")).join("foxglove/hri-bench.json"))
+            .unwrap(),
+    )
+    .unwrap();
+    let mut referenced = Vec::new();
+    fn topics_in(value: &Value, out: &mut Vec<String>) {
+        match value {
+            Value::String(s) if s.starts_with('/') => {
+                out.push(s.split('.').next().unwrap_or(s).to_owned());
+            }
+            Value::Object(map) => {
+                for (key, inner) in map {
+                    if key.starts_with('/') {
+                        out.push(key.clone());
+                    }
+                    topics_in(inner, out);
+                }
+            }
+            Value::Array(items) => items.iter().for_each(|v| topics_in(v, out)),
+            _ => {}
+        }
+    }
+    topics_in(&layout["configById"], &mut referenced);
+    referenced.retain(|t| {
+        !["/move_base_simple/goal", "/clicked_point", "/initialpose"].contains(&t.as_str())
+    });
+    assert!(referenced.len() >= 8, "{referenced:?}");
+    for topic in &referenced {
+        assert!(
+            seen["counts"][topic].as_u64().unwrap_or(0) > 0,
+            "the layout shows {topic}, which the trace does not have"
         );
     }
     for schema in [
@@ -203,12 +261,7 @@ fn the_same_seed_gives_the_same_scores() {
             "--report",
             report_dir.to_str().unwrap(),
         ]);
-        let mut report = report(&report_dir);
-        for scenario in report["scenarios"].as_array_mut().unwrap() {
-            scenario["wall_s"] = Value::Null;
-            scenario["loop_wall_s"] = Value::Null;
-        }
-        reports.push(report);
+        reports.push(without_wall_clock(report(&report_dir)));
     }
     assert_eq!(reports[0], reports[1]);
     assert_eq!(
@@ -216,7 +269,7 @@ fn the_same_seed_gives_the_same_scores() {
         "pipelined runs are deterministic too"
     );
     for report in &reports {
-        assert_eq!(report["scenarios"][0]["frames"].as_u64(), Some(45));
+        assert_eq!(report["scenarios"][0]["frames"].as_u64(), Some(60));
         let people = report["scenarios"][0]["people"].as_array().unwrap();
         assert!(
             people[0]["detected"].as_bool().unwrap(),
@@ -237,7 +290,7 @@ fn the_same_seed_gives_the_same_scores() {
 fn a_killed_perception_node_fails_the_scenario_with_a_reason() {
     let dir = out_dir("kill");
     let file = dir.join("short.toml");
-    std::fs::write(&file, SHORT.replace("duration = 3.0", "duration = 20.0")).unwrap();
+    std::fs::write(&file, SHORT.replace("duration = 4.0", "duration = 20.0")).unwrap();
     let port = 20000 + (std::process::id() % 20000);
     let endpoint = format!("tcp/127.0.0.1:{port}");
     let started = Instant::now();
@@ -363,7 +416,7 @@ fn two_people_crossing_keep_one_track_id_each() {
 fn ctrl_c_still_writes_the_report_and_a_complete_trace() {
     let dir = out_dir("ctrl-c");
     let file = dir.join("long.toml");
-    std::fs::write(&file, SHORT.replace("duration = 3.0", "duration = 120.0")).unwrap();
+    std::fs::write(&file, SHORT.replace("duration = 4.0", "duration = 120.0")).unwrap();
     let trace = dir.join("t.mcap");
     let mut child = Command::new(env!("CARGO_BIN_EXE_hri-bench"))
         .args([
@@ -427,7 +480,7 @@ fn real_time_mode_reports_end_to_end_latency() {
         "{stdout}"
     );
     assert_eq!(report(&dir)["mode"], "realtime");
-    assert_eq!(report(&dir)["scenarios"][0]["frames"], 45);
+    assert_eq!(report(&dir)["scenarios"][0]["frames"], 60);
 }
 
 #[test]
@@ -457,19 +510,19 @@ fn a_suite_runs_case_after_case_on_the_same_nodes() {
         started.elapsed() < Duration::from_secs(240),
         "the suite took too long"
     );
-    let report = report(&dir);
+    let report = without_wall_clock(report(&dir));
     let scenarios = report["scenarios"].as_array().unwrap();
     assert_eq!(scenarios.len(), 3);
     for scenario in scenarios {
-        assert_eq!(scenario["frames"], 45, "{scenario}");
+        assert_eq!(scenario["frames"], 60, "{scenario}");
         // Same script, same seed: the same decision in every case.
         assert_eq!(scenario["people"], scenarios[0]["people"]);
     }
 }
 
 #[test]
-fn oracle_dataset_skips_the_regression_variants_and_is_reproducible() {
-    let suite = "scenarios/suites/library/direct-approach.toml";
+fn oracle_dataset_skips_variants_and_is_reproducible() {
+    let suite = "scenarios/training/library/cross-near.toml";
     let export = |name: &str| {
         let dir = out_dir(name);
         let out = bench(&[
@@ -501,12 +554,9 @@ fn oracle_dataset_skips_the_regression_variants_and_is_reproducible() {
     }
     let expected: std::collections::BTreeSet<String> = ["#1", "#2"]
         .iter()
-        .map(|v| format!("library-direct-approach{v}"))
+        .map(|v| format!("train-cross-near{v}"))
         .collect();
-    assert_eq!(
-        sequences, expected,
-        "variant 0 (the regression case) left out"
-    );
+    assert_eq!(sequences, expected, "variant 0 left out");
 
     // Skipping every variant is an error that says so.
     let dir = out_dir("dataset-none");
@@ -525,7 +575,52 @@ fn oracle_dataset_skips_the_regression_variants_and_is_reproducible() {
     assert!(!out.status.success());
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(
-        stderr.contains("direct-approach.toml") && stderr.contains("skipping 1"),
+        stderr.contains("cross-near.toml") && stderr.contains("skipping 1"),
         "{stderr}"
     );
+}
+
+#[test]
+fn real_time_verdicts_come_from_the_detector_not_from_the_drain() {
+    // The last frame's arm answer used to be applied and dropped before the end-of-case drain
+    // looked for it: the drain then waited in vain and failed the case on its timeout, more
+    // often on a quiet machine (a fast pipeline answers within the frame) than on a busy one.
+    let dir = out_dir("realtime-drain");
+    let file = dir.join("short.toml");
+    std::fs::write(&file, SHORT).unwrap();
+    let run = |name: &str| {
+        let report_dir = dir.join(name);
+        let _ = bench(&[
+            "run",
+            file.to_str().unwrap(),
+            "--mode",
+            "realtime",
+            "--timeout",
+            "10",
+            "--report",
+            report_dir.to_str().unwrap(),
+        ]);
+        report(&report_dir)["scenarios"][0]["reasons"].to_string()
+    };
+    for i in 0..3 {
+        let reasons = run(&format!("quiet-{i}"));
+        assert!(
+            !reasons.contains("no answer for frame"),
+            "quiet run {i}: {reasons}"
+        );
+    }
+    // A second process spinning on a core.
+    let mut spinner = Command::new("sh")
+        .args(["-c", "while :; do :; done"])
+        .spawn()
+        .unwrap();
+    let busy: Vec<String> = (0..3).map(|i| run(&format!("busy-{i}"))).collect();
+    let _ = spinner.kill();
+    let _ = spinner.wait();
+    for (i, reasons) in busy.iter().enumerate() {
+        assert!(
+            !reasons.contains("no answer for frame"),
+            "busy run {i}: {reasons}"
+        );
+    }
 }

@@ -69,6 +69,44 @@ fn tune_writes_a_recommendation_plots_and_a_report() {
     }
     let html = std::fs::read_to_string(out.join("report.html")).unwrap();
     assert!(html.contains("tradeoff.svg") && html.contains("Recommended"));
+    // Chosen and scored on the same traces: the report says its figures are in-sample.
+    assert!(
+        html.contains("in-sample"),
+        "the report hides that it scores itself"
+    );
+    assert_eq!(sweep["in_sample"], true);
+
+    // With another suite to validate on, the recommendation is scored there too.
+    let validated = out.join("validated");
+    let output = Command::new(env!("CARGO_BIN_EXE_hri-bench"))
+        .args([
+            "tune",
+            "scenarios/suites/library",
+            "--oracle",
+            "--variants",
+            "1",
+        ])
+        .args(["--tau", "0.3:0.9:0.1", "--k-run", "3:9"])
+        .args(["--validate", "scenarios/suites/negatives", "--out"])
+        .arg(&validated)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .unwrap();
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    let stdout = String::from_utf8_lossy(&output.stdout);
+    assert!(stdout.contains("(out of sample)"), "{stdout}");
+    let html = std::fs::read_to_string(validated.join("report.html")).unwrap();
+    assert!(html.contains("id=\"validation\"") && html.contains("negatives (validation)"));
+    let sweep: serde_json::Value = serde_json::from_slice(
+        &std::fs::read(named(&validated, "sweep-default-gru-multimodal-", ".json")).unwrap(),
+    )
+    .unwrap();
+    assert_eq!(sweep["in_sample"], false);
+    assert!(sweep["validation"]["recommended"]["false_alarms_per_min"].is_number());
 
     // The snippet is what the intent node reads: `run --detector` accepts it.
     let detector = named(&out, "detector-default-gru-multimodal-", ".toml");

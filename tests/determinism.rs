@@ -99,7 +99,13 @@ fn two_recordings_and_a_replay_carry_the_same_messages() {
         digests_a, digests_b,
         "two recordings of the same case differ"
     );
-    let person = |r: &hri_bench::report::Report| r.scenarios[0].people[0].clone();
+    // The person's score, without the one wall-clock figure in it (the compute-inclusive
+    // latency adds the frame's measured processing time).
+    let person = |r: &hri_bench::report::Report| {
+        let mut p = r.scenarios[0].people[0].clone();
+        p.onset_latency_with_compute_ms = None;
+        p
+    };
     assert_eq!(person(&report_a), person(&report_b));
 
     // The replay reruns perception and intent on A's frames: every channel it writes again

@@ -1,12 +1,14 @@
 //! The paper's evaluation protocol (§IV-A) and its tables (Tables II and III).
 //!
 //! - **Cross-validation**: 5-fold stratified cross-validation over the single-person
-//!   environments. The unit is the sequence: all frames (and tracks) of a sequence fall in one
-//!   fold; sequences are stratified by whether they hold an intent onset.
-//! - **Held-out multi-person environment**: never trained on. The single-person sequences are
-//!   split into two disjoint stratified halves (the paper splits by subject and session; here the
-//!   sequence is the unit, having no subject ids); a model is trained on each half and both are
-//!   evaluated on the held-out environment.
+//!   environments. The unit is the script ([`script_of`]: every variant `name#k` of a scenario
+//!   file, and its rows from several sources, `name#k@source`): all frames of a script's
+//!   sequences fall in one fold, the analogue of the paper's subject/session split, since the
+//!   variants of one script are near copies of each other. Scripts are stratified by whether
+//!   they hold an intent onset.
+//! - **Held-out multi-person environment**: never trained on. The single-person scripts are
+//!   split into two disjoint stratified halves (the paper splits by subject and session); a
+//!   model is trained on each half and both are evaluated on the held-out environment.
 //! - **Rows**: each architecture × {pose-only, emotion-only, multimodal, multimodal +
 //!   MINT-RVAE}, six metrics (frame and sequence macro-F1, balanced accuracy, AUROC), mean ±
 //!   s.d. over the folds (or the two halves).
@@ -101,6 +103,14 @@ pub struct ProtocolOptions {
     pub rule: SequenceRule,
     /// Seed of the fold assignment.
     pub seed: u64,
+    /// Training seeds per fold (or half): each run is repeated with the backbone seeded
+    /// `train.seed`, `train.seed + 1`, …, and the tables summarise every run (default 1).
+    #[serde(default = "one_seed")]
+    pub seeds: usize,
+}
+
+fn one_seed() -> usize {
+    1
 }
 
 impl Default for ProtocolOptions {
@@ -121,6 +131,7 @@ impl Default for ProtocolOptions {
             tau: 0.5,
             rule: SequenceRule::default(),
             seed: 42,
+            seeds: 1,
         }
     }
 }
@@ -140,23 +151,54 @@ pub struct RunMetrics {
     pub windows: usize,
 }
 
-/// Mean and sample standard deviation.
+/// Mean, sample standard deviation and the 95 % Student-t interval of the mean.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct MeanSd {
     /// Mean.
     pub mean: f64,
     /// Sample standard deviation (0 for one value).
     pub sd: f64,
+    /// 95 % interval of the mean, `mean ± t(0.975, n − 1) · sd / √n` (the mean itself for one
+    /// value).
+    #[serde(default)]
+    pub ci95: [f64; 2],
+    /// Runs summarised.
+    #[serde(default)]
+    pub n: usize,
+}
+
+/// The 0.975 quantile of Student's t with `df` degrees of freedom (a table to 30, then the
+/// Cornish–Fisher expansion around the normal quantile, within 1e-3 of it).
+#[must_use]
+pub fn t_975(df: usize) -> f64 {
+    const TABLE: [f64; 30] = [
+        12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179, 2.160,
+        2.145, 2.131, 2.120, 2.110, 2.101, 2.093, 2.086, 2.080, 2.074, 2.069, 2.064, 2.060, 2.056,
+        2.052, 2.048, 2.045, 2.042,
+    ];
+    match df {
+        0 => f64::NAN,
+        1..=30 => TABLE[df - 1],
+        _ => {
+            let (z, v): (f64, f64) = (1.959_964, df as f64);
+            z + (z.powi(3) + z) / (4.0 * v)
+                + (5.0 * z.powi(5) + 16.0 * z.powi(3) + 3.0 * z) / (96.0 * v * v)
+        }
+    }
 }
 
 impl MeanSd {
-    fn of(values: &[f64]) -> Self {
+    /// The summary of `values` (non-finite ones left out).
+    #[must_use]
+    pub fn of(values: &[f64]) -> Self {
         let finite: Vec<f64> = values.iter().copied().filter(|v| v.is_finite()).collect();
         let n = finite.len() as f64;
         if finite.is_empty() {
             return Self {
                 mean: f64::NAN,
                 sd: f64::NAN,
+                ci95: [f64::NAN; 2],
+                n: 0,
             };
         }
         let mean = finite.iter().sum::<f64>() / n;
@@ -165,7 +207,17 @@ impl MeanSd {
         } else {
             0.0
         };
-        Self { mean, sd }
+        let half = if finite.len() > 1 {
+            t_975(finite.len() - 1) * sd / n.sqrt()
+        } else {
+            0.0
+        };
+        Self {
+            mean,
+            sd,
+            ci95: [mean - half, mean + half],
+            n: finite.len(),
+        }
     }
 }
 
@@ -203,18 +255,26 @@ pub struct ProtocolResults {
     pub held_out_results: Vec<TableRow>,
 }
 
-/// Sequence-level stratified fold of every sequence id: sequences with and without an onset
-/// are shuffled with `seed` and dealt round-robin.
+/// The script a sequence comes from: its name up to the variant (`#k`) or source (`@file`)
+/// suffix. A sequence without either is a script of its own.
+#[must_use]
+pub fn script_of(sequence: &str) -> &str {
+    sequence.split(['#', '@']).next().unwrap_or(sequence)
+}
+
+/// Script-level stratified fold of every sequence id: scripts ([`script_of`]) with and
+/// without an onset are shuffled with `seed` and dealt round-robin, and every sequence of a
+/// script gets its script's fold.
 #[must_use]
 pub fn stratified_folds(tracks: &[Track], folds: usize, seed: u64) -> BTreeMap<String, usize> {
     let mut positive: BTreeMap<&str, bool> = BTreeMap::new();
     for track in tracks {
         let has_onset = track.onset().is_some();
-        let entry = positive.entry(track.sequence.as_str()).or_insert(false);
+        let entry = positive.entry(script_of(&track.sequence)).or_insert(false);
         *entry |= has_onset;
     }
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let mut out = BTreeMap::new();
+    let mut fold_of_script = BTreeMap::new();
     let mut next = 0usize;
     for class in [true, false] {
         let mut ids: Vec<&str> = positive
@@ -224,11 +284,18 @@ pub fn stratified_folds(tracks: &[Track], folds: usize, seed: u64) -> BTreeMap<S
             .collect();
         ids.shuffle(&mut rng);
         for id in ids {
-            out.insert(id.to_owned(), next % folds.max(1));
+            fold_of_script.insert(id, next % folds.max(1));
             next += 1;
         }
     }
-    out
+    tracks
+        .iter()
+        .filter_map(|t| {
+            fold_of_script
+                .get(script_of(&t.sequence))
+                .map(|&f| (t.sequence.clone(), f))
+        })
+        .collect()
 }
 
 /// Frame- and sequence-level metrics of `model` on `tracks`, over the frames each track has a
@@ -340,6 +407,18 @@ fn summarise(
     }
 }
 
+/// The options of each training seed: the backbone seeded `train.seed + s` for
+/// `s < seeds` (the MINT-RVAE of a split is trained once and shared).
+fn seeded_options(options: &ProtocolOptions) -> Vec<ProtocolOptions> {
+    (0..options.seeds.max(1))
+        .map(|s| {
+            let mut seeded = options.clone();
+            seeded.train.seed = options.train.seed.wrapping_add(s as u64);
+            seeded
+        })
+        .collect()
+}
+
 /// Runs both protocols on `rows`. `progress(done, total, what)` is called before each
 /// training run.
 pub fn run_protocol(
@@ -359,12 +438,13 @@ pub fn run_protocol(
         .partition(|r| options.held_out.contains(&r.environment));
     let single_tracks = group_tracks(&single);
     let folds = stratified_folds(&single_tracks, options.folds, options.seed);
-    let sequences = folds.len();
-    if sequences < options.folds {
+    let scripts: std::collections::BTreeSet<&str> = folds.keys().map(|s| script_of(s)).collect();
+    if scripts.len() < options.folds {
         return Err(IntentError::InvalidArgument {
             what: "protocol data",
             reason: format!(
-                "{sequences} single-person sequences cannot fill {} folds",
+                "{} single-person scripts cannot fill {} folds (every variant of a script stays in one fold)",
+                scripts.len(),
                 options.folds
             ),
         });
@@ -405,15 +485,13 @@ pub fn run_protocol(
                     .iter()
                     .cloned()
                     .partition(|r| folds.get(&r.sequence) != Some(&fold));
-                let (model, report) =
-                    train_variant(architecture, variant, &training, options, fold_rvae)?;
-                augmentation.extend(report);
-                runs.push(evaluate_model(
-                    &model,
-                    &group_tracks(&test),
-                    options.tau,
-                    &options.rule,
-                )?);
+                let test = group_tracks(&test);
+                for seeded in seeded_options(options) {
+                    let (model, report) =
+                        train_variant(architecture, variant, &training, &seeded, fold_rvae)?;
+                    augmentation.extend(report);
+                    runs.push(evaluate_model(&model, &test, options.tau, &options.rule)?);
+                }
                 done += 1;
             }
             cross_validation.push(summarise(architecture, variant, runs, augmentation));
@@ -433,15 +511,17 @@ pub fn run_protocol(
                     .filter(|r| halves.get(&r.sequence) == Some(&half))
                     .cloned()
                     .collect();
-                let (model, report) =
-                    train_variant(architecture, variant, &training, options, half_rvae)?;
-                augmentation.extend(report);
-                runs.push(evaluate_model(
-                    &model,
-                    &held_out_tracks,
-                    options.tau,
-                    &options.rule,
-                )?);
+                for seeded in seeded_options(options) {
+                    let (model, report) =
+                        train_variant(architecture, variant, &training, &seeded, half_rvae)?;
+                    augmentation.extend(report);
+                    runs.push(evaluate_model(
+                        &model,
+                        &held_out_tracks,
+                        options.tau,
+                        &options.rule,
+                    )?);
+                }
                 done += 1;
             }
             held_out_results.push(summarise(architecture, variant, runs, augmentation));
@@ -450,7 +530,7 @@ pub fn run_protocol(
     progress(done, total, "done");
     Ok(ProtocolResults {
         options: options.clone(),
-        cv_sequences: sequences,
+        cv_sequences: folds.len(),
         cv_positive_sequences,
         held_out_sequences,
         cross_validation,
@@ -458,14 +538,15 @@ pub fn run_protocol(
     })
 }
 
-/// Both tables in the paper's layout (architecture × variant × six metrics, mean ± s.d.),
-/// the best value of each column per table in bold.
+/// Both tables in the paper's layout (architecture × variant × six metrics, mean ± s.d. over
+/// the runs and the 95 % interval of the mean), the best value of each column per table in
+/// bold.
 #[must_use]
 pub fn tables_markdown(results: &ProtocolResults) -> String {
     let mut out = String::new();
     let o = &results.options;
     out.push_str(&format!(
-        "# Intent detection, the paper's protocol\n\nτ = {}, T = {}, k_run = {}, a window truly positive from {} positive frames. Backbones: {} epochs, batch {}, Adam lr {}; MINT-RVAE: {} epochs, rebalanced to minority/majority = {}.\n\n",
+        "# Intent detection, the paper's protocol\n\nτ = {}, T = {}, k_run = {}, a window truly positive from {} positive frames. Backbones: {} epochs, batch {}, Adam lr {}, {} training seed(s) per split; MINT-RVAE: {} epochs, rebalanced to minority/majority = {}. Cells: mean ± s.d. over the runs (folds × seeds) [95 % Student-t interval of the mean].\n\n",
         o.tau,
         o.rule.window,
         o.rule.k_run,
@@ -473,11 +554,12 @@ pub fn tables_markdown(results: &ProtocolResults) -> String {
         o.train.epochs,
         o.train.batch,
         o.train.learning_rate,
+        o.seeds.max(1),
         o.rvae_train.epochs,
         o.augment_ratio
     ));
     out.push_str(&format!(
-        "## Table II: {}-fold stratified cross-validation (sequence-level folds) on the single-person environments\n\n{} sequences, {} with an intent onset.\n\n",
+        "## Table II: {}-fold stratified cross-validation (script-level folds: every variant of a scenario file in one fold) on the single-person environments\n\n{} sequences, {} with an intent onset.\n\n",
         o.folds, results.cv_sequences, results.cv_positive_sequences
     ));
     out.push_str(&table(&results.cross_validation));
@@ -518,7 +600,10 @@ fn table(rows: &[TableRow]) -> String {
         last = Some(row.architecture);
         out.push_str(&format!("| {architecture} | {} |", row.variant.label()));
         for (s, b) in row.summary.iter().zip(&best) {
-            let cell = format!("{:.3} ± {:.3}", s.mean, s.sd);
+            let cell = format!(
+                "{:.3} ± {:.3} [{:.3}, {:.3}]",
+                s.mean, s.sd, s.ci95[0], s.ci95[1]
+            );
             if s.mean == *b {
                 out.push_str(&format!(" **{cell}** |"));
             } else {
@@ -551,6 +636,51 @@ mod tests {
                 })
                 .collect(),
         }
+    }
+
+    #[test]
+    fn summaries_carry_a_t_interval() {
+        // Mean 5, s.d. 2.138 over 8 values: t(0.975, 7) = 2.365 → 5 ± 1.788.
+        let s = MeanSd::of(&[2.0, 4.0, 4.0, 4.0, 5.0, 5.0, 7.0, 9.0]);
+        assert!((s.mean - 5.0).abs() < 1e-12 && s.n == 8);
+        let half = 2.365 * s.sd / 8f64.sqrt();
+        assert!((s.ci95[0] - (5.0 - half)).abs() < 1e-9, "{s:?}");
+        assert!((t_975(40) - 2.021).abs() < 2e-3, "{}", t_975(40));
+        assert!((t_975(120) - 1.980).abs() < 2e-3, "{}", t_975(120));
+        let one = MeanSd::of(&[0.7]);
+        assert_eq!((one.sd, one.ci95), (0.0, [0.7, 0.7]));
+    }
+
+    #[test]
+    fn every_variant_of_a_script_falls_in_one_fold() {
+        let mut tracks = Vec::new();
+        for script in 0..6 {
+            for variant in 0..4 {
+                tracks.push(track(&format!("s{script}#{variant}"), Some(5)));
+                // The same case's rows from a second file of rows.
+                tracks.push(track(&format!("s{script}#{variant}@perception"), Some(5)));
+            }
+        }
+        let folds = stratified_folds(&tracks, 3, 7);
+        assert_eq!(folds.len(), 48);
+        for script in 0..6 {
+            let prefix = format!("s{script}#");
+            let of_script: std::collections::BTreeSet<usize> = folds
+                .iter()
+                .filter(|(id, _)| id.starts_with(&prefix))
+                .map(|(_, f)| *f)
+                .collect();
+            assert_eq!(of_script.len(), 1, "script {script}: {of_script:?}");
+        }
+        // Two scripts per fold.
+        for fold in 0..3 {
+            assert_eq!(folds.values().filter(|f| **f == fold).count(), 16);
+        }
+        assert_eq!(
+            script_of("library-direct-approach#3@perception"),
+            "library-direct-approach"
+        );
+        assert_eq!(script_of("plain"), "plain");
     }
 
     #[test]

@@ -142,24 +142,118 @@ impl Default for RoomSpec {
     }
 }
 
-/// What a scenario must achieve to pass.
+/// A late bound of the criteria: seconds after the truth onset, or the intending person's
+/// arrival (the end of their last walk from the onset on) plus an offset, written
+/// `"arrival"`, `"arrival+0.5"` or `"arrival-1"`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Deadline {
+    /// Seconds after the onset.
+    Seconds(f64),
+    /// Seconds after the intending person arrives (0: the arrival itself).
+    Arrival(f64),
+}
+
+impl Deadline {
+    /// The bound as sim time, for a person whose onset is `onset` and who arrived at `arrival`
+    /// (`None`: not within the case, so the case's `end` bounds it).
+    #[must_use]
+    pub fn resolve(self, onset: f64, arrival: Option<f64>, end: f64) -> f64 {
+        match self {
+            Self::Seconds(s) => onset + s,
+            Self::Arrival(offset) => arrival.map_or(end, |a| a + offset),
+        }
+    }
+
+    /// `"arrival"`, `"arrival+0.5"`, `"arrival-1"`.
+    fn parse_arrival(text: &str) -> Option<Self> {
+        let rest = text.trim().strip_prefix("arrival")?.trim();
+        if rest.is_empty() {
+            return Some(Self::Arrival(0.0));
+        }
+        let offset: f64 = rest.replace(' ', "").parse().ok()?;
+        (offset.is_finite() && (rest.starts_with('+') || rest.starts_with('-')))
+            .then_some(Self::Arrival(offset))
+    }
+}
+
+impl std::fmt::Display for Deadline {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Self::Seconds(s) => write!(f, "{s} s"),
+            Self::Arrival(o) if *o == 0.0 => f.write_str("arrival"),
+            Self::Arrival(o) => write!(f, "arrival{o:+}"),
+        }
+    }
+}
+
+impl Serialize for Deadline {
+    fn serialize<S: serde::Serializer>(
+        &self,
+        serializer: S,
+    ) -> std::result::Result<S::Ok, S::Error> {
+        match self {
+            Self::Seconds(s) => serializer.serialize_f64(*s),
+            Self::Arrival(_) => serializer.serialize_str(&self.to_string()),
+        }
+    }
+}
+
+impl<'de> Deserialize<'de> for Deadline {
+    fn deserialize<D: serde::Deserializer<'de>>(
+        deserializer: D,
+    ) -> std::result::Result<Self, D::Error> {
+        struct Visitor;
+        impl serde::de::Visitor<'_> for Visitor {
+            type Value = Deadline;
+            fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+                f.write_str("seconds after the onset, or \"arrival\" (optionally \"arrival+S\" / \"arrival-S\")")
+            }
+            fn visit_f64<E: serde::de::Error>(self, v: f64) -> std::result::Result<Deadline, E> {
+                Ok(Deadline::Seconds(v))
+            }
+            fn visit_i64<E: serde::de::Error>(self, v: i64) -> std::result::Result<Deadline, E> {
+                Ok(Deadline::Seconds(v as f64))
+            }
+            fn visit_u64<E: serde::de::Error>(self, v: u64) -> std::result::Result<Deadline, E> {
+                Ok(Deadline::Seconds(v as f64))
+            }
+            fn visit_str<E: serde::de::Error>(self, v: &str) -> std::result::Result<Deadline, E> {
+                Deadline::parse_arrival(v)
+                    .ok_or_else(|| E::invalid_value(serde::de::Unexpected::Str(v), &self))
+            }
+        }
+        deserializer.deserialize_any(Visitor)
+    }
+}
+
+/// What a scenario must achieve to pass. Every criterion must be able to fail: a late bound
+/// after the end of the scenario, or an early bound after the late one, is refused.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Criteria {
-    /// Detection must fall within `[early, late]` s of the truth onset.
-    pub onset_window: [f64; 2],
-    /// Whether a decision on a person without intent is tolerated.
+    /// The first decision on an intending person must fall within `[onset + early, late]`:
+    /// `early` s from the truth onset (negative: before it) up to the late bound. Decisions
+    /// before the window are early false alarms.
+    pub onset_window: (f64, Deadline),
+    /// Whether a decision on a person without intent (or on nobody) is tolerated.
     pub allow_false_alarms: bool,
-    /// The arm must start moving toward the person within this many s of the onset.
-    pub response_within: f64,
+    /// The arm must start greeting the intending person (not someone else) by this bound.
+    pub response_within: Deadline,
+    /// The share of this script's cases (variants) that must pass for the script's verdict
+    /// to pass (default 1: every case).
+    pub min_pass_rate: f64,
 }
 
 impl Default for Criteria {
+    /// Decided from 1 s before the onset to 2 s after it (a decision needs a full 15-frame
+    /// window and a 7-frame run, 1.33 s at 15 fps, so a tighter late bound could not be met by
+    /// a person first seen at their onset), the greeting under way within 2.5 s.
     fn default() -> Self {
         Self {
-            onset_window: [-1.0, 0.5],
+            onset_window: (-1.0, Deadline::Seconds(2.0)),
             allow_false_alarms: false,
-            response_within: 1.5,
+            response_within: Deadline::Seconds(2.5),
+            min_pass_rate: 1.0,
         }
     }
 }
@@ -535,6 +629,76 @@ impl Scenario {
         &self.path
     }
 
+    /// Criteria that can fail: bounds in order, late bounds before the end of the scenario,
+    /// `"arrival"` only where every intending person walks after their onset.
+    fn validate_criteria(&self) -> std::result::Result<(), Problem> {
+        let criteria = self.criteria.get_ref();
+        let whole = self.criteria.span();
+        let (early, late) = criteria.onset_window;
+        if !(0.0..=1.0).contains(&criteria.min_pass_rate) {
+            return Err((
+                whole,
+                format!(
+                    "criteria.min_pass_rate = {}: expected a share in [0, 1]",
+                    criteria.min_pass_rate
+                ),
+            ));
+        }
+        // Without an intending person the bounds judge nobody.
+        if self.person.iter().all(|p| p.intent_from.is_none()) {
+            return Ok(());
+        }
+        // The shortest the scenario can be: a late bound past it can never fail.
+        let shortest = self.duration.get_ref().bounds().0;
+        if !early.is_finite() {
+            return Err((
+                whole,
+                format!("criteria.onset_window = [{early}, {late}]: expected a finite early bound"),
+            ));
+        }
+        for (what, deadline, after) in [
+            ("criteria.onset_window's late bound", late, early),
+            ("criteria.response_within", criteria.response_within, 0.0),
+        ] {
+            match deadline {
+                Deadline::Seconds(s) if !s.is_finite() || s <= after => {
+                    return Err((
+                        whole,
+                        format!("{what} = {s} s: expected a finite bound after {after} s"),
+                    ));
+                }
+                Deadline::Seconds(s) if s >= shortest => {
+                    return Err((
+                        whole,
+                        format!(
+                            "{what} = {s} s after the onset falls after the end of the scenario ({shortest} s): it can never fail; use a bound inside it or \"arrival\""
+                        ),
+                    ));
+                }
+                Deadline::Seconds(_) => {}
+                Deadline::Arrival(_) => {
+                    for (i, person) in self.person.iter().enumerate() {
+                        if let Some(from) = &person.intent_from
+                            && !person.action[*from.get_ref() - 1..]
+                                .iter()
+                                .any(|a| matches!(a.get_ref(), ActionSpec::Walk { .. }))
+                        {
+                            return Err((
+                                whole,
+                                format!(
+                                    "{what} = \"arrival\": person {} does not walk from their onset (action {}) on, so they never arrive",
+                                    i + 1,
+                                    from.get_ref()
+                                ),
+                            ));
+                        }
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+
     fn validate(&self) -> std::result::Result<(), Problem> {
         if self.name.trim().is_empty() {
             return Err((0..0, "name: expected a non-empty string".to_owned()));
@@ -578,18 +742,6 @@ impl Scenario {
                 format!("robot.start: expected 6 finite joint angles (rad), got {start:?}"),
             ));
         }
-        let criteria = self.criteria.get_ref();
-        let whole = self.criteria.span();
-        let [early, late] = criteria.onset_window;
-        if !(early <= late && early.is_finite() && late.is_finite()) {
-            return Err((
-                whole,
-                format!("criteria.onset_window = [{early}, {late}]: expected early <= late"),
-            ));
-        }
-        if criteria.response_within.is_nan() || criteria.response_within <= 0.0 {
-            return Err((whole, "criteria.response_within: expected > 0 s".to_owned()));
-        }
         for person in &self.person {
             let b = &person.body;
             for (value, what) in [
@@ -620,7 +772,7 @@ impl Scenario {
                 validate_action(action)?;
             }
         }
-        Ok(())
+        self.validate_criteria()
     }
 
     /// Every concrete case of this file, in variant order.

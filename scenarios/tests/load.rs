@@ -159,11 +159,13 @@ duration = { uniform = [4.0, 8.0] }
 }
 
 #[test]
-fn the_shipped_suites_load_and_hold_hundreds_of_sequences() {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("suites");
+fn the_shipped_suites_and_training_scripts_load_and_hold_hundreds_of_sequences() {
     let mut total = 0;
     let mut with_intent = 0;
-    for suite in ["library", "corridor", "two-person", "negatives"] {
+    for (root, suite) in ["suites", "training"].into_iter().flat_map(|root| {
+        ["library", "corridor", "two-person", "negatives"].map(move |suite| (root, suite))
+    }) {
+        let root = Path::new(env!("CARGO_MANIFEST_DIR")).join(root);
         let scenarios = load_suite(&root.join(suite)).unwrap();
         assert!(!scenarios.is_empty(), "{suite}");
         for scenario in scenarios {
@@ -182,9 +184,67 @@ fn the_shipped_suites_load_and_hold_hundreds_of_sequences() {
             }
         }
     }
-    assert!(total >= 200, "{total} sequences");
+    assert!(total >= 400, "{total} sequences");
     assert!(
         with_intent >= 80 && with_intent < total,
         "{with_intent} of {total} with intent"
     );
+}
+
+#[test]
+fn criteria_that_cannot_fail_are_refused_where_they_are_written() {
+    let with = |criteria: &str| format!("{GOOD}\n[criteria]\n{criteria}\n");
+    // A late bound after the end of the 5 s scenario can never fail.
+    let (line, column, message) = error_at(&with("onset_window = [-1.0, 6.0]"));
+    assert_eq!((line, column), (11, 1), "{message}");
+    assert!(
+        message.contains("after the end of the scenario"),
+        "{message}"
+    );
+    // The early bound after the late one.
+    let (_, _, message) = error_at(&with("onset_window = [2.0, 1.0]"));
+    assert!(
+        message.contains("expected a finite bound after 2 s"),
+        "{message}"
+    );
+    // A response deadline after the end.
+    let (_, _, message) = error_at(&with("response_within = 5.0"));
+    assert!(message.contains("criteria.response_within"), "{message}");
+    // "arrival" for a person who never walks from their onset on.
+    let standing = GOOD.replace(
+        "walk = { to = [[1.5, 0.0]], speed = 1.0 }",
+        "idle = { duration = 2.0 }",
+    );
+    let (_, _, message) = error_at(&format!(
+        "{standing}\n[criteria]\nonset_window = [-1.0, \"arrival\"]\n"
+    ));
+    assert!(message.contains("never arrive"), "{message}");
+    // Neither a number nor "arrival".
+    let (_, _, message) = error_at(&with("onset_window = [-1.0, \"soon\"]"));
+    assert!(message.contains("\"arrival\""), "{message}");
+}
+
+#[test]
+fn arrival_bounds_parse_with_an_offset() {
+    for (text, offset) in [("arrival", 0.0), ("arrival+0.5", 0.5), ("arrival-1", -1.0)] {
+        let source = format!(
+            "{GOOD}\n[criteria]\nonset_window = [-1.0, \"{text}\"]\nresponse_within = \"{text}\"\n"
+        );
+        let case = load_str(&source, Path::new("arrival.toml"))
+            .unwrap()
+            .case(0);
+        assert_eq!(
+            case.criteria.onset_window.1,
+            hri_scenarios::Deadline::Arrival(offset)
+        );
+        assert_eq!(
+            case.criteria.onset_window.1.resolve(1.0, Some(4.0), 9.0),
+            4.0 + offset
+        );
+        // Not arrived within the case: the case's end bounds it.
+        assert_eq!(case.criteria.onset_window.1.resolve(1.0, None, 9.0), 9.0);
+        let json = serde_json::to_string(&case.criteria).unwrap();
+        let back: hri_scenarios::Criteria = serde_json::from_str(&json).unwrap();
+        assert_eq!(back, case.criteria, "{json}");
+    }
 }

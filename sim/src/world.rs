@@ -107,6 +107,10 @@ pub struct LabelledTruth {
     pub onset: Option<f64>,
     /// Whether the scenario gives this person an intent at all.
     pub intends: bool,
+    /// When the person arrived (the end of their last walk from the onset on), s of sim time,
+    /// once it has happened; `None` for someone without intent.
+    #[serde(default)]
+    pub arrival: Option<f64>,
     /// Boxes, keypoints, expression.
     pub truth: PersonTruth,
     /// Floor position, m.
@@ -124,6 +128,9 @@ struct PersonRuntime {
     wave: Option<(f64, f64)>,
     expression: Option<(String, f64, f64, f64, f64)>,
     onset: Option<f64>,
+    /// The action whose end is the person's arrival: their last walk from the onset on.
+    arrival_action: Option<usize>,
+    arrival: Option<f64>,
     gone: bool,
     idle_phase: f64,
 }
@@ -199,6 +206,9 @@ impl PersonRuntime {
             };
             if !done {
                 break;
+            }
+            if self.arrival_action == Some(self.action) {
+                self.arrival = Some(t);
             }
             self.action += 1;
             self.action_started = None;
@@ -328,7 +338,16 @@ impl World {
             }
             body.prepare_expressions(assets, &units)?;
             let proportions = Proportions::of(&body)?;
+            let arrival_action = person.intent_from.and_then(|from| {
+                person
+                    .actions
+                    .iter()
+                    .rposition(|a| matches!(a, Action::Walk { .. }))
+                    .filter(|&last| last >= from)
+            });
             people.push(PersonRuntime {
+                arrival_action,
+                arrival: None,
                 follower: PathFollower::new(person.start, person.heading, Vec::new()),
                 case: person.clone(),
                 body,
@@ -464,6 +483,7 @@ impl World {
                 label,
                 onset: runtime.onset,
                 intends: runtime.case.intent_from.is_some(),
+                arrival: runtime.arrival,
                 truth: person_truth,
                 position: runtime.follower.position(),
             });

@@ -8,6 +8,7 @@ pub mod intent;
 pub mod perception;
 pub mod physics;
 pub mod render;
+pub mod robot;
 pub mod scenario;
 
 use std::ffi::OsStr;

@@ -120,6 +120,24 @@ pub struct ScenarioBenchArgs {
     json: bool,
 }
 
+/// Runs a measurement with a progress bar; prints its JSON alone on stdout and returns `None`
+/// when `json`, else returns the report for the text printer.
+fn measured<T: serde::Serialize>(
+    label: &str,
+    json: bool,
+    measure: impl FnOnce(&progress::ProgressBar) -> hri_bench::Result<T>,
+) -> anyhow::Result<Option<T>> {
+    let bar = progress::bar(0, label);
+    let report = measure(&bar);
+    bar.finish_and_clear();
+    let report = report?;
+    if json {
+        println!("{}", serde_json::to_string_pretty(&report)?);
+        return Ok(None);
+    }
+    Ok(Some(report))
+}
+
 pub fn run(command: BenchCommand) -> anyhow::Result<()> {
     match command {
         BenchCommand::Physics(args) => physics(&args),
@@ -131,20 +149,16 @@ pub fn run(command: BenchCommand) -> anyhow::Result<()> {
 }
 
 fn physics(args: &PhysicsArgs) -> anyhow::Result<()> {
-    let bar = progress::bar(0, "physics (ms)");
-    let report = hri_bench::bench::physics::measure_physics(
-        &PhysicsOptions {
-            seconds: args.seconds,
-            rate: args.rate,
-        },
-        &bar,
-    );
-    bar.finish_and_clear();
-    let report = report?;
-    if args.json {
-        println!("{}", serde_json::to_string_pretty(&report)?);
+    let options = PhysicsOptions {
+        seconds: args.seconds,
+        rate: args.rate,
+    };
+    let Some(report) = measured("physics (ms)", args.json, |bar| {
+        hri_bench::bench::physics::measure_physics(&options, bar)
+    })?
+    else {
         return Ok(());
-    }
+    };
     println!(
         "physics benchmark, MyCobot 320 at {} Hz, {} s per case, single thread",
         report.rate_hz, report.seconds
@@ -163,24 +177,20 @@ fn physics(args: &PhysicsArgs) -> anyhow::Result<()> {
 }
 
 fn render(args: &RenderBenchArgs) -> anyhow::Result<()> {
-    let bar = progress::bar(0, "render (frames)");
-    let report = hri_bench::bench::render::measure(
-        &RenderBenchOptions {
-            frames: args.frames,
-            width: args.width,
-            height: args.height,
-            peer_python: args.peer_python.clone(),
-            full_detail: args.full_detail,
-            no_peer: args.no_peer,
-        },
-        &bar,
-    );
-    bar.finish_and_clear();
-    let report = report?;
-    if args.json {
-        println!("{}", serde_json::to_string_pretty(&report)?);
+    let options = RenderBenchOptions {
+        frames: args.frames,
+        width: args.width,
+        height: args.height,
+        peer_python: args.peer_python.clone(),
+        full_detail: args.full_detail,
+        no_peer: args.no_peer,
+    };
+    let Some(report) = measured("render (frames)", args.json, |bar| {
+        hri_bench::bench::render::measure(&options, bar)
+    })?
+    else {
         return Ok(());
-    }
+    };
     println!(
         "render benchmark, {}×{} on {}, median of {} frames, people at {}",
         report.width,
@@ -214,22 +224,18 @@ fn render(args: &RenderBenchArgs) -> anyhow::Result<()> {
 }
 
 fn intent(args: &IntentBenchArgs) -> anyhow::Result<()> {
-    let bar = progress::bar(0, "intent");
-    let report = hri_bench::bench::intent::measure(
-        &IntentBenchOptions {
-            windows: args.windows,
-            frames: args.frames,
-            peer_python: args.peer_python.clone(),
-            no_peer: args.no_peer,
-        },
-        &bar,
-    );
-    bar.finish_and_clear();
-    let report = report?;
-    if args.json {
-        println!("{}", serde_json::to_string_pretty(&report)?);
+    let options = IntentBenchOptions {
+        windows: args.windows,
+        frames: args.frames,
+        peer_python: args.peer_python.clone(),
+        no_peer: args.no_peer,
+    };
+    let Some(report) = measured("intent", args.json, |bar| {
+        hri_bench::bench::intent::measure(&options, bar)
+    })?
+    else {
         return Ok(());
-    }
+    };
     println!(
         "intent benchmark: pose+emotion (58 inputs), T = {WINDOW}, batch 64, burn flex CPU backend"
     );
@@ -264,20 +270,17 @@ fn intent(args: &IntentBenchArgs) -> anyhow::Result<()> {
 }
 
 fn perception(args: &PerceptionBenchArgs) -> anyhow::Result<()> {
-    let bar = progress::bar(0, "perception");
-    let rows = hri_bench::bench::perception::measure(
-        &PerceptionBenchOptions {
-            iterations: args.iterations,
-            no_peer: args.no_peer,
-        },
-        &bar,
-    );
-    bar.finish_and_clear();
-    let rows = rows?;
-    if args.json {
-        println!("{}", serde_json::to_string_pretty(&json!({"rows": rows}))?);
+    let options = PerceptionBenchOptions {
+        iterations: args.iterations,
+        no_peer: args.no_peer,
+    };
+    let Some(rows) = measured("perception", args.json, |bar| {
+        Ok(json!({"rows": hri_bench::bench::perception::measure(&options, bar)?}))
+    })?
+    else {
         return Ok(());
-    }
+    };
+    let rows = rows["rows"].as_array().cloned().unwrap_or_default();
     println!(
         "perception at 640×480 (median of {} runs; ms)",
         args.iterations
@@ -307,21 +310,15 @@ fn perception(args: &PerceptionBenchArgs) -> anyhow::Result<()> {
 
 fn scenario(args: &ScenarioBenchArgs) -> anyhow::Result<()> {
     let model = default_model::resolve_with_progress(args.model.as_deref())?;
-    let bar = progress::bar(0, "scenario");
-    let out = hri_bench::bench::scenario::measure(
-        &ScenarioBenchOptions {
-            cases: args.cases,
-            frames: args.frames,
-            no_perception: args.no_perception,
-            model,
-        },
-        &bar,
-    );
-    bar.finish_and_clear();
-    let out = out?;
-    if args.json {
-        println!("{}", serde_json::to_string_pretty(&out)?);
-    } else {
+    let options = ScenarioBenchOptions {
+        cases: args.cases,
+        frames: args.frames,
+        no_perception: args.no_perception,
+        model,
+    };
+    if let Some(out) = measured("scenario", args.json, |bar| {
+        hri_bench::bench::scenario::measure(&options, bar)
+    })? {
         for (key, value) in &out {
             println!("{key:<28} {value}");
         }

@@ -10,7 +10,7 @@ use hri_intent::data::{FrameRow, group_tracks, read_rows, write_csv, write_jsonl
 use hri_intent::features::{InputVariant, WINDOW};
 use hri_intent::metrics::SequenceRule;
 use hri_intent::protocol::{
-    ProtocolOptions, Variant, evaluate_model, run_protocol, tables_markdown,
+    MeanSd, ProtocolOptions, Variant, evaluate_model, run_protocol, tables_markdown,
 };
 use hri_intent::realism::{DiscriminatorOptions, discriminative_score, pca_embedding};
 use hri_intent::rvae::{RvaeTrainOptions, SampleClass, TrainedRvae, window_is_positive};
@@ -88,6 +88,14 @@ pub struct TrainArgs {
     /// Minority / majority window ratio after augmentation (1.0: balanced).
     #[arg(long, default_value_t = 1.0)]
     augment_ratio: f64,
+    /// Train K models, seeded seed, seed + 1, …, into `<out>/seed-<s>` (one model: `<out>`).
+    #[arg(long, default_value_t = 1,
+        value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..=100))]
+    seeds: usize,
+    /// Rows to evaluate every trained model on (with --seeds: mean ± s.d. and a 95 % interval
+    /// over the seeds, written to `<out>/seeds.json`).
+    #[arg(long)]
+    eval: Option<PathBuf>,
 }
 
 /// Evaluation protocols.
@@ -145,6 +153,11 @@ pub struct EvalArgs {
     /// Protocol: seed of folds and training.
     #[arg(long, default_value_t = 42)]
     seed: u64,
+    /// Protocol: training seeds per split (each run repeated with seed, seed + 1, …); the
+    /// tables summarise every run with a 95 % interval.
+    #[arg(long, default_value_t = 1,
+        value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..=100))]
+    seeds: usize,
     /// Print JSON instead of text.
     #[arg(long)]
     json: bool,
@@ -247,11 +260,13 @@ pub fn run(command: IntentCommand) -> anyhow::Result<()> {
     }
 }
 
-fn train_command(args: &TrainArgs) -> anyhow::Result<()> {
-    let rows = read_rows(&args.data)?;
-    if rows.is_empty() {
-        bail!("{}: no rows", args.data.display());
-    }
+/// Trains one model with `seed` into `out`; returns it.
+fn train_one(
+    args: &TrainArgs,
+    rows: &[FrameRow],
+    seed: u64,
+    out: &Path,
+) -> anyhow::Result<TrainedModel> {
     let request = TrainRequest {
         architecture: architecture(args.arch),
         input: match args.input {
@@ -261,7 +276,7 @@ fn train_command(args: &TrainArgs) -> anyhow::Result<()> {
         },
         hidden: args.hidden,
         epochs: args.epochs,
-        seed: args.seed,
+        seed,
         augment: (args.augment == Some(Augment::MintRvae)).then(|| Augmentation {
             rvae_model: args.rvae_model.clone(),
             rvae_epochs: args.rvae_epochs,
@@ -269,7 +284,7 @@ fn train_command(args: &TrainArgs) -> anyhow::Result<()> {
         }),
     };
     let bar = progress::bar(args.epochs as u64, "training");
-    let trained = train_on_rows(&rows, &request, &bar)
+    let trained = train_on_rows(rows, &request, &bar)
         .with_context(|| format!("training on {}", args.data.display()));
     bar.finish_and_clear();
     let trained = trained?;
@@ -290,8 +305,8 @@ fn train_command(args: &TrainArgs) -> anyhow::Result<()> {
     }
     trained
         .model
-        .save(&args.out)
-        .with_context(|| format!("saving the model to {}", args.out.display()))?;
+        .save(out)
+        .with_context(|| format!("saving the model to {}", out.display()))?;
     let losses = &trained.model.training.epoch_losses;
     println!(
         "trained {:?} ({:?} input, hidden {}) on {} windows from {} tracks: loss {:.4} → {:.4}; saved {}",
@@ -302,8 +317,102 @@ fn train_command(args: &TrainArgs) -> anyhow::Result<()> {
         trained.tracks,
         losses.first().copied().unwrap_or(f64::NAN),
         losses.last().copied().unwrap_or(f64::NAN),
-        args.out.display()
+        out.display()
     );
+    Ok(trained.model)
+}
+
+#[derive(Debug, Serialize)]
+struct SeedsReport {
+    seeds: Vec<u64>,
+    eval: Option<String>,
+    final_loss: MeanSd,
+    frame_auroc: Option<MeanSd>,
+    frame_macro_f1: Option<MeanSd>,
+    frame_balanced_accuracy: Option<MeanSd>,
+    sequence_auroc: Option<MeanSd>,
+    sequence_macro_f1: Option<MeanSd>,
+    sequence_balanced_accuracy: Option<MeanSd>,
+}
+
+fn train_command(args: &TrainArgs) -> anyhow::Result<()> {
+    let rows = read_rows(&args.data)?;
+    if rows.is_empty() {
+        bail!("{}: no rows", args.data.display());
+    }
+    let eval_tracks = match &args.eval {
+        Some(path) => Some(group_tracks(&read_rows(path)?)),
+        None => None,
+    };
+    let seeds: Vec<u64> = (0..args.seeds as u64)
+        .map(|s| args.seed.wrapping_add(s))
+        .collect();
+    let (mut losses, mut metrics) = (Vec::new(), Vec::new());
+    for &seed in &seeds {
+        let out = if args.seeds == 1 {
+            args.out.clone()
+        } else {
+            args.out.join(format!("seed-{seed}"))
+        };
+        let model = train_one(args, &rows, seed, &out)?;
+        losses.push(
+            model
+                .training
+                .epoch_losses
+                .last()
+                .copied()
+                .unwrap_or(f64::NAN),
+        );
+        if let Some(tracks) = &eval_tracks {
+            metrics.push(evaluate_model(
+                &model,
+                tracks,
+                0.5,
+                &SequenceRule::default(),
+            )?);
+        }
+    }
+    if args.seeds == 1 && eval_tracks.is_none() {
+        return Ok(());
+    }
+    let column = |f: fn(&hri_intent::protocol::RunMetrics) -> f64| {
+        (!metrics.is_empty()).then(|| MeanSd::of(&metrics.iter().map(f).collect::<Vec<_>>()))
+    };
+    let report = SeedsReport {
+        seeds: seeds.clone(),
+        eval: args.eval.as_ref().map(|p| p.display().to_string()),
+        final_loss: MeanSd::of(&losses),
+        frame_auroc: column(|m| m.frame.auroc),
+        frame_macro_f1: column(|m| m.frame.macro_f1),
+        frame_balanced_accuracy: column(|m| m.frame.balanced_accuracy),
+        sequence_auroc: column(|m| m.sequence.auroc),
+        sequence_macro_f1: column(|m| m.sequence.macro_f1),
+        sequence_balanced_accuracy: column(|m| m.sequence.balanced_accuracy),
+    };
+    let show = |name: &str, m: &Option<MeanSd>| {
+        if let Some(m) = m {
+            println!(
+                "  {name:<28} {:.3} ± {:.3} [95 % {:.3}, {:.3}] over {} seeds",
+                m.mean, m.sd, m.ci95[0], m.ci95[1], m.n
+            );
+        }
+    };
+    println!("over training seeds {seeds:?}:");
+    show("final training loss", &Some(report.final_loss));
+    show("frame AUROC", &report.frame_auroc);
+    show("frame macro-F1", &report.frame_macro_f1);
+    show("frame balanced accuracy", &report.frame_balanced_accuracy);
+    show("sequence AUROC", &report.sequence_auroc);
+    show("sequence macro-F1", &report.sequence_macro_f1);
+    show(
+        "sequence balanced accuracy",
+        &report.sequence_balanced_accuracy,
+    );
+    hri_bench::error::create_dir(&args.out)?;
+    let path = args.out.join("seeds.json");
+    std::fs::write(&path, serde_json::to_string_pretty(&report)?)
+        .with_context(|| format!("writing {}", path.display()))?;
+    println!("wrote {}", path.display());
     Ok(())
 }
 
@@ -519,6 +628,7 @@ fn protocol_command(args: &EvalArgs) -> anyhow::Result<()> {
         variants: Variant::ALL.to_vec(),
         tau: args.tau,
         seed: args.seed,
+        seeds: args.seeds,
         ..ProtocolOptions::default()
     };
     options.rule.k_run = args.k_run;

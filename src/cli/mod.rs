@@ -2,6 +2,7 @@
 //! shows progress, prints, and returns `anyhow::Result`; no module here imports another.
 
 mod bench;
+mod compare;
 mod dataset;
 mod intent;
 mod node;
@@ -40,12 +41,15 @@ enum Command {
     Perceive(perceive::PerceiveArgs),
     /// Run a scenario file or suite through the nodes over Zenoh; score, report, trace.
     Run(run::RunArgs),
-    /// The shipped regression suite (first variant of every scenario) as a CI gate.
+    /// The shipped regression suites (3 variants of every script) as a CI gate.
     Test(run::TestArgs),
     /// The README's main job: a library scenario end to end; report and trace.
     Demo(run::DemoArgs),
     /// Run scenarios and write every topic to an MCAP trace (no pass/fail exit).
     Record(run::RecordArgs),
+    /// Compare two reports of the same suite case by case; non-zero exit on a significant
+    /// regression.
+    Compare(compare::CompareArgs),
     /// Rerun perception and intent on a trace's frames and score again (a new model, an old trace).
     Replay(replay::ReplayArgs),
     /// Sweep τ × k_run over a suite's recorded probabilities: trade-offs, Pareto front, plots,
@@ -57,6 +61,12 @@ enum Command {
     Node(node::NodeArgs),
     /// The bus's topics and message types (for writing your own node).
     Topics,
+    /// Write the reference detectors a trustworthy bench must fail (always-on, never-on,
+    /// smile-only, facing-only) as ONNX intent models into a folder.
+    Fixtures {
+        /// Folder for the `.onnx` files.
+        out: std::path::PathBuf,
+    },
     /// Rerunnable speed measurements (physics steps/s, ...).
     #[command(subcommand)]
     Bench(bench::BenchCommand),
@@ -75,6 +85,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Dataset(args) => dataset::run(&args),
         Command::Record(args) => run::record(&args),
         Command::Replay(args) => replay::run(&args),
+        Command::Compare(args) => compare::run(&args),
         Command::Tune(args) => tune::run(&args),
         Command::Node(args) => node::run(&args),
         Command::Topics => {
@@ -103,6 +114,12 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
             Ok(())
         }
         Command::Bench(command) => bench::run(command),
+        Command::Fixtures { out } => {
+            for file in hri_bench::fixtures::write_detectors(&out)? {
+                println!("{}", file.display());
+            }
+            Ok(())
+        }
     }
 }
 

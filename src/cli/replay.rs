@@ -43,7 +43,7 @@ pub fn run(args: &ReplayArgs) -> anyhow::Result<()> {
         report.write(dir)?;
     }
     print!("{}", report.markdown());
-    if report.summary.passed < report.summary.scenarios {
+    if !report.passed() {
         bail!(
             "{} of {} scenarios failed",
             report.summary.scenarios - report.summary.passed,

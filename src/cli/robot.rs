@@ -1,16 +1,11 @@
 //! `hri-bench robot info` and `hri-bench robot demo`.
 
 use std::path::{Path, PathBuf};
-use std::sync::Arc;
-use std::time::Instant;
 
-use anyhow::{Context, bail};
+use anyhow::Context;
 use clap::{Args, Subcommand};
-use hri_bench::digest::Digest;
-use hri_robot::{
-    ArmSim, ArmSimConfig, LoadOptions, LookAtOptions, MYCOBOT_CAMERA_LINK, MeshResolver, RobotModel,
-};
-use nalgebra::{Isometry3, Point3};
+use hri_robot::{LoadOptions, MeshResolver, RobotModel};
+use nalgebra::Isometry3;
 use serde::Serialize;
 
 #[derive(Debug, Subcommand)]
@@ -206,136 +201,9 @@ fn info(args: &InfoArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// One leg of the demo: where the arm goes and why.
-struct Leg {
-    label: &'static str,
-    target: Vec<f64>,
-}
-
-/// The scripted demo: look at three people standing around the arm, nod a greeting, go home.
-fn demo_script(model: &RobotModel) -> anyhow::Result<Vec<Leg>> {
-    let home = vec![0.0, -0.6, 1.2, 0.9, 0.0, 0.0];
-    let options = LookAtOptions::default();
-    let mut legs = vec![Leg {
-        label: "home (camera forward, level)",
-        target: home.clone(),
-    }];
-    let people = [
-        ("look at a person 2 m ahead", Point3::new(2.0, 0.0, 1.5)),
-        (
-            "look at a person 1.5 m to the left",
-            Point3::new(0.8, 1.3, 1.6),
-        ),
-        (
-            "look at a person 1.2 m to the right",
-            Point3::new(0.7, -1.0, 1.2),
-        ),
-    ];
-    let mut seed = home.clone();
-    for (label, point) in people {
-        let target = model.look_at(MYCOBOT_CAMERA_LINK, &point, &seed, &options)?;
-        seed.clone_from(&target);
-        legs.push(Leg { label, target });
-    }
-    let mut nod = seed.clone();
-    nod[4] += 0.35;
-    legs.push(Leg {
-        label: "greeting nod (wrist)",
-        target: nod,
-    });
-    legs.push(Leg {
-        label: "back to the person",
-        target: seed,
-    });
-    legs.push(Leg {
-        label: "home",
-        target: home,
-    });
-    Ok(legs)
-}
-
-#[derive(Debug, Serialize)]
-struct LegReport {
-    label: &'static str,
-    duration_s: f64,
-    max_tracking_error_moving_rad: f64,
-    tracking_error_at_rest_rad: f64,
-}
-
-#[derive(Debug, Serialize)]
-struct DemoReport {
-    robot: String,
-    rate_hz: f64,
-    steps: u64,
-    sim_time_s: f64,
-    wall_time_s: f64,
-    steps_per_second: f64,
-    max_tracking_error_moving_rad: f64,
-    max_tracking_error_at_rest_rad: f64,
-    final_joint_positions: Vec<f64>,
-    /// FNV-1a over the bits of every joint position at every step: equal digests mean
-    /// bit-identical trajectories.
-    trajectory_digest: String,
-    legs: Vec<LegReport>,
-}
-
 fn demo(args: &DemoArgs) -> anyhow::Result<()> {
-    if !(args.settle.is_finite() && args.settle >= 0.0) {
-        bail!(
-            "--settle {}: expected a non-negative number of seconds",
-            args.settle
-        );
-    }
-    let model = Arc::new(load_model(args.urdf.as_deref(), &args.model)?);
-    let legs = demo_script(&model)?;
-    let config = ArmSimConfig {
-        rate_hz: args.rate,
-        ..ArmSimConfig::default()
-    };
-    let mut sim = ArmSim::new(Arc::clone(&model), config)?;
-    let settle_steps = (args.settle * args.rate).round() as u64;
-    let mut digest = Digest::new();
-    let mut reports = Vec::with_capacity(legs.len());
-    let started = Instant::now();
-    for leg in &legs {
-        let outcome = sim.command(&leg.target)?;
-        let mut moving_error = 0.0f64;
-        while sim.is_moving() {
-            sim.step();
-            moving_error = moving_error.max(sim.tracking_error());
-            digest.update_f64s(&sim.joint_positions());
-        }
-        for _ in 0..settle_steps {
-            sim.step();
-            digest.update_f64s(&sim.joint_positions());
-        }
-        reports.push(LegReport {
-            label: leg.label,
-            duration_s: outcome.duration,
-            max_tracking_error_moving_rad: moving_error,
-            tracking_error_at_rest_rad: sim.tracking_error(),
-        });
-    }
-    let wall = started.elapsed().as_secs_f64();
-    let report = DemoReport {
-        robot: model.name().to_owned(),
-        rate_hz: args.rate,
-        steps: sim.steps(),
-        sim_time_s: sim.time(),
-        wall_time_s: wall,
-        steps_per_second: sim.steps() as f64 / wall.max(1e-9),
-        max_tracking_error_moving_rad: reports
-            .iter()
-            .map(|r| r.max_tracking_error_moving_rad)
-            .fold(0.0, f64::max),
-        max_tracking_error_at_rest_rad: reports
-            .iter()
-            .map(|r| r.tracking_error_at_rest_rad)
-            .fold(0.0, f64::max),
-        final_joint_positions: sim.joint_positions(),
-        trajectory_digest: format!("{:016x}", digest.value()),
-        legs: reports,
-    };
+    let model = load_model(args.urdf.as_deref(), &args.model)?;
+    let report = hri_bench::bench::robot::run_demo(model, args.rate, args.settle)?;
     if args.json {
         println!("{}", serde_json::to_string_pretty(&report)?);
         return Ok(());

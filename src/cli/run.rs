@@ -179,13 +179,23 @@ fn run_and_print(
     Ok(report)
 }
 
-/// A non-zero exit when a scenario failed.
+/// A non-zero exit when a script's verdict failed (all its cases must pass, or the share its
+/// file states as `min_pass_rate`).
 fn finish(report: &Report) -> anyhow::Result<()> {
-    if report.summary.passed < report.summary.scenarios {
+    if !report.passed() {
+        let failed: Vec<&str> = report
+            .scripts
+            .iter()
+            .filter(|s| !s.verdict_passed)
+            .map(|s| s.script.as_str())
+            .collect();
         bail!(
-            "{} of {} scenarios failed",
+            "{} of {} scripts failed ({} of {} cases): {}",
+            failed.len(),
+            report.scripts.len(),
             report.summary.scenarios - report.summary.passed,
-            report.summary.scenarios
+            report.summary.scenarios,
+            failed.join(", ")
         );
     }
     Ok(())
@@ -207,9 +217,15 @@ pub fn record(args: &RecordArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// Variants of each script `test` runs by default: 19 scripts × 3 variants ≈ 9.5 sim-minutes,
+/// which the serial lockstep loop runs in about 10 minutes on the 2-core reference machine
+/// (about 1× real time with full perception) — three draws per script, so that one unlucky
+/// variant does not flip a verdict unnoticed, within a gate a team can run on every change.
+pub const TEST_VARIANTS: u32 = 3;
+
 pub fn test(args: &TestArgs) -> anyhow::Result<()> {
-    // The shipped regression suite: the first variant of every scenario file.
-    let variants = Some(args.options.variants.unwrap_or(1));
+    // The shipped regression suites: the first TEST_VARIANTS variants of every script.
+    let variants = Some(args.options.variants.unwrap_or(TEST_VARIANTS));
     let cases = load_cases(&hri_bench::paths::suites_dir(), variants, 0)?;
     let options = args.options.suite_options()?;
     let report = run_and_print("regression", &cases, &options)?;

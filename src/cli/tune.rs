@@ -43,6 +43,10 @@ pub struct TuneArgs {
     /// Output folder (traces cache, sweep.json, detector.toml, plots, report.html).
     #[arg(long, default_value = "tune-report")]
     out: PathBuf,
+    /// Another scenario file or suite: the recommendation is scored on it too, out of sample
+    /// (without it the report says its figures are in-sample).
+    #[arg(long)]
+    validate: Option<PathBuf>,
 }
 
 fn seconds(text: &str) -> anyhow::Result<f64> {
@@ -95,7 +99,12 @@ pub fn run(args: &TuneArgs) -> anyhow::Result<()> {
         args.model.clone()
     };
     let cases = load_cases(&args.suite, args.variants, 0)?;
+    let validation_cases = match &args.validate {
+        Some(path) => Some(load_cases(path, args.variants, 0)?),
+        None => None,
+    };
     let mut traces = Vec::new();
+    let mut validation = Vec::new();
     for model in &models {
         let name = name_of(model);
         let source = if args.oracle {
@@ -110,7 +119,18 @@ pub fn run(args: &TuneArgs) -> anyhow::Result<()> {
         let cache = args.out.join(format!("traces-{name}.json"));
         let recorded = person_traces(&cases, &source, Some(&cache), &bar);
         bar.finish_and_clear();
-        traces.push((name, recorded?));
+        let (recorded, reused) = recorded?;
+        if reused {
+            eprintln!("traces: reusing {}", cache.display());
+        }
+        traces.push((name.clone(), recorded));
+        if let Some(held) = &validation_cases {
+            let bar = progress::bar(total_frames(held), &format!("validation traces of {name}"));
+            let cache = args.out.join(format!("traces-{name}-validation.json"));
+            let recorded = person_traces(held, &source, Some(&cache), &bar);
+            bar.finish_and_clear();
+            validation.push(recorded?.0);
+        }
     }
     let options = TuneOptions {
         suite: args.suite.display().to_string(),
@@ -119,6 +139,10 @@ pub fn run(args: &TuneArgs) -> anyhow::Result<()> {
         windows,
         constraint,
         out: args.out.clone(),
+        validation: args
+            .validate
+            .as_ref()
+            .map(|p| (p.display().to_string(), validation)),
     };
     let bar = progress::bar(0, "sweep");
     let outcome = write_report(&options, &traces, &bar);
@@ -144,6 +168,26 @@ pub fn run(args: &TuneArgs) -> anyhow::Result<()> {
                 model.detector_file.display()
             ))
         );
+    }
+    for model in &outcome.models {
+        match (&model.recommended, &model.validated) {
+            (Some(_), Some(v)) => println!(
+                "{}: the recommendation on {} (out of sample): detection {:.0} %, median latency {}, {:.2} false alarms/min",
+                model.name,
+                args.validate
+                    .as_ref()
+                    .map_or(String::new(), |p| p.display().to_string()),
+                100.0 * v.detection_rate.unwrap_or(0.0),
+                v.median_latency_s
+                    .map_or("–".to_owned(), |l| format!("{l:+.2} s")),
+                v.false_alarms_per_min
+            ),
+            (Some(_), None) => println!(
+                "{}: these figures are in-sample (chosen and scored on the same traces); give --validate OTHER_SUITE to score the recommendation out of sample",
+                model.name
+            ),
+            _ => {}
+        }
     }
     println!("report: {}", outcome.report.display());
     Ok(())

@@ -359,7 +359,7 @@ mod tests {
             probability,
             run: 0,
             decided,
-            onset: decided,
+            first_decision: decided,
             bbox: [x, 220.0, 60.0, 200.0],
         }
     }

@@ -119,7 +119,7 @@ impl IntentTask {
             probability,
             run: state.run,
             decided: state.decided,
-            onset: state.onset,
+            first_decision: state.onset,
             bbox,
         })
     }

@@ -280,5 +280,11 @@ mod tests {
             flow(topics::PERCEPTION_PEOPLE).map(|f| f.subscribers),
             Some(vec!["intent", "runner"])
         );
+        // The answers stay off the bus: nobody publishes or subscribes to the truth.
+        let truth = flow(topics::TRUTH_PEOPLE).unwrap_or_else(|| panic!("no truth flow"));
+        assert!(
+            truth.publishers.is_empty() && truth.subscribers.is_empty(),
+            "{truth:?}"
+        );
     }
 }

@@ -70,7 +70,7 @@ pub struct Evaluation {
     pub median_latency_s: Option<f64>,
     /// 90th percentile, s.
     pub p90_latency_s: Option<f64>,
-    /// Decisions on people without intent per minute of traces.
+    /// Decisions on people without intent (every one) per minute of traces.
     pub false_alarms_per_min: f64,
     /// Frame-level macro-F1 at τ.
     pub frame_macro_f1: f64,
@@ -82,17 +82,15 @@ pub struct Evaluation {
     pub sequence_balanced_accuracy: f64,
 }
 
-/// The first frame at which the intent node's detector ([`OnlineDetector`]) decides on
-/// `probabilities` under `setting`.
-fn first_decision(probabilities: &[Option<f64>], setting: Setting) -> Option<usize> {
+/// Every frame at which the intent node's detector ([`OnlineDetector`]) starts deciding on
+/// `probabilities` under `setting` (each rising edge: every decision counts).
+fn decisions(probabilities: &[Option<f64>], setting: Setting) -> Vec<usize> {
     let config = DetectorConfig {
         tau: setting.tau,
         k_run: setting.k_run,
         window: setting.window.max(setting.k_run),
     };
-    OnlineDetector::rising_edges(config, probabilities)
-        .ok()
-        .and_then(|edges| edges.first().copied())
+    OnlineDetector::rising_edges(config, probabilities).unwrap_or_default()
 }
 
 /// The `q` quantile of sorted values by nearest rank.
@@ -120,15 +118,15 @@ pub fn evaluate(traces: &[PersonTrace], setting: Setting) -> Evaluation {
     };
     for trace in traces {
         minutes += trace.labels.len() as f64 * trace.frame_period / 60.0;
-        let decision = first_decision(&trace.probabilities, setting);
+        let edges = decisions(&trace.probabilities, setting);
         if trace.intends {
             intending += 1;
-            if let (Some(d), Some(onset)) = (decision, trace.onset_frame) {
+            if let (Some(&d), Some(onset)) = (edges.first(), trace.onset_frame) {
                 detected += 1;
                 latencies.push((d as f64 - onset as f64) * trace.frame_period);
             }
-        } else if decision.is_some() {
-            false_alarms += 1;
+        } else {
+            false_alarms += edges.len();
         }
         let (scored_labels, scored) = trace.scored();
         predictions.extend(scored.iter().map(|&p| p >= setting.tau));

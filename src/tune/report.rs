@@ -34,6 +34,10 @@ pub struct TuneOptions {
     pub constraint: Constraint,
     /// Output folder.
     pub out: PathBuf,
+    /// Another suite's traces per model (same order as the swept models), on which each
+    /// recommendation is scored out of sample; `None`: the report says its figures are
+    /// in-sample.
+    pub validation: Option<(String, Vec<Vec<PersonTrace>>)>,
 }
 
 /// What the sweep found for one model.
@@ -49,8 +53,11 @@ pub struct ModelOutcome {
     pub sweep_s: f64,
     /// Settings on the Pareto front.
     pub front: usize,
-    /// The recommended setting, if one satisfies the constraint.
+    /// The recommended setting, if one satisfies the constraint (its figures on the swept
+    /// suite: in-sample).
     pub recommended: Option<Evaluation>,
+    /// The same setting on the validation suite, when one was given (out of sample).
+    pub validated: Option<Evaluation>,
     /// The detector file written for it.
     pub detector_file: PathBuf,
 }
@@ -128,9 +135,16 @@ pub fn write_report(
         let sweep_s = started.elapsed().as_secs_f64();
         let front = pareto_front(&evaluations);
         let best = recommend(&evaluations, constraint);
+        let validation = match (&options.validation, &best) {
+            (Some((suite, per_model)), Some(b)) => per_model.get(outcomes.len()).map(
+                |v| serde_json::json!({"suite": suite, "recommended": evaluate(v, b.setting)}),
+            ),
+            _ => None,
+        };
         let sweep = serde_json::json!({
             "model": name, "settings": evaluations.len(), "sweep_seconds": sweep_s,
             "evaluations": evaluations, "pareto_front": front, "recommended": best,
+            "in_sample": validation.is_none(), "validation": validation,
         });
         crate::error::write(
             &options.out.join(format!("sweep-{name}.json")),
@@ -141,6 +155,12 @@ pub fn write_report(
         if let Some(best) = &best {
             crate::error::write(&detector_file, config_snippet(best, &why))?;
         }
+        let validated = match (&options.validation, &best) {
+            (Some((_, per_model)), Some(b)) => per_model
+                .get(outcomes.len())
+                .map(|validation| evaluate(validation, b.setting)),
+            _ => None,
+        };
         outcomes.push(ModelOutcome {
             name: name.clone(),
             traces: traces.len(),
@@ -148,6 +168,7 @@ pub fn write_report(
             sweep_s,
             front: front.len(),
             recommended: best,
+            validated,
             detector_file,
         });
         let _ = writeln!(
@@ -161,6 +182,42 @@ pub fn write_report(
                 b.setting.tau, b.setting.k_run, b.setting.window
             ))
         );
+        let row = |label: &str, e: &Evaluation| {
+            format!(
+                "<tr><td>{label}</td><td>{:.2}</td><td>{}</td><td>{}</td><td>{:.3}</td><td>{:.3}</td><td>{:.3}</td></tr>",
+                e.detection_rate.unwrap_or(0.0),
+                e.median_latency_s
+                    .map_or("–".into(), |v| format!("{v:+.2}")),
+                e.p90_latency_s.map_or("–".into(), |v| format!("{v:+.2}")),
+                e.false_alarms_per_min,
+                e.frame_macro_f1,
+                e.sequence_macro_f1
+            )
+        };
+        match (&options.validation, &best) {
+            (Some((suite, per_model)), Some(b)) => {
+                let _ = writeln!(
+                    html,
+                    "<p id=\"validation\">The recommendation, chosen on {}, scored on it (in-sample) and on {} (out of sample):</p><table border=1 cellpadding=3><tr><th>suite</th><th>detection</th><th>median latency s</th><th>p90 s</th><th>false alarms/min</th><th>frame F1</th><th>seq F1</th></tr>{}{}</table>",
+                    escape(&options.suite),
+                    escape(suite),
+                    row(&format!("{} (in-sample)", escape(&options.suite)), b),
+                    per_model
+                        .get(outcomes.len() - 1)
+                        .map(|v| row(
+                            &format!("{} (validation)", escape(suite)),
+                            &evaluate(v, b.setting)
+                        ))
+                        .unwrap_or_default()
+                );
+            }
+            _ => {
+                let _ = writeln!(
+                    html,
+                    "<p id=\"in-sample\"><b>These figures are in-sample:</b> the recommendation was chosen on the same traces it is scored on, so they flatter it. Give <code>--validate OTHER_SUITE</code> to score it on cases it was not chosen on.</p>"
+                );
+            }
+        }
         let _ = writeln!(
             html,
             "<table border=1 cellpadding=3><tr><th>τ</th><th>k_run</th><th>window</th><th>detection</th><th>median latency s</th><th>p90 s</th><th>false alarms/min</th><th>frame F1</th><th>frame BA</th><th>seq F1</th><th>seq BA</th></tr>"

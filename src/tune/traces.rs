@@ -61,13 +61,13 @@ struct TraceCache {
 }
 
 /// Every person's trace over `cases`, reusing `cache` when it was written for the same cases,
-/// model and source.
+/// model and source; the flag says whether it did.
 pub fn person_traces(
     cases: &[Case],
     source: &TraceSource,
     cache: Option<&Path>,
     progress: &ProgressBar,
-) -> Result<Vec<PersonTrace>> {
+) -> Result<(Vec<PersonTrace>, bool)> {
     let model = source.model();
     let mut digest = Digest::new();
     let cases_json =
@@ -86,8 +86,7 @@ pub fn person_traces(
         && let Ok(cached) = serde_json::from_slice::<TraceCache>(&bytes)
         && cached.key == key
     {
-        log::info!("traces: reusing {}", cache.display());
-        return Ok(cached.traces);
+        return Ok((cached.traces, true));
     }
     let traces = match source {
         TraceSource::Suite(options) => suite_traces(cases, options, progress)?,
@@ -101,7 +100,7 @@ pub fn person_traces(
         .map_err(|e| Error::invalid("traces", e.to_string()))?;
         crate::error::write(cache, bytes)?;
     }
-    Ok(traces)
+    Ok((traces, false))
 }
 
 fn suite_traces(
@@ -112,15 +111,15 @@ fn suite_traces(
     let run = run_suite("tune", cases, options, progress)?;
     let mut traces = Vec::new();
     for (scenario, case) in run.report.scenarios.iter().zip(cases) {
-        for (person, (labels, probabilities)) in scenario.people.iter().zip(&scenario.traces) {
+        for (person, frames) in scenario.people.iter().zip(&scenario.traces) {
             traces.push(PersonTrace {
                 scenario: scenario.name.clone(),
                 person: person.id,
                 intends: person.intends,
-                onset_frame: labels.iter().position(|&l| l == 1),
+                onset_frame: frames.labels.iter().position(|&l| l == 1),
                 frame_period: 1.0 / case.camera.rate,
-                labels: labels.clone(),
-                probabilities: probabilities.clone(),
+                labels: frames.labels.clone(),
+                probabilities: frames.probabilities.clone(),
             });
         }
     }
