@@ -42,6 +42,7 @@ pub mod replay;
 pub mod report;
 pub mod runner;
 pub mod score;
+pub mod snapshot;
 pub mod stats;
 pub mod suite;
 pub mod topics;

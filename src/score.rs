@@ -1022,6 +1022,27 @@ idle = {{ duration = 4.0 }}
     }
 
     #[test]
+    fn a_person_never_seen_is_a_miss_and_judged_on_no_frame() {
+        let case = scenario(WINDOW);
+        let mut records = Script::decisions(vec![], vec![]).frames();
+        for record in &mut records {
+            record.truth[0].truth.bbox = None;
+            if let Some(intent) = record.intent.as_mut() {
+                intent.tracks.retain(|t| t.track_id != 1);
+            }
+        }
+        let score = score_case(&case, &records, PERIOD, true);
+        let person = &score.people[0];
+        assert_eq!((person.coverage.not_seen, person.coverage.scored), (40, 0));
+        assert!(person.tracks.is_empty() && !person.detected && !person.late);
+        assert!(
+            score.reasons.iter().any(|r| r == "person 0: intent never detected"),
+            "{:?}",
+            score.reasons
+        );
+    }
+
+    #[test]
     fn time_to_correct_is_when_the_decision_holds_for_good() {
         let case = scenario(WINDOW);
         // Decided 1.5–2.0 s, dropped, decided again from 2.5 s to the end: correct for good

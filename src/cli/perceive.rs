@@ -10,26 +10,6 @@ use hri_perception::{
 };
 use serde_json::json;
 
-/// COCO-17 limbs drawn by `--draw`.
-const SKELETON: [(usize, usize); 16] = [
-    (5, 7),
-    (7, 9),
-    (6, 8),
-    (8, 10),
-    (5, 6),
-    (5, 11),
-    (6, 12),
-    (11, 12),
-    (11, 13),
-    (13, 15),
-    (12, 14),
-    (14, 16),
-    (0, 1),
-    (0, 2),
-    (1, 3),
-    (2, 4),
-];
-
 #[derive(Debug, Args)]
 pub struct PerceiveArgs {
     /// Input image (PNG).
@@ -157,46 +137,9 @@ pub fn run(args: &PerceiveArgs) -> anyhow::Result<()> {
         }
     }
     if let Some(path) = &args.draw {
-        let mut canvas = frame.clone();
-        for person in &people {
-            draw_box(&mut canvas, person.bbox, [0, 255, 0]);
-            for (a, b) in SKELETON {
-                let (p, q) = (person.keypoints[a], person.keypoints[b]);
-                if p[2] >= 0.3 && q[2] >= 0.3 {
-                    draw_line(&mut canvas, (p[0], p[1]), (q[0], q[1]), [255, 64, 0]);
-                }
-            }
-            if let Some(face) = person.face {
-                draw_box(&mut canvas, face.bbox, [0, 160, 255]);
-            }
-        }
-        canvas
+        hri_bench::snapshot::draw_people(&frame, &people)
             .write_png(path)
             .with_context(|| format!("writing --draw {}", path.display()))?;
     }
     Ok(())
-}
-
-fn put(frame: &mut Frame, x: i64, y: i64, color: [u8; 3]) {
-    if x >= 0 && y >= 0 && (x as u32) < frame.width && (y as u32) < frame.height {
-        let i = (y as usize * frame.width as usize + x as usize) * 3;
-        frame.rgb[i..i + 3].copy_from_slice(&color);
-    }
-}
-
-fn draw_line(frame: &mut Frame, a: (f32, f32), b: (f32, f32), color: [u8; 3]) {
-    let steps = (b.0 - a.0).abs().max((b.1 - a.1).abs()).ceil().max(1.0) as usize;
-    for s in 0..=steps {
-        let t = s as f32 / steps as f32;
-        let (x, y) = (a.0 + (b.0 - a.0) * t, a.1 + (b.1 - a.1) * t);
-        put(frame, x as i64, y as i64, color);
-        put(frame, x as i64 + 1, y as i64, color);
-    }
-}
-
-fn draw_box(frame: &mut Frame, [x, y, w, h]: [f32; 4], color: [u8; 3]) {
-    let corners = [(x, y), (x + w, y), (x + w, y + h), (x, y + h)];
-    for i in 0..4 {
-        draw_line(frame, corners[i], corners[(i + 1) % 4], color);
-    }
 }

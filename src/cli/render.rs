@@ -4,16 +4,9 @@
 use std::path::PathBuf;
 use std::time::Instant;
 
-use anyhow::{Context, bail};
+use anyhow::Context;
 use clap::Args;
-use hri_robot::{LookAtOptions, MYCOBOT_CAMERA_LINK, RobotModel};
-use hri_sim::human::motion::{MotionState, Proportions, bone_rotations, placement};
-use hri_sim::human::{BodyParams, HumanAssets, HumanBody, HumanPose, expression_units};
-use hri_sim::{
-    Intrinsics, RenderOptions, Renderer, Room, Scene, arm_camera, arm_mesh, link_poses_in_world,
-    person_truth,
-};
-use nalgebra::{Isometry3, Point3};
+use hri_bench::snapshot::{SnapshotOptions, render_people};
 use serde::Serialize;
 
 #[derive(Debug, Args)]
@@ -83,110 +76,34 @@ struct TruthFile {
     people: Vec<hri_sim::PersonTruth>,
 }
 
-/// Body variety for the default people: alternate genders, a few skin tones and clothes.
-fn default_body(index: usize, hair: bool) -> BodyParams {
-    use hri_sim::{HAIRS, SHIRTS, SKINS, TROUSERS};
-    BodyParams {
-        gender: if index.is_multiple_of(2) { 0.8 } else { 0.2 },
-        height: 0.4 + 0.1 * (index % 3) as f64,
-        skin: SKINS[index % SKINS.len()],
-        shirt: SHIRTS[index % SHIRTS.len()],
-        trousers: TROUSERS[index % TROUSERS.len()],
-        hair: hair.then(|| HAIRS[index % HAIRS.len()]),
-        ..BodyParams::default()
-    }
-}
-
 pub fn run(args: &RenderArgs) -> anyhow::Result<()> {
-    if !(args.distance.is_finite() && args.distance > 0.3) {
-        bail!("--distance {}: expected more than 0.3 m", args.distance);
-    }
-    if !(args.speed.is_finite() && (0.0..=3.0).contains(&args.speed)) {
-        bail!("--speed {}: expected 0–3 m/s", args.speed);
-    }
-    if !(10.0..=170.0).contains(&args.fov) {
-        bail!("--fov {}: expected 10–170 degrees", args.fov);
-    }
     let started = Instant::now();
-    let model = RobotModel::mycobot_320()?;
-    let room = Room::default();
-    let base = Isometry3::identity();
-    // Point the camera straight ahead at --look-height above the floor, `distance` away.
-    let home = [0.0, -0.6, 1.2, 0.9, 0.0, 0.0];
-    let ahead = Point3::new(args.distance + 0.1, 0.0, room.floor_z + args.look_height);
-    let q = model.look_at(
-        MYCOBOT_CAMERA_LINK,
-        &ahead,
-        &home,
-        &LookAtOptions::default(),
-    )?;
-    let intrinsics = Intrinsics::from_fov(args.width, args.height, args.fov);
-    let camera = arm_camera(&model, &base, &q, MYCOBOT_CAMERA_LINK, intrinsics)?;
-    let eye = camera.world_from_camera.translation.vector;
-
-    let mut scene = Scene {
-        meshes: vec![
-            room.mesh(),
-            arm_mesh(&model, &link_poses_in_world(&model, &base, &q)?),
-        ],
-        ..Scene::default()
+    let options = SnapshotOptions {
+        people: args.people,
+        distance: args.distance,
+        width: args.width,
+        height: args.height,
+        fov: args.fov,
+        expression: args.expression.clone(),
+        turn_deg: args.turn,
+        look_height: args.look_height,
+        gaze_at_camera: args.gaze == Gaze::Camera,
+        speed: args.speed,
+        phase: args.phase,
+        hair: args.hair,
+        wave: args.wave,
+        assets: args
+            .assets
+            .clone()
+            .unwrap_or_else(hri_bench::paths::asset_dir),
     };
-    let assets_dir = args
-        .assets
-        .clone()
-        .unwrap_or_else(hri_bench::paths::asset_dir);
-    let mut posed = Vec::with_capacity(args.people);
-    if args.people > 0 {
-        let assets = HumanAssets::load(&assets_dir)?;
-        let expression = expression_units(&args.expression, 1.0)?;
-        let spacing = 0.8;
-        for i in 0..args.people {
-            let mut body = HumanBody::build(&assets, &default_body(i, args.hair))?;
-            body.prepare_expressions(&assets, &expression)?;
-            let y = (i as f64 - (args.people as f64 - 1.0) / 2.0) * spacing;
-            let x = eye.x + args.distance;
-            let facing_camera = (eye.y - y).atan2(eye.x - x);
-            let root = placement(x, y, room.floor_z, facing_camera + args.turn.to_radians());
-            let state = MotionState {
-                speed: args.speed,
-                gait_phase: args.phase,
-                look_at: (args.gaze == Gaze::Camera).then(|| Point3::from(eye)),
-                wave_phase: args.wave.then_some(args.phase),
-                idle_phase: 0.0,
-            };
-            let pose = HumanPose {
-                root,
-                bones: bone_rotations(&Proportions::of(&body)?, &root, &state),
-                expression: expression.clone(),
-            };
-            let person = body.pose(&pose, i as u32 + 1)?;
-            scene.meshes.push(person.mesh.clone());
-            posed.push(person);
-        }
-    }
-    let mut renderer = Renderer::new()?;
-    let frame = renderer.render(
-        &scene,
-        &camera,
-        RenderOptions {
-            instance_ids: true,
-            depth: true,
-        },
-    )?;
-    frame.write_png(&args.out)?;
-    let people: Vec<_> = posed
-        .iter()
-        .enumerate()
-        .map(|(i, p)| {
-            let expression = (args.expression != "neutral").then(|| (args.expression.clone(), 1.0));
-            person_truth(i as u32, p, &camera, &frame, expression)
-        })
-        .collect();
+    let snapshot = render_people(&options)?;
+    snapshot.frame.write_png(&args.out)?;
     if let Some(path) = &args.truth {
         let truth = TruthFile {
             width: args.width,
             height: args.height,
-            people,
+            people: snapshot.truth,
         };
         let text = serde_json::to_string_pretty(&truth)?;
         std::fs::write(path, text)
@@ -198,7 +115,7 @@ pub fn run(args: &RenderArgs) -> anyhow::Result<()> {
         args.height,
         args.people,
         args.distance,
-        renderer.adapter_description(),
+        snapshot.adapter,
         started.elapsed().as_secs_f64(),
         args.out.display()
     );
