@@ -13,18 +13,20 @@ use crate::nodes::{IntentTask, PerceptionTask};
 use crate::report::{Report, RunSettings};
 use crate::score::{FrameRecord, score_case};
 use crate::topics::{CAMERA_IMAGE, FrameHeader, INTENT_STATE, PERCEPTION_PEOPLE};
-use crate::trace::{Trace, read_trace};
+use crate::trace::{Trace, TraceCheck, read_trace_recovering};
 
 /// Replays `trace` with `model` and `detector`; `record` writes what the nodes say again (the
-/// case, truth, frames, people and intent of every frame) as a new trace.
+/// case, truth, frames, people and intent of every frame) as a new trace. A trace cut short
+/// (a crashed run) is replayed as far as it goes: the case it was cut in fails with a reason
+/// that says so, and the check says what was lost.
 pub fn replay(
     trace: &Path,
     model: &Path,
     detector: DetectorConfig,
     record: Option<&Path>,
     progress: &ProgressBar,
-) -> Result<Report> {
-    let recorded = read_trace(trace)?;
+) -> Result<(Report, TraceCheck)> {
+    let (recorded, check) = read_trace_recovering(trace)?;
     let mut intent = IntentTask::load(model, detector)?;
     let mut perception = PerceptionTask::new(&PerceptionConfig::default())?;
     let mut out = match record {
@@ -81,12 +83,29 @@ pub fn replay(
             progress.inc(1);
         }
         let period = 1.0 / recorded.case.camera.rate;
-        scores.push(score_case(&recorded.case, &records, period, false));
+        let mut score = score_case(&recorded.case, &records, period, false);
+        let expected = recorded.case.frame_count();
+        if (records.len() as u64) < expected {
+            score.passed = false;
+            score.reasons.insert(
+                0,
+                format!(
+                    "the trace holds {} of the case's {expected} frames{}: scored on those",
+                    records.len(),
+                    if check.lost.is_some() {
+                        " (cut short)"
+                    } else {
+                        ""
+                    }
+                ),
+            );
+        }
+        scores.push(score);
     }
     if let Some(out) = out.as_mut() {
         out.finish()?;
     }
-    Ok(Report::new(
+    let report = Report::new(
         RunSettings {
             suite: format!("replay of {}", trace.display()),
             mode: "replay".to_owned(),
@@ -96,7 +115,8 @@ pub fn replay(
             model: model.display().to_string(),
         },
         scores,
-    ))
+    );
+    Ok((report, check))
 }
 
 /// JSON bytes of a message the replay records.

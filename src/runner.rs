@@ -330,6 +330,11 @@ impl Runner {
             }
             record.command = command;
             records.push(record);
+            // Every frame ends its MCAP chunk: a process killed mid-case leaves a trace whose
+            // frames up to the last complete one can still be read (`hri-bench trace check`).
+            if let Some(trace) = trace.as_deref_mut() {
+                trace.flush()?;
+            }
             world.advance_frame();
             progress.inc(1);
         }

@@ -1036,7 +1036,10 @@ idle = {{ duration = 4.0 }}
         assert_eq!((person.coverage.not_seen, person.coverage.scored), (40, 0));
         assert!(person.tracks.is_empty() && !person.detected && !person.late);
         assert!(
-            score.reasons.iter().any(|r| r == "person 0: intent never detected"),
+            score
+                .reasons
+                .iter()
+                .any(|r| r == "person 0: intent never detected"),
             "{:?}",
             score.reasons
         );

@@ -370,14 +370,90 @@ pub struct RecordedCase {
     pub truth: BTreeMap<u64, TruthMessage>,
 }
 
-/// Reads every case of a trace written by `run --record` (or `demo`).
-pub fn read_trace(path: &Path) -> Result<Vec<RecordedCase>> {
+/// What a trace holds, and what of it was lost if the process that wrote it died.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct TraceCheck {
+    /// File size, bytes.
+    pub bytes: u64,
+    /// Messages read.
+    pub messages: usize,
+    /// Messages per channel.
+    pub channels: BTreeMap<String, usize>,
+    /// Cases begun (`/run/case` records).
+    pub cases: usize,
+    /// Camera frames read.
+    pub frames: usize,
+    /// Whether the file was finished (its summary and footer written).
+    pub finished: bool,
+    /// Where reading stopped and why, when the file was cut short or damaged: everything
+    /// after it is lost.
+    pub lost: Option<String>,
+}
+
+/// Reads `bytes` message by message, handing each to `visit`, until the end or the first
+/// damaged record; returns what was read and what was lost.
+fn read_messages(
+    path: &Path,
+    bytes: &[u8],
+    mut visit: impl FnMut(&mcap::Message<'_>) -> Result<()>,
+) -> Result<TraceCheck> {
+    let stream =
+        mcap::MessageStream::new(bytes).map_err(|e| mcap_error(path, "not an MCAP file", e))?;
+    let mut check = TraceCheck {
+        bytes: bytes.len() as u64,
+        messages: 0,
+        channels: BTreeMap::new(),
+        cases: 0,
+        frames: 0,
+        finished: false,
+        lost: None,
+    };
+    for message in stream {
+        let message = match message {
+            Ok(m) => m,
+            Err(e) => {
+                check.lost = Some(format!(
+                    "reading stopped after {} messages: {e} (the rest of the file is lost)",
+                    check.messages
+                ));
+                break;
+            }
+        };
+        check.messages += 1;
+        *check
+            .channels
+            .entry(message.channel.topic.clone())
+            .or_default() += 1;
+        match message.channel.topic.as_str() {
+            "/run/case" => check.cases += 1,
+            "/camera/image" => check.frames += 1,
+            _ => {}
+        }
+        visit(&message)?;
+    }
+    // A finished file ends with its footer and the magic; a cut one does not.
+    check.finished = check.lost.is_none() && bytes.ends_with(mcap::MAGIC);
+    if !check.finished && check.lost.is_none() {
+        check.lost = Some(
+            "the file was not finished (no summary): the process writing it stopped".to_owned(),
+        );
+    }
+    Ok(check)
+}
+
+/// What a trace holds and what was lost.
+pub fn check_trace(path: &Path) -> Result<TraceCheck> {
+    let bytes = crate::error::read(path)?;
+    read_messages(path, &bytes, |_| Ok(()))
+}
+
+/// Reads every case of a trace written by `run --record` (or `demo`), as far as it can be
+/// read: a trace cut short by a crash gives its cases up to the cut, the last one with the
+/// frames recorded before it, and the check says what was lost.
+pub fn read_trace_recovering(path: &Path) -> Result<(Vec<RecordedCase>, TraceCheck)> {
     let bytes = crate::error::read(path)?;
     let mut cases: Vec<RecordedCase> = Vec::new();
-    let stream =
-        mcap::MessageStream::new(&bytes).map_err(|e| mcap_error(path, "not an MCAP file", e))?;
-    for message in stream {
-        let message = message.map_err(|e| mcap_error(path, "corrupt MCAP record", e))?;
+    let check = read_messages(path, &bytes, |message| {
         let topic = message.channel.topic.as_str();
         let data = &message.data;
         match topic {
@@ -414,12 +490,22 @@ pub fn read_trace(path: &Path) -> Result<Vec<RecordedCase>> {
             }
             _ => {}
         }
-    }
+        Ok(())
+    })?;
     if cases.is_empty() {
         return Err(Error::bad_file(
             path,
-            "no /run/case in this trace (record it with `hri-bench run --record`)",
+            match &check.lost {
+                Some(lost) => format!("no complete case in this trace: {lost}"),
+                None => "no /run/case in this trace (record it with `hri-bench run --record`)"
+                    .to_owned(),
+            },
         ));
     }
-    Ok(cases)
+    Ok((cases, check))
+}
+
+/// [`read_trace_recovering`] without the check.
+pub fn read_trace(path: &Path) -> Result<Vec<RecordedCase>> {
+    Ok(read_trace_recovering(path)?.0)
 }

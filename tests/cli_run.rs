@@ -624,3 +624,71 @@ fn real_time_verdicts_come_from_the_detector_not_from_the_drain() {
         );
     }
 }
+
+#[test]
+fn a_trace_cut_by_kill_9_is_read_up_to_the_cut_and_replayed() {
+    let dir = out_dir("kill-9");
+    let suite = dir.join("suite");
+    std::fs::create_dir_all(&suite).unwrap();
+    for name in ["a", "b", "c"] {
+        std::fs::write(
+            suite.join(format!("{name}.toml")),
+            SHORT.replace("short-walk", &format!("short-{name}")),
+        )
+        .unwrap();
+    }
+    let trace = dir.join("t.mcap");
+    let mut recorder = Command::new(env!("CARGO_BIN_EXE_hri-bench"))
+        .args(["record", suite.to_str().unwrap(), "--out"])
+        .arg(&trace)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    // Wait until the second case has begun, then kill the recorder without warning.
+    let started = Instant::now();
+    loop {
+        let check = bench(&["trace", "check", "--json", trace.to_str().unwrap()]);
+        let cases = serde_json::from_slice::<Value>(&check.stdout)
+            .ok()
+            .and_then(|v| v["cases"].as_u64())
+            .unwrap_or(0);
+        if cases >= 2 {
+            break;
+        }
+        assert!(started.elapsed() < Duration::from_secs(180), "the recording never reached case 2");
+        std::thread::sleep(Duration::from_millis(300));
+    }
+    std::thread::sleep(Duration::from_millis(800));
+    recorder.kill().unwrap(); // SIGKILL
+    let _ = recorder.wait();
+
+    // The check reads what is there, says it is not finished, and exits non-zero.
+    let check = bench(&["trace", "check", trace.to_str().unwrap()]);
+    assert!(!check.status.success());
+    let stdout = String::from_utf8_lossy(&check.stdout);
+    assert!(stdout.contains("NOT finished"), "{stdout}");
+    let stderr = String::from_utf8_lossy(&check.stderr);
+    assert!(stderr.contains("t.mcap"), "{stderr}");
+
+    // The replay recovers the complete first case and the frames of the second.
+    let replay_dir = dir.join("replay");
+    let replay = bench(&[
+        "replay",
+        trace.to_str().unwrap(),
+        "--report",
+        replay_dir.to_str().unwrap(),
+    ]);
+    let stderr = String::from_utf8_lossy(&replay.stderr);
+    assert!(stderr.contains("replaying the"), "{stderr}");
+    let replayed = report(&replay_dir);
+    let scenarios = replayed["scenarios"].as_array().unwrap();
+    assert!(scenarios.len() >= 2, "{replayed}");
+    assert_eq!(scenarios[0]["frames"], 60, "the first case is whole");
+    let last = scenarios.last().unwrap();
+    assert!(
+        last["reasons"].to_string().contains("cut short"),
+        "the cut case says so: {last}"
+    );
+}

@@ -111,7 +111,7 @@ fn two_recordings_and_a_replay_carry_the_same_messages() {
     // The replay reruns perception and intent on A's frames: every channel it writes again
     // carries the same messages as A's.
     let replayed = dir.join("replay.mcap");
-    let report_r = hri_bench::replay::replay(
+    let (report_r, _) = hri_bench::replay::replay(
         &a,
         &model,
         hri_intent::DetectorConfig::default(),

@@ -11,6 +11,7 @@ mod render;
 mod replay;
 mod robot;
 mod run;
+mod trace;
 mod tune;
 
 use clap::{Parser, Subcommand};
@@ -61,6 +62,9 @@ enum Command {
     Node(node::NodeArgs),
     /// The bus's topics and message types (for writing your own node).
     Topics,
+    /// MCAP traces: check what one holds and what was lost.
+    #[command(subcommand)]
+    Trace(trace::TraceCommand),
     /// Write the reference detectors a trustworthy bench must fail (always-on, never-on,
     /// smile-only, facing-only) as ONNX intent models into a folder.
     Fixtures {
@@ -86,6 +90,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Record(args) => run::record(&args),
         Command::Replay(args) => replay::run(&args),
         Command::Compare(args) => compare::run(&args),
+        Command::Trace(command) => trace::run(&command),
         Command::Tune(args) => tune::run(&args),
         Command::Node(args) => node::run(&args),
         Command::Topics => {

@@ -38,7 +38,15 @@ pub fn run(args: &ReplayArgs) -> anyhow::Result<()> {
     let report =
         hri_bench::replay::replay(&args.trace, &model, detector, args.record.as_deref(), &bar);
     bar.finish_and_clear();
-    let report = report?;
+    let (report, check) = report?;
+    if let Some(lost) = &check.lost {
+        eprintln!(
+            "warning: {}: {lost}; replaying the {} cases ({} frames) read before it",
+            args.trace.display(),
+            check.cases,
+            check.frames
+        );
+    }
     if let Some(dir) = &args.report {
         report.write(dir)?;
     }
