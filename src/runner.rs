@@ -207,12 +207,24 @@ impl Runner {
             let topic = self.topic_of(&sample);
             let payload = sample.payload().to_bytes();
             if topic == NODE_READY {
-                let message: NodeReady = crate::nodes::decode(NODE_READY, &payload)?;
+                let message: NodeReady = match crate::nodes::decode(NODE_READY, &payload) {
+                    Ok(m) => m,
+                    Err(e) => return Ok(Some(format!("a node answered garbage: {e}"))),
+                };
+                if message.version != WIRE_VERSION {
+                    return Ok(Some(format!(
+                        "{} node: speaks wire version {}, expected {WIRE_VERSION} (a node of another hri-bench version)",
+                        message.node, message.version
+                    )));
+                }
                 if message.case == case && !ready.contains(&message.node) {
                     ready.push(message.node);
                 }
             } else if topic == NODE_STATUS {
-                let status: NodeStatus = crate::nodes::decode(NODE_STATUS, &payload)?;
+                let status: NodeStatus = match crate::nodes::decode(NODE_STATUS, &payload) {
+                    Ok(s) => s,
+                    Err(e) => return Ok(Some(format!("a node answered garbage: {e}"))),
+                };
                 return Ok(Some(format!(
                     "{} node failed: {}",
                     status.node, status.error
@@ -503,9 +515,26 @@ impl Runner {
             // two recordings of a case are then identical. The runner's own messages were
             // recorded as published; the start handshake's stragglers (a late `ready`, the
             // runner's repeated `start`) say nothing about the case.
+            // An answer that does not decode, or speaks another wire version, fails the case
+            // naming the node that sent it (the suite goes on with the next case).
+            let node = match topic.as_str() {
+                PERCEPTION_PEOPLE => "perception",
+                INTENT_STATE => "intent",
+                ARM_COMMAND => "arm",
+                _ => "a",
+            };
             let answered = match topic.as_str() {
                 PERCEPTION_PEOPLE | INTENT_STATE | ARM_COMMAND => {
-                    let frame: FrameOf = crate::nodes::decode(&topic, &payload)?;
+                    let frame: FrameOf = match crate::nodes::decode(&topic, &payload) {
+                        Ok(f) => f,
+                        Err(e) => return Ok(Some(format!("{node} node answered garbage: {e}"))),
+                    };
+                    if frame.version != WIRE_VERSION {
+                        return Ok(Some(format!(
+                            "{node} node: {topic} of wire version {}, expected {WIRE_VERSION}",
+                            frame.version
+                        )));
+                    }
                     Some(
                         answers
                             .frame_ns
@@ -522,7 +551,10 @@ impl Runner {
             }
             match topic.as_str() {
                 PERCEPTION_PEOPLE => {
-                    let message: PeopleMessage = crate::nodes::decode(&topic, &payload)?;
+                    let message: PeopleMessage = match crate::nodes::decode(&topic, &payload) {
+                        Ok(m) => m,
+                        Err(e) => return Ok(Some(format!("{node} node answered garbage: {e}"))),
+                    };
                     answers.people.insert(message.frame);
                     answers.features.insert(
                         message.frame,
@@ -534,7 +566,10 @@ impl Runner {
                     );
                 }
                 INTENT_STATE => {
-                    let message: IntentMessage = crate::nodes::decode(&topic, &payload)?;
+                    let message: IntentMessage = match crate::nodes::decode(&topic, &payload) {
+                        Ok(m) => m,
+                        Err(e) => return Ok(Some(format!("{node} node answered garbage: {e}"))),
+                    };
                     if let Some(at) = answers.published_at.get(&message.frame) {
                         answers
                             .compute_ms
@@ -543,12 +578,18 @@ impl Runner {
                     answers.intents.insert(message.frame, message);
                 }
                 ARM_COMMAND => {
-                    let command: ArmCommand = crate::nodes::decode(&topic, &payload)?;
+                    let command: ArmCommand = match crate::nodes::decode(&topic, &payload) {
+                        Ok(m) => m,
+                        Err(e) => return Ok(Some(format!("{node} node answered garbage: {e}"))),
+                    };
                     answers.commanded.insert(command.frame);
                     answers.commands.insert(command.frame, command);
                 }
                 NODE_STATUS => {
-                    let status: NodeStatus = crate::nodes::decode(&topic, &payload)?;
+                    let status: NodeStatus = match crate::nodes::decode(&topic, &payload) {
+                        Ok(s) => s,
+                        Err(e) => return Ok(Some(format!("a node answered garbage: {e}"))),
+                    };
                     return Ok(Some(format!(
                         "{} node failed: {}",
                         status.node, status.error
@@ -560,9 +601,11 @@ impl Runner {
     }
 }
 
-/// The frame a node's answer is for (every answer message has one).
+/// The frame a node's answer is for, and the wire version it speaks (every answer message
+/// has both).
 #[derive(serde::Deserialize)]
 struct FrameOf {
+    version: u16,
     frame: u64,
 }
 

@@ -334,6 +334,9 @@ pub struct NodeStatus {
 /// when every node has answered, so no frame goes to a node that is still loading.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct NodeReady {
+    /// Wire version the node speaks: the runner refuses a node of another version.
+    #[serde(default)]
+    pub version: u16,
     /// Node name.
     pub node: String,
     /// The case it reset for.

@@ -657,7 +657,10 @@ fn a_trace_cut_by_kill_9_is_read_up_to_the_cut_and_replayed() {
         if cases >= 2 {
             break;
         }
-        assert!(started.elapsed() < Duration::from_secs(180), "the recording never reached case 2");
+        assert!(
+            started.elapsed() < Duration::from_secs(180),
+            "the recording never reached case 2"
+        );
         std::thread::sleep(Duration::from_millis(300));
     }
     std::thread::sleep(Duration::from_millis(800));

@@ -183,7 +183,8 @@ pub(crate) fn decode<T: serde::de::DeserializeOwned>(topic: &str, bytes: &[u8]) 
 }
 
 /// Runs `body` for each sample on `topic` until stopped; `on_start` once for every case the
-/// runner starts (the runner repeats `start` until every node answers `node/ready`).
+/// runner starts (the runner repeats `start` until every node answers `node/ready`). An error
+/// of `body` is reported on `node/status` (failing that case) and the node goes on.
 pub(crate) fn serve(
     link: &Link,
     topic: &str,
@@ -204,6 +205,7 @@ pub(crate) fn serve(
                     link.put_json(
                         NODE_READY,
                         &NodeReady {
+                            version: topics::WIRE_VERSION,
                             node: link.name().to_owned(),
                             case,
                         },
@@ -216,9 +218,11 @@ pub(crate) fn serve(
         let Ok(Some(sample)) = subscriber.recv_timeout(Duration::from_millis(50)) else {
             continue;
         };
+        // A message the node cannot handle fails the case it belongs to (the runner reads the
+        // report), not the node: it goes on serving, so the suite goes on with the next case.
         if let Err(error) = body(&sample.payload().to_bytes()) {
+            log::warn!("{}: {error}", link.name());
             link.report(&error);
-            return Err(error);
         }
     }
     Ok(())

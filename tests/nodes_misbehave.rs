@@ -1,0 +1,158 @@
+//! Nodes that misbehave fail their case with a reason naming the node, and the suite goes on:
+//! an external intent node that answers garbage, and one that speaks another wire version.
+//! (A killed node and a node that stops answering are in `tests/cli_run.rs`.) Needs what
+//! `scripts/setup` installs and the default model.
+
+#![allow(clippy::unwrap_used)] // a panic is how a test reports failure
+
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Duration;
+
+use hri_bench::bus::BusConfig;
+use hri_bench::progress::ProgressBar;
+use hri_bench::suite::{SuiteOptions, load_cases, run_suite};
+use hri_bench::topics::{self, Control, NodeReady};
+use zenoh::Wait;
+
+const SHORT: &str = r#"name = "misbehave"
+seed = 3
+duration = 3.0
+[[person]]
+start = { x = 3.5, y = 0.2, heading = 180 }
+[[person.action]]
+walk = { to = [[2.5, 0.0]], speed = 0.8 }
+"#;
+
+/// How the fake intent node misbehaves.
+#[derive(Clone, Copy)]
+enum Fault {
+    /// Ready, then bytes that are not an `IntentMessage`.
+    Garbage,
+    /// Ready, but of wire version 1.
+    OldVersion,
+}
+
+/// Runs two cases with the intent node replaced by a fake one on an outside session; returns
+/// each case's reasons.
+fn run_with(fault: Fault, tag: &str) -> Vec<String> {
+    let dir =
+        std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(format!("misbehave-{tag}"));
+    let suite = dir.join("suite");
+    std::fs::create_dir_all(&suite).unwrap();
+    for name in ["a", "b"] {
+        std::fs::write(
+            suite.join(format!("{name}.toml")),
+            SHORT.replace("misbehave", &format!("misbehave-{name}")),
+        )
+        .unwrap();
+    }
+    let cases = load_cases(&suite, Some(1), 0).unwrap();
+    let model = hri_bench::default_model::ensure(&ProgressBar::hidden()).unwrap();
+    let port = std::net::TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port();
+    let endpoint = format!("tcp/127.0.0.1:{port}");
+    let run = format!("misbehave-{tag}-{}", std::process::id());
+    let mut options = SuiteOptions::new(model);
+    options.listen = Some(endpoint.clone());
+    options.run_id = Some(run.clone());
+    options.external = vec!["intent".to_owned()];
+    options.timeout = Duration::from_secs(6);
+    let runner = std::thread::Builder::new()
+        .name("suite".to_owned())
+        .spawn(move || run_suite("misbehave", &cases, &options, &ProgressBar::hidden()))
+        .unwrap();
+
+    let session = (0..100)
+        .find_map(|_| {
+            std::thread::sleep(Duration::from_millis(100));
+            BusConfig {
+                listen: Vec::new(),
+                connect: vec![endpoint.clone()],
+            }
+            .open()
+            .ok()
+        })
+        .unwrap();
+    let done = Arc::new(AtomicBool::new(false));
+    let stop = done.clone();
+    let fake = std::thread::Builder::new()
+        .name("fake-intent".to_owned())
+        .spawn(move || {
+            let control = session
+                .declare_subscriber(topics::key(&run, topics::RUN_CONTROL))
+                .wait()
+                .unwrap();
+            let people = session
+                .declare_subscriber(topics::key(&run, topics::PERCEPTION_PEOPLE))
+                .wait()
+                .unwrap();
+            while !stop.load(Ordering::Relaxed) {
+                while let Ok(Some(sample)) = control.try_recv() {
+                    if let Ok(Control::Start { case }) =
+                        serde_json::from_slice::<Control>(&sample.payload().to_bytes())
+                    {
+                        let ready = NodeReady {
+                            version: match fault {
+                                Fault::Garbage => topics::WIRE_VERSION,
+                                Fault::OldVersion => 1,
+                            },
+                            node: "intent".to_owned(),
+                            case,
+                        };
+                        session
+                            .put(
+                                topics::key(&run, topics::NODE_READY),
+                                serde_json::to_vec(&ready).unwrap(),
+                            )
+                            .wait()
+                            .unwrap();
+                    }
+                }
+                if let Ok(Some(_)) = people.recv_timeout(Duration::from_millis(20)) {
+                    session
+                        .put(
+                            topics::key(&run, topics::INTENT_STATE),
+                            b"{not json".to_vec(),
+                        )
+                        .wait()
+                        .unwrap();
+                }
+            }
+        })
+        .unwrap();
+    let outcome = runner.join().unwrap().unwrap();
+    done.store(true, Ordering::Relaxed);
+    fake.join().unwrap();
+    assert!(dir.join("suite").is_dir());
+    outcome
+        .report
+        .scenarios
+        .iter()
+        .map(|s| s.reasons.join("; "))
+        .collect()
+}
+
+#[test]
+fn a_node_that_answers_garbage_fails_each_case_naming_it() {
+    let reasons = run_with(Fault::Garbage, "garbage");
+    assert_eq!(reasons.len(), 2, "the suite stopped: {reasons:?}");
+    for reason in &reasons {
+        assert!(reason.contains("intent node answered garbage"), "{reason}");
+    }
+}
+
+#[test]
+fn a_node_of_another_wire_version_is_refused_naming_it() {
+    let reasons = run_with(Fault::OldVersion, "version");
+    assert_eq!(reasons.len(), 2, "the suite stopped: {reasons:?}");
+    for reason in &reasons {
+        assert!(
+            reason.contains("intent node: speaks wire version 1, expected 2"),
+            "{reason}"
+        );
+    }
+}
