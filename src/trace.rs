@@ -27,6 +27,12 @@ fn json_of<T: serde::de::DeserializeOwned>(topic: &str, payload: &[u8]) -> Resul
     serde_json::from_slice(payload).map_err(|e| Error::bad_message(topic, format!("bad JSON: {e}")))
 }
 
+/// Decodes a JSON message read back from the trace at `path`, naming the file if it is bad.
+fn json_in<T: serde::de::DeserializeOwned>(path: &Path, topic: &str, payload: &[u8]) -> Result<T> {
+    serde_json::from_slice(payload)
+        .map_err(|e| Error::bad_file(path, format!("a {topic} message is not valid JSON: {e}")))
+}
+
 /// Encodes a JSON value.
 fn bytes_of(value: &Value) -> Vec<u8> {
     // A `Value` always serialises.
@@ -390,15 +396,44 @@ pub struct TraceCheck {
     pub lost: Option<String>,
 }
 
+/// One message read back: its topic, log time (ns) and payload.
+struct ReadMessage<'a> {
+    topic: &'a str,
+    log_time: u64,
+    data: &'a [u8],
+}
+
+/// The longest record the reader will buffer for a file of `file_len` bytes. A damaged length
+/// field (a u64) must not make the reader allocate what it says: the MCAP crate's streaming
+/// reader trusts it and aborts the process on a huge one, found by `tests/fuzz_readers.rs`.
+/// Chunks are zstd-compressed, so a record may be longer than the file, but not by more than
+/// this factor; the floor leaves room for a full-HD camera frame in a tiny trace.
+fn record_length_limit(file_len: usize) -> usize {
+    const FLOOR: usize = 64 << 20;
+    const COMPRESSION_ALLOWANCE: usize = 256;
+    file_len.saturating_mul(COMPRESSION_ALLOWANCE).max(FLOOR)
+}
+
 /// Reads `bytes` message by message, handing each to `visit`, until the end or the first
 /// damaged record; returns what was read and what was lost.
 fn read_messages(
     path: &Path,
     bytes: &[u8],
-    mut visit: impl FnMut(&mcap::Message<'_>) -> Result<()>,
+    mut visit: impl FnMut(&ReadMessage<'_>) -> Result<()>,
 ) -> Result<TraceCheck> {
-    let stream =
-        mcap::MessageStream::new(bytes).map_err(|e| mcap_error(path, "not an MCAP file", e))?;
+    use mcap::sans_io::{LinearReadEvent, LinearReader, LinearReaderOptions};
+    if !bytes.starts_with(mcap::MAGIC) {
+        return Err(Error::bad_file(
+            path,
+            "not an MCAP file: it does not start with the MCAP magic bytes",
+        ));
+    }
+    let mut reader = LinearReader::new_with_options(
+        LinearReaderOptions::default()
+            .with_record_length_limit(record_length_limit(bytes.len()))
+            // A damaged chunk is reported as where reading stopped, not read as messages.
+            .with_validate_chunk_crcs(true),
+    );
     let mut check = TraceCheck {
         bytes: bytes.len() as u64,
         messages: 0,
@@ -408,28 +443,65 @@ fn read_messages(
         finished: false,
         lost: None,
     };
-    for message in stream {
-        let message = match message {
-            Ok(m) => m,
+    let mut topics: BTreeMap<u16, String> = BTreeMap::new();
+    let mut unread = bytes;
+    let stop = |check: &mut TraceCheck, why: String| {
+        check.lost = Some(format!(
+            "reading stopped after {} messages: {why} (the rest of the file is lost)",
+            check.messages
+        ));
+    };
+    while let Some(event) = reader.next_event() {
+        let (opcode, data) = match event {
+            Ok(LinearReadEvent::ReadRequest(wanted)) => {
+                let given = wanted.min(unread.len());
+                reader.insert(given).copy_from_slice(&unread[..given]);
+                reader.notify_read(given);
+                unread = &unread[given..];
+                continue;
+            }
+            Ok(LinearReadEvent::Record { opcode, data }) => (opcode, data),
             Err(e) => {
-                check.lost = Some(format!(
-                    "reading stopped after {} messages: {e} (the rest of the file is lost)",
-                    check.messages
-                ));
+                stop(&mut check, e.to_string());
                 break;
             }
         };
+        let record = match mcap::read::parse_record(opcode, data) {
+            Ok(record) => record,
+            Err(e) => {
+                stop(&mut check, e.to_string());
+                break;
+            }
+        };
+        let (channel_id, log_time, payload) = match record {
+            mcap::records::Record::Channel(channel) => {
+                topics.insert(channel.id, channel.topic);
+                continue;
+            }
+            mcap::records::Record::Message { header, data } => {
+                (header.channel_id, header.log_time, data)
+            }
+            _ => continue,
+        };
+        let Some(topic) = topics.get(&channel_id) else {
+            stop(
+                &mut check,
+                format!("a message on channel {channel_id}, which was never declared"),
+            );
+            break;
+        };
         check.messages += 1;
-        *check
-            .channels
-            .entry(message.channel.topic.clone())
-            .or_default() += 1;
-        match message.channel.topic.as_str() {
+        *check.channels.entry(topic.clone()).or_default() += 1;
+        match topic.as_str() {
             "/run/case" => check.cases += 1,
             "/camera/image" => check.frames += 1,
             _ => {}
         }
-        visit(&message)?;
+        visit(&ReadMessage {
+            topic,
+            log_time,
+            data: &payload,
+        })?;
     }
     // A finished file ends with its footer and the magic; a cut one does not.
     check.finished = check.lost.is_none() && bytes.ends_with(mcap::MAGIC);
@@ -452,10 +524,15 @@ pub fn check_trace(path: &Path) -> Result<TraceCheck> {
 /// frames recorded before it, and the check says what was lost.
 pub fn read_trace_recovering(path: &Path) -> Result<(Vec<RecordedCase>, TraceCheck)> {
     let bytes = crate::error::read(path)?;
+    read_trace_bytes(path, &bytes)
+}
+
+/// [`read_trace_recovering`] on bytes already read; `path` names them in errors.
+pub fn read_trace_bytes(path: &Path, bytes: &[u8]) -> Result<(Vec<RecordedCase>, TraceCheck)> {
     let mut cases: Vec<RecordedCase> = Vec::new();
-    let check = read_messages(path, &bytes, |message| {
-        let topic = message.channel.topic.as_str();
-        let data = &message.data;
+    let check = read_messages(path, bytes, |message| {
+        let topic = message.topic;
+        let data = message.data;
         match topic {
             "/run/case" => cases.push(RecordedCase {
                 case: serde_json::from_slice(data).map_err(|e| {
@@ -472,10 +549,10 @@ pub fn read_trace_recovering(path: &Path) -> Result<(Vec<RecordedCase>, TraceChe
                     ));
                 };
                 if topic == "/truth/people" {
-                    let truth: TruthMessage = json_of(topic, data)?;
+                    let truth: TruthMessage = json_in(path, topic, data)?;
                     current.truth.insert(message.log_time, truth);
                 } else {
-                    let image: Value = json_of(topic, data)?;
+                    let image: Value = json_in(path, topic, data)?;
                     let pixels = base64::engine::general_purpose::STANDARD
                         .decode(image["data"].as_str().unwrap_or_default())
                         .map_err(|e| {
