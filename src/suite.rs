@@ -94,7 +94,12 @@ impl SuiteOptions {
             return Err(Error::invalid("--timeout", "expected a positive duration"));
         }
         self.detector.validate()?;
-        self.arm.validate()
+        self.arm.validate()?;
+        // A model that cannot load fails here, naming its file, before a frame is rendered.
+        if self.runs_here("intent") {
+            crate::nodes::IntentTask::load(&self.model, self.detector)?;
+        }
+        Ok(())
     }
 
     fn runs_here(&self, node: &str) -> bool {
@@ -116,6 +121,12 @@ pub struct SuiteRun {
 /// Every case under `target` (a file, a folder of files, or a folder of suite folders), the
 /// first `variants` of each file (all when `None`), without the first `skip` of them.
 pub fn load_cases(target: &Path, variants: Option<u32>, skip: u32) -> Result<Vec<Case>> {
+    if variants == Some(0) {
+        return Err(Error::invalid(
+            "--variants 0",
+            "expected at least 1 variant of each file",
+        ));
+    }
     let mut files = Vec::new();
     if target.is_dir() {
         let mut entries: Vec<PathBuf> = std::fs::read_dir(target)
@@ -174,6 +185,15 @@ pub fn run_suite(
         return Err(Error::invalid(label, "no scenario to run"));
     }
     options.validate()?;
+    // Outputs first: a path that cannot be written fails before any node thread starts (a
+    // process that exits with node threads inside ONNX Runtime can crash on the way out).
+    if let Some(dir) = &options.report {
+        crate::error::create_dir(dir)?;
+    }
+    let mut trace = match &options.record {
+        Some(path) => Some(Trace::create(path)?),
+        None => None,
+    };
     let assets = HumanAssets::load(&crate::paths::asset_dir())?;
     let bus = BusConfig {
         listen: options.listen.iter().cloned().collect(),
@@ -187,6 +207,13 @@ pub fn run_suite(
         run: run.clone(),
         stop: stop.clone(),
     };
+    let runner = Runner::new(
+        session.clone(),
+        &run,
+        options.mode,
+        options.timeout,
+        options.latency_frames,
+    )?;
     let mut handles = Vec::new();
     if options.runs_here("perception") {
         let config = PerceptionConfig {
@@ -207,17 +234,6 @@ pub fn run_suite(
     if options.runs_here("arm") {
         handles.push(("arm", spawn_arm(context.clone(), options.arm)?));
     }
-    let runner = Runner::new(
-        session.clone(),
-        &run,
-        options.mode,
-        options.timeout,
-        options.latency_frames,
-    )?;
-    let mut trace = match &options.record {
-        Some(path) => Some(Trace::create(path)?),
-        None => None,
-    };
     let mut scores = Vec::new();
     let mut latencies = Vec::new();
     let mut result = Ok(());

@@ -41,6 +41,13 @@ fn bytes_of(value: &Value) -> Vec<u8> {
 
 const RAW_IMAGE_SCHEMA: &str = r#"{"title":"foxglove.RawImage","type":"object","properties":{"timestamp":{"type":"object","properties":{"sec":{"type":"integer"},"nsec":{"type":"integer"}}},"frame_id":{"type":"string"},"width":{"type":"integer"},"height":{"type":"integer"},"encoding":{"type":"string"},"step":{"type":"integer"},"data":{"type":"string","contentEncoding":"base64"}}}"#;
 
+/// The trace layout this version writes and reads (topics, payloads, the case record). A
+/// reader refuses another, which it would misread; bump it when any of those change.
+pub const TRACE_FORMAT: u32 = 1;
+/// The MCAP metadata record that carries [`TRACE_FORMAT`], written first.
+const FORMAT_RECORD: &str = "hri-bench";
+const FORMAT_KEY: &str = "trace_format";
+
 /// An MCAP writer with one channel per topic.
 pub struct Trace {
     path: PathBuf,
@@ -61,8 +68,17 @@ impl Trace {
             crate::error::create_dir(parent)?;
         }
         let file = File::create(path).map_err(|e| Error::io(path, "cannot create", e))?;
-        let writer = mcap::Writer::new(BufWriter::new(file))
+        let mut writer = mcap::Writer::new(BufWriter::new(file))
             .map_err(|e| mcap_error(path, "cannot start the MCAP file", e))?;
+        writer
+            .write_metadata(&mcap::records::Metadata {
+                name: FORMAT_RECORD.to_owned(),
+                metadata: BTreeMap::from([
+                    (FORMAT_KEY.to_owned(), TRACE_FORMAT.to_string()),
+                    ("hri_bench".to_owned(), env!("CARGO_PKG_VERSION").to_owned()),
+                ]),
+            })
+            .map_err(|e| mcap_error(path, "writing the format record", e))?;
         Ok(Self {
             path: path.to_path_buf(),
             writer: Some(writer),
@@ -389,6 +405,9 @@ pub struct TraceCheck {
     pub cases: usize,
     /// Camera frames read.
     pub frames: usize,
+    /// The trace format its `hri-bench` metadata record names; `None` when there is none
+    /// (a file of another tool, or of hri-bench before trace formats were recorded).
+    pub format: Option<u32>,
     /// Whether the file was finished (its summary and footer written).
     pub finished: bool,
     /// Where reading stopped and why, when the file was cut short or damaged: everything
@@ -398,6 +417,8 @@ pub struct TraceCheck {
 
 /// One message read back: its topic, log time (ns) and payload.
 struct ReadMessage<'a> {
+    /// The trace format named so far (its record comes before the first message).
+    format: Option<u32>,
     topic: &'a str,
     log_time: u64,
     data: &'a [u8],
@@ -440,6 +461,7 @@ fn read_messages(
         channels: BTreeMap::new(),
         cases: 0,
         frames: 0,
+        format: None,
         finished: false,
         lost: None,
     };
@@ -481,6 +503,19 @@ fn read_messages(
             mcap::records::Record::Message { header, data } => {
                 (header.channel_id, header.log_time, data)
             }
+            mcap::records::Record::Metadata(metadata) if metadata.name == FORMAT_RECORD => {
+                let value = metadata.metadata.get(FORMAT_KEY);
+                let Some(format) = value.and_then(|v| v.parse::<u32>().ok()) else {
+                    return Err(Error::bad_file(
+                        path,
+                        format!(
+                            "the {FORMAT_RECORD} metadata record's {FORMAT_KEY} = {value:?}: expected a whole number"
+                        ),
+                    ));
+                };
+                check.format = Some(format);
+                continue;
+            }
             _ => continue,
         };
         let Some(topic) = topics.get(&channel_id) else {
@@ -498,6 +533,7 @@ fn read_messages(
             _ => {}
         }
         visit(&ReadMessage {
+            format: check.format,
             topic,
             log_time,
             data: &payload,
@@ -530,9 +566,17 @@ pub fn read_trace_recovering(path: &Path) -> Result<(Vec<RecordedCase>, TraceChe
 /// [`read_trace_recovering`] on bytes already read; `path` names them in errors.
 pub fn read_trace_bytes(path: &Path, bytes: &[u8]) -> Result<(Vec<RecordedCase>, TraceCheck)> {
     let mut cases: Vec<RecordedCase> = Vec::new();
+    let mut format_checked = false;
     let check = read_messages(path, bytes, |message| {
         let topic = message.topic;
         let data = message.data;
+        if !format_checked {
+            // The format record comes before the first message: check it before decoding.
+            format_checked = true;
+            if message.format != Some(TRACE_FORMAT) {
+                return Err(Error::bad_file(path, wrong_format(message.format)));
+            }
+        }
         match topic {
             "/run/case" => cases.push(RecordedCase {
                 case: serde_json::from_slice(data).map_err(|e| {
@@ -580,6 +624,19 @@ pub fn read_trace_bytes(path: &Path, bytes: &[u8]) -> Result<(Vec<RecordedCase>,
         ));
     }
     Ok((cases, check))
+}
+
+/// Why a trace of `format` cannot be read by this version.
+fn wrong_format(format: Option<u32>) -> String {
+    match format {
+        Some(format) => format!(
+            "trace format {format}; this hri-bench (v{}) reads trace format {TRACE_FORMAT}: replay it with the hri-bench that wrote it, or record it again",
+            env!("CARGO_PKG_VERSION")
+        ),
+        None => format!(
+            "no {FORMAT_RECORD} trace-format record before the first message: not written by hri-bench, or by a version before trace format {TRACE_FORMAT}; record it again"
+        ),
+    }
 }
 
 /// [`read_trace_recovering`] without the check.

@@ -1,5 +1,6 @@
 //! Nodes that misbehave fail their case with a reason naming the node, and the suite goes on:
-//! an external intent node that answers garbage, and one that speaks another wire version.
+//! an external intent node that answers garbage, one that speaks another wire version, and one
+//! whose model cannot load.
 //! (A killed node and a node that stops answering are in `tests/cli_run.rs`.) Needs what
 //! `scripts/setup` installs and the default model.
 
@@ -31,6 +32,8 @@ enum Fault {
     Garbage,
     /// Ready, but of wire version 1.
     OldVersion,
+    /// The real intent node, given a model that does not exist.
+    CannotLoad,
 }
 
 /// Runs two cases with the intent node replaced by a fake one on an outside session; returns
@@ -79,6 +82,28 @@ fn run_with(fault: Fault, tag: &str) -> Vec<String> {
         .unwrap();
     let done = Arc::new(AtomicBool::new(false));
     let stop = done.clone();
+    if let Fault::CannotLoad = fault {
+        let node = hri_bench::nodes::spawn_intent(
+            hri_bench::nodes::NodeContext {
+                session,
+                run,
+                stop: done.clone(),
+            },
+            dir.join("no-such-model"),
+            hri_intent::DetectorConfig::default(),
+        )
+        .unwrap();
+        let outcome = runner.join().unwrap().unwrap();
+        done.store(true, Ordering::Relaxed);
+        let error = node.join().unwrap().unwrap_err().to_string();
+        assert!(error.contains("no-such-model"), "{error}");
+        return outcome
+            .report
+            .scenarios
+            .iter()
+            .map(|s| s.reasons.join("; "))
+            .collect();
+    }
     let fake = std::thread::Builder::new()
         .name("fake-intent".to_owned())
         .spawn(move || {
@@ -97,8 +122,8 @@ fn run_with(fault: Fault, tag: &str) -> Vec<String> {
                     {
                         let ready = NodeReady {
                             version: match fault {
-                                Fault::Garbage => topics::WIRE_VERSION,
                                 Fault::OldVersion => 1,
+                                _ => topics::WIRE_VERSION,
                             },
                             node: "intent".to_owned(),
                             case,
@@ -152,6 +177,19 @@ fn a_node_of_another_wire_version_is_refused_naming_it() {
     for reason in &reasons {
         assert!(
             reason.contains("intent node: speaks wire version 1, expected 2"),
+            "{reason}"
+        );
+    }
+}
+
+#[test]
+fn a_node_whose_model_cannot_load_fails_each_case_naming_it() {
+    let reasons = run_with(Fault::CannotLoad, "cannot-load");
+    assert_eq!(reasons.len(), 2, "the suite stopped: {reasons:?}");
+    for reason in &reasons {
+        // Its failure, not the runner's timeout waiting for a `ready` that never comes.
+        assert!(
+            reason.contains("intent node failed: intent model") && reason.contains("no-such-model"),
             "{reason}"
         );
     }

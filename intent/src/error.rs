@@ -14,7 +14,7 @@ pub enum IntentError {
         source: std::io::Error,
     },
     /// A data file holds something other than what its format says.
-    #[error("{path}:{line}: {message}")]
+    #[error("{path}{}: {message}", line_suffix(*line))]
     Data {
         /// The file.
         path: PathBuf,
@@ -31,6 +31,15 @@ pub enum IntentError {
         /// Why.
         reason: String,
     },
+}
+
+/// `:line` for a 1-based line, nothing for 0 (an error not tied to a line).
+fn line_suffix(line: usize) -> String {
+    if line == 0 {
+        String::new()
+    } else {
+        format!(":{line}")
+    }
 }
 
 /// Result alias of this crate.

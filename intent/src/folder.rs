@@ -40,9 +40,24 @@ pub(crate) fn read_header<T: DeserializeOwned>(
     version: u32,
 ) -> Result<T> {
     let json = dir.join(json_name);
-    let text = std::fs::read_to_string(&json).map_err(|source| IntentError::Io {
-        path: json.clone(),
-        source,
+    let text = std::fs::read_to_string(&json).map_err(|source| {
+        // A folder of the other kind is an easy mistake (an intent model given as MINT-RVAE).
+        let other = ["intent-model.json", "mint-rvae.json"]
+            .into_iter()
+            .find(|name| *name != json_name && dir.join(name).is_file());
+        match (source.kind(), other) {
+            (std::io::ErrorKind::NotFound, Some(other)) => IntentError::Data {
+                path: json.clone(),
+                line: 0,
+                message: format!(
+                    "missing: the folder holds {other} instead (a model of the other kind)"
+                ),
+            },
+            _ => IntentError::Io {
+                path: json.clone(),
+                source,
+            },
+        }
     })?;
     let bad = |line: usize, message: String| IntentError::Data {
         path: json.clone(),
@@ -79,7 +94,9 @@ pub(crate) fn load_weights<M: ModuleSnapshot>(dir: &Path, net: &mut M) -> Result
     let applied = net.load_from(&mut store).map_err(|e| IntentError::Data {
         path: weights.clone(),
         line: 0,
-        message: format!("cannot load the weights: {e:?}"),
+        message: format!(
+            "cannot load the weights (a file cut short, or not this model's safetensors): {e}"
+        ),
     })?;
     if !applied.missing.is_empty() {
         return Err(IntentError::Data {

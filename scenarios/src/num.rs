@@ -1,10 +1,11 @@
 //! Numbers that may be distributions: `1.2`, `{ uniform = [1.0, 1.4] }`, `{ normal = [1.2, 0.1] }`.
 
 use rand::Rng;
-use serde::{Deserialize, Serialize};
+use serde::de::{self, MapAccess, Visitor};
+use serde::{Deserialize, Deserializer, Serialize};
 
 /// A fixed number or a distribution drawn once per variant.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 #[serde(untagged)]
 pub enum Num {
     /// A fixed value.
@@ -74,5 +75,55 @@ impl Num {
 impl From<f64> for Num {
     fn from(v: f64) -> Self {
         Num::Fixed(v)
+    }
+}
+
+// By hand rather than `untagged`: a wrong value gets an error that says what is expected
+// ("untagged enum Num" would mean nothing to someone writing a scenario file).
+impl<'de> Deserialize<'de> for Num {
+    fn deserialize<D: Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        deserializer.deserialize_any(NumVisitor)
+    }
+}
+
+struct NumVisitor;
+
+impl<'de> Visitor<'de> for NumVisitor {
+    type Value = Num;
+
+    fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("a number, { uniform = [low, high] } or { normal = [mean, sd] }")
+    }
+
+    fn visit_f64<E: de::Error>(self, v: f64) -> Result<Num, E> {
+        Ok(Num::Fixed(v))
+    }
+
+    fn visit_i64<E: de::Error>(self, v: i64) -> Result<Num, E> {
+        Ok(Num::Fixed(v as f64))
+    }
+
+    fn visit_u64<E: de::Error>(self, v: u64) -> Result<Num, E> {
+        Ok(Num::Fixed(v as f64))
+    }
+
+    fn visit_map<A: MapAccess<'de>>(self, mut map: A) -> Result<Num, A::Error> {
+        let Some(key) = map.next_key::<String>()? else {
+            return Err(de::Error::custom(
+                "an empty table: expected { uniform = [low, high] } or { normal = [mean, sd] }",
+            ));
+        };
+        let pair: [f64; 2] = map.next_value()?;
+        let num = match key.as_str() {
+            "uniform" => Num::Uniform { uniform: pair },
+            "normal" => Num::Normal { normal: pair },
+            other => return Err(de::Error::unknown_field(other, &["uniform", "normal"])),
+        };
+        if let Some(extra) = map.next_key::<String>()? {
+            return Err(de::Error::custom(format!(
+                "`{extra}` after `{key}`: expected one distribution per value"
+            )));
+        }
+        Ok(num)
     }
 }

@@ -37,6 +37,12 @@ pub fn run(command: &TraceCommand) -> anyhow::Result<()> {
                 "NOT finished"
             }
         );
+        match check.format {
+            Some(format) => println!("  trace format {format}"),
+            None => {
+                println!("  no hri-bench trace-format record (another tool, or an older hri-bench)")
+            }
+        }
         for (channel, count) in &check.channels {
             println!("  {channel:<24} {count}");
         }

@@ -88,6 +88,9 @@ pub fn run(args: &TuneArgs) -> anyhow::Result<()> {
     }
     let constraint = match (&args.max_false_alarms_per_min, &args.max_latency) {
         (Some(_), Some(_)) => bail!("give --max-false-alarms-per-min or --max-latency, not both"),
+        (Some(f), None) if !(f.is_finite() && *f >= 0.0) => {
+            bail!("--max-false-alarms-per-min {f}: expected a rate of at least 0 per minute")
+        }
         (Some(f), None) => Constraint::MaxFalseAlarmsPerMin(*f),
         (None, Some(l)) => Constraint::MaxLatency(seconds(l)?),
         (None, None) => Constraint::MaxFalseAlarmsPerMin(0.1),

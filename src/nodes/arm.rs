@@ -11,7 +11,7 @@ use std::time::{Duration, Instant};
 use hri_robot::{LookAtOptions, MYCOBOT_CAMERA_LINK, RobotModel};
 use nalgebra::{Point3, Quaternion, UnitQuaternion, Vector3};
 
-use super::{Link, NodeContext, Participant, decode, serve, spawn_named};
+use super::{Link, NodeContext, Participant, decode, serve, serve_failed, spawn_named};
 use crate::error::{Error, Result};
 use crate::topics::{
     ARM_COMMAND, ARM_STATE, ArmCommand, ArmState, Behaviour, CAMERA_INFO, CameraInfo, INTENT_STATE,
@@ -264,10 +264,7 @@ pub fn spawn_arm(context: NodeContext, config: ArmConfig) -> Result<JoinHandle<R
         });
         let (controller, info_sub, state_sub) = match subscribed {
             Ok(parts) => parts,
-            Err(error) => {
-                link.report(&error);
-                return Err(error);
-            }
+            Err(error) => return serve_failed(&link, error),
         };
         let controller = std::cell::RefCell::new(controller);
         let mut camera: Option<CameraInfo> = None;

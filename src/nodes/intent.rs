@@ -8,7 +8,7 @@ use std::thread::JoinHandle;
 use hri_intent::features::FEATURE_DIM;
 use hri_intent::{DetectorConfig, IntentStream, OnlineDetector, TrainedModel, warm_up};
 
-use super::{Link, NodeContext, Participant, decode, serve, spawn_named};
+use super::{Link, NodeContext, Participant, decode, serve, serve_failed, spawn_named};
 use crate::error::{Context, Error, Result};
 use crate::onnx_intent::{OnnxIntent, OnnxStream};
 use crate::topics::{
@@ -150,10 +150,7 @@ pub fn spawn_intent(
     spawn_named("intent", move || {
         let task = match IntentTask::load(&model_path, detector) {
             Ok(t) => std::cell::RefCell::new(t),
-            Err(error) => {
-                link.report(&error);
-                return Err(error);
-            }
+            Err(error) => return serve_failed(&link, error),
         };
         serve(
             &link,

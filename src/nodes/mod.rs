@@ -228,6 +228,33 @@ pub(crate) fn serve(
     Ok(())
 }
 
+/// A node that could not start (its model or network failed to load) stays on the bus and
+/// answers every `start` with its failure on `node/status` until stopped, so the runner fails
+/// each case with the reason rather than waiting for a `ready` that never comes (a single
+/// report sent before the runner subscribed would be lost). Returns `error`.
+pub(crate) fn serve_failed(link: &Link, error: Error) -> Result<()> {
+    log::warn!("{}: {error}", link.name());
+    let Ok(control) = link.subscribe(RUN_CONTROL) else {
+        link.report(&error);
+        return Err(error);
+    };
+    link.report(&error);
+    while !link.stopped() {
+        match control.recv_timeout(Duration::from_millis(50)) {
+            Ok(Some(sample)) => {
+                match decode::<Control>(RUN_CONTROL, &sample.payload().to_bytes()) {
+                    Ok(Control::Start { .. }) => link.report(&error),
+                    Ok(Control::Stop) => break,
+                    Err(e) => log::warn!("{}: {e}", link.name()),
+                }
+            }
+            Ok(None) => {}
+            Err(_) => break,
+        }
+    }
+    Err(error)
+}
+
 /// Spawns a named thread.
 pub(crate) fn spawn_named<T: Send + 'static>(
     name: &str,

@@ -12,7 +12,7 @@ use hri_perception::{
     Frame, FramePoses, Perception, PerceptionConfig, PersonObservation, PersonStage, StageTimings,
 };
 
-use super::{Link, NodeContext, Participant, serve, spawn_named};
+use super::{Link, NodeContext, Participant, serve, serve_failed, spawn_named};
 use crate::error::{Error, Result};
 use crate::topics::{
     self, CAMERA_IMAGE, FrameHeader, NODE_READY, NODE_STATUS, PERCEPTION_PEOPLE, PeopleMessage,
@@ -87,11 +87,7 @@ pub fn spawn_perception(
     spawn_named("perception-pose", move || {
         let (mut pose_stage, person_stage) = match Perception::new(&config) {
             Ok(p) => p.into_stages(),
-            Err(e) => {
-                let error = Error::from(e);
-                link.report(&error);
-                return Err(error);
-            }
+            Err(e) => return serve_failed(&link, Error::from(e)),
         };
         // Two frames queued at most: the pose thread never runs far ahead of the sim.
         let (work, queue) = std::sync::mpsc::sync_channel::<PersonWork>(2);
