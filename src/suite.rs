@@ -4,7 +4,8 @@
 //! come here, with the intent model given explicitly.
 
 use std::path::{Path, PathBuf};
-use std::sync::atomic::Ordering;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Duration;
 
 use hri_intent::DetectorConfig;
@@ -54,6 +55,9 @@ pub struct SuiteOptions {
     /// Keep each case's perception rows in its score (for datasets; default false: a long
     /// suite should not hold every frame).
     pub keep_rows: bool,
+    /// Incremented after each case ends (default none): for a caller that watches the run,
+    /// e.g. `bench soak` sampling memory between cases.
+    pub cases_done: Option<Arc<AtomicUsize>>,
 }
 
 impl SuiteOptions {
@@ -74,6 +78,7 @@ impl SuiteOptions {
             run_id: None,
             arm: ArmConfig::default(),
             keep_rows: false,
+            cases_done: None,
         }
     }
 
@@ -247,6 +252,9 @@ pub fn run_suite(
                 }
                 scores.push(score);
                 crate::process::release_free_memory();
+                if let Some(done) = &options.cases_done {
+                    done.fetch_add(1, Ordering::Relaxed);
+                }
             }
             Err(e) => {
                 result = Err(e).with_context(|| format!("scenario {}", case.name));

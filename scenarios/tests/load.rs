@@ -64,7 +64,11 @@ fn malformed_files_name_the_line_and_column() {
             "unknown field",
         ),
         // 3. wrong type
-        ("name = \"x\"\nduration = \"long\"\n", 2, "did not match"),
+        (
+            "name = \"x\"\nduration = \"long\"\n",
+            2,
+            "expected a number, { uniform = [low, high] }",
+        ),
         // 4. missing required field
         (
             "name = \"x\"\n[[person]]\nstart = { x = 1.0, y = 0.0 }\n",

@@ -1,7 +1,8 @@
 //! Rerunnable speed measurements, each beside a peer where one exists: physics steps/s
 //! ([`physics`]), render frames/s vs pyrender ([`render`]), intent training and streaming vs
 //! PyTorch ([`intent`]), perception stages vs Python's onnxruntime ([`perception`]), and the
-//! closed loop's real-time factors, bus latency and memory ([`scenario`]). Ratios come from one
+//! closed loop's real-time factors, bus latency and memory ([`scenario`]), and memory over a long
+//! soak ([`soak`]). Ratios come from one
 //! run; nothing here asserts a time.
 
 pub mod intent;
@@ -10,6 +11,7 @@ pub mod physics;
 pub mod render;
 pub mod robot;
 pub mod scenario;
+pub mod soak;
 
 use std::ffi::OsStr;
 use std::path::Path;

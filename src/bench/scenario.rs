@@ -27,15 +27,6 @@ pub struct ScenarioBenchOptions {
     pub model: std::path::PathBuf,
 }
 
-fn rss_kib(field: &str) -> Option<u64> {
-    let status = std::fs::read_to_string("/proc/self/status").ok()?;
-    status
-        .lines()
-        .find(|l| l.starts_with(field))
-        .and_then(|l| l.split_whitespace().nth(1))
-        .and_then(|v| v.parse().ok())
-}
-
 /// The figures, by name.
 pub fn measure(
     options: &ScenarioBenchOptions,
@@ -113,7 +104,7 @@ pub fn measure(
             world.advance_frame();
         }
         sim_s += world.frame_count() as f64 * world.frame_period();
-        rss.push(rss_kib("VmRSS:").unwrap_or(0));
+        rss.push(super::soak::status_kib("VmRSS:").unwrap_or(0));
         bar.inc(1);
     }
     let wall = started.elapsed().as_secs_f64();
@@ -130,7 +121,7 @@ pub fn measure(
     );
     out.insert(
         "peak_rss_mib".into(),
-        json!(rss_kib("VmHWM:").unwrap_or(0) as f64 / 1024.0),
+        json!(super::soak::status_kib("VmHWM:").unwrap_or(0) as f64 / 1024.0),
     );
 
     // 3. Lockstep with full perception: one library scenario through every node.

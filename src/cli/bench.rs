@@ -28,6 +28,28 @@ pub enum BenchCommand {
     /// Closed loop: lockstep real-time factor with full perception, oracle real-time factor,
     /// Zenoh frame latency on loopback, memory over a 100-scenario oracle run.
     Scenario(ScenarioBenchArgs),
+    /// Memory over a long run in one process: oracle cases through the intent node's logic and
+    /// full-perception cases through every node, RSS after each case, growth per 100 cases.
+    Soak(SoakArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct SoakArgs {
+    /// Oracle cases (0 skips the part).
+    #[arg(long, default_value_t = 1000)]
+    oracle_cases: usize,
+    /// Full-perception cases (0 skips the part).
+    #[arg(long, default_value_t = 100)]
+    perception_cases: usize,
+    /// Intent model (default: the bench's default model).
+    #[arg(long)]
+    model: Option<PathBuf>,
+    /// Write soak.json, rss.svg and rss.png into this folder.
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Print JSON.
+    #[arg(long)]
+    json: bool,
 }
 
 #[derive(Debug, Args)]
@@ -145,6 +167,7 @@ pub fn run(command: BenchCommand) -> anyhow::Result<()> {
         BenchCommand::Intent(args) => intent(&args),
         BenchCommand::Perception(args) => perception(&args),
         BenchCommand::Scenario(args) => scenario(&args),
+        BenchCommand::Soak(args) => soak(&args),
     }
 }
 
@@ -323,5 +346,56 @@ fn scenario(args: &ScenarioBenchArgs) -> anyhow::Result<()> {
             println!("{key:<28} {value}");
         }
     }
+    Ok(())
+}
+
+fn soak(args: &SoakArgs) -> anyhow::Result<()> {
+    let options = hri_bench::bench::soak::SoakOptions {
+        oracle_cases: args.oracle_cases,
+        perception_cases: args.perception_cases,
+        model: default_model::resolve_with_progress(args.model.as_deref())?,
+    };
+    if let Some(out) = &args.out {
+        hri_bench::error::create_dir(out)?;
+    }
+    let bar = progress::bar(0, "soak");
+    let report = hri_bench::bench::soak::measure(&options, &bar);
+    bar.finish_and_clear();
+    let report = report?;
+    if let Some(out) = &args.out {
+        hri_bench::bench::soak::write(&report, out)?;
+    }
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&report)?);
+        return Ok(());
+    }
+    println!(
+        "{:<11} {:>6} {:>8} {:>8} {:>12} {:>10} {:>16} {:>10} {:>10}",
+        "part",
+        "cases",
+        "frames",
+        "wall s",
+        "decided/pass",
+        "RSS MiB",
+        "growth MiB/100",
+        "noise sd",
+        "range"
+    );
+    for part in &report.parts {
+        println!(
+            "{:<11} {:>6} {:>8} {:>8.0} {:>12} {:>4.0}→{:<5.0} {:>16.2} {:>10.2} {:>10.2}",
+            part.part,
+            part.cases,
+            part.frames,
+            part.wall_s,
+            part.cases_with_a_decision,
+            part.rss_after_warm_up_mib,
+            part.rss_at_end_mib,
+            part.growth_mib_per_100_cases,
+            part.residual_sd_mib,
+            part.range_after_warm_up_mib
+        );
+    }
+    println!("peak RSS {:.0} MiB", report.peak_rss_mib);
     Ok(())
 }

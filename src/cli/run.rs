@@ -218,9 +218,10 @@ pub fn record(args: &RecordArgs) -> anyhow::Result<()> {
 }
 
 /// Variants of each script `test` runs by default: 19 scripts × 3 variants ≈ 9.5 sim-minutes,
-/// which the serial lockstep loop runs in about 10 minutes on the 2-core reference machine
-/// (about 1× real time with full perception) — three draws per script, so that one unlucky
-/// variant does not flip a verdict unnoticed, within a gate a team can run on every change.
+/// which the serial lockstep loop ran in 1012 s (about 17 minutes) on the 2-core reference
+/// machine while other work shared it (`hri-bench test`, debug build) — three draws per
+/// script, so that one unlucky variant does not flip a verdict unnoticed, within a gate a team
+/// can run on every change; `--variants` trades time for tighter intervals.
 pub const TEST_VARIANTS: u32 = 3;
 
 pub fn test(args: &TestArgs) -> anyhow::Result<()> {
