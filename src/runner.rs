@@ -489,7 +489,15 @@ impl Runner {
                 return Ok(None);
             }
             let now = Instant::now();
-            if now >= deadline {
+            // Past the deadline, what has already arrived is still taken in before returning:
+            // a runner that falls behind real time would otherwise never empty its queue, which
+            // its own frames fill too, and its next put would block on itself (seen under load).
+            let arrived = if now >= deadline {
+                self.subscriber.try_recv().ok().flatten()
+            } else {
+                None
+            };
+            if now >= deadline && arrived.is_none() {
                 let Some(frame) = until else {
                     return Ok(None);
                 };
@@ -505,8 +513,14 @@ impl Runner {
                     self.timeout.as_secs_f64()
                 )));
             }
-            let Ok(Some(sample)) = self.subscriber.recv_timeout(deadline - now) else {
-                continue;
+            let sample = match arrived {
+                Some(sample) => sample,
+                None => {
+                    let Ok(Some(sample)) = self.subscriber.recv_timeout(deadline - now) else {
+                        continue;
+                    };
+                    sample
+                }
             };
             let topic = self.topic_of(&sample);
             let payload = sample.payload().to_bytes();

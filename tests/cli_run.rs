@@ -27,6 +27,27 @@ fn bench(args: &[&str]) -> Output {
         .unwrap()
 }
 
+/// Runs the bench with `args`, killing it after `limit`; whether it finished in time.
+fn bench_within(args: &[&str], limit: std::time::Duration) -> bool {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_hri-bench"))
+        .args(args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let started = std::time::Instant::now();
+    while started.elapsed() < limit {
+        if child.try_wait().unwrap().is_some() {
+            return true;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+    let _ = child.kill();
+    let _ = child.wait();
+    false
+}
+
 fn report(dir: &Path) -> Value {
     serde_json::from_slice(&std::fs::read(dir.join("report.json")).unwrap()).unwrap()
 }
@@ -588,35 +609,58 @@ fn real_time_verdicts_come_from_the_detector_not_from_the_drain() {
     let dir = out_dir("realtime-drain");
     let file = dir.join("short.toml");
     std::fs::write(&file, SHORT).unwrap();
+    //
+    // A runner that fell behind real time also used to stop emptying its queue, which its own
+    // frames fill too, until its next put blocked on itself: the run hung (seen with the CPU
+    // shared four ways). Each run must end, well within its limit.
     let run = |name: &str| {
         let report_dir = dir.join(name);
-        let _ = bench(&[
-            "run",
-            file.to_str().unwrap(),
-            "--mode",
-            "realtime",
-            "--timeout",
-            "10",
-            "--report",
-            report_dir.to_str().unwrap(),
-        ]);
+        let finished = bench_within(
+            &[
+                "run",
+                file.to_str().unwrap(),
+                "--mode",
+                "realtime",
+                "--timeout",
+                "10",
+                "--report",
+                report_dir.to_str().unwrap(),
+            ],
+            std::time::Duration::from_secs(150),
+        );
+        assert!(finished, "{name}: the real-time run hung");
         report(&report_dir)["scenarios"][0]["reasons"].to_string()
     };
-    for i in 0..3 {
+    for i in 0..5 {
         let reasons = run(&format!("quiet-{i}"));
         assert!(
             !reasons.contains("no answer for frame"),
             "quiet run {i}: {reasons}"
         );
     }
-    // A second process spinning on a core.
-    let mut spinner = Command::new("sh")
-        .args(["-c", "while :; do :; done"])
-        .spawn()
-        .unwrap();
-    let busy: Vec<String> = (0..3).map(|i| run(&format!("busy-{i}"))).collect();
-    let _ = spinner.kill();
-    let _ = spinner.wait();
+    // Two more processes spinning, one per core: the runner falls behind real time.
+    /// Spinning processes, killed when dropped (also when a run's assertion fails).
+    struct Spinners(Vec<std::process::Child>);
+    impl Drop for Spinners {
+        fn drop(&mut self) {
+            for spinner in &mut self.0 {
+                let _ = spinner.kill();
+                let _ = spinner.wait();
+            }
+        }
+    }
+    let spinners = Spinners(
+        (0..2)
+            .map(|_| {
+                Command::new("sh")
+                    .args(["-c", "while :; do :; done"])
+                    .spawn()
+                    .unwrap()
+            })
+            .collect(),
+    );
+    let busy: Vec<String> = (0..5).map(|i| run(&format!("busy-{i}"))).collect();
+    drop(spinners);
     for (i, reasons) in busy.iter().enumerate() {
         assert!(
             !reasons.contains("no answer for frame"),
