@@ -12,7 +12,6 @@
 //! arenas and caches fill there), per 100 cases, beside the spread of those samples (the
 //! noise it is to be read against).
 
-use std::collections::BTreeMap;
 use std::path::PathBuf;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
@@ -190,13 +189,11 @@ fn oracle_part(
     for (index, case) in cases.iter().enumerate() {
         task.reset();
         let mut decided = false;
-        let mut last_frame = BTreeMap::new();
         oracle_samples(
             std::slice::from_ref(case),
             DEFAULT_ORACLE_NOISE,
             &ProgressBar::hidden(),
             |sample| {
-                last_frame.insert(sample.person, sample.frame);
                 if let (Some(features), Some(bbox)) = (sample.features, sample.bbox) {
                     let state =
                         task.update_track(sample.person, &features, bbox.map(|v| v as f32))?;
