@@ -396,6 +396,10 @@ pub fn score_case(
             }
         }
         tracks.sort_unstable();
+        // A suite keeps every case's traces for its report: no spare capacity held per case.
+        trace.labels.shrink_to_fit();
+        trace.probabilities.shrink_to_fit();
+        trace.times.shrink_to_fit();
         traces.push(trace);
         let latency = match (onset, detection) {
             (Some(o), Some(d)) => Some(d.time_s - o),

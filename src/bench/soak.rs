@@ -61,6 +61,12 @@ pub struct SoakPart {
     pub residual_sd_mib: f64,
     /// Largest minus smallest sample after the warm-up, MiB.
     pub range_after_warm_up_mib: f64,
+    /// 95 % interval of that growth (the slope's standard error × 1.96).
+    pub growth_ci95_mib_per_100_cases: [f64; 2],
+    /// What the run's own results hold per 100 cases, MiB (full-perception part: the suite
+    /// keeps each case's score and per-frame traces for its report), which the process must
+    /// grow by; 0 for the oracle part, which keeps nothing.
+    pub results_held_mib_per_100_cases: f64,
     /// Every case's verdict counts (full-perception part: passed; oracle: cases with a
     /// decision), so a soak that stopped working is seen.
     pub cases_with_a_decision: usize,
@@ -121,11 +127,12 @@ pub fn soak_cases(count: usize) -> Result<Vec<Case>> {
     Ok(all.iter().cycle().take(count).cloned().collect())
 }
 
-/// Slope per case and residual s.d. of the least-squares line through `points`.
-fn fit(points: &[(usize, f64)]) -> (f64, f64) {
+/// Slope per case, residual s.d. and the slope's standard error of the least-squares line
+/// through `points`.
+fn fit(points: &[(usize, f64)]) -> (f64, f64, f64) {
     let n = points.len() as f64;
-    if points.len() < 2 {
-        return (0.0, 0.0);
+    if points.len() < 3 {
+        return (0.0, 0.0, 0.0);
     }
     let mean_x = points.iter().map(|p| p.0 as f64).sum::<f64>() / n;
     let mean_y = points.iter().map(|p| p.1).sum::<f64>() / n;
@@ -140,7 +147,34 @@ fn fit(points: &[(usize, f64)]) -> (f64, f64) {
         .map(|p| (p.1 - mean_y - slope * (p.0 as f64 - mean_x)).powi(2))
         .sum::<f64>()
         / (n - 2.0).max(1.0);
-    (slope, residual.sqrt())
+    let standard_error = if sxx > 0.0 {
+        (residual / sxx).sqrt()
+    } else {
+        0.0
+    };
+    (slope, residual.sqrt(), standard_error)
+}
+
+/// Heap bytes a case's score holds (its strings, people, decisions and per-frame traces).
+fn score_bytes(score: &crate::score::ScenarioScore) -> usize {
+    use std::mem::size_of;
+    let traces: usize = score
+        .traces
+        .iter()
+        .map(|t| {
+            t.labels.capacity()
+                + t.probabilities.capacity() * size_of::<Option<f64>>()
+                + t.times.capacity() * size_of::<f64>()
+        })
+        .sum();
+    size_of::<crate::score::ScenarioScore>()
+        + score.name.capacity()
+        + score.file.capacity()
+        + score.reasons.iter().map(String::capacity).sum::<usize>()
+        + score.people.capacity() * size_of::<crate::score::PersonScore>()
+        + score.decisions.capacity() * size_of::<crate::score::Decision>()
+        + score.traces.capacity() * size_of::<crate::score::PersonFrames>()
+        + traces
 }
 
 fn part(
@@ -150,10 +184,11 @@ fn part(
     wall_s: f64,
     rss: Vec<(usize, f64)>,
     with_decision: usize,
+    results_held_bytes: usize,
 ) -> SoakPart {
     let warm_up = (rss.len() / 10).max(1);
     let after: Vec<(usize, f64)> = rss.iter().skip(warm_up).copied().collect();
-    let (slope, residual_sd) = fit(&after);
+    let (slope, residual_sd, standard_error) = fit(&after);
     let (low, high) = after
         .iter()
         .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
@@ -167,6 +202,12 @@ fn part(
         rss_after_warm_up_mib: rss.get(warm_up - 1).map_or(0.0, |p| p.1),
         rss_at_end_mib: rss.last().map_or(0.0, |p| p.1),
         growth_mib_per_100_cases: slope * 100.0,
+        growth_ci95_mib_per_100_cases: [
+            (slope - 1.96 * standard_error) * 100.0,
+            (slope + 1.96 * standard_error) * 100.0,
+        ],
+        results_held_mib_per_100_cases: results_held_bytes as f64 / cases.max(1) as f64 * 100.0
+            / (1024.0 * 1024.0),
         residual_sd_mib: residual_sd,
         range_after_warm_up_mib: if after.is_empty() { 0.0 } else { high - low },
         rss_mib: rss,
@@ -214,6 +255,7 @@ fn oracle_part(
         started.elapsed().as_secs_f64(),
         rss,
         with_decision,
+        0,
     ))
 }
 
@@ -255,6 +297,7 @@ fn perception_part(
         .map_err(|_| Error::node("soak-rss", "panicked"))?;
     let run = run?;
     let passed = run.report.scenarios.iter().filter(|s| s.passed).count();
+    let held = run.report.scenarios.iter().map(score_bytes).sum();
     Ok(part(
         "perception",
         run.report.scenarios.len(),
@@ -262,6 +305,7 @@ fn perception_part(
         started.elapsed().as_secs_f64(),
         samples,
         passed,
+        held,
     ))
 }
 
@@ -334,16 +378,19 @@ mod tests {
         let flat: Vec<(usize, f64)> = (1..=100)
             .map(|n| (n, 500.0 + if n % 2 == 0 { 1.0 } else { -1.0 }))
             .collect();
-        let (slope, sd) = fit(&flat);
+        let (slope, sd, se) = fit(&flat);
         assert!(slope.abs() < 1e-3, "{slope}");
         assert!((sd - 1.0).abs() < 0.02, "{sd}");
+        // Noise of ±1 MiB over 100 cases: the interval covers 0 and is narrower than 1 MiB.
+        assert!(slope.abs() < 1.96 * se && 1.96 * se * 100.0 < 1.0, "{se}");
         // 2 MiB per 100 cases.
         let leaking: Vec<(usize, f64)> = (1..=100).map(|n| (n, 500.0 + 0.02 * n as f64)).collect();
-        let (slope, sd) = fit(&leaking);
+        let (slope, sd, _) = fit(&leaking);
         assert!((slope * 100.0 - 2.0).abs() < 1e-9, "{slope}");
         assert!(sd < 1e-9, "{sd}");
-        let summary = part("oracle", 100, 0, 1.0, leaking, 0);
+        let summary = part("oracle", 100, 0, 1.0, leaking, 0, 1024 * 1024);
         assert!((summary.growth_mib_per_100_cases - 2.0).abs() < 1e-9);
+        assert!((summary.results_held_mib_per_100_cases - 1.0).abs() < 1e-9);
         assert!((summary.rss_after_warm_up_mib - 500.2).abs() < 1e-9);
     }
 }

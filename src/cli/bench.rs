@@ -370,20 +370,22 @@ fn soak(args: &SoakArgs) -> anyhow::Result<()> {
         return Ok(());
     }
     println!(
-        "{:<11} {:>6} {:>8} {:>8} {:>12} {:>10} {:>16} {:>10} {:>10}",
+        "{:<11} {:>6} {:>8} {:>8} {:>12} {:>11} {:>26} {:>12} {:>9}",
         "part",
         "cases",
         "frames",
         "wall s",
         "decided/pass",
         "RSS MiB",
-        "growth MiB/100",
-        "noise sd",
-        "range"
+        "growth MiB/100 [95 %]",
+        "results/100",
+        "noise sd"
     );
     for part in &report.parts {
+        let [low, high] = part.growth_ci95_mib_per_100_cases;
+        let growth = format!("{:.2} [{low:.2}, {high:.2}]", part.growth_mib_per_100_cases);
         println!(
-            "{:<11} {:>6} {:>8} {:>8.0} {:>12} {:>4.0}→{:<5.0} {:>16.2} {:>10.2} {:>10.2}",
+            "{:<11} {:>6} {:>8} {:>8.0} {:>12} {:>5.1}→{:<5.1} {growth:>26} {:>12.2} {:>9.2}",
             part.part,
             part.cases,
             part.frames,
@@ -391,9 +393,8 @@ fn soak(args: &SoakArgs) -> anyhow::Result<()> {
             part.cases_with_a_decision,
             part.rss_after_warm_up_mib,
             part.rss_at_end_mib,
-            part.growth_mib_per_100_cases,
-            part.residual_sd_mib,
-            part.range_after_warm_up_mib
+            part.results_held_mib_per_100_cases,
+            part.residual_sd_mib
         );
     }
     println!("peak RSS {:.0} MiB", report.peak_rss_mib);
