@@ -6,11 +6,12 @@
 
 #![allow(clippy::unwrap_used)] // a panic is how a test reports failure
 
+mod common;
+
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 
-use hri_bench::bus::BusConfig;
 use hri_bench::progress::ProgressBar;
 use hri_bench::suite::{SuiteOptions, load_cases, run_suite};
 use hri_bench::topics::{self, Control, NodeReady};
@@ -52,12 +53,7 @@ fn run_with(fault: Fault, tag: &str) -> Vec<String> {
     }
     let cases = load_cases(&suite, Some(1), 0).unwrap();
     let model = hri_bench::default_model::ensure(&ProgressBar::hidden()).unwrap();
-    let port = std::net::TcpListener::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
-        .port();
-    let endpoint = format!("tcp/127.0.0.1:{port}");
+    let endpoint = common::free_endpoint();
     let run = format!("misbehave-{tag}-{}", std::process::id());
     let mut options = SuiteOptions::new(model);
     options.listen = Some(endpoint.clone());
@@ -69,17 +65,7 @@ fn run_with(fault: Fault, tag: &str) -> Vec<String> {
         .spawn(move || run_suite("misbehave", &cases, &options, &ProgressBar::hidden()))
         .unwrap();
 
-    let session = (0..100)
-        .find_map(|_| {
-            std::thread::sleep(Duration::from_millis(100));
-            BusConfig {
-                listen: Vec::new(),
-                connect: vec![endpoint.clone()],
-            }
-            .open()
-            .ok()
-        })
-        .unwrap();
+    let session = common::connect_when_listening(&endpoint);
     let done = Arc::new(AtomicBool::new(false));
     let stop = done.clone();
     if let Fault::CannotLoad = fault {

@@ -6,10 +6,10 @@
 
 #![allow(clippy::unwrap_used)] // a panic is how a test reports failure
 
-use std::sync::{Arc, Mutex};
-use std::time::Duration;
+mod common;
 
-use hri_bench::bus::BusConfig;
+use std::sync::{Arc, Mutex};
+
 use hri_bench::nodes::{ArmConfig, NodeContext, spawn_arm};
 use hri_bench::progress::ProgressBar;
 use hri_bench::suite::{SuiteOptions, load_cases, run_suite};
@@ -52,12 +52,7 @@ fn an_outside_session_sees_no_label_or_onset() {
     let cases = load_cases(&file, Some(1), 0).unwrap();
     let model = hri_bench::default_model::ensure(&ProgressBar::hidden()).unwrap();
     // A free loopback port for the run's listener.
-    let port = std::net::TcpListener::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
-        .port();
-    let endpoint = format!("tcp/127.0.0.1:{port}");
+    let endpoint = common::free_endpoint();
     let run_id = format!("truth-test-{}", std::process::id());
     let mut options = SuiteOptions::new(model);
     options.listen = Some(endpoint.clone());
@@ -70,17 +65,7 @@ fn an_outside_session_sees_no_label_or_onset() {
 
     // The outside session: connect (retrying while the run starts listening), subscribe to
     // everything, and run the arm node.
-    let outside = (0..100)
-        .find_map(|_| {
-            std::thread::sleep(Duration::from_millis(100));
-            BusConfig {
-                listen: Vec::new(),
-                connect: vec![endpoint.clone()],
-            }
-            .open()
-            .ok()
-        })
-        .unwrap();
+    let outside = common::connect_when_listening(&endpoint);
     // (key, payload) of every sample the outside session receives.
     type Seen = Vec<(String, Vec<u8>)>;
     let seen: Arc<Mutex<Seen>> = Arc::default();

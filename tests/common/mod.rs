@@ -1,0 +1,34 @@
+//! Helpers shared by the end-to-end tests that join a run's bus from an outside session.
+
+#![allow(clippy::unwrap_used)] // a panic is how a test reports failure
+#![allow(dead_code)] // each test binary uses its own subset
+
+use std::time::Duration;
+
+use hri_bench::bus::BusConfig;
+
+/// A loopback TCP endpoint on a port that is free now.
+pub fn free_endpoint() -> String {
+    let port = std::net::TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port();
+    format!("tcp/127.0.0.1:{port}")
+}
+
+/// An outside session connected to `endpoint`, retrying for up to 10 s while the run starts
+/// listening there.
+pub fn connect_when_listening(endpoint: &str) -> zenoh::Session {
+    (0..100)
+        .find_map(|_| {
+            std::thread::sleep(Duration::from_millis(100));
+            BusConfig {
+                listen: Vec::new(),
+                connect: vec![endpoint.to_owned()],
+            }
+            .open()
+            .ok()
+        })
+        .unwrap()
+}
