@@ -36,6 +36,26 @@ pub fn release_free_memory() {
 #[cfg(not(all(target_os = "linux", target_env = "gnu")))]
 pub fn release_free_memory() {}
 
+/// Bytes the program holds on the heap now (glibc's `mallinfo2`: in use in every arena plus
+/// directly mapped blocks), as opposed to the pages the allocator keeps resident. `None` off
+/// glibc.
+#[cfg(all(target_os = "linux", target_env = "gnu"))]
+#[allow(unsafe_code)]
+#[must_use]
+pub fn heap_in_use_bytes() -> Option<u64> {
+    // SAFETY: mallinfo2 takes no arguments and returns a plain struct; it locks each arena
+    // while it reads it, so any thread may call it.
+    let info = unsafe { libc::mallinfo2() };
+    Some((info.uordblks + info.hblkhd) as u64)
+}
+
+/// Bytes the program holds on the heap now (not measured off glibc: `None`).
+#[cfg(not(all(target_os = "linux", target_env = "gnu")))]
+#[must_use]
+pub fn heap_in_use_bytes() -> Option<u64> {
+    None
+}
+
 /// CPU time this process has used so far, on all its threads (user + system), in seconds.
 /// Unlike wall time it does not count time the machine gave to others, so a benchmark on a
 /// shared machine can report both.

@@ -70,6 +70,16 @@ pub struct SoakPart {
     /// Every case's verdict counts (full-perception part: passed; oracle: cases with a
     /// decision), so a soak that stopped working is seen.
     pub cases_with_a_decision: usize,
+    /// What the program holds on the heap after each case, MiB (`mallinfo2`: in use in every
+    /// arena plus mapped blocks; empty off glibc): a leak grows it, pages the allocator or a
+    /// driver keeps resident do not.
+    pub heap_in_use_mib: Vec<(usize, f64)>,
+    /// The heap's growth per 100 cases after the warm-up, MiB, fitted as the RSS's.
+    pub heap_growth_mib_per_100_cases: f64,
+    /// 95 % interval of that growth.
+    pub heap_growth_ci95_mib_per_100_cases: [f64; 2],
+    /// Standard deviation of the heap samples about their line, MiB.
+    pub heap_residual_sd_mib: f64,
 }
 
 /// The soak's figures.
@@ -93,6 +103,29 @@ pub(crate) fn status_kib(field: &str) -> Option<u64> {
 
 fn rss_mib() -> f64 {
     status_kib("VmRSS:").unwrap_or(0) as f64 / 1024.0
+}
+
+/// One memory sample after a case: (cases done, RSS MiB, heap in use MiB when known).
+type Sample = (usize, f64, Option<f64>);
+
+fn sample(cases_done: usize) -> Sample {
+    let heap = crate::process::heap_in_use_bytes().map(|b| b as f64 / (1024.0 * 1024.0));
+    (cases_done, rss_mib(), heap)
+}
+
+/// Growth per 100 cases, its 95 % interval and the residual s.d. of `series` after the
+/// warm-up.
+fn trend(series: &[(usize, f64)], warm_up: usize) -> (f64, [f64; 2], f64) {
+    let after: Vec<(usize, f64)> = series.iter().skip(warm_up).copied().collect();
+    let (slope, residual_sd, standard_error) = fit(&after);
+    (
+        slope * 100.0,
+        [
+            (slope - 1.96 * standard_error) * 100.0,
+            (slope + 1.96 * standard_error) * 100.0,
+        ],
+        residual_sd,
+    )
 }
 
 /// `count` cases cycling through every variant of every shipped regression script, the
@@ -182,13 +215,19 @@ fn part(
     cases: usize,
     frames: u64,
     wall_s: f64,
-    rss: Vec<(usize, f64)>,
+    samples: &[Sample],
     with_decision: usize,
     results_held_bytes: usize,
 ) -> SoakPart {
+    let rss: Vec<(usize, f64)> = samples.iter().map(|s| (s.0, s.1)).collect();
+    let heap: Vec<(usize, f64)> = samples
+        .iter()
+        .filter_map(|s| s.2.map(|h| (s.0, h)))
+        .collect();
     let warm_up = (rss.len() / 10).max(1);
     let after: Vec<(usize, f64)> = rss.iter().skip(warm_up).copied().collect();
-    let (slope, residual_sd, standard_error) = fit(&after);
+    let (growth, growth_ci95, residual_sd) = trend(&rss, warm_up);
+    let (heap_growth, heap_growth_ci95, heap_residual_sd) = trend(&heap, warm_up);
     let (low, high) = after
         .iter()
         .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
@@ -201,17 +240,18 @@ fn part(
         wall_s,
         rss_after_warm_up_mib: rss.get(warm_up - 1).map_or(0.0, |p| p.1),
         rss_at_end_mib: rss.last().map_or(0.0, |p| p.1),
-        growth_mib_per_100_cases: slope * 100.0,
-        growth_ci95_mib_per_100_cases: [
-            (slope - 1.96 * standard_error) * 100.0,
-            (slope + 1.96 * standard_error) * 100.0,
-        ],
+        growth_mib_per_100_cases: growth,
+        growth_ci95_mib_per_100_cases: growth_ci95,
         results_held_mib_per_100_cases: results_held_bytes as f64 / cases.max(1) as f64 * 100.0
             / (1024.0 * 1024.0),
         residual_sd_mib: residual_sd,
         range_after_warm_up_mib: if after.is_empty() { 0.0 } else { high - low },
         rss_mib: rss,
         cases_with_a_decision: with_decision,
+        heap_in_use_mib: heap,
+        heap_growth_mib_per_100_cases: heap_growth,
+        heap_growth_ci95_mib_per_100_cases: heap_growth_ci95,
+        heap_residual_sd_mib: heap_residual_sd,
     }
 }
 
@@ -245,7 +285,7 @@ fn oracle_part(
         )?;
         frames += case.frame_count();
         with_decision += usize::from(decided);
-        rss.push((index + 1, rss_mib()));
+        rss.push(sample(index + 1));
         progress.inc(1);
     }
     Ok(part(
@@ -253,7 +293,7 @@ fn oracle_part(
         cases.len(),
         frames,
         started.elapsed().as_secs_f64(),
-        rss,
+        &rss,
         with_decision,
         0,
     ))
@@ -277,7 +317,7 @@ fn perception_part(
                     let now = done.load(Ordering::Relaxed);
                     if now != seen {
                         seen = now;
-                        samples.push((now, rss_mib()));
+                        samples.push(sample(now));
                     }
                     std::thread::sleep(Duration::from_millis(20));
                 }
@@ -303,7 +343,7 @@ fn perception_part(
         run.report.scenarios.len(),
         crate::suite::total_frames(cases),
         started.elapsed().as_secs_f64(),
-        samples,
+        &samples,
         passed,
         held,
     ))
@@ -339,30 +379,40 @@ pub fn write(report: &SoakReport, dir: &std::path::Path) -> Result<()> {
 /// RSS over cases as an SVG chart, one line per part.
 #[must_use]
 pub fn rss_chart(report: &SoakReport) -> String {
-    let colors = ["#1f77b4", "#d62728"];
+    // RSS in full colour, the heap in use (what the program holds) in the lighter shade.
+    let colors = [("#1f77b4", "#9ecae1"), ("#d62728", "#fc9272")];
+    let names: Vec<(String, String)> = report
+        .parts
+        .iter()
+        .map(|p| (format!("{} RSS", p.part), format!("{} heap in use", p.part)))
+        .collect();
+    let line = |name, color, series: &[(usize, f64)]| crate::plot::Series {
+        name,
+        color,
+        points: series.iter().map(|&(n, mib)| (n as f64, mib)).collect(),
+        markers: false,
+        band: Vec::new(),
+    };
     let series: Vec<crate::plot::Series<'_>> = report
         .parts
         .iter()
         .zip(colors)
-        .map(|(part, color)| crate::plot::Series {
-            name: &part.part,
-            color,
-            points: part
-                .rss_mib
-                .iter()
-                .map(|&(n, mib)| (n as f64, mib))
-                .collect(),
-            markers: false,
-            band: Vec::new(),
+        .zip(&names)
+        .flat_map(|((part, (rss, heap)), (rss_name, heap_name))| {
+            [
+                line(rss_name.as_str(), rss, &part.rss_mib),
+                line(heap_name.as_str(), heap, &part.heap_in_use_mib),
+            ]
         })
+        .filter(|s| !s.points.is_empty())
         .collect();
     let all = || report.parts.iter().flat_map(|p| p.rss_mib.iter());
     let x_max = all().map(|p| p.0).max().unwrap_or(1) as f64;
     let y_max = all().map(|p| p.1).fold(0.0, f64::max);
     crate::plot::line_chart(
-        "Resident memory over a soak (bench soak)",
+        "Memory over a soak (bench soak): resident and heap in use",
         "cases done",
-        "RSS, MiB",
+        "MiB",
         &series,
         (0.0, x_max.max(1.0)),
         (0.0, (y_max * 1.1).max(1.0)),
@@ -388,8 +438,15 @@ mod tests {
         let (slope, sd, _) = fit(&leaking);
         assert!((slope * 100.0 - 2.0).abs() < 1e-9, "{slope}");
         assert!(sd < 1e-9, "{sd}");
-        let summary = part("oracle", 100, 0, 1.0, leaking, 0, 1024 * 1024);
+        // The heap grows by half the RSS's: each trend is fitted on its own series.
+        let samples: Vec<Sample> = leaking
+            .iter()
+            .map(|&(n, mib)| (n, mib, Some(100.0 + 0.01 * n as f64)))
+            .collect();
+        let summary = part("oracle", 100, 0, 1.0, &samples, 0, 1024 * 1024);
         assert!((summary.growth_mib_per_100_cases - 2.0).abs() < 1e-9);
+        assert!((summary.heap_growth_mib_per_100_cases - 1.0).abs() < 1e-9);
+        assert_eq!(summary.heap_in_use_mib.len(), 100);
         assert!((summary.results_held_mib_per_100_cases - 1.0).abs() < 1e-9);
         assert!((summary.rss_after_warm_up_mib - 500.2).abs() < 1e-9);
     }
