@@ -576,6 +576,7 @@ mod tests {
                 k_run: 7,
                 latency_frames: 0,
                 model: "m".to_owned(),
+                perception: "fp32".to_owned(),
             },
             scenarios,
         )

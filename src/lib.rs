@@ -38,6 +38,7 @@ pub mod paths;
 pub mod plot;
 pub mod process;
 pub mod progress;
+pub mod quantized;
 pub mod replay;
 pub mod report;
 pub mod runner;

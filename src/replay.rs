@@ -5,7 +5,7 @@
 use std::path::Path;
 
 use hri_intent::DetectorConfig;
-use hri_perception::PerceptionConfig;
+use hri_perception::{PerceptionConfig, Precision};
 use indicatif::ProgressBar;
 
 use crate::error::Result;
@@ -113,6 +113,7 @@ pub fn replay(
             k_run: detector.k_run,
             latency_frames: 0,
             model: model.display().to_string(),
+            perception: Precision::Fp32.name().to_owned(),
         },
         scores,
     );

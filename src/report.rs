@@ -26,6 +26,8 @@ pub struct RunSettings {
     pub latency_frames: u64,
     /// The intent model (a folder or an ONNX file).
     pub model: String,
+    /// The perception networks' precision (`fp32`, `int8-static`, `int8-dynamic`).
+    pub perception: String,
 }
 
 /// A suite's report.
@@ -45,6 +47,9 @@ pub struct Report {
     /// The intent model.
     #[serde(default)]
     pub model: String,
+    /// The perception networks' precision (reports from before it was recorded: `fp32`).
+    #[serde(default = "fp32")]
+    pub perception: String,
     /// Every scenario case.
     pub scenarios: Vec<ScenarioScore>,
     /// Per script (scenario file), over its variants.
@@ -52,6 +57,10 @@ pub struct Report {
     pub scripts: Vec<ScriptSummary>,
     /// Totals.
     pub summary: Summary,
+}
+
+fn fp32() -> String {
+    "fp32".to_owned()
 }
 
 /// One script's figures over its variants, with 95 % intervals: Wilson for rates, exact
@@ -307,6 +316,7 @@ impl Report {
             k_run,
             latency_frames,
             model,
+            perception,
         } = settings;
         let intending: Vec<&PersonScore> = scenarios
             .iter()
@@ -383,6 +393,7 @@ impl Report {
             k_run,
             latency_frames,
             model,
+            perception,
             scenarios,
             scripts,
             summary,
@@ -399,6 +410,7 @@ impl Report {
             k_run: self.k_run,
             latency_frames: self.latency_frames,
             model: self.model.clone(),
+            perception: self.perception.clone(),
         }
     }
 
@@ -417,7 +429,7 @@ impl Report {
         let _ = writeln!(out, "# hri-bench report: {}\n", self.suite);
         let _ = writeln!(
             out,
-            "{} of {} scripts passed ({} of {} cases) · mode {} · τ = {} · k_run = {} · model {}\n",
+            "{} of {} scripts passed ({} of {} cases) · mode {} · τ = {} · k_run = {} · model {} · perception {}\n",
             s.scripts_passed,
             s.scripts,
             s.passed,
@@ -425,7 +437,8 @@ impl Report {
             self.mode,
             self.tau,
             self.k_run,
-            self.model
+            self.model,
+            self.perception
         );
         let _ = writeln!(
             out,

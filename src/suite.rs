@@ -9,7 +9,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Duration;
 
 use hri_intent::DetectorConfig;
-use hri_perception::{PerceptionConfig, RuntimeConfig};
+use hri_perception::{PerceptionConfig, Precision, RuntimeConfig};
 use hri_scenarios::Case;
 use hri_sim::human::HumanAssets;
 use indicatif::ProgressBar;
@@ -58,6 +58,12 @@ pub struct SuiteOptions {
     /// Incremented after each case ends (default none): for a caller that watches the run,
     /// e.g. `bench soak` sampling memory between cases.
     pub cases_done: Option<Arc<AtomicUsize>>,
+    /// The pose and face networks' precision (default fp32; int8 files are made into the
+    /// cache on first use, [`crate::quantized`]).
+    pub precision: Precision,
+    /// Frames between a track's face searches (default 1: every frame;
+    /// [`PerceptionConfig::face_refresh`]).
+    pub face_refresh: u32,
 }
 
 impl SuiteOptions {
@@ -79,6 +85,8 @@ impl SuiteOptions {
             arm: ArmConfig::default(),
             keep_rows: false,
             cases_done: None,
+            precision: Precision::Fp32,
+            face_refresh: 1,
         }
     }
 
@@ -95,6 +103,12 @@ impl SuiteOptions {
         if self.threads == 0 {
             return Err(Error::invalid("--threads", "0; expected at least 1"));
         }
+        if self.face_refresh == 0 {
+            return Err(Error::invalid(
+                "--face-refresh",
+                "0; expected at least 1 (frames between a track's face searches)",
+            ));
+        }
         if self.timeout.is_zero() {
             return Err(Error::invalid("--timeout", "expected a positive duration"));
         }
@@ -105,6 +119,16 @@ impl SuiteOptions {
             crate::nodes::IntentTask::load(&self.model, self.detector)?;
         }
         Ok(())
+    }
+
+    /// The perception settings as reports name them: the precision, and the face-search
+    /// interval when it is not every frame.
+    #[must_use]
+    pub fn perception_label(&self) -> String {
+        match self.face_refresh {
+            1 => self.precision.name().to_owned(),
+            n => format!("{}, faces every {n} frames", self.precision),
+        }
     }
 
     fn runs_here(&self, node: &str) -> bool {
@@ -226,7 +250,8 @@ pub fn run_suite(
                 threads: options.threads,
                 ..RuntimeConfig::default()
             },
-            ..PerceptionConfig::default()
+            face_refresh: options.face_refresh,
+            ..crate::quantized::config(options.precision, &ProgressBar::hidden())?
         };
         handles.push(("perception", spawn_perception(context.clone(), config)?));
     }
@@ -283,6 +308,7 @@ pub fn run_suite(
             k_run: options.detector.k_run,
             latency_frames: options.latency_frames,
             model: options.model.display().to_string(),
+            perception: options.perception_label(),
         },
         scores,
     );

@@ -239,6 +239,12 @@ const BAD_INPUTS: &[BadInput] = &[
         code: 2,
     },
     BadInput {
+        what: "an unknown perception precision",
+        args: &["run", "{dir}/base.toml", "--precision", "fp16"],
+        error: "error: invalid value 'fp16' for '--precision <PRECISION>': invalid precision: \"fp16\": expected fp32, int8-static or int8-dynamic",
+        code: 2,
+    },
+    BadInput {
         what: "an unknown external node",
         args: &["run", "{dir}/base.toml", "--external", "camera"],
         error: "error: --external camera: expected one of perception, intent, arm",

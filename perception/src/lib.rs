@@ -22,7 +22,7 @@ pub use face::{EMOTION_CROP_SCALE, EmotionNet, Face, FaceDetector, emotion_crop}
 pub use image::{Frame, Letterbox, iou, nms};
 pub use pipeline::{
     FaceStatus, FramePoses, NO_FACE_EMOTION, Perception, PerceptionConfig, PersonObservation,
-    PersonStage, PoseStage, StageTimings, head_region,
+    PersonStage, PoseStage, Precision, StageTimings, head_region, quantized_models_dir,
 };
 pub use pose::{
     MoveNet, PoseDetection, PoseEstimator, PoseFormat, YoloPose, decode_movenet, decode_yolov8,

@@ -1,5 +1,6 @@
 //! The whole perception pass: pose → head regions → faces → emotion → features → track ids.
 
+use std::collections::HashMap;
 use std::path::PathBuf;
 use std::time::Instant;
 
@@ -118,6 +119,72 @@ impl<'de> serde::Deserialize<'de> for Face {
     }
 }
 
+/// The numeric precision of the pose and face networks (the emotion net, 0.13 of a frame's
+/// 1.8 GFLOP, stays fp32). The int8 files come from ONNX Runtime's quantisation tools
+/// (`scripts/quantize_models.py`, calibrated on frames of the training scripts) into
+/// [`quantized_models_dir`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Precision {
+    /// The converted fp32 networks.
+    #[default]
+    Fp32,
+    /// Static QDQ: uint8 activations calibrated min-max, int8 weights per channel.
+    Int8Static,
+    /// Dynamic: int8 weights, activations quantised at run time.
+    Int8Dynamic,
+}
+
+impl Precision {
+    /// Every precision, in report order.
+    pub const ALL: [Self; 3] = [Self::Fp32, Self::Int8Static, Self::Int8Dynamic];
+
+    /// The name used on the command line and in reports.
+    #[must_use]
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Fp32 => "fp32",
+            Self::Int8Static => "int8-static",
+            Self::Int8Dynamic => "int8-dynamic",
+        }
+    }
+
+    /// The file of network `stem` (`movenet-multipose`, `blazeface`) at this precision.
+    #[must_use]
+    pub fn model_path(self, stem: &str) -> PathBuf {
+        match self {
+            Self::Fp32 => default_models_dir().join(format!("{stem}.onnx")),
+            _ => quantized_models_dir().join(format!("{stem}.{}.onnx", self.name())),
+        }
+    }
+}
+
+impl std::fmt::Display for Precision {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl std::str::FromStr for Precision {
+    type Err = PerceptionError;
+    fn from_str(s: &str) -> Result<Self> {
+        Self::ALL
+            .into_iter()
+            .find(|p| p.name() == s)
+            .ok_or_else(|| PerceptionError::InvalidConfig {
+                what: "precision",
+                reason: format!("{s:?}: expected fp32, int8-static or int8-dynamic"),
+            })
+    }
+}
+
+/// Where the quantised networks live: `<cache>/models/int8-r2` (bump the revision when the
+/// recipe changes, so a stale file is never loaded).
+#[must_use]
+pub fn quantized_models_dir() -> PathBuf {
+    default_models_dir().join("int8-r2")
+}
+
 /// What the perception pass loads and how it runs.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PerceptionConfig {
@@ -138,6 +205,23 @@ pub struct PerceptionConfig {
     pub emotion_model: PathBuf,
     /// Tracker settings.
     pub tracker: TrackerConfig,
+    /// Search a track's face and read its emotion every this many frames (1: every frame,
+    /// the default). In between, the track keeps its last face, status and emotion: the
+    /// face search is a third of a person's perception time (`bench perception`), and a
+    /// rendered expression changes over seconds, not frames.
+    pub face_refresh: u32,
+}
+
+impl PerceptionConfig {
+    /// The default networks at `precision`: pose and face model files swapped, the rest kept.
+    #[must_use]
+    pub fn with_precision(self, precision: Precision) -> Self {
+        Self {
+            pose_model: precision.model_path("movenet-multipose"),
+            face_model: precision.model_path("blazeface"),
+            ..self
+        }
+    }
 }
 
 impl Default for PerceptionConfig {
@@ -152,6 +236,7 @@ impl Default for PerceptionConfig {
             face_model: models.join("blazeface.onnx"),
             emotion_model: models.join("emotion.onnx"),
             tracker: TrackerConfig::default(),
+            face_refresh: 1,
         }
     }
 }
@@ -209,6 +294,12 @@ impl std::fmt::Debug for Perception {
 impl Perception {
     /// Loads the runtime and the three networks.
     pub fn new(config: &PerceptionConfig) -> Result<Self> {
+        if config.face_refresh == 0 {
+            return Err(PerceptionError::InvalidConfig {
+                what: "face_refresh",
+                reason: "0: expected at least 1 (frames between face searches)".to_owned(),
+            });
+        }
         if !(0.0..=1.0).contains(&config.min_person_score) {
             return Err(PerceptionError::InvalidConfig {
                 what: "min_person_score",
@@ -235,6 +326,9 @@ impl Perception {
                 faces: FaceDetector::load(&config.runtime, &config.face_model)?,
                 emotion: EmotionNet::load(&config.runtime, &config.emotion_model)?,
                 tracker: Tracker::new(config.tracker),
+                face_refresh: config.face_refresh,
+                frame: 0,
+                recent: HashMap::new(),
             },
             timings: StageTimings::default(),
         })
@@ -307,12 +401,28 @@ pub struct PersonStage {
     faces: FaceDetector,
     emotion: EmotionNet,
     tracker: Tracker,
+    face_refresh: u32,
+    /// Frames processed since the last reset.
+    frame: u64,
+    /// Each track's last face search: (frame, face, status, emotion).
+    recent: HashMap<u32, RecentFace>,
+}
+
+/// A track's last face search and emotion reading.
+#[derive(Debug, Clone, Copy)]
+struct RecentFace {
+    frame: u64,
+    face: Option<Face>,
+    status: FaceStatus,
+    emotion: [f32; EMOTION_DIM],
 }
 
 impl PersonStage {
     /// Forgets the tracks (start of a new sequence).
     pub fn reset(&mut self) {
         self.tracker.reset();
+        self.frame = 0;
+        self.recent.clear();
     }
 
     /// Everything about the people of `poses`, found in `frame`, in detection order, and the
@@ -327,12 +437,30 @@ impl PersonStage {
             pose_ms,
             ..StageTimings::default()
         };
+        // Tracking needs only the poses; it runs first so that a track's last face search
+        // can stand in for this frame's (`face_refresh`).
+        let start = Instant::now();
+        let ids = self.tracker.update(&people);
+        timings.tracking_ms = ms_since(start);
+        let frame_index = self.frame;
+        self.frame += 1;
+        let reused: Vec<Option<RecentFace>> = ids
+            .iter()
+            .map(|id| {
+                self.recent
+                    .get(id)
+                    .filter(|r| frame_index - r.frame < u64::from(self.face_refresh))
+                    .copied()
+            })
+            .collect();
+
         let start = Instant::now();
         let mut faces: Vec<(Option<Face>, FaceStatus)> = Vec::with_capacity(people.len());
-        for person in &people {
-            faces.push(match head_region(person) {
-                None => (None, FaceStatus::NoHead),
-                Some(region) => match self.faces.detect_in(frame, region)?.first() {
+        for (person, reuse) in people.iter().zip(&reused) {
+            faces.push(match (reuse, head_region(person)) {
+                (Some(recent), _) => (recent.face, recent.status),
+                (None, None) => (None, FaceStatus::NoHead),
+                (None, Some(region)) => match self.faces.detect_in(frame, region)?.first() {
                     Some(face) => (Some(*face), FaceStatus::Found),
                     None => (None, FaceStatus::NotFound),
                 },
@@ -342,6 +470,9 @@ impl PersonStage {
         // the person whose nose is nearer its centre keeps it.
         for a in 0..faces.len() {
             for b in a + 1..faces.len() {
+                if reused[a].is_some() || reused[b].is_some() {
+                    continue;
+                }
                 if let (Some(fa), Some(fb)) = (faces[a].0, faces[b].0)
                     && iou(fa.bbox, fb.bbox) > 0.5
                 {
@@ -361,23 +492,41 @@ impl PersonStage {
         timings.face_ms = ms_since(start);
 
         let start = Instant::now();
-        let boxes: Vec<[f32; 4]> = faces.iter().filter_map(|f| f.0.map(|f| f.bbox)).collect();
+        let boxes: Vec<[f32; 4]> = faces
+            .iter()
+            .zip(&reused)
+            .filter(|(_, reuse)| reuse.is_none())
+            .filter_map(|(f, _)| f.0.map(|f| f.bbox))
+            .collect();
         let mut emotions = self.emotion.classify(frame, &boxes)?.into_iter();
         timings.emotion_ms = ms_since(start);
 
         let start = Instant::now();
         let mut observations = Vec::with_capacity(people.len());
-        for (person, (face, face_status)) in people.iter().zip(&faces) {
-            let emotion = if face.is_some() {
-                emotions.next().unwrap_or(NO_FACE_EMOTION)
-            } else {
-                NO_FACE_EMOTION
+        for (((person, (face, face_status)), reuse), &id) in
+            people.iter().zip(&faces).zip(&reused).zip(&ids)
+        {
+            let emotion = match reuse {
+                Some(recent) => recent.emotion,
+                None if face.is_some() => emotions.next().unwrap_or(NO_FACE_EMOTION),
+                None => NO_FACE_EMOTION,
             };
+            if reuse.is_none() && self.face_refresh > 1 {
+                self.recent.insert(
+                    id,
+                    RecentFace {
+                        frame: frame_index,
+                        face: *face,
+                        status: *face_status,
+                        emotion,
+                    },
+                );
+            }
             let mut features = [0.0; FEATURE_DIM];
             features[..POSE_DIM].copy_from_slice(&pose_features(&person.keypoints, person.bbox));
             features[POSE_DIM..].copy_from_slice(&emotion);
             observations.push(PersonObservation {
-                track_id: 0,
+                track_id: id,
                 bbox: person.bbox,
                 score: person.score,
                 keypoints: person.keypoints,
@@ -387,17 +536,39 @@ impl PersonStage {
                 features,
             });
         }
+        // Tracks not seen this frame lose their last face: it would be stale by their return.
+        self.recent.retain(|id, _| ids.contains(id));
         timings.features_ms = ms_since(start);
-
-        let start = Instant::now();
-        for (observation, id) in observations.iter_mut().zip(self.tracker.update(&people)) {
-            observation.track_id = id;
-        }
-        timings.tracking_ms = ms_since(start);
         Ok((observations, timings))
     }
 }
 
 fn ms_since(start: Instant) -> f64 {
     start.elapsed().as_secs_f64() * 1e3
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn precisions_parse_back_from_their_names_and_pick_their_own_files() {
+        for precision in Precision::ALL {
+            assert_eq!(precision.name().parse::<Precision>().ok(), Some(precision));
+        }
+        assert!("fp16".parse::<Precision>().is_err());
+        let fp32 = PerceptionConfig::default().with_precision(Precision::Fp32);
+        assert_eq!(fp32, PerceptionConfig::default());
+        let int8 = PerceptionConfig::default().with_precision(Precision::Int8Static);
+        assert_eq!(
+            int8.pose_model,
+            quantized_models_dir().join("movenet-multipose.int8-static.onnx")
+        );
+        assert_eq!(
+            int8.face_model,
+            quantized_models_dir().join("blazeface.int8-static.onnx")
+        );
+        // The emotion net stays fp32 at every precision.
+        assert_eq!(int8.emotion_model, fp32.emotion_model);
+    }
 }

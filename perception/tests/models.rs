@@ -246,3 +246,54 @@ fn the_two_stages_on_two_threads_give_what_process_gives() {
     drop(send);
     assert_eq!(person_thread.join().unwrap(), expected);
 }
+
+#[test]
+fn face_refresh_keeps_a_tracks_face_and_emotion_between_searches() {
+    use hri_perception::{FaceStatus, Perception, PerceptionConfig};
+    let photo = Frame::read_png(&skimage_photo("astronaut.png")).unwrap();
+    // The same person, darker: the emotion net reads it differently.
+    let darker = Frame::from_rgb(
+        photo.width,
+        photo.height,
+        photo.rgb.iter().map(|&v| v / 2).collect(),
+    )
+    .unwrap();
+    let frames = [&photo, &darker, &darker, &darker];
+    let run = |face_refresh: u32| {
+        let mut perception = Perception::new(&PerceptionConfig {
+            face_refresh,
+            ..PerceptionConfig::default()
+        })
+        .unwrap();
+        frames
+            .iter()
+            .map(|f| {
+                let people = perception.process(f).unwrap();
+                assert_eq!(people.len(), 1, "one astronaut");
+                (people[0].clone(), perception.timings().face_ms)
+            })
+            .collect::<Vec<_>>()
+    };
+    let every = run(1);
+    let third = run(3);
+    assert_eq!(every[0].0.face_status, FaceStatus::Found);
+    assert_ne!(
+        every[1].0.emotion, every[0].0.emotion,
+        "the darker frame must read otherwise for this test to mean anything"
+    );
+    // Frames 1 and 2 reuse frame 0's search; frame 3 searches again.
+    for k in [1, 2] {
+        assert_eq!(third[k].0.emotion, third[0].0.emotion, "frame {k}");
+        assert_eq!(third[k].0.face, third[0].0.face, "frame {k}");
+        assert_eq!(third[k].0.track_id, third[0].0.track_id);
+    }
+    assert_eq!(third[3].0.emotion, every[3].0.emotion);
+    // The pose features are this frame's either way.
+    assert_eq!(third[1].0.keypoints, every[1].0.keypoints);
+    let config = PerceptionConfig {
+        face_refresh: 0,
+        ..PerceptionConfig::default()
+    };
+    let error = Perception::new(&config).unwrap_err().to_string();
+    assert!(error.contains("face_refresh"), "{error}");
+}

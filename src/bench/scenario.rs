@@ -1,6 +1,7 @@
 //! `hri-bench bench scenario`: the closed loop's real-time factors (full perception in serial
-//! and pipelined lockstep, the oracle), Zenoh frame latency on loopback and memory over a long
-//! oracle run.
+//! and pipelined lockstep, the oracle), Zenoh frame latency on loopback, memory over a long
+//! oracle run, and each stage's share of a serial frame for one and for three people beside
+//! its distance to the floor ([`stage_shares`]).
 
 use std::time::{Duration, Instant};
 
@@ -156,6 +157,111 @@ pub fn measure(
             out.insert(format!("{name}_setup_s"), json!(wall_s - loop_s));
             out.insert(format!("{name}_passed"), json!(passed));
         }
+        // 4. Where a serial frame's time goes, one person and three.
+        for (script, name) in [
+            ("library/direct-approach.toml", "stages_1_person"),
+            ("corridor/passers-and-approacher.toml", "stages_3_people"),
+        ] {
+            let case = hri_scenarios::load(&suite.join(script))?.case(0);
+            out.insert(
+                name.to_owned(),
+                stage_shares(&case, &assets, &args.model, progress)?,
+            );
+        }
     }
     Ok(out)
+}
+
+/// Every stage of the serial loop timed in one thread, without the bus: physics (people and
+/// arm stepped one frame), render, pose, face search, emotion, features + tracking, intent
+/// (one model step and detector update per track). Returns the mean ms per frame of each, its
+/// share, the compute-only real-time factor, and the networks' floor: the GFLOP counted from
+/// their graphs for the searches and faces this case had, over this CPU's fp32 peak on the
+/// perception threads (`bench perception` says how the peak is reckoned).
+pub fn stage_shares(
+    case: &hri_scenarios::Case,
+    assets: &HumanAssets,
+    model: &std::path::Path,
+    progress: &ProgressBar,
+) -> Result<Value> {
+    use hri_perception::{FaceStatus, Frame, Perception, PerceptionConfig};
+    let mut world = World::new(case, assets, true)?;
+    let config = PerceptionConfig::default();
+    let threads = config.runtime.threads as f64;
+    let mut perception = Perception::new(&config)?;
+    let mut intent = crate::nodes::IntentTask::load(model, hri_intent::DetectorConfig::default())?;
+    let frames = world.frame_count();
+    progress.set_length(frames);
+    progress.set_position(0);
+    // physics, render, pose, face, emotion, features + tracking, intent (ms, summed)
+    let mut ms = [0.0f64; 7];
+    let (mut searches, mut faces) = (0usize, 0usize);
+    let elapsed_ms = |start: Instant| start.elapsed().as_secs_f64() * 1e3;
+    for _ in 0..frames {
+        let start = Instant::now();
+        let observation = world.observe()?;
+        ms[1] += elapsed_ms(start);
+        let image = observation
+            .image
+            .ok_or_else(|| Error::invalid("bench scenario", "no frame rendered"))?;
+        let frame = Frame::from_rgb(image.width, image.height, image.rgb)?;
+        let people = perception.process(&frame)?;
+        let t = perception.timings();
+        ms[2] += t.pose_ms;
+        ms[3] += t.face_ms;
+        ms[4] += t.emotion_ms;
+        ms[5] += t.features_ms + t.tracking_ms;
+        searches += people
+            .iter()
+            .filter(|p| p.face_status != FaceStatus::NoHead)
+            .count();
+        faces += people.iter().filter(|p| p.face.is_some()).count();
+        let start = Instant::now();
+        for person in &people {
+            intent.update_track(person.track_id, &person.features, person.bbox)?;
+        }
+        ms[6] += elapsed_ms(start);
+        let start = Instant::now();
+        world.advance_frame();
+        ms[0] += elapsed_ms(start);
+        progress.inc(1);
+    }
+    let n = frames.max(1) as f64;
+    let total: f64 = ms.iter().sum::<f64>() / n;
+    let names = [
+        "physics",
+        "render",
+        "pose",
+        "face",
+        "emotion",
+        "features_tracking",
+        "intent",
+    ];
+    let mut stages = Map::new();
+    for (name, sum) in names.iter().zip(ms) {
+        stages.insert(
+            (*name).to_owned(),
+            json!({"ms_per_frame": sum / n, "share": sum / n / total}),
+        );
+    }
+    let flops = super::perception::network_gflop()?;
+    let gflop = |name: &str| flops[name]["gflop"].as_f64().unwrap_or(f64::NAN);
+    let network_gflop = (gflop("movenet-multipose") * n
+        + gflop("blazeface") * searches as f64
+        + gflop("emotion") * faces as f64)
+        / n;
+    let (peak, rule) = super::perception::peak_gflop_per_s_per_core();
+    let network_ms = (ms[2] + ms[3] + ms[4]) / n;
+    Ok(json!({
+        "people": case.people.len(),
+        "frames": frames,
+        "compute_real_time_factor": world.frame_period() * 1e3 / total,
+        "ms_per_frame": total,
+        "stages": stages,
+        "network_gflop_per_frame": network_gflop,
+        "network_gflop_per_s": network_gflop / (network_ms / 1e3),
+        "network_floor_ms_per_frame": network_gflop / (peak * threads) * 1e3,
+        "peak_gflop_per_s": peak * threads,
+        "peak_rule": format!("{rule} × {threads} threads"),
+    }))
 }

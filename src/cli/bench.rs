@@ -11,6 +11,7 @@ use hri_bench::bench::render::RenderBenchOptions;
 use hri_bench::bench::scenario::ScenarioBenchOptions;
 use hri_bench::{default_model, progress};
 use hri_intent::features::WINDOW;
+use hri_perception::Precision;
 use serde_json::json;
 
 #[derive(Debug, Subcommand)]
@@ -118,6 +119,14 @@ pub struct PerceptionBenchArgs {
     /// Skip the Python onnxruntime peer.
     #[arg(long)]
     no_peer: bool,
+    /// Precisions to time and score, comma-separated (int8 files are quantised into the cache
+    /// on first use).
+    #[arg(long, value_delimiter = ',', default_value = "fp32,int8-static,int8-dynamic",
+        value_parser = super::run::parse_precision)]
+    precision: Vec<Precision>,
+    /// Skip the accuracy part (PCK, face recall, photo agreement).
+    #[arg(long)]
+    no_accuracy: bool,
     /// Print JSON.
     #[arg(long)]
     json: bool,
@@ -296,22 +305,40 @@ fn perception(args: &PerceptionBenchArgs) -> anyhow::Result<()> {
     let options = PerceptionBenchOptions {
         iterations: args.iterations,
         no_peer: args.no_peer,
+        precisions: args.precision.clone(),
     };
-    let Some(rows) = measured("perception", args.json, |bar| {
-        Ok(json!({"rows": hri_bench::bench::perception::measure(&options, bar)?}))
+    let Some(report) = measured("perception", args.json, |bar| {
+        let rows = hri_bench::bench::perception::measure(&options, bar)?;
+        let accuracy = if args.no_accuracy {
+            Vec::new()
+        } else {
+            bar.set_prefix("accuracy");
+            hri_bench::bench::perception::accuracy(&options.precisions, bar)?
+                .into_iter()
+                .map(|(precision, a)| {
+                    json!({"precision": precision.name(), "pck_0_2": a.pck(),
+                        "face_recall": a.face_recall(), "photo_agreement": a.photo_agreement(),
+                        "counts": a})
+                })
+                .collect()
+        };
+        Ok(json!({"rows": rows, "accuracy": accuracy}))
     })?
     else {
         return Ok(());
     };
-    let rows = rows["rows"].as_array().cloned().unwrap_or_default();
+    let rows = report["rows"].as_array().cloned().unwrap_or_default();
     println!(
         "perception at 640×480 (median of {} runs; ms)",
         args.iterations
     );
-    println!("people threads  pose   face  emotion features tracking  total | python  rust/python");
+    println!(
+        "precision     people threads  pose   face  emotion features tracking  total | python  rust/python | GFLOP/s pose  total  of peak  floor ms"
+    );
     for r in &rows {
         println!(
-            "{:>6} {:>7} {:>6.1} {:>6.1} {:>8.2} {:>8.3} {:>8.3} {:>6.1} | {:>6} {:>8}",
+            "{:<13} {:>6} {:>7} {:>6.1} {:>6.1} {:>8.2} {:>8.3} {:>8.3} {:>6.1} | {:>6} {:>8} | {:>12.1} {:>6.1} {:>7.1}% {:>9.1}",
+            r["precision"].as_str().unwrap_or("?"),
             r["people"],
             r["threads"],
             r["pose_ms"].as_f64().unwrap_or(0.0),
@@ -326,6 +353,46 @@ fn perception(args: &PerceptionBenchArgs) -> anyhow::Result<()> {
             r["rust_over_python"]
                 .as_f64()
                 .map_or("–".to_owned(), |v| format!("{v:.3}")),
+            r["gflop_per_s"]["pose"].as_f64().unwrap_or(f64::NAN),
+            r["gflop_per_s"]["total"].as_f64().unwrap_or(f64::NAN),
+            100.0 * r["gflop_per_s"]["total"].as_f64().unwrap_or(f64::NAN)
+                / r["peak_gflop_per_s"].as_f64().unwrap_or(f64::NAN),
+            r["floor_ms"].as_f64().unwrap_or(f64::NAN),
+        );
+    }
+    if let Some(rule) = rows.first().and_then(|r| r["peak_rule"].as_str()) {
+        println!(
+            "GFLOP counted from the graphs (scripts/count_flops.py); peak fp32: {rule} × threads; int8 rows count the same operations"
+        );
+    }
+    let accuracy = report["accuracy"].as_array().cloned().unwrap_or_default();
+    if !accuracy.is_empty() {
+        println!(
+            "\naccuracy: rendered people vs the sim's truth; photos (scikit-image) vs fp32's answers"
+        );
+        println!(
+            "precision     found      PCK@0.2              face recall      photo keypoints agreeing with fp32"
+        );
+    }
+    for a in &accuracy {
+        let c = &a["counts"];
+        let n = |k: &str| c[k].as_u64().unwrap_or(0);
+        println!(
+            "{:<13} {:>3}/{:<4} {:.3} ({:>4}/{:<4})  {:.3} ({:>3}/{:<3})  {:.3} ({}/{}), faces agree on {}/{} photos",
+            a["precision"].as_str().unwrap_or("?"),
+            n("found"),
+            n("people"),
+            a["pck_0_2"].as_f64().unwrap_or(f64::NAN),
+            n("keypoints_correct"),
+            n("keypoints"),
+            a["face_recall"].as_f64().unwrap_or(f64::NAN),
+            n("faces_found"),
+            n("faces"),
+            a["photo_agreement"].as_f64().unwrap_or(f64::NAN),
+            n("photo_keypoints_agreeing"),
+            n("photo_keypoints"),
+            n("photo_faces_agreeing"),
+            n("photos"),
         );
     }
     Ok(())
@@ -342,11 +409,43 @@ fn scenario(args: &ScenarioBenchArgs) -> anyhow::Result<()> {
     if let Some(out) = measured("scenario", args.json, |bar| {
         hri_bench::bench::scenario::measure(&options, bar)
     })? {
-        for (key, value) in &out {
+        for (key, value) in out.iter().filter(|(_, v)| !v.is_object()) {
             println!("{key:<28} {value}");
+        }
+        for (key, value) in out.iter().filter(|(_, v)| v.is_object()) {
+            print_stage_shares(key, value);
         }
     }
     Ok(())
+}
+
+/// One `stages_*` entry of `bench scenario` as a table.
+fn print_stage_shares(key: &str, value: &serde_json::Value) {
+    let number = |v: &serde_json::Value| v.as_f64().unwrap_or(f64::NAN);
+    println!(
+        "\n{key}: {} people, {} frames, {:.1} ms a frame, compute-only {:.2}× real time",
+        value["people"],
+        value["frames"],
+        number(&value["ms_per_frame"]),
+        number(&value["compute_real_time_factor"])
+    );
+    if let Some(stages) = value["stages"].as_object() {
+        for (stage, figures) in stages {
+            println!(
+                "  {stage:<18} {:>7.2} ms {:>5.1} %",
+                number(&figures["ms_per_frame"]),
+                100.0 * number(&figures["share"])
+            );
+        }
+    }
+    println!(
+        "  networks: {:.2} GFLOP a frame at {:.1} GFLOP/s; floor {:.1} ms at the fp32 peak {:.0} GFLOP/s ({})",
+        number(&value["network_gflop_per_frame"]),
+        number(&value["network_gflop_per_s"]),
+        number(&value["network_floor_ms_per_frame"]),
+        number(&value["peak_gflop_per_s"]),
+        value["peak_rule"].as_str().unwrap_or("?")
+    );
 }
 
 fn soak(args: &SoakArgs) -> anyhow::Result<()> {
@@ -370,7 +469,7 @@ fn soak(args: &SoakArgs) -> anyhow::Result<()> {
         return Ok(());
     }
     println!(
-        "{:<11} {:>6} {:>8} {:>8} {:>12} {:>11} {:>26} {:>12} {:>9}",
+        "{:<11} {:>6} {:>8} {:>8} {:>12} {:>11} {:>26} {:>12} {:>9} {:>26}",
         "part",
         "cases",
         "frames",
@@ -379,13 +478,23 @@ fn soak(args: &SoakArgs) -> anyhow::Result<()> {
         "RSS MiB",
         "growth MiB/100 [95 %]",
         "results/100",
-        "noise sd"
+        "noise sd",
+        "heap growth MiB/100 [95 %]"
     );
     for part in &report.parts {
         let [low, high] = part.growth_ci95_mib_per_100_cases;
         let growth = format!("{:.2} [{low:.2}, {high:.2}]", part.growth_mib_per_100_cases);
+        let [low, high] = part.heap_growth_ci95_mib_per_100_cases;
+        let heap = if part.heap_in_use_mib.is_empty() {
+            "not measured".to_owned()
+        } else {
+            format!(
+                "{:.2} [{low:.2}, {high:.2}]",
+                part.heap_growth_mib_per_100_cases
+            )
+        };
         println!(
-            "{:<11} {:>6} {:>8} {:>8.0} {:>12} {:>5.1}→{:<5.1} {growth:>26} {:>12.2} {:>9.2}",
+            "{:<11} {:>6} {:>8} {:>8.0} {:>12} {:>5.1}→{:<5.1} {growth:>26} {:>12.2} {:>9.2} {heap:>26}",
             part.part,
             part.cases,
             part.frames,

@@ -6,7 +6,7 @@ use anyhow::Context;
 use clap::Args;
 use hri_intent::features::EMOTIONS;
 use hri_perception::{
-    Frame, Perception, PerceptionConfig, PersonObservation, PoseFormat, RuntimeConfig,
+    Frame, Perception, PerceptionConfig, PersonObservation, PoseFormat, Precision, RuntimeConfig,
 };
 use serde_json::json;
 
@@ -33,6 +33,9 @@ pub struct PerceiveArgs {
     #[arg(long, default_value_t = hri_perception::DEFAULT_THREADS,
         value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..))]
     threads: usize,
+    /// Precision of the pose and face networks: fp32, int8-static or int8-dynamic.
+    #[arg(long, default_value = "fp32", value_parser = super::run::parse_precision)]
+    precision: Precision,
 }
 
 fn parse_format(s: &str) -> Result<PoseFormat, String> {
@@ -40,20 +43,22 @@ fn parse_format(s: &str) -> Result<PoseFormat, String> {
         .map_err(|e: hri_perception::PerceptionError| e.to_string())
 }
 
-/// Builds a perception config from the common CLI options.
+/// Builds a perception config from the common CLI options (quantising the networks into the
+/// cache first when an int8 precision is asked for and they are not there).
 pub fn config(
     pose_model: Option<PathBuf>,
     pose_format: PoseFormat,
     pose_input: Option<usize>,
     threads: usize,
-) -> PerceptionConfig {
+    precision: Precision,
+) -> anyhow::Result<PerceptionConfig> {
     let mut config = PerceptionConfig {
         runtime: RuntimeConfig {
             threads,
             ..RuntimeConfig::default()
         },
         pose_format,
-        ..PerceptionConfig::default()
+        ..hri_bench::quantized::config_with_progress(precision)?
     };
     if let Some(path) = pose_model {
         config.pose_model = path;
@@ -62,7 +67,7 @@ pub fn config(
         PoseFormat::MoveNet => 256,
         PoseFormat::Yolov8 => 640,
     });
-    config
+    Ok(config)
 }
 
 /// The `--json` shape of one person.
@@ -92,7 +97,8 @@ pub fn run(args: &PerceiveArgs) -> anyhow::Result<()> {
         args.pose_format,
         args.pose_input,
         args.threads,
-    );
+        args.precision,
+    )?;
     let mut perception = Perception::new(&config)?;
     let people = perception.process(&frame)?;
     let timings = perception.timings();

@@ -11,6 +11,7 @@ use hri_bench::progress;
 use hri_bench::report::Report;
 use hri_bench::runner::{Mode, run_id};
 use hri_bench::suite::{SuiteOptions, SuiteRun, load_cases, run_suite, total_frames};
+use hri_perception::Precision;
 
 /// Lockstep or real time.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -62,6 +63,14 @@ pub struct RunOptions {
     #[arg(long, default_value_t = hri_perception::DEFAULT_THREADS,
         value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..))]
     threads: usize,
+    /// Precision of the pose and face networks: fp32, int8-static or int8-dynamic (int8 files
+    /// are quantised into the cache on first use; `bench perception` compares them).
+    #[arg(long, default_value = "fp32", value_parser = parse_precision)]
+    precision: Precision,
+    /// Search a track's face (and read its emotion) every N frames; in between it keeps its
+    /// last ones (default 1: every frame).
+    #[arg(long, default_value_t = 1)]
+    face_refresh: u32,
     /// Run id (key prefix on the bus; default: from the process id). External nodes need it.
     #[arg(long)]
     run_id: Option<String>,
@@ -112,6 +121,12 @@ pub struct DemoArgs {
     report: PathBuf,
 }
 
+/// Parses `--precision`.
+pub fn parse_precision(s: &str) -> Result<Precision, String> {
+    s.parse()
+        .map_err(|e: hri_perception::PerceptionError| e.to_string())
+}
+
 impl RunOptions {
     fn suite_options(&self) -> anyhow::Result<SuiteOptions> {
         let mut options =
@@ -135,6 +150,9 @@ impl RunOptions {
         options.external.clone_from(&self.external);
         options.listen.clone_from(&self.listen);
         options.threads = self.threads;
+        options.precision = self.precision;
+        options.face_refresh = self.face_refresh;
+        hri_bench::quantized::config_with_progress(self.precision)?;
         options.run_id.clone_from(&self.run_id);
         options.arm = ArmConfig {
             greet: !self.no_greet,

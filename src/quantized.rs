@@ -1,0 +1,161 @@
+//! The int8 pose and face networks, made once into the cache on first use (like the default
+//! intent model): frames of the **training** scripts rendered by the sim (never a regression
+//! script: calibration is training data too), the fp32 pipeline's head regions on them, then
+//! ONNX Runtime's quantisation tools in the setup's runtime venv
+//! (`scripts/quantize_models.py`) write a static QDQ and a dynamic int8 file of each network
+//! into [`hri_perception::quantized_models_dir`].
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use hri_perception::{
+    Frame, Perception, PerceptionConfig, PoseDetection, Precision, head_region,
+    quantized_models_dir,
+};
+use hri_sim::World;
+use hri_sim::human::HumanAssets;
+use indicatif::ProgressBar;
+use serde_json::json;
+
+use crate::error::{Error, Result};
+
+/// Every this many frames of a training case is a calibration frame (15 fps: 1.3 s apart).
+const CALIBRATION_STRIDE: u64 = 20;
+/// Training cases rendered for calibration: variant 0 of each training script.
+const CALIBRATION_VARIANTS: u32 = 1;
+
+const COMPLETE: &str = ".complete";
+
+/// Whether the quantised networks of `precision` are in the cache (fp32: always).
+#[must_use]
+pub fn is_cached(precision: Precision) -> bool {
+    precision == Precision::Fp32 || quantized_models_dir().join(COMPLETE).is_file()
+}
+
+/// The perception config of `precision` with its networks in the cache, quantising them
+/// first (about a minute of rendering and calibration) if they are not.
+pub fn config(precision: Precision, progress: &ProgressBar) -> Result<PerceptionConfig> {
+    if !is_cached(precision) {
+        ensure(progress)?;
+    }
+    Ok(PerceptionConfig::default().with_precision(precision))
+}
+
+/// [`config`] with a spinner on stderr while the networks are quantised.
+pub fn config_with_progress(precision: Precision) -> Result<PerceptionConfig> {
+    if is_cached(precision) {
+        return config(precision, &ProgressBar::hidden());
+    }
+    let bar = crate::progress::bar(0, "quantising the pose and face networks once");
+    let result = config(precision, &bar);
+    bar.finish_and_clear();
+    result
+}
+
+/// Renders the calibration frames, runs the quantisation script and moves its output into
+/// place. Concurrent first uses each work in a private folder; whichever lands first wins.
+pub fn ensure(progress: &ProgressBar) -> Result<PathBuf> {
+    let dir = quantized_models_dir();
+    if dir.join(COMPLETE).is_file() {
+        return Ok(dir);
+    }
+    let work = dir.with_extension(format!("partial-{}", std::process::id()));
+    let frames_dir = work.join("calibration");
+    crate::error::create_dir(&frames_dir)?;
+    let frames = write_calibration_frames(&frames_dir, progress)?;
+    progress.set_prefix("quantising (ONNX Runtime tools)");
+    let out = work.join("models");
+    run_quantize_script(&frames_dir, &out)?;
+    crate::error::write(
+        &out.join(COMPLETE),
+        json!({ "calibration_frames": frames }).to_string(),
+    )?;
+    if let Some(parent) = dir.parent() {
+        crate::error::create_dir(parent)?;
+    }
+    if std::fs::rename(&out, &dir).is_err() && !dir.join(COMPLETE).is_file() {
+        return Err(Error::bad_file(
+            &dir,
+            "cannot move the quantised networks into place",
+        ));
+    }
+    let _ = std::fs::remove_dir_all(&work);
+    Ok(dir)
+}
+
+/// Every [`CALIBRATION_STRIDE`]th frame of variant 0 of each training script, as
+/// `calib-NNNN.png` beside `calib-NNNN.regions.json` (the head regions the fp32 pipeline
+/// searches for faces in). Returns the number of frames.
+fn write_calibration_frames(dir: &Path, progress: &ProgressBar) -> Result<usize> {
+    let assets = HumanAssets::load(&crate::paths::asset_dir())?;
+    let cases = crate::suite::load_cases(
+        &crate::default_model::training_scenarios(),
+        Some(CALIBRATION_VARIANTS),
+        0,
+    )?;
+    let mut perception = Perception::new(&PerceptionConfig::default())?;
+    progress.set_prefix("calibration frames (training scripts)");
+    progress.set_length(crate::suite::total_frames(&cases));
+    progress.set_position(0);
+    let mut written = 0;
+    let mut renderer = Some(hri_sim::Renderer::new()?);
+    for case in &cases {
+        let mut world = World::with_renderer(case, &assets, renderer.take())?;
+        for frame_index in 0..world.frame_count() {
+            if frame_index % CALIBRATION_STRIDE == CALIBRATION_STRIDE / 2 {
+                let observation = world.observe()?;
+                let image = observation.image.ok_or_else(|| {
+                    Error::invalid("quantisation calibration", "the sim rendered no frame")
+                })?;
+                let frame = Frame::from_rgb(image.width, image.height, image.rgb)?;
+                let heads: Vec<[f32; 3]> = perception
+                    .process(&frame)?
+                    .iter()
+                    .filter_map(|p| {
+                        head_region(&PoseDetection {
+                            bbox: p.bbox,
+                            score: p.score,
+                            keypoints: p.keypoints,
+                        })
+                    })
+                    .collect();
+                let stem = dir.join(format!("calib-{written:04}"));
+                frame.write_png(&stem.with_extension("png"))?;
+                crate::error::write(
+                    &stem.with_extension("regions.json"),
+                    json!({ "heads": heads }).to_string(),
+                )?;
+                written += 1;
+            }
+            world.advance_frame();
+            progress.inc(1);
+        }
+        perception.reset();
+        renderer = world.into_renderer();
+    }
+    Ok(written)
+}
+
+fn run_quantize_script(frames_dir: &Path, out: &Path) -> Result<()> {
+    let python = crate::paths::cache_dir().join("runtime-venv/bin/python");
+    let script = crate::paths::repository_file("scripts/quantize_models.py");
+    let output = Command::new(&python)
+        .arg(&script)
+        .arg(frames_dir)
+        .arg(hri_perception::default_models_dir())
+        .arg(out)
+        .output()
+        .map_err(|e| Error::io(&python, "cannot run (run scripts/setup)", e))?;
+    if !output.status.success() {
+        let stderr = String::from_utf8_lossy(&output.stderr);
+        let last = stderr.lines().rev().find(|l| !l.trim().is_empty());
+        return Err(Error::invalid(
+            script.display().to_string(),
+            format!(
+                "quantisation failed: {} (run scripts/setup: the runtime venv needs onnx)",
+                last.unwrap_or("no output")
+            ),
+        ));
+    }
+    Ok(())
+}
