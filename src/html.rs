@@ -163,7 +163,7 @@ pub fn report(report: &Report) -> String {
     let mut body = String::new();
     let _ = writeln!(
         body,
-        "<h1>hri-bench report: {}</h1>\n<p>{} of {} scripts passed ({} of {} cases) · mode {} · τ = {} · k_run = {} · model <code>{}</code></p>",
+        "<h1>hri-bench report: {}</h1>\n<p>{} of {} scripts passed ({} of {} cases) · mode {} · τ = {} · k_run = {} · model <code>{}</code> · perception {}</p>",
         escape(&report.suite),
         s.scripts_passed,
         s.scripts,
@@ -172,7 +172,8 @@ pub fn report(report: &Report) -> String {
         escape(&report.mode),
         report.tau,
         report.k_run,
-        escape(&report.model)
+        escape(&report.model),
+        escape(&report.perception)
     );
     let _ = writeln!(
         body,

@@ -43,6 +43,12 @@ pub struct StageTimings {
     pub features_ms: f64,
     /// Track assignment.
     pub tracking_ms: f64,
+    /// Head regions BlazeFace ran on (fewer than the people with a face refresh).
+    #[serde(default)]
+    pub face_searches: u32,
+    /// Faces the emotion batch read.
+    #[serde(default)]
+    pub emotion_reads: u32,
 }
 
 impl StageTimings {
@@ -460,10 +466,13 @@ impl PersonStage {
             faces.push(match (reuse, head_region(person)) {
                 (Some(recent), _) => (recent.face, recent.status),
                 (None, None) => (None, FaceStatus::NoHead),
-                (None, Some(region)) => match self.faces.detect_in(frame, region)?.first() {
-                    Some(face) => (Some(*face), FaceStatus::Found),
-                    None => (None, FaceStatus::NotFound),
-                },
+                (None, Some(region)) => {
+                    timings.face_searches += 1;
+                    match self.faces.detect_in(frame, region)?.first() {
+                        Some(face) => (Some(*face), FaceStatus::Found),
+                        None => (None, FaceStatus::NotFound),
+                    }
+                }
             });
         }
         // Each face belongs to at most one person: where two head regions saw the same face,
@@ -498,6 +507,7 @@ impl PersonStage {
             .filter(|(_, reuse)| reuse.is_none())
             .filter_map(|(f, _)| f.0.map(|f| f.bbox))
             .collect();
+        timings.emotion_reads = boxes.len() as u32;
         let mut emotions = self.emotion.classify(frame, &boxes)?.into_iter();
         timings.emotion_ms = ms_since(start);
 

@@ -270,7 +270,7 @@ fn face_refresh_keeps_a_tracks_face_and_emotion_between_searches() {
             .map(|f| {
                 let people = perception.process(f).unwrap();
                 assert_eq!(people.len(), 1, "one astronaut");
-                (people[0].clone(), perception.timings().face_ms)
+                (people[0].clone(), perception.timings().face_searches)
             })
             .collect::<Vec<_>>()
     };
@@ -288,6 +288,11 @@ fn face_refresh_keeps_a_tracks_face_and_emotion_between_searches() {
         assert_eq!(third[k].0.track_id, third[0].0.track_id);
     }
     assert_eq!(third[3].0.emotion, every[3].0.emotion);
+    let searches = |run: &[(hri_perception::PersonObservation, u32)]| {
+        run.iter().map(|r| r.1).collect::<Vec<_>>()
+    };
+    assert_eq!(searches(&every), [1, 1, 1, 1]);
+    assert_eq!(searches(&third), [1, 0, 0, 1]);
     // The pose features are this frame's either way.
     assert_eq!(third[1].0.keypoints, every[1].0.keypoints);
     let config = PerceptionConfig {

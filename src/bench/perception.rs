@@ -5,7 +5,7 @@
 //! against the sim's truth, and agreement with fp32 on scikit-image's photos.
 
 use hri_perception::{
-    FaceStatus, Frame, Perception, PerceptionConfig, PersonObservation, PoseDetection, Precision,
+    Frame, Perception, PerceptionConfig, PersonObservation, PoseDetection, Precision,
     RuntimeConfig, StageTimings, emotion_crop, head_region,
 };
 use hri_sim::World;
@@ -112,11 +112,8 @@ pub fn measure(options: &PerceptionBenchOptions, progress: &ProgressBar) -> Resu
                     bar.inc(1);
                 }
                 let stage = |f: fn(&StageTimings) -> f64| median(samples.iter().map(f).collect());
-                let searches = found
-                    .iter()
-                    .filter(|p| p.face_status != FaceStatus::NoHead)
-                    .count();
-                let faces = found.iter().filter(|p| p.face.is_some()).count();
+                let last = samples.last().copied().unwrap_or_default();
+                let (searches, faces) = (last.face_searches, last.emotion_reads);
                 rows.push(json!({
                 "precision": precision.name(),
                 "people": people, "found": found.len(), "threads": threads,

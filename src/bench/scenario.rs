@@ -157,16 +157,21 @@ pub fn measure(
             out.insert(format!("{name}_setup_s"), json!(wall_s - loop_s));
             out.insert(format!("{name}_passed"), json!(passed));
         }
-        // 4. Where a serial frame's time goes, one person and three.
+        // 4. Where a serial frame's time goes, one person and three, with a face search on
+        // every frame and on every third (`--face-refresh 3`), interleaved.
         for (script, name) in [
             ("library/direct-approach.toml", "stages_1_person"),
             ("corridor/passers-and-approacher.toml", "stages_3_people"),
         ] {
             let case = hri_scenarios::load(&suite.join(script))?.case(0);
-            out.insert(
-                name.to_owned(),
-                stage_shares(&case, &assets, &args.model, progress)?,
-            );
+            for face_refresh in [1, 3] {
+                let key = match face_refresh {
+                    1 => name.to_owned(),
+                    n => format!("{name}_face_refresh_{n}"),
+                };
+                let shares = stage_shares(&case, &assets, &args.model, face_refresh, progress)?;
+                out.insert(key, shares);
+            }
         }
     }
     Ok(out)
@@ -182,11 +187,15 @@ pub fn stage_shares(
     case: &hri_scenarios::Case,
     assets: &HumanAssets,
     model: &std::path::Path,
+    face_refresh: u32,
     progress: &ProgressBar,
 ) -> Result<Value> {
-    use hri_perception::{FaceStatus, Frame, Perception, PerceptionConfig};
+    use hri_perception::{Frame, Perception, PerceptionConfig};
     let mut world = World::new(case, assets, true)?;
-    let config = PerceptionConfig::default();
+    let config = PerceptionConfig {
+        face_refresh,
+        ..PerceptionConfig::default()
+    };
     let threads = config.runtime.threads as f64;
     let mut perception = Perception::new(&config)?;
     let mut intent = crate::nodes::IntentTask::load(model, hri_intent::DetectorConfig::default())?;
@@ -211,11 +220,9 @@ pub fn stage_shares(
         ms[3] += t.face_ms;
         ms[4] += t.emotion_ms;
         ms[5] += t.features_ms + t.tracking_ms;
-        searches += people
-            .iter()
-            .filter(|p| p.face_status != FaceStatus::NoHead)
-            .count();
-        faces += people.iter().filter(|p| p.face.is_some()).count();
+        // The searches and emotion reads that ran (a face refresh skips some).
+        searches += t.face_searches as usize;
+        faces += t.emotion_reads as usize;
         let start = Instant::now();
         for person in &people {
             intent.update_track(person.track_id, &person.features, person.bbox)?;
@@ -254,6 +261,7 @@ pub fn stage_shares(
     let network_ms = (ms[2] + ms[3] + ms[4]) / n;
     Ok(json!({
         "people": case.people.len(),
+        "face_refresh": face_refresh,
         "frames": frames,
         "compute_real_time_factor": world.frame_period() * 1e3 / total,
         "ms_per_frame": total,
