@@ -23,7 +23,6 @@ Usage: quantize_models.py FRAMES_DIR MODELS_DIR OUT_DIR
 """
 
 import glob
-import hashlib
 import json
 import os
 import sys
@@ -36,16 +35,10 @@ from onnxruntime.quantization import (CalibrationDataReader, CalibrationMethod, 
 from onnxruntime.quantization.shape_inference import quant_pre_process
 from PIL import Image
 
+from convert_models import sha256  # the same digest the models' manifest uses
+
 POSE_LONG_SIDE = 256
 FACE_INPUT = 256
-
-
-def sha256(path):
-    digest = hashlib.sha256()
-    with open(path, "rb") as handle:
-        for block in iter(lambda: handle.read(1 << 20), b""):
-            digest.update(block)
-    return digest.hexdigest()
 
 
 def pose_input(image):

@@ -9,8 +9,7 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 
 use hri_perception::{
-    Frame, Perception, PerceptionConfig, PoseDetection, Precision, head_region,
-    quantized_models_dir,
+    Frame, Perception, PerceptionConfig, PersonObservation, Precision, quantized_models_dir,
 };
 use hri_sim::World;
 use hri_sim::human::HumanAssets;
@@ -111,13 +110,7 @@ fn write_calibration_frames(dir: &Path, progress: &ProgressBar) -> Result<usize>
                 let heads: Vec<[f32; 3]> = perception
                     .process(&frame)?
                     .iter()
-                    .filter_map(|p| {
-                        head_region(&PoseDetection {
-                            bbox: p.bbox,
-                            score: p.score,
-                            keypoints: p.keypoints,
-                        })
-                    })
+                    .filter_map(PersonObservation::head_region)
                     .collect();
                 let stem = dir.join(format!("calib-{written:04}"));
                 frame.write_png(&stem.with_extension("png"))?;

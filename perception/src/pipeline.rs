@@ -83,6 +83,18 @@ pub struct PersonObservation {
     pub features: [f32; FEATURE_DIM],
 }
 
+impl PersonObservation {
+    /// The square region its face was searched in ([`head_region`] of its pose).
+    #[must_use]
+    pub fn head_region(&self) -> Option<[f32; 3]> {
+        head_region(&PoseDetection {
+            bbox: self.bbox,
+            score: self.score,
+            keypoints: self.keypoints,
+        })
+    }
+}
+
 mod serde_feature_array {
     use hri_intent::features::FEATURE_DIM;
     use serde::{Deserialize, Deserializer, Serializer, de::Error};

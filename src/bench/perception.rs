@@ -5,8 +5,8 @@
 //! against the sim's truth, and agreement with fp32 on scikit-image's photos.
 
 use hri_perception::{
-    Frame, Perception, PerceptionConfig, PersonObservation, PoseDetection, Precision,
-    RuntimeConfig, StageTimings, emotion_crop, head_region,
+    Frame, Perception, PerceptionConfig, PersonObservation, Precision, RuntimeConfig, StageTimings,
+    emotion_crop,
 };
 use hri_sim::World;
 use hri_sim::human::HumanAssets;
@@ -88,13 +88,7 @@ pub fn measure(options: &PerceptionBenchOptions, progress: &ProgressBar) -> Resu
                 if threads == 1 && *precision == Precision::Fp32 {
                     let heads: Vec<[f32; 3]> = found
                         .iter()
-                        .filter_map(|p| {
-                            head_region(&PoseDetection {
-                                bbox: p.bbox,
-                                score: p.score,
-                                keypoints: p.keypoints,
-                            })
-                        })
+                        .filter_map(PersonObservation::head_region)
                         .collect();
                     let faces: Vec<[f32; 3]> = found
                         .iter()

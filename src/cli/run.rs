@@ -152,6 +152,7 @@ impl RunOptions {
         options.threads = self.threads;
         options.precision = self.precision;
         options.face_refresh = self.face_refresh;
+        // Quantise now, under a progress bar, rather than silently inside the suite.
         hri_bench::quantized::config_with_progress(self.precision)?;
         options.run_id.clone_from(&self.run_id);
         options.arm = ArmConfig {
