@@ -8,6 +8,8 @@
 
 #![allow(clippy::unwrap_used)] // a panic is how a test reports failure
 
+mod common;
+
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
@@ -760,11 +762,7 @@ fn prepare(dir: &Path) {
         .arg(&model_dir)
         .output()
         .unwrap();
-    assert!(
-        output.status.success(),
-        "{}",
-        String::from_utf8_lossy(&output.stderr)
-    );
+    common::assert_succeeded(&output);
     let header = std::fs::read_to_string(model_dir.join("intent-model.json")).unwrap();
     assert!(header.contains("\"version\": 1"), "{header}");
     let v99 = dir.join("model-v99");

@@ -2,6 +2,8 @@
 
 #![allow(clippy::unwrap_used)] // a panic is how a test reports failure
 
+mod common;
+
 use std::path::PathBuf;
 use std::process::Command;
 
@@ -49,11 +51,7 @@ fn train_then_eval_from_the_command_line() {
         .arg(&model)
         .output()
         .unwrap();
-    assert!(
-        output.status.success(),
-        "{}",
-        String::from_utf8_lossy(&output.stderr)
-    );
+    common::assert_succeeded(&output);
     assert!(
         model.join("intent-model.json").is_file() && model.join("weights.safetensors").is_file()
     );
@@ -64,11 +62,7 @@ fn train_then_eval_from_the_command_line() {
         .arg(&model)
         .output()
         .unwrap();
-    assert!(
-        output.status.success(),
-        "{}",
-        String::from_utf8_lossy(&output.stderr)
-    );
+    common::assert_succeeded(&output);
     let report: serde_json::Value = serde_json::from_slice(&output.stdout).unwrap();
     // Scored: each track's 31 frames after its warm-up, and the 17 windows over them.
     assert_eq!(report["frames"].as_u64(), Some(8 * 31));

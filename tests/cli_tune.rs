@@ -4,6 +4,8 @@
 
 #![allow(clippy::unwrap_used)] // a panic is how a test reports failure
 
+mod common;
+
 use std::path::PathBuf;
 use std::process::Command;
 
@@ -92,11 +94,7 @@ fn tune_writes_a_recommendation_plots_and_a_report() {
         .current_dir(env!("CARGO_MANIFEST_DIR"))
         .output()
         .unwrap();
-    assert!(
-        output.status.success(),
-        "{}",
-        String::from_utf8_lossy(&output.stderr)
-    );
+    common::assert_succeeded(&output);
     let stdout = String::from_utf8_lossy(&output.stdout);
     assert!(stdout.contains("(out of sample)"), "{stdout}");
     let html = std::fs::read_to_string(validated.join("report.html")).unwrap();

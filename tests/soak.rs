@@ -4,6 +4,8 @@
 
 #![allow(clippy::unwrap_used)] // a panic is how a test reports failure
 
+mod common;
+
 use std::process::Command;
 
 #[test]
@@ -23,11 +25,7 @@ fn a_short_soak_samples_memory_after_every_case() {
         .arg(&dir)
         .output()
         .unwrap();
-    assert!(
-        output.status.success(),
-        "{}",
-        String::from_utf8_lossy(&output.stderr)
-    );
+    common::assert_succeeded(&output);
     let report: serde_json::Value = serde_json::from_slice(&output.stdout).unwrap();
     let parts = report["parts"].as_array().unwrap();
     assert_eq!(parts.len(), 1);

@@ -1,4 +1,4 @@
-//! Helpers shared by the end-to-end tests that join a run's bus from an outside session.
+//! Helpers shared by the end-to-end tests: running the binary, and joining a run's bus from an outside session.
 
 #![allow(clippy::unwrap_used)] // a panic is how a test reports failure
 #![allow(dead_code)] // each test binary uses its own subset
@@ -31,4 +31,13 @@ pub fn connect_when_listening(endpoint: &str) -> zenoh::Session {
             .ok()
         })
         .unwrap()
+}
+
+/// Fails the test with the command's stderr unless it exited successfully.
+pub fn assert_succeeded(output: &std::process::Output) {
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
 }
