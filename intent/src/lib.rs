@@ -18,6 +18,7 @@ mod detector;
 mod error;
 pub mod features;
 mod folder;
+mod fused_gru;
 pub mod metrics;
 mod model;
 mod normalize;

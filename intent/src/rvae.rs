@@ -37,15 +37,20 @@
 //! predictions for T − 1 steps. A generated window's labels are its label outputs ≥ 0.5.
 //!
 //! ## Model files
-//! A folder with `mint-rvae.json` (`{"format": "hri-bench-mint-rvae", "version": 1, …}`) and
+//! A folder with `mint-rvae.json` (`{"format": "hri-bench-mint-rvae", "version": 2, …}`) and
 //! `weights.safetensors`.
+//!
+//! ## Speed
+//! Both GRUs are [`FusedGru`](crate::fused_gru) cells (PyTorch's `nn.GRU` formula and
+//! initialisation): one hidden product a step, the input products of all steps in one, z's part
+//! of the decoder's input product once per window, and under full teacher forcing the output
+//! MLP once over all steps. The matrix products are gemm's, with its AVX-512 kernels where the
+//! CPU has them (the `x86-v4` feature).
 
 use std::path::Path;
 
 use burn::module::Module;
-use burn::nn::{
-    BatchNorm, BatchNormConfig, Dropout, DropoutConfig, Gru, GruConfig, Linear, LinearConfig,
-};
+use burn::nn::{BatchNorm, BatchNormConfig, Dropout, DropoutConfig, Linear, LinearConfig};
 use burn::optim::decay::WeightDecayConfig;
 use burn::optim::{AdamConfig, GradientsParams};
 use burn::tensor::activation::{relu, sigmoid, softmax, tanh};
@@ -57,6 +62,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::{IntentError, Result};
 use crate::features::{EMOTION_DIM, FEATURE_DIM, K_RUN, KEYPOINTS, POSE_DIM, WINDOW};
+use crate::fused_gru::{FusedGru, gate_linear};
 use crate::normalize::Normalizer;
 use crate::train::{TRAINING_LOCK, bce_with_logits, check_training_inputs};
 use crate::windows::Window;
@@ -66,7 +72,8 @@ pub const FRAME_DIM: usize = FEATURE_DIM + 1;
 /// Header of `mint-rvae.json`.
 pub const RVAE_FORMAT: &str = "hri-bench-mint-rvae";
 /// Version written by this crate.
-pub const RVAE_VERSION: u32 = 1;
+/// 2: the GRUs are [`FusedGru`]s in PyTorch's layout (version 1 held burn `Gru`s).
+pub const RVAE_VERSION: u32 = 2;
 /// First frames kept per class to seed generation.
 const SEED_BANK_PER_CLASS: usize = 512;
 /// Windows decoded per batch when sampling.
@@ -148,13 +155,15 @@ impl RvaeConfig {
         }
         Ok(RvaeNet {
             mlp,
-            encoder: GruConfig::new(width, self.encoder_hidden, true).init(device),
+            encoder: FusedGru::new(width, self.encoder_hidden, device),
             mean: LinearConfig::new(self.encoder_hidden, self.latent).init(device),
             log_variance: LinearConfig::new(self.encoder_hidden, self.latent).init(device),
             latent_to_state: LinearConfig::new(self.latent, self.decoder_hidden).init(device),
             project: LinearConfig::new(FRAME_DIM, self.projection).init(device),
-            decoder: GruConfig::new(self.latent + self.projection, self.decoder_hidden, true)
-                .init(device),
+            // The decoder reads [z, projection]: z's part of its input product is its own
+            // matrix so that it is computed once per window, not once per step.
+            decoder: FusedGru::new(self.projection, self.decoder_hidden, device),
+            latent_gates: gate_linear(self.latent, self.decoder_hidden, false, device),
             output_hidden: LinearConfig::new(self.decoder_hidden, self.output_hidden).init(device),
             output: LinearConfig::new(self.output_hidden, FRAME_DIM).init(device),
         })
@@ -295,12 +304,13 @@ struct MlpBlock {
 #[derive(Module, Debug)]
 struct RvaeNet {
     mlp: Vec<MlpBlock>,
-    encoder: Gru,
+    encoder: FusedGru,
     mean: Linear,
     log_variance: Linear,
     latent_to_state: Linear,
     project: Linear,
-    decoder: Gru,
+    decoder: FusedGru,
+    latent_gates: Linear,
     output_hidden: Linear,
     output: Linear,
 }
@@ -324,54 +334,92 @@ impl RvaeNet {
                 .forward(relu(block.norm.forward(block.linear.forward(x))));
         }
         let [_, width] = x.dims();
-        let states = self.encoder.forward(x.reshape([batch, steps, width]), None);
-        let last = states.narrow(1, steps - 1, 1).squeeze_dim::<2>(1);
+        let last = self.encoder.last_state(x.reshape([batch, steps, width]));
         (
             self.mean.forward(last.clone()),
             self.log_variance.forward(last),
         )
     }
 
-    /// One decoder step: the raw next frame and the new state.
-    fn decode_step(
-        &self,
-        frame: Tensor<2>,
-        latent: Tensor<2>,
-        state: Tensor<2>,
-    ) -> (Tensor<2>, Tensor<2>) {
-        let projected = relu(self.project.forward(frame));
-        let input = Tensor::cat(vec![latent, projected], 1).unsqueeze_dim::<3>(1);
-        let state = self.decoder.forward(input, Some(state)).squeeze_dim::<2>(1);
-        let raw = self
-            .output
-            .forward(relu(self.output_hidden.forward(state.clone())));
-        (raw, state)
+    /// The decoder's input gates of frames `[rows, 59]`: the projection's part only (z's part,
+    /// [`Self::latent_gates`], is added once per window).
+    fn frame_gates(&self, frames: Tensor<2>) -> Tensor<2> {
+        self.decoder.input_gates(relu(self.project.forward(frames)))
+    }
+
+    /// The raw next frame `[batch, 59]` of a decoder state.
+    fn output(&self, state: Tensor<2>) -> Tensor<2> {
+        self.output.forward(relu(self.output_hidden.forward(state)))
     }
 
     /// Decodes T − 1 steps from the first frame of `frames` `[batch, T, 59]` and `latent`;
     /// `teacher` is the probability of feeding the true frame instead of the prediction.
     fn decode(&self, frames: &Tensor<3>, latent: Tensor<2>, teacher: f64) -> Tensor<3> {
-        let [batch, length, _] = frames.dims();
+        let [batch, length, dim] = frames.dims();
         let device = frames.device();
-        let mut state = tanh(self.latent_to_state.forward(latent.clone()));
+        let steps = length - 1;
+        let latent_gates = self.latent_gates.forward(latent.clone());
+        let mut state = tanh(self.latent_to_state.forward(latent));
+        let gate_width = 3 * self.decoder.state_width();
+        // The true frames' gates in one product: every step may read them, except under full
+        // scheduled sampling, where only the first step does.
+        let truth_steps = if teacher > 0.0 { steps } else { 1 };
+        let truth_gates = self
+            .frame_gates(
+                frames
+                    .clone()
+                    .narrow(1, 0, truth_steps)
+                    .reshape([batch * truth_steps, dim]),
+            )
+            .reshape([batch, truth_steps, gate_width]);
+        let truth = |k: usize| truth_gates.clone().narrow(1, k, 1).squeeze_dim::<2>(1);
+        if teacher >= 1.0 {
+            // Nothing is fed back: the output MLP runs once over every step's state.
+            let mut states = Vec::with_capacity(steps);
+            for k in 0..steps {
+                state = self.decoder.step(truth(k) + latent_gates.clone(), state);
+                states.push(state.clone().unsqueeze_dim::<3>(1));
+            }
+            let width = self.decoder.state_width();
+            let states = Tensor::cat(states, 1).reshape([batch * steps, width]);
+            return self.output(states).reshape([batch, steps, FRAME_DIM]);
+        }
         let mut previous: Option<Tensor<2>> = None;
-        let mut outputs = Vec::with_capacity(length - 1);
-        for k in 0..length - 1 {
-            let truth = frames.clone().narrow(1, k, 1).squeeze_dim::<2>(1);
-            let input = match previous {
-                None => truth,
-                Some(predicted) if teacher <= 0.0 => predicted,
-                Some(_) if teacher >= 1.0 => truth,
+        let mut outputs = Vec::with_capacity(steps);
+        for k in 0..steps {
+            // The gates are a row-wise function of the frame, so choosing gates row by row is
+            // choosing frames row by row.
+            let gates = match previous {
+                None => truth(k),
+                Some(predicted) if teacher <= 0.0 => self.frame_gates(predicted),
                 Some(predicted) => {
                     let keep =
                         Tensor::<2>::random([batch, 1], Distribution::Bernoulli(teacher), &device);
-                    truth * keep.clone() + predicted * keep.neg().add_scalar(1.0)
+                    truth(k) * keep.clone()
+                        + self.frame_gates(predicted) * keep.neg().add_scalar(1.0)
                 }
             };
-            let (raw, next) = self.decode_step(input, latent.clone(), state);
-            state = next;
+            state = self.decoder.step(gates + latent_gates.clone(), state);
+            let raw = self.output(state.clone());
             previous = Some(activate(raw.clone()).detach());
             outputs.push(raw.unsqueeze_dim::<3>(1));
+        }
+        Tensor::cat(outputs, 1)
+    }
+
+    /// T − 1 frames decoded autoregressively from `first` `[batch, 59]` and `latent`, each
+    /// prediction fed back as the next input.
+    fn generate(&self, first: Tensor<2>, latent: Tensor<2>, length: usize) -> Tensor<3> {
+        let latent_gates = self.latent_gates.forward(latent.clone());
+        let mut state = tanh(self.latent_to_state.forward(latent));
+        let mut frame = first;
+        let mut outputs = Vec::with_capacity(length - 1);
+        for _ in 1..length {
+            state = self
+                .decoder
+                .step(self.frame_gates(frame) + latent_gates.clone(), state);
+            frame = activate(self.output(state.clone()));
+            outputs.push(frame.clone().unsqueeze_dim::<3>(1));
         }
         Tensor::cat(outputs, 1)
     }
@@ -699,7 +747,7 @@ impl TrainedRvae {
                 TensorData::new(latent, [batch, self.config.latent]),
                 &device,
             );
-            let frames = self.generate(first.clone(), latent);
+            let frames = self.net.generate(first.clone(), latent, length);
             let values = to_vec(Tensor::cat(vec![first.unsqueeze_dim::<3>(1), frames], 1))?;
             for (i, window) in values.chunks(length * FRAME_DIM).enumerate() {
                 let mut features = Vec::with_capacity(length);
@@ -723,20 +771,6 @@ impl TrainedRvae {
             }
         }
         Ok(out)
-    }
-
-    /// T − 1 frames decoded autoregressively from `first` `[batch, 59]` and `latent`.
-    fn generate(&self, first: Tensor<2>, latent: Tensor<2>) -> Tensor<3> {
-        let mut state = tanh(self.net.latent_to_state.forward(latent.clone()));
-        let mut frame = first;
-        let mut outputs = Vec::with_capacity(self.config.window - 1);
-        for _ in 1..self.config.window {
-            let (raw, next) = self.net.decode_step(frame, latent.clone(), state);
-            state = next;
-            frame = activate(raw);
-            outputs.push(frame.clone().unsqueeze_dim::<3>(1));
-        }
-        Tensor::cat(outputs, 1)
     }
 
     /// Rebalances `windows` (normalised with `target`): adds generated windows of the minority

@@ -45,8 +45,11 @@ impl Default for IntentBenchOptions {
 pub struct RvaeRow {
     /// Windows in the epoch.
     pub windows: usize,
-    /// Ours, windows/s.
+    /// Ours, windows/s, in the first epoch (teacher forcing 1, as the peer runs it).
     pub train_windows_per_second: f64,
+    /// Ours in the middle epoch of three (teacher forcing 0.5: both the true frames and the
+    /// fed-back predictions go through the decoder, as in nearly all of the paper's 700).
+    pub scheduled_sampling_windows_per_second: f64,
     /// How the peer ran, or why not.
     pub peer: String,
     /// PyTorch on one thread, windows/s.
@@ -171,20 +174,28 @@ pub fn measure(options: &IntentBenchOptions, progress: &ProgressBar) -> Result<I
         });
         progress.inc(1);
     }
-    // MINT-RVAE at the paper's sizes: one epoch, batch 64 (teacher forcing 1, β 0 in epoch 0).
-    progress.set_message("MINT-RVAE: one epoch".to_owned());
+    // MINT-RVAE at the paper's sizes, batch 64, three epochs: the first (teacher forcing 1, β 0)
+    // is the one the peer runs; the second (teacher forcing 0.5) is what the paper's other
+    // epochs cost.
+    progress.set_message("MINT-RVAE: three epochs".to_owned());
     let start = Instant::now();
+    let mut ends = Vec::with_capacity(3);
     train_rvae(
         &RvaeConfig::default(),
         normalizer.clone(),
         &training,
         &RvaeTrainOptions {
-            epochs: 1,
+            epochs: 3,
             ..RvaeTrainOptions::default()
         },
-        |_, _| {},
+        |_, _| ends.push(start.elapsed().as_secs_f64()),
     )?;
-    let rvae_rate = training.len() as f64 / start.elapsed().as_secs_f64();
+    let epoch_seconds = |epoch: usize| {
+        let begin = if epoch == 0 { 0.0 } else { ends[epoch - 1] };
+        ends[epoch] - begin
+    };
+    let rvae_rate = training.len() as f64 / epoch_seconds(0);
+    let scheduled_rate = training.len() as f64 / epoch_seconds(1);
     progress.inc(1);
     progress.set_message("PyTorch: the same epoch".to_owned());
     let python = args.peer_python.clone().unwrap_or_else(default_peer_python);
@@ -224,6 +235,7 @@ pub fn measure(options: &IntentBenchOptions, progress: &ProgressBar) -> Result<I
     let mint_rvae = RvaeRow {
         windows: training.len(),
         train_windows_per_second: rvae_rate,
+        scheduled_sampling_windows_per_second: scheduled_rate,
         peer,
         peer_windows_per_second_1_thread: peer_1,
         peer_windows_per_second_all_threads: peer_all,

@@ -129,11 +129,18 @@ pub fn measure(
     if !args.no_perception {
         let file = suite.join("library/direct-approach.toml");
         let case = hri_scenarios::load(&file)?.case(0);
-        // Serial (the sim waits for each frame's command) and pipelined with one frame of
-        // latency (the sim renders frame k + 1 while the nodes work on frame k).
+        // Serial (the sim waits for each frame's command), and pipelined with one frame of
+        // latency (the sim renders frame k + 1 while the nodes work on frame k) and with two
+        // (render k + 1, pose k and the person stage on k − 1 at once: the perception node runs
+        // its two stages on two threads). No overlap is possible without latency: the camera
+        // rides on the arm, so frame k + 1 shows the command decided on frame k.
         // The factor is over the frame loop; the set-up (world, nodes loading their models,
         // the first frame's shaders) is reported beside it.
-        for (latency, name) in [(0u64, "lockstep"), (1, "lockstep_pipelined_1_frame")] {
+        for (latency, name) in [
+            (0u64, "lockstep"),
+            (1, "lockstep_pipelined_1_frame"),
+            (2, "lockstep_pipelined_2_frames"),
+        ] {
             let mut options = SuiteOptions::new(args.model.clone());
             options.timeout = Duration::from_secs(30);
             options.latency_frames = latency;

@@ -283,8 +283,8 @@ fn intent(args: &IntentBenchArgs) -> anyhow::Result<()> {
     }
     let r = &report.mint_rvae;
     println!(
-        "  MINT-RVAE (MLP 256-128-64, GRU 128, latent 32): training {:.0} windows/s over {} windows",
-        r.train_windows_per_second, r.windows
+        "  MINT-RVAE (MLP 256-128-64, GRU 128, latent 32): training {:.0} windows/s over {} windows at teacher forcing 1, {:.0} at 0.5",
+        r.train_windows_per_second, r.windows, r.scheduled_sampling_windows_per_second
     );
     match (
         r.peer_windows_per_second_1_thread,
