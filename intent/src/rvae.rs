@@ -41,7 +41,7 @@
 //! `weights.safetensors`.
 //!
 //! ## Speed
-//! Both GRUs are [`FusedGru`](crate::fused_gru) cells (PyTorch's `nn.GRU` formula and
+//! Both GRUs are `FusedGru` cells (`fused_gru.rs`: PyTorch's `nn.GRU` formula and
 //! initialisation): one hidden product a step, the input products of all steps in one, z's part
 //! of the decoder's input product once per window, and under full teacher forcing the output
 //! MLP once over all steps. The matrix products are gemm's, with its AVX-512 kernels where the
@@ -72,7 +72,7 @@ pub const FRAME_DIM: usize = FEATURE_DIM + 1;
 /// Header of `mint-rvae.json`.
 pub const RVAE_FORMAT: &str = "hri-bench-mint-rvae";
 /// Version written by this crate.
-/// 2: the GRUs are [`FusedGru`]s in PyTorch's layout (version 1 held burn `Gru`s).
+/// 2: the GRUs are `FusedGru`s in PyTorch's layout (version 1 held burn `Gru`s).
 pub const RVAE_VERSION: u32 = 2;
 /// First frames kept per class to seed generation.
 const SEED_BANK_PER_CLASS: usize = 512;
