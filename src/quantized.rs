@@ -25,6 +25,69 @@ const CALIBRATION_VARIANTS: u32 = 1;
 
 const COMPLETE: &str = ".complete";
 
+/// How a run sets up perception (`--precision`, `--threads`, `--face-refresh` on `run`,
+/// `test`, `replay` and `node perception`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct PerceptionSettings {
+    /// The pose and face networks' precision (default fp32).
+    pub precision: Precision,
+    /// ONNX Runtime intra-op threads per network.
+    pub threads: usize,
+    /// Frames between a track's face searches ([`PerceptionConfig::face_refresh`]; 1: every
+    /// frame).
+    pub face_refresh: u32,
+}
+
+impl Default for PerceptionSettings {
+    fn default() -> Self {
+        Self {
+            precision: Precision::Fp32,
+            threads: hri_perception::DEFAULT_THREADS,
+            face_refresh: 1,
+        }
+    }
+}
+
+impl PerceptionSettings {
+    /// Refuses zero threads and a zero face refresh, naming the flag.
+    pub fn validate(&self) -> Result<()> {
+        if self.threads == 0 {
+            return Err(Error::invalid("--threads", "0; expected at least 1"));
+        }
+        if self.face_refresh == 0 {
+            return Err(Error::invalid(
+                "--face-refresh",
+                "0; expected at least 1 (frames between a track's face searches)",
+            ));
+        }
+        Ok(())
+    }
+
+    /// The settings as reports name them: the precision, and the face-search interval when it
+    /// is not every frame.
+    #[must_use]
+    pub fn label(&self) -> String {
+        match self.face_refresh {
+            1 => self.precision.name().to_owned(),
+            n => format!("{}, faces every {n} frames", self.precision),
+        }
+    }
+
+    /// The perception config, quantising the int8 networks into the cache first if they are
+    /// asked for and missing.
+    pub fn config(&self, progress: &ProgressBar) -> Result<PerceptionConfig> {
+        self.validate()?;
+        Ok(PerceptionConfig {
+            runtime: hri_perception::RuntimeConfig {
+                threads: self.threads,
+                ..hri_perception::RuntimeConfig::default()
+            },
+            face_refresh: self.face_refresh,
+            ..config(self.precision, progress)?
+        })
+    }
+}
+
 /// Whether the quantised networks of `precision` are in the cache (fp32: always).
 #[must_use]
 pub fn is_cached(precision: Precision) -> bool {

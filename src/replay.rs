@@ -5,17 +5,18 @@
 use std::path::Path;
 
 use hri_intent::DetectorConfig;
-use hri_perception::{PerceptionConfig, Precision};
 use indicatif::ProgressBar;
 
 use crate::error::Result;
 use crate::nodes::{IntentTask, PerceptionTask};
+use crate::quantized::PerceptionSettings;
 use crate::report::{Report, RunSettings};
 use crate::score::{FrameRecord, score_case};
 use crate::topics::{CAMERA_IMAGE, FrameHeader, INTENT_STATE, PERCEPTION_PEOPLE};
 use crate::trace::{Trace, TraceCheck, read_trace_recovering};
 
-/// Replays `trace` with `model` and `detector`; `record` writes what the nodes say again (the
+/// Replays `trace` with `model`, `detector` and perception set up by `perception_settings`
+/// (the recorded frames are perceived again); `record` writes what the nodes say again (the
 /// case, truth, frames, people and intent of every frame) as a new trace. A trace cut short
 /// (a crashed run) is replayed as far as it goes: the case it was cut in fails with a reason
 /// that says so, and the check says what was lost.
@@ -23,12 +24,13 @@ pub fn replay(
     trace: &Path,
     model: &Path,
     detector: DetectorConfig,
+    perception_settings: &PerceptionSettings,
     record: Option<&Path>,
     progress: &ProgressBar,
 ) -> Result<(Report, TraceCheck)> {
     let (recorded, check) = read_trace_recovering(trace)?;
     let mut intent = IntentTask::load(model, detector)?;
-    let mut perception = PerceptionTask::new(&PerceptionConfig::default())?;
+    let mut perception = PerceptionTask::new(&perception_settings.config(progress)?)?;
     let mut out = match record {
         Some(path) => Some(Trace::create(path)?),
         None => None,
@@ -113,7 +115,7 @@ pub fn replay(
             k_run: detector.k_run,
             latency_frames: 0,
             model: model.display().to_string(),
-            perception: Precision::Fp32.name().to_owned(),
+            perception: perception_settings.label(),
         },
         scores,
     );

@@ -9,7 +9,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Duration;
 
 use hri_intent::DetectorConfig;
-use hri_perception::{PerceptionConfig, Precision, RuntimeConfig};
+use hri_perception::Precision;
 use hri_scenarios::Case;
 use hri_sim::human::HumanAssets;
 use indicatif::ProgressBar;
@@ -62,7 +62,7 @@ pub struct SuiteOptions {
     /// cache on first use, [`crate::quantized`]).
     pub precision: Precision,
     /// Frames between a track's face searches (default 1: every frame;
-    /// [`PerceptionConfig::face_refresh`]).
+    /// [`hri_perception::PerceptionConfig::face_refresh`]).
     pub face_refresh: u32,
 }
 
@@ -100,15 +100,7 @@ impl SuiteOptions {
                 ));
             }
         }
-        if self.threads == 0 {
-            return Err(Error::invalid("--threads", "0; expected at least 1"));
-        }
-        if self.face_refresh == 0 {
-            return Err(Error::invalid(
-                "--face-refresh",
-                "0; expected at least 1 (frames between a track's face searches)",
-            ));
-        }
+        self.perception_settings().validate()?;
         if self.timeout.is_zero() {
             return Err(Error::invalid("--timeout", "expected a positive duration"));
         }
@@ -125,9 +117,16 @@ impl SuiteOptions {
     /// interval when it is not every frame.
     #[must_use]
     pub fn perception_label(&self) -> String {
-        match self.face_refresh {
-            1 => self.precision.name().to_owned(),
-            n => format!("{}, faces every {n} frames", self.precision),
+        self.perception_settings().label()
+    }
+
+    /// Precision, threads and face refresh together.
+    #[must_use]
+    pub fn perception_settings(&self) -> crate::quantized::PerceptionSettings {
+        crate::quantized::PerceptionSettings {
+            precision: self.precision,
+            threads: self.threads,
+            face_refresh: self.face_refresh,
         }
     }
 
@@ -245,14 +244,9 @@ pub fn run_suite(
     )?;
     let mut handles = Vec::new();
     if options.runs_here("perception") {
-        let config = PerceptionConfig {
-            runtime: RuntimeConfig {
-                threads: options.threads,
-                ..RuntimeConfig::default()
-            },
-            face_refresh: options.face_refresh,
-            ..crate::quantized::config(options.precision, &ProgressBar::hidden())?
-        };
+        let config = options
+            .perception_settings()
+            .config(&ProgressBar::hidden())?;
         handles.push(("perception", spawn_perception(context.clone(), config)?));
     }
     if options.runs_here("intent") {

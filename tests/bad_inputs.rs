@@ -247,6 +247,27 @@ const BAD_INPUTS: &[BadInput] = &[
         code: 2,
     },
     BadInput {
+        what: "a face refresh of zero",
+        args: &["run", "{dir}/base.toml", "--face-refresh", "0"],
+        error: "error: --face-refresh: 0; expected at least 1 (frames between a track's face searches)",
+        code: 1,
+    },
+    BadInput {
+        what: "an unknown precision for an external perception node",
+        args: &[
+            "node",
+            "perception",
+            "--connect",
+            "tcp/127.0.0.1:9",
+            "--run-id",
+            "x",
+            "--precision",
+            "fp16",
+        ],
+        error: "error: invalid value 'fp16' for '--precision <PRECISION>': invalid precision: \"fp16\": expected fp32, int8-static or int8-dynamic",
+        code: 2,
+    },
+    BadInput {
         what: "an unknown external node",
         args: &["run", "{dir}/base.toml", "--external", "camera"],
         error: "error: --external camera: expected one of perception, intent, arm",
@@ -422,6 +443,12 @@ const BAD_INPUTS: &[BadInput] = &[
         what: "a trace without a format record",
         args: &["replay", "{dir}/no-format.mcap"],
         error: "error: {dir}/no-format.mcap: no hri-bench trace-format record before the first message: not written by hri-bench, or by a version before trace format 1; record it again",
+        code: 1,
+    },
+    BadInput {
+        what: "replay with a face refresh of zero",
+        args: &["replay", "{dir}/no-case.mcap", "--face-refresh", "0"],
+        error: "error: --face-refresh: 0; expected at least 1 (frames between a track's face searches)",
         code: 1,
     },
     BadInput {

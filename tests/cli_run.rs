@@ -148,6 +148,27 @@ fn direct_approach_is_detected_the_arm_greets_and_the_trace_opens() {
         replayed["scenarios"][0]["people"][0]["onset_latency_ms"],
         person["onset_latency_ms"]
     );
+    assert_eq!(replayed["perception"], "fp32");
+
+    // Replay takes the perception flags of `run`, and its report names them.
+    let refresh_dir = dir.join("replay-refresh");
+    let replay = bench(&[
+        "replay",
+        trace.to_str().unwrap(),
+        "--face-refresh",
+        "3",
+        "--report",
+        refresh_dir.to_str().unwrap(),
+    ]);
+    assert!(
+        replay.status.success(),
+        "{}",
+        String::from_utf8_lossy(&replay.stderr)
+    );
+    assert_eq!(
+        report(&refresh_dir)["perception"],
+        "fp32, faces every 3 frames"
+    );
 
     // The official Python reader opens the trace, finds its summary (indexed) and every channel.
     let python = cache().join("runtime-venv/bin/python");

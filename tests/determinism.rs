@@ -115,6 +115,7 @@ fn two_recordings_and_a_replay_carry_the_same_messages() {
         &a,
         &model,
         hri_intent::DetectorConfig::default(),
+        &hri_bench::quantized::PerceptionSettings::default(),
         Some(&replayed),
         &ProgressBar::hidden(),
     )

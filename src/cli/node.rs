@@ -10,7 +10,8 @@ use hri_bench::nodes::{
 };
 use hri_bench::runner::stop_flag;
 use hri_bench::{default_model, tune};
-use hri_perception::PerceptionConfig;
+
+use super::run::PerceptionArgs;
 
 #[derive(Debug, Args)]
 pub struct NodeArgs {
@@ -34,6 +35,9 @@ pub struct NodeArgs {
     /// Detector settings file written by `hri-bench tune` (intent node; overrides τ, k_run).
     #[arg(long)]
     detector: Option<PathBuf>,
+    /// Perception node: threads, precision, face refresh.
+    #[command(flatten)]
+    perception: PerceptionArgs,
 }
 
 pub fn run(args: &NodeArgs) -> anyhow::Result<()> {
@@ -54,7 +58,13 @@ pub fn run(args: &NodeArgs) -> anyhow::Result<()> {
         stop: stop_flag(),
     };
     let handle = match args.name.as_str() {
-        "perception" => spawn_perception(context, PerceptionConfig::default())?,
+        "perception" => {
+            let config = args
+                .perception
+                .settings()?
+                .config(&indicatif::ProgressBar::hidden())?;
+            spawn_perception(context, config)?
+        }
         "intent" => {
             let model = default_model::resolve_with_progress(args.model.as_deref())?;
             let detector = tune::detector_config(args.detector.as_deref(), args.tau, args.k_run)?;

@@ -7,6 +7,8 @@ use anyhow::bail;
 use clap::Args;
 use hri_bench::{default_model, progress, tune};
 
+use super::run::PerceptionArgs;
+
 #[derive(Debug, Args)]
 pub struct ReplayArgs {
     /// A trace written by `run --record` or `demo`.
@@ -29,14 +31,23 @@ pub struct ReplayArgs {
     /// Write the replayed messages (frames, truth, people, intent) as a new MCAP trace.
     #[arg(long)]
     record: Option<PathBuf>,
+    #[command(flatten)]
+    perception: PerceptionArgs,
 }
 
 pub fn run(args: &ReplayArgs) -> anyhow::Result<()> {
     let model = default_model::resolve_with_progress(args.model.as_deref())?;
     let detector = tune::detector_config(args.detector.as_deref(), args.tau, args.k_run)?;
+    let perception = args.perception.settings()?;
     let bar = progress::bar(0, "replay");
-    let report =
-        hri_bench::replay::replay(&args.trace, &model, detector, args.record.as_deref(), &bar);
+    let report = hri_bench::replay::replay(
+        &args.trace,
+        &model,
+        detector,
+        &perception,
+        args.record.as_deref(),
+        &bar,
+    );
     bar.finish_and_clear();
     let (report, check) = report?;
     if let Some(lost) = &check.lost {

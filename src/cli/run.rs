@@ -8,6 +8,7 @@ use clap::Args;
 use hri_bench::default_model;
 use hri_bench::nodes::ArmConfig;
 use hri_bench::progress;
+use hri_bench::quantized::PerceptionSettings;
 use hri_bench::report::Report;
 use hri_bench::runner::{Mode, run_id};
 use hri_bench::suite::{SuiteOptions, SuiteRun, load_cases, run_suite, total_frames};
@@ -20,6 +21,38 @@ pub enum ModeArg {
     Lockstep,
     /// Paced by the wall clock; the pipeline runs asynchronously.
     Realtime,
+}
+
+/// How perception runs: shared by `run`, `test`, `replay` and `node perception`.
+#[derive(Debug, Args, Clone)]
+pub struct PerceptionArgs {
+    /// ONNX Runtime intra-op threads per perception network.
+    #[arg(long, default_value_t = hri_perception::DEFAULT_THREADS,
+        value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..))]
+    threads: usize,
+    /// Precision of the pose and face networks: fp32, int8-static or int8-dynamic (int8 files
+    /// are quantised into the cache on first use; `bench perception` compares them).
+    #[arg(long, default_value = "fp32", value_parser = parse_precision)]
+    precision: Precision,
+    /// Search a track's face (and read its emotion) every N frames; in between it keeps its
+    /// last ones (default 1: every frame).
+    #[arg(long, default_value_t = 1)]
+    face_refresh: u32,
+}
+
+impl PerceptionArgs {
+    /// The settings, with the int8 networks quantised now (under a progress bar) if they are
+    /// asked for and not cached yet, rather than silently inside a run.
+    pub fn settings(&self) -> anyhow::Result<PerceptionSettings> {
+        let settings = PerceptionSettings {
+            precision: self.precision,
+            threads: self.threads,
+            face_refresh: self.face_refresh,
+        };
+        settings.validate()?;
+        hri_bench::quantized::config_with_progress(self.precision)?;
+        Ok(settings)
+    }
 }
 
 /// Options shared by `run`, `test` and `demo`.
@@ -59,18 +92,8 @@ pub struct RunOptions {
     /// Zenoh endpoint to listen on (for external nodes), e.g. tcp/127.0.0.1:7447.
     #[arg(long)]
     listen: Option<String>,
-    /// ONNX Runtime intra-op threads per perception network.
-    #[arg(long, default_value_t = hri_perception::DEFAULT_THREADS,
-        value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..))]
-    threads: usize,
-    /// Precision of the pose and face networks: fp32, int8-static or int8-dynamic (int8 files
-    /// are quantised into the cache on first use; `bench perception` compares them).
-    #[arg(long, default_value = "fp32", value_parser = parse_precision)]
-    precision: Precision,
-    /// Search a track's face (and read its emotion) every N frames; in between it keeps its
-    /// last ones (default 1: every frame).
-    #[arg(long, default_value_t = 1)]
-    face_refresh: u32,
+    #[command(flatten)]
+    perception: PerceptionArgs,
     /// Run id (key prefix on the bus; default: from the process id). External nodes need it.
     #[arg(long)]
     run_id: Option<String>,
@@ -149,11 +172,10 @@ impl RunOptions {
         options.latency_frames = self.latency_frames;
         options.external.clone_from(&self.external);
         options.listen.clone_from(&self.listen);
-        options.threads = self.threads;
-        options.precision = self.precision;
-        options.face_refresh = self.face_refresh;
-        // Quantise now, under a progress bar, rather than silently inside the suite.
-        hri_bench::quantized::config_with_progress(self.precision)?;
+        let perception = self.perception.settings()?;
+        options.threads = perception.threads;
+        options.precision = perception.precision;
+        options.face_refresh = perception.face_refresh;
         options.run_id.clone_from(&self.run_id);
         options.arm = ArmConfig {
             greet: !self.no_greet,
