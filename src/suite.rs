@@ -9,7 +9,6 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Duration;
 
 use hri_intent::DetectorConfig;
-use hri_perception::Precision;
 use hri_scenarios::Case;
 use hri_sim::human::HumanAssets;
 use indicatif::ProgressBar;
@@ -19,6 +18,7 @@ use crate::error::{Context, Error, Result};
 use crate::nodes::{
     ArmConfig, NODE_NAMES, NodeContext, join, spawn_arm, spawn_intent, spawn_perception,
 };
+use crate::quantized::PerceptionSettings;
 use crate::report::{Report, RunSettings};
 use crate::runner::{INTERRUPTED, Mode, Runner, run_id, stop_flag};
 use crate::trace::Trace;
@@ -45,9 +45,6 @@ pub struct SuiteOptions {
     pub external: Vec<String>,
     /// Zenoh endpoint to listen on for external nodes (default none: in-process only).
     pub listen: Option<String>,
-    /// ONNX Runtime intra-op threads per perception network (default
-    /// [`hri_perception::DEFAULT_THREADS`]).
-    pub threads: usize,
     /// Run id (key prefix on the bus; default from the process id).
     pub run_id: Option<String>,
     /// The arm controller's behaviour.
@@ -58,12 +55,10 @@ pub struct SuiteOptions {
     /// Incremented after each case ends (default none): for a caller that watches the run,
     /// e.g. `bench soak` sampling memory between cases.
     pub cases_done: Option<Arc<AtomicUsize>>,
-    /// The pose and face networks' precision (default fp32; int8 files are made into the
+    /// The perception networks' precision, threads and face-search interval (default fp32,
+    /// [`hri_perception::DEFAULT_THREADS`], faces every frame; int8 files are made into the
     /// cache on first use, [`crate::quantized`]).
-    pub precision: Precision,
-    /// Frames between a track's face searches (default 1: every frame;
-    /// [`hri_perception::PerceptionConfig::face_refresh`]).
-    pub face_refresh: u32,
+    pub perception: PerceptionSettings,
 }
 
 impl SuiteOptions {
@@ -80,13 +75,11 @@ impl SuiteOptions {
             latency_frames: 0,
             external: Vec::new(),
             listen: None,
-            threads: hri_perception::DEFAULT_THREADS,
             run_id: None,
             arm: ArmConfig::default(),
             keep_rows: false,
             cases_done: None,
-            precision: Precision::Fp32,
-            face_refresh: 1,
+            perception: PerceptionSettings::default(),
         }
     }
 
@@ -100,7 +93,7 @@ impl SuiteOptions {
                 ));
             }
         }
-        self.perception_settings().validate()?;
+        self.perception.validate()?;
         if self.timeout.is_zero() {
             return Err(Error::invalid("--timeout", "expected a positive duration"));
         }
@@ -117,17 +110,7 @@ impl SuiteOptions {
     /// interval when it is not every frame.
     #[must_use]
     pub fn perception_label(&self) -> String {
-        self.perception_settings().label()
-    }
-
-    /// Precision, threads and face refresh together.
-    #[must_use]
-    pub fn perception_settings(&self) -> crate::quantized::PerceptionSettings {
-        crate::quantized::PerceptionSettings {
-            precision: self.precision,
-            threads: self.threads,
-            face_refresh: self.face_refresh,
-        }
+        self.perception.label()
     }
 
     fn runs_here(&self, node: &str) -> bool {
@@ -244,9 +227,7 @@ pub fn run_suite(
     )?;
     let mut handles = Vec::new();
     if options.runs_here("perception") {
-        let config = options
-            .perception_settings()
-            .config(&ProgressBar::hidden())?;
+        let config = options.perception.config(&ProgressBar::hidden())?;
         handles.push(("perception", spawn_perception(context.clone(), config)?));
     }
     if options.runs_here("intent") {

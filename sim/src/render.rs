@@ -178,16 +178,28 @@ pub struct Renderer {
     targets: Option<Targets>,
 }
 
+/// The first adapter of `backends` (`WGPU_ADAPTER_NAME` honoured).
+fn open_adapter(backends: wgpu::Backends) -> Result<wgpu::Adapter> {
+    let mut descriptor = wgpu::InstanceDescriptor::new_without_display_handle_from_env();
+    descriptor.backends = backends;
+    let instance = wgpu::Instance::new(descriptor);
+    pollster::block_on(wgpu::util::initialize_adapter_from_env_or_default(
+        &instance, None,
+    ))
+    .map_err(|e| SimError::NoAdapter(format!("{e} (backends {backends:?})")))
+}
+
 impl Renderer {
     /// Opens the first adapter wgpu finds (`WGPU_BACKEND`, `WGPU_ADAPTER_NAME` are honoured):
     /// a GPU when there is one, else Mesa's lavapipe or llvmpipe.
     pub fn new() -> Result<Self> {
-        let instance =
-            wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
-        let adapter = pollster::block_on(wgpu::util::initialize_adapter_from_env_or_default(
-            &instance, None,
-        ))
-        .map_err(|e| SimError::NoAdapter(e.to_string()))?;
+        let adapter = match wgpu::Backends::from_env() {
+            Some(chosen) => open_adapter(chosen),
+            // Vulkan (lavapipe on a CPU-only machine) first, GL only where it is missing: asking
+            // every backend at once makes Mesa's EGL print a driver error on headless machines.
+            None => open_adapter(wgpu::Backends::PRIMARY)
+                .or_else(|_| open_adapter(wgpu::Backends::SECONDARY)),
+        }?;
         let info = adapter.get_info();
         let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
             label: Some("hri-sim"),

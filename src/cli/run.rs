@@ -172,10 +172,7 @@ impl RunOptions {
         options.latency_frames = self.latency_frames;
         options.external.clone_from(&self.external);
         options.listen.clone_from(&self.listen);
-        let perception = self.perception.settings()?;
-        options.threads = perception.threads;
-        options.precision = perception.precision;
-        options.face_refresh = perception.face_refresh;
+        options.perception = self.perception.settings()?;
         options.run_id.clone_from(&self.run_id);
         options.arm = ArmConfig {
             greet: !self.no_greet,
