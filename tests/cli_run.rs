@@ -760,3 +760,32 @@ fn a_trace_cut_by_kill_9_is_read_up_to_the_cut_and_replayed() {
         "the cut case says so: {last}"
     );
 }
+
+/// `bench … --json` is for scripts: the JSON alone on stdout, progress on stderr.
+#[test]
+fn bench_scenario_json_is_json_alone_on_stdout() {
+    let output = bench(&[
+        "bench",
+        "scenario",
+        "--json",
+        "--no-perception",
+        "--cases",
+        "1",
+        "--frames",
+        "10",
+    ]);
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    let report: Value = serde_json::from_slice(&output.stdout).unwrap_or_else(|e| {
+        panic!(
+            "stdout is not JSON alone ({e}):\n{}",
+            String::from_utf8_lossy(&output.stdout)
+        )
+    });
+    assert_eq!(report["oracle_cases"], 1);
+    assert!(report["zenoh_frames"].as_u64().unwrap() > 0);
+    assert!(report["oracle_real_time_factor"].as_f64().unwrap() > 0.0);
+}

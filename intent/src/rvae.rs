@@ -44,8 +44,9 @@
 //! Both GRUs are `FusedGru` cells (`fused_gru.rs`: PyTorch's `nn.GRU` formula and
 //! initialisation): one hidden product a step, the input products of all steps in one, z's part
 //! of the decoder's input product once per window, and under full teacher forcing the output
-//! MLP once over all steps. The matrix products are gemm's, with its AVX-512 kernels where the
-//! CPU has them (the `x86-v4` feature).
+//! MLP once over all steps. The matrix products are gemm's AVX2 kernels: its AVX-512 ones
+//! (`burn-flex`'s `x86-v4`) would be picked by the CPU's features, so the same seed would train
+//! a different default intent model on a machine with AVX-512 than on one without.
 
 use std::path::Path;
 
