@@ -178,15 +178,15 @@ pub struct Renderer {
     targets: Option<Targets>,
 }
 
-/// The first adapter of `backends` (`WGPU_ADAPTER_NAME` honoured).
-fn open_adapter(backends: wgpu::Backends) -> Result<wgpu::Adapter> {
+/// The first adapter of `backends` (`WGPU_ADAPTER_NAME` honoured); the error names the backends.
+fn open_adapter(backends: wgpu::Backends) -> std::result::Result<wgpu::Adapter, String> {
     let mut descriptor = wgpu::InstanceDescriptor::new_without_display_handle_from_env();
     descriptor.backends = backends;
     let instance = wgpu::Instance::new(descriptor);
     pollster::block_on(wgpu::util::initialize_adapter_from_env_or_default(
         &instance, None,
     ))
-    .map_err(|e| SimError::NoAdapter(format!("{e} (backends {backends:?})")))
+    .map_err(|e| format!("{backends:?}: {e}"))
 }
 
 impl Renderer {
@@ -197,9 +197,12 @@ impl Renderer {
             Some(chosen) => open_adapter(chosen),
             // Vulkan (lavapipe on a CPU-only machine) first, GL only where it is missing: asking
             // every backend at once makes Mesa's EGL print a driver error on headless machines.
-            None => open_adapter(wgpu::Backends::PRIMARY)
-                .or_else(|_| open_adapter(wgpu::Backends::SECONDARY)),
-        }?;
+            // When both fail, the error names both attempts.
+            None => open_adapter(wgpu::Backends::PRIMARY).or_else(|primary| {
+                open_adapter(wgpu::Backends::SECONDARY).map_err(|gl| format!("{primary}; {gl}"))
+            }),
+        }
+        .map_err(SimError::NoAdapter)?;
         let info = adapter.get_info();
         let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
             label: Some("hri-sim"),
