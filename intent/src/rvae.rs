@@ -46,7 +46,8 @@
 //! of the decoder's input product once per window, and under full teacher forcing the output
 //! MLP once over all steps. The matrix products are gemm's AVX2 kernels: its AVX-512 ones
 //! (`burn-flex`'s `x86-v4`) would be picked by the CPU's features, so the same seed would train
-//! a different default intent model on a machine with AVX-512 than on one without.
+//! a different default intent model on a machine with AVX-512 than on one without (gemm's
+//! other choices from the CPU: ARCHITECTURE.md, "Which machines train the same model").
 
 use std::path::Path;
 
