@@ -24,6 +24,10 @@ pub const RECIPE: &str = "default-gru-multimodal-v9";
 const ORACLE_VARIANTS: u32 = 6;
 /// Variants per training script in the full-perception rows.
 const PERCEPTION_VARIANTS: u32 = 2;
+/// Perception cases run at once. A serial lockstep case keeps about one core busy (render,
+/// then pose, then the person stage), so two runners fill both; the rows are the same as one
+/// runner's, because each case starts every node afresh (not part of the recipe's name).
+const PERCEPTION_JOBS: usize = 2;
 /// Epochs of each training step.
 const EPOCHS: usize = 12;
 /// Seed of every step.
@@ -104,7 +108,10 @@ pub fn resolve_with_progress(model: Option<&Path>) -> Result<PathBuf> {
     if model.is_some() || is_cached()? {
         return resolve(model, &ProgressBar::hidden());
     }
-    let bar = crate::progress::bar(0, "training the default intent model once (about 10 min)");
+    let bar = crate::progress::bar(
+        0,
+        "training the default intent model once (14–20 min on 2 cores)",
+    );
     let dir = ensure(&bar);
     bar.finish_and_clear();
     dir
@@ -136,10 +143,18 @@ pub fn ensure(progress: &ProgressBar) -> Result<PathBuf> {
     crate::error::create_dir(&rows_dir)?;
     let (oracle_cases, perception_cases) = training_cases()?;
 
+    // Each step's wall time goes above the bar, so a slow first use says where it went.
+    let mut step_started = std::time::Instant::now();
+    let mut step_done = |what: &str| {
+        let seconds = step_started.elapsed().as_secs_f64();
+        progress.suspend(|| eprintln!("default model: {what} in {seconds:.0} s"));
+        step_started = std::time::Instant::now();
+    };
     progress.set_prefix("1/3 oracle rows");
     progress.set_length(crate::suite::total_frames(&oracle_cases));
     progress.set_position(0);
     let oracle = oracle_rows(&oracle_cases, DEFAULT_ORACLE_NOISE, progress)?;
+    step_done("oracle rows");
     let request = |input| TrainRequest {
         architecture: Architecture::Gru,
         input,
@@ -152,17 +167,22 @@ pub fn ensure(progress: &ProgressBar) -> Result<PathBuf> {
     let bootstrap = train_on_rows(&oracle, &request(InputVariant::Pose), progress)?;
     let bootstrap_dir = work.join("bootstrap-model");
     bootstrap.model.save(&bootstrap_dir)?;
+    step_done("bootstrap model");
 
     progress.set_prefix("2/3 perception rows");
     progress.set_length(crate::suite::total_frames(&perception_cases));
     progress.set_position(0);
     let perception = perception_rows(
         &perception_cases,
-        &SuiteOptions::new(bootstrap_dir),
+        &SuiteOptions {
+            jobs: PERCEPTION_JOBS,
+            ..SuiteOptions::new(bootstrap_dir)
+        },
         progress,
     )?;
     write_jsonl(&rows_dir.join("oracle.jsonl"), &oracle)?;
     write_jsonl(&rows_dir.join("perception.jsonl"), &perception)?;
+    step_done("perception rows");
 
     progress.set_prefix("3/3 multimodal model");
     // Read back as a folder: the oracle and perception rows of one case share a sequence
@@ -170,6 +190,7 @@ pub fn ensure(progress: &ProgressBar) -> Result<PathBuf> {
     let rows = hri_intent::data::read_rows(&rows_dir)?;
     let model = train_on_rows(&rows, &request(InputVariant::Multimodal), progress)?;
     model.model.save(&work.join("model"))?;
+    step_done("multimodal model");
     let listed: Vec<TrainingCase> = [("oracle", &oracle_cases), ("perception", &perception_cases)]
         .into_iter()
         .flat_map(|(rows, cases)| {

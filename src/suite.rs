@@ -5,7 +5,7 @@
 
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::time::Duration;
 
 use hri_intent::DetectorConfig;
@@ -59,6 +59,9 @@ pub struct SuiteOptions {
     /// [`hri_perception::DEFAULT_THREADS`], faces every frame; int8 files are made into the
     /// cache on first use, [`crate::quantized`]).
     pub perception: PerceptionSettings,
+    /// Cases run at once, each on its own runner, bus session and nodes (default 1). More than
+    /// one needs lockstep, no suite-wide trace and no external nodes; see [`run_suite`].
+    pub jobs: usize,
 }
 
 impl SuiteOptions {
@@ -80,6 +83,7 @@ impl SuiteOptions {
             keep_rows: false,
             cases_done: None,
             perception: PerceptionSettings::default(),
+            jobs: 1,
         }
     }
 
@@ -94,6 +98,7 @@ impl SuiteOptions {
             }
         }
         self.perception.validate()?;
+        self.validate_jobs()?;
         if self.timeout.is_zero() {
             return Err(Error::invalid("--timeout", "expected a positive duration"));
         }
@@ -104,6 +109,33 @@ impl SuiteOptions {
             crate::nodes::IntentTask::load(&self.model, self.detector)?;
         }
         Ok(())
+    }
+
+    /// Parallel cases only where each case's outcome cannot depend on the others: lockstep
+    /// (real time would measure runners competing for the cores), one trace per runner at most,
+    /// and nodes this process starts for each runner.
+    fn validate_jobs(&self) -> Result<()> {
+        let conflict = if self.jobs == 0 {
+            Some("expected at least 1")
+        } else if self.jobs == 1 {
+            None
+        } else if self.mode != Mode::Lockstep {
+            Some(
+                "more than one needs --mode lockstep (real-time runners would compete for the cores)",
+            )
+        } else if self.record.is_some() {
+            Some(
+                "more than one cannot write one --record trace; use --report for failed cases' traces",
+            )
+        } else if !self.external.is_empty() || self.listen.is_some() {
+            Some("more than one cannot share external nodes (--external, --listen)")
+        } else {
+            None
+        };
+        match conflict {
+            Some(reason) => Err(Error::invalid(format!("--jobs {}", self.jobs), reason)),
+            None => Ok(()),
+        }
     }
 
     /// The perception settings as reports name them: the precision, and the face-search
@@ -186,6 +218,11 @@ pub fn total_frames(cases: &[Case]) -> u64 {
 
 /// Runs `cases` through the nodes and scores them; writes the report when `options.report` is
 /// set (also when a case errors or the run is interrupted: what was scored is kept).
+///
+/// With `options.jobs` > 1 the cases run on that many runners at once, each with its own bus
+/// session, nodes and renderer, taking the next case as it finishes one; each case's score is
+/// what a single runner would give (every node starts afresh on each case), and the report
+/// lists the cases in their given order.
 pub fn run_suite(
     label: &str,
     cases: &[Case],
@@ -206,72 +243,51 @@ pub fn run_suite(
         None => None,
     };
     let assets = HumanAssets::load(&crate::paths::asset_dir())?;
-    let bus = BusConfig {
-        listen: options.listen.iter().cloned().collect(),
-        connect: Vec::new(),
-    };
-    let session = bus.open()?;
     let run = options.run_id.clone().unwrap_or_else(run_id);
-    let stop = stop_flag();
-    let context = NodeContext {
-        session: session.clone(),
-        run: run.clone(),
-        stop: stop.clone(),
+    let queue = CaseQueue::new(cases);
+    let jobs = options.jobs.clamp(1, cases.len());
+    let mut shards = if jobs == 1 {
+        vec![run_shard(
+            &run,
+            &queue,
+            &assets,
+            trace.as_mut(),
+            options,
+            progress,
+        )]
+    } else {
+        std::thread::scope(|scope| {
+            let handles: Vec<_> = (0..jobs)
+                .map(|shard| {
+                    let (run, queue, assets) = (format!("{run}-{shard}"), &queue, &assets);
+                    scope.spawn(move || run_shard(&run, queue, assets, None, options, progress))
+                })
+                .collect();
+            handles
+                .into_iter()
+                .map(|handle| {
+                    handle.join().unwrap_or_else(|_| Shard {
+                        error: Some((0, Error::invalid(label, "a runner thread panicked"))),
+                        ..Shard::default()
+                    })
+                })
+                .collect()
+        })
     };
-    let runner = Runner::new(
-        session.clone(),
-        &run,
-        options.mode,
-        options.timeout,
-        options.latency_frames,
-    )?;
-    let mut handles = Vec::new();
-    if options.runs_here("perception") {
-        let config = options.perception.config(&ProgressBar::hidden())?;
-        handles.push(("perception", spawn_perception(context.clone(), config)?));
-    }
-    if options.runs_here("intent") {
-        handles.push((
-            "intent",
-            spawn_intent(context.clone(), options.model.clone(), options.detector)?,
-        ));
-    }
-    if options.runs_here("arm") {
-        handles.push(("arm", spawn_arm(context.clone(), options.arm)?));
-    }
-    let mut scores = Vec::new();
+    let mut scored: Vec<(usize, crate::score::ScenarioScore)> = Vec::new();
     let mut latencies = Vec::new();
-    let mut result = Ok(());
-    for case in cases {
-        progress.set_message(case.name.clone());
-        match run_one(&runner, case, &assets, trace.as_mut(), options, progress) {
-            Ok((mut score, case_latencies)) => {
-                latencies.extend(case_latencies);
-                if !options.keep_rows {
-                    score.rows = Vec::new();
-                }
-                scores.push(score);
-                crate::process::release_free_memory();
-                if let Some(done) = &options.cases_done {
-                    done.fetch_add(1, Ordering::Relaxed);
-                }
-            }
-            Err(e) => {
-                result = Err(e).with_context(|| format!("scenario {}", case.name));
-                break;
-            }
-        }
-        if INTERRUPTED.load(Ordering::Relaxed) {
-            break;
+    let mut first_error: Option<(usize, Error)> = None;
+    for shard in &mut shards {
+        scored.append(&mut shard.scored);
+        latencies.append(&mut shard.latencies_ms);
+        if let Some((index, error)) = shard.error.take()
+            && first_error.as_ref().is_none_or(|(first, _)| index < *first)
+        {
+            first_error = Some((index, error));
         }
     }
-    stop.store(true, Ordering::Relaxed);
-    let _ = runner.stop_nodes();
-    for (name, handle) in handles {
-        if let Err(e) = join(name, handle) {
-            log::debug!("{e}");
-        }
-    }
+    scored.sort_by_key(|(index, _)| *index);
+    let scores = scored.into_iter().map(|(_, score)| score).collect();
     if let Some(t) = trace.as_mut() {
         t.finish()?;
     }
@@ -290,12 +306,166 @@ pub fn run_suite(
     if let Some(dir) = &options.report {
         report.write(dir)?;
     }
-    result?;
+    if let Some((index, error)) = first_error {
+        return Err(error).with_context(|| format!("scenario {}", cases[index].name));
+    }
     Ok(SuiteRun {
         report,
         latencies_ms: latencies,
         run_id: run,
     })
+}
+
+/// The cases of a suite, handed out in order to whichever runner asks next; after a failure
+/// no more are handed out.
+struct CaseQueue<'a> {
+    cases: &'a [Case],
+    next: AtomicUsize,
+    failed: AtomicBool,
+}
+
+impl<'a> CaseQueue<'a> {
+    fn new(cases: &'a [Case]) -> Self {
+        Self {
+            cases,
+            next: AtomicUsize::new(0),
+            failed: AtomicBool::new(false),
+        }
+    }
+
+    /// The next case and its index, or `None` when all are taken, one failed or the run was
+    /// interrupted.
+    fn take(&self) -> Option<(usize, &'a Case)> {
+        if self.failed.load(Ordering::Relaxed) || INTERRUPTED.load(Ordering::Relaxed) {
+            return None;
+        }
+        let index = self.next.fetch_add(1, Ordering::Relaxed);
+        self.cases.get(index).map(|case| (index, case))
+    }
+}
+
+/// What one runner scored (each case with its index in the suite) and the first error it met.
+#[derive(Default)]
+struct Shard {
+    scored: Vec<(usize, crate::score::ScenarioScore)>,
+    latencies_ms: Vec<f64>,
+    error: Option<(usize, Error)>,
+}
+
+/// One runner: opens a bus session, starts the nodes this process runs, and runs cases from
+/// `queue` until it is empty.
+fn run_shard(
+    run: &str,
+    queue: &CaseQueue<'_>,
+    assets: &HumanAssets,
+    mut trace: Option<&mut Trace>,
+    options: &SuiteOptions,
+    progress: &ProgressBar,
+) -> Shard {
+    let mut shard = Shard::default();
+    if let Err(error) = run_shard_cases(
+        run, queue, assets, &mut trace, options, progress, &mut shard,
+    ) {
+        queue.failed.store(true, Ordering::Relaxed);
+        // A failure before the first case (the bus, a node) is charged to the next case.
+        let index = queue
+            .next
+            .load(Ordering::Relaxed)
+            .min(queue.cases.len() - 1);
+        shard.error.get_or_insert((index, error));
+    }
+    shard
+}
+
+fn run_shard_cases(
+    run: &str,
+    queue: &CaseQueue<'_>,
+    assets: &HumanAssets,
+    trace: &mut Option<&mut Trace>,
+    options: &SuiteOptions,
+    progress: &ProgressBar,
+    shard: &mut Shard,
+) -> Result<()> {
+    let bus = BusConfig {
+        listen: options.listen.iter().cloned().collect(),
+        connect: Vec::new(),
+    };
+    let session = bus.open()?;
+    let stop = stop_flag();
+    let context = NodeContext {
+        session: session.clone(),
+        run: run.to_owned(),
+        stop: stop.clone(),
+    };
+    let runner = Runner::new(
+        session.clone(),
+        run,
+        options.mode,
+        options.timeout,
+        options.latency_frames,
+    )?;
+    let mut handles = Vec::new();
+    let mut started = Ok(());
+    if options.runs_here("perception") {
+        match options
+            .perception
+            .config(&ProgressBar::hidden())
+            .and_then(|config| spawn_perception(context.clone(), config))
+        {
+            Ok(handle) => handles.push(("perception", handle)),
+            Err(e) => started = Err(e),
+        }
+    }
+    if started.is_ok() && options.runs_here("intent") {
+        match spawn_intent(context.clone(), options.model.clone(), options.detector) {
+            Ok(handle) => handles.push(("intent", handle)),
+            Err(e) => started = Err(e),
+        }
+    }
+    if started.is_ok() && options.runs_here("arm") {
+        match spawn_arm(context.clone(), options.arm) {
+            Ok(handle) => handles.push(("arm", handle)),
+            Err(e) => started = Err(e),
+        }
+    }
+    if started.is_ok() {
+        while let Some((index, case)) = queue.take() {
+            progress.set_message(case.name.clone());
+            match run_one(
+                &runner,
+                case,
+                assets,
+                trace.as_deref_mut(),
+                options,
+                progress,
+            ) {
+                Ok((mut score, case_latencies)) => {
+                    shard.latencies_ms.extend(case_latencies);
+                    if !options.keep_rows {
+                        score.rows = Vec::new();
+                    }
+                    shard.scored.push((index, score));
+                    crate::process::release_free_memory();
+                    if let Some(done) = &options.cases_done {
+                        done.fetch_add(1, Ordering::Relaxed);
+                    }
+                }
+                Err(e) => {
+                    queue.failed.store(true, Ordering::Relaxed);
+                    shard.error = Some((index, e));
+                    break;
+                }
+            }
+        }
+    }
+    stop.store(true, Ordering::Relaxed);
+    let _ = runner.stop_nodes();
+    for (name, handle) in handles {
+        if let Err(e) = join(name, handle) {
+            log::debug!("{e}");
+        }
+    }
+    started
 }
 
 /// One case, with its own trace kept only if it fails (when there is a report folder and no
@@ -340,4 +510,52 @@ fn run_one(
         score.trace = Some(record.display().to_string());
     }
     Ok((score, outcome.latencies_ms))
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used)] // a panic is how a test reports failure
+
+    use super::*;
+
+    fn with_jobs(jobs: usize) -> SuiteOptions {
+        SuiteOptions {
+            jobs,
+            ..SuiteOptions::new(PathBuf::from("model"))
+        }
+    }
+
+    #[test]
+    fn parallel_cases_need_lockstep_one_runner_per_trace_and_local_nodes() {
+        assert!(with_jobs(1).validate_jobs().is_ok());
+        assert!(with_jobs(2).validate_jobs().is_ok());
+        let refused = [
+            with_jobs(0),
+            SuiteOptions {
+                mode: Mode::Realtime,
+                ..with_jobs(2)
+            },
+            SuiteOptions {
+                record: Some(PathBuf::from("all.mcap")),
+                ..with_jobs(2)
+            },
+            SuiteOptions {
+                external: vec!["perception".to_owned()],
+                ..with_jobs(2)
+            },
+        ];
+        for options in refused {
+            let message = options.validate_jobs().unwrap_err().to_string();
+            assert!(
+                message.contains(&format!("--jobs {}", options.jobs)),
+                "{message}"
+            );
+        }
+        // Real time on one runner is still fine.
+        let realtime = SuiteOptions {
+            mode: Mode::Realtime,
+            ..with_jobs(1)
+        };
+        assert!(realtime.validate_jobs().is_ok());
+    }
 }

@@ -563,6 +563,75 @@ fn a_suite_runs_case_after_case_on_the_same_nodes() {
 }
 
 #[test]
+fn parallel_cases_score_as_one_runner_does_in_suite_order() {
+    // Three different cases (another start and seed each), on one runner and on two at once:
+    // the same scores, listed in the suite's order, whichever runner finished first.
+    let dir = out_dir("jobs");
+    let suite = dir.join("suite");
+    std::fs::create_dir_all(&suite).unwrap();
+    for (name, seed, x) in [("a", 5, "4.0"), ("b", 6, "3.5"), ("c", 7, "4.5")] {
+        let script = SHORT
+            .replace("short-walk", &format!("short-{name}"))
+            .replace("seed = 5", &format!("seed = {seed}"))
+            .replace("x = 4.0", &format!("x = {x}"));
+        std::fs::write(suite.join(format!("{name}.toml")), script).unwrap();
+    }
+    let mut reports = Vec::new();
+    for jobs in ["1", "2"] {
+        let report_dir = dir.join(format!("jobs-{jobs}"));
+        let output = bench(&[
+            "run",
+            suite.to_str().unwrap(),
+            "--jobs",
+            jobs,
+            "--report",
+            report_dir.to_str().unwrap(),
+        ]);
+        assert!(
+            report_dir.join("report.json").is_file(),
+            "{}",
+            String::from_utf8_lossy(&output.stderr)
+        );
+        reports.push(without_wall_clock(report(&report_dir)));
+    }
+    let names: Vec<&str> = reports[1]["scenarios"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|s| s["name"].as_str().unwrap())
+        .collect();
+    assert_eq!(names, ["short-a", "short-b", "short-c"]);
+    assert_ne!(
+        reports[0]["scenarios"][0]["people"], reports[0]["scenarios"][1]["people"],
+        "the cases differ, so their order is checked"
+    );
+    assert_eq!(reports[0], reports[1]);
+}
+
+#[test]
+fn parallel_cases_refuse_one_shared_trace() {
+    let dir = out_dir("jobs-record");
+    let file = dir.join("short.toml");
+    std::fs::write(&file, SHORT).unwrap();
+    let trace = dir.join("all.mcap");
+    let output = bench(&[
+        "run",
+        file.to_str().unwrap(),
+        "--jobs",
+        "2",
+        "--record",
+        trace.to_str().unwrap(),
+    ]);
+    assert!(!output.status.success());
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(
+        stderr.contains("--jobs 2") && stderr.contains("--record"),
+        "{stderr}"
+    );
+    assert!(!trace.exists(), "nothing was started");
+}
+
+#[test]
 fn oracle_dataset_skips_variants_and_is_reproducible() {
     let suite = "scenarios/training/library/cross-near.toml";
     let export = |name: &str| {

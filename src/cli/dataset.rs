@@ -31,6 +31,9 @@ pub struct DatasetArgs {
     /// Intent model of the full runs (what the arm reacts to; default: the bench's default).
     #[arg(long)]
     model: Option<PathBuf>,
+    /// Full runs: cases run at once, each on its own runner and nodes (the rows do not change).
+    #[arg(long, default_value_t = 1)]
+    jobs: usize,
 }
 
 pub fn run(args: &DatasetArgs) -> anyhow::Result<()> {
@@ -43,7 +46,11 @@ pub fn run(args: &DatasetArgs) -> anyhow::Result<()> {
     } else {
         let model = default_model::resolve_with_progress(args.model.as_deref())?;
         let bar = progress::bar(total_frames(&cases), "dataset");
-        let rows = perception_rows(&cases, &SuiteOptions::new(model), &bar);
+        let options = SuiteOptions {
+            jobs: args.jobs,
+            ..SuiteOptions::new(model)
+        };
+        let rows = perception_rows(&cases, &options, &bar);
         bar.finish_and_clear();
         rows?
     };

@@ -109,6 +109,10 @@ pub struct RunOptions {
     /// Arm controller: re-aim when the person is this far off the optical axis, degrees.
     #[arg(long, default_value_t = 6.0)]
     reaim_deg: f64,
+    /// Cases run at once, each on its own runner and nodes (lockstep only; the scores do not
+    /// change, the wall-clock fields do).
+    #[arg(long, default_value_t = 1)]
+    jobs: usize,
 }
 
 #[derive(Debug, Args)]
@@ -174,6 +178,7 @@ impl RunOptions {
         options.listen.clone_from(&self.listen);
         options.perception = self.perception.settings()?;
         options.run_id.clone_from(&self.run_id);
+        options.jobs = self.jobs;
         options.arm = ArmConfig {
             greet: !self.no_greet,
             nod: self.nod,
