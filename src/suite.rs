@@ -133,7 +133,7 @@ impl SuiteOptions {
             None
         };
         match conflict {
-            Some(reason) => Err(Error::invalid(format!("--jobs {}", self.jobs), reason)),
+            Some(reason) => Err(Error::invalid("--jobs", format!("{}; {reason}", self.jobs))),
             None => Ok(()),
         }
     }
@@ -547,7 +547,7 @@ mod tests {
         for options in refused {
             let message = options.validate_jobs().unwrap_err().to_string();
             assert!(
-                message.contains(&format!("--jobs {}", options.jobs)),
+                message.starts_with(&format!("--jobs: {};", options.jobs)),
                 "{message}"
             );
         }

@@ -253,6 +253,25 @@ const BAD_INPUTS: &[BadInput] = &[
         code: 1,
     },
     BadInput {
+        what: "no runner at all",
+        args: &["run", "{dir}/base.toml", "--jobs", "0"],
+        error: "error: --jobs: 0; expected at least 1",
+        code: 1,
+    },
+    BadInput {
+        what: "parallel cases in real time",
+        args: &[
+            "run",
+            "{dir}/base.toml",
+            "--jobs",
+            "2",
+            "--mode",
+            "realtime",
+        ],
+        error: "error: --jobs: 2; more than one needs --mode lockstep (real-time runners would compete for the cores)",
+        code: 1,
+    },
+    BadInput {
         what: "an unknown precision for an external perception node",
         args: &[
             "node",

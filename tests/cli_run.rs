@@ -625,7 +625,7 @@ fn parallel_cases_refuse_one_shared_trace() {
     assert!(!output.status.success());
     let stderr = String::from_utf8_lossy(&output.stderr);
     assert!(
-        stderr.contains("--jobs 2") && stderr.contains("--record"),
+        stderr.contains("--jobs: 2;") && stderr.contains("--record"),
         "{stderr}"
     );
     assert!(!trace.exists(), "nothing was started");
