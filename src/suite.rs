@@ -267,7 +267,7 @@ pub fn run_suite(
                 .into_iter()
                 .map(|handle| {
                     handle.join().unwrap_or_else(|_| Shard {
-                        error: Some((0, Error::invalid(label, "a runner thread panicked"))),
+                        error: Some((None, Error::invalid(label, "a runner thread panicked"))),
                         ..Shard::default()
                     })
                 })
@@ -276,7 +276,8 @@ pub fn run_suite(
     };
     let mut scored: Vec<(usize, crate::score::ScenarioScore)> = Vec::new();
     let mut latencies = Vec::new();
-    let mut first_error: Option<(usize, Error)> = None;
+    // A runner that could not start (no case of its own) ranks before any case's error.
+    let mut first_error: Option<(Option<usize>, Error)> = None;
     for shard in &mut shards {
         scored.append(&mut shard.scored);
         latencies.append(&mut shard.latencies_ms);
@@ -306,8 +307,12 @@ pub fn run_suite(
     if let Some(dir) = &options.report {
         report.write(dir)?;
     }
-    if let Some((index, error)) = first_error {
-        return Err(error).with_context(|| format!("scenario {}", cases[index].name));
+    match first_error {
+        Some((Some(index), error)) => {
+            return Err(error).with_context(|| format!("scenario {}", cases[index].name));
+        }
+        Some((None, error)) => return Err(error),
+        None => {}
     }
     Ok(SuiteRun {
         report,
@@ -344,12 +349,13 @@ impl<'a> CaseQueue<'a> {
     }
 }
 
-/// What one runner scored (each case with its index in the suite) and the first error it met.
+/// What one runner scored (each case with its index in the suite) and the first error it met,
+/// with its case's index (none when the runner itself did not start).
 #[derive(Default)]
 struct Shard {
     scored: Vec<(usize, crate::score::ScenarioScore)>,
     latencies_ms: Vec<f64>,
-    error: Option<(usize, Error)>,
+    error: Option<(Option<usize>, Error)>,
 }
 
 /// One runner: opens a bus session, starts the nodes this process runs, and runs cases from
@@ -366,13 +372,9 @@ fn run_shard(
     if let Err(error) = run_shard_cases(
         run, queue, assets, &mut trace, options, progress, &mut shard,
     ) {
+        // The bus or a node did not start: no case to name.
         queue.failed.store(true, Ordering::Relaxed);
-        // A failure before the first case (the bus, a node) is charged to the next case.
-        let index = queue
-            .next
-            .load(Ordering::Relaxed)
-            .min(queue.cases.len() - 1);
-        shard.error.get_or_insert((index, error));
+        shard.error.get_or_insert((None, error));
     }
     shard
 }
@@ -452,7 +454,7 @@ fn run_shard_cases(
                 }
                 Err(e) => {
                     queue.failed.store(true, Ordering::Relaxed);
-                    shard.error = Some((index, e));
+                    shard.error = Some((Some(index), e));
                     break;
                 }
             }
