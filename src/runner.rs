@@ -115,8 +115,14 @@ struct Answers {
 }
 
 impl Answers {
+    /// Whether all three answers to `frame` are in: perception's people, the intent state and
+    /// the arm's command. Perception's message is not implied by the other two: the bus hands
+    /// it to the intent node and to the runner one after the other, so on a loaded machine the
+    /// intent and arm answers can overtake it (seen as a last frame without features).
     fn complete(&self, frame: u64) -> bool {
-        self.intents.contains_key(&frame) && self.commanded.contains(&frame)
+        self.people.contains(&frame)
+            && self.intents.contains_key(&frame)
+            && self.commanded.contains(&frame)
     }
 }
 
@@ -638,4 +644,32 @@ pub fn run_id() -> String {
 #[must_use]
 pub fn stop_flag() -> Arc<AtomicBool> {
     Arc::new(AtomicBool::new(false))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_frame_is_complete_only_with_perceptions_intents_and_the_arms_answers() {
+        let mut answers = Answers::default();
+        answers.intents.insert(
+            7,
+            IntentMessage {
+                version: WIRE_VERSION,
+                frame: 7,
+                tau: 0.5,
+                k_run: 7,
+                tracks: Vec::new(),
+            },
+        );
+        answers.commanded.insert(7);
+        assert!(
+            !answers.complete(7),
+            "intent and arm answered, perception's message not yet in"
+        );
+        answers.people.insert(7);
+        assert!(answers.complete(7));
+        assert!(!answers.complete(8));
+    }
 }
