@@ -20,9 +20,9 @@ use burn::tensor::{Device, Tensor};
 #[derive(Module, Debug)]
 pub(crate) struct FusedGru {
     /// W_i· and b_i· of the three gates, `[input, 3H]`.
-    input: Linear,
+    pub(crate) input: Linear,
     /// W_h· and b_h·, `[H, 3H]`.
-    hidden: Linear,
+    pub(crate) hidden: Linear,
 }
 
 /// `Linear(inputs → 3 · hidden)` initialised as PyTorch initialises `nn.GRU`: every weight and

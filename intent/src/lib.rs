@@ -14,6 +14,7 @@
 //! untouched (§II-A).
 
 pub mod data;
+mod dense;
 mod detector;
 mod error;
 pub mod features;
@@ -25,6 +26,7 @@ mod normalize;
 pub mod protocol;
 pub mod realism;
 pub mod rvae;
+mod rvae_backprop;
 mod train;
 pub mod warm_up;
 mod windows;

@@ -41,17 +41,19 @@
 //! `weights.safetensors`.
 //!
 //! ## Speed
-//! Both GRUs are `FusedGru` cells (`fused_gru.rs`: PyTorch's `nn.GRU` formula and
-//! initialisation): one hidden product a step, the input products of all steps in one, z's part
-//! of the decoder's input product once per window, and under full teacher forcing the output
-//! MLP once over all steps. The matrix products are gemm's AVX2 kernels: its AVX-512 ones
-//! (`burn-flex`'s `x86-v4`) would be picked by the CPU's features, so the same seed would train
-//! a different default intent model on a machine with AVX-512 than on one without (gemm's
-//! other choices from the CPU: ARCHITECTURE.md, "Which machines train the same model").
+//! Training runs on `rvae_backprop`: the forward pass, the loss and every gradient written out
+//! by hand over flat buffers, with burn's Adam, from the same initial weights
+//! ([`RvaeEngine::Backprop`], the default). The same network trained through burn's autodiff
+//! ([`RvaeEngine::Autodiff`]) is kept as the reference the hand-written gradients are tested
+//! against and as the baseline of `hri-bench bench intent`. Both GRUs are `FusedGru` cells
+//! (`fused_gru.rs`: PyTorch's `nn.GRU` formula and initialisation). The hand-written pass's
+//! matrix products are `matrixmultiply`'s, whose kernel (FMA, AVX or SSE2) follows the CPU, so
+//! a seed gives the same MINT-RVAE on every run of one machine, not on every machine (the
+//! default intent model does not use MINT-RVAE).
 
 use std::path::Path;
 
-use burn::module::Module;
+use burn::module::{Module, Param, RunningState};
 use burn::nn::{BatchNorm, BatchNormConfig, Dropout, DropoutConfig, Linear, LinearConfig};
 use burn::optim::decay::WeightDecayConfig;
 use burn::optim::{AdamConfig, GradientsParams};
@@ -66,6 +68,7 @@ use crate::error::{IntentError, Result};
 use crate::features::{EMOTION_DIM, FEATURE_DIM, K_RUN, KEYPOINTS, POSE_DIM, WINDOW};
 use crate::fused_gru::{FusedGru, gate_linear};
 use crate::normalize::Normalizer;
+use crate::rvae_backprop::{Backprop, Layout, LinearSlot, Schedule};
 use crate::train::{TRAINING_LOCK, bce_with_logits, check_training_inputs};
 use crate::windows::Window;
 
@@ -226,6 +229,26 @@ impl RvaeLoss {
     }
 }
 
+/// How the gradients are computed. Both train the same network from the same initial weights
+/// with the same loss and optimiser; their random draws (dropout, ε, teacher forcing) come from
+/// different generators, so the same seed gives each its own weights.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum RvaeEngine {
+    /// The hand-written forward and backward pass (`rvae_backprop`): the default, several
+    /// times faster.
+    Backprop,
+    /// burn's autodiff: the reference, and how models written before this option were trained.
+    Autodiff,
+}
+
+impl RvaeEngine {
+    /// The engine of model files written before the option existed.
+    fn before_the_option() -> Self {
+        Self::Autodiff
+    }
+}
+
 /// Optimisation settings of §III-B.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -242,6 +265,9 @@ pub struct RvaeTrainOptions {
     pub seed: u64,
     /// Loss weights.
     pub loss: RvaeLoss,
+    /// How the gradients are computed.
+    #[serde(default = "RvaeEngine::before_the_option")]
+    pub engine: RvaeEngine,
 }
 
 impl Default for RvaeTrainOptions {
@@ -253,6 +279,7 @@ impl Default for RvaeTrainOptions {
             weight_decay: 1e-5,
             seed: 42,
             loss: RvaeLoss::default(),
+            engine: RvaeEngine::Backprop,
         }
     }
 }
@@ -426,17 +453,128 @@ impl RvaeNet {
         Tensor::cat(outputs, 1)
     }
 
-    fn forward_train(&self, frames: Tensor<3>, teacher: f64) -> Decoded {
-        let [batch, length, _] = frames.dims();
-        let device = frames.device();
+    /// The autodiff engine's forward pass; `noise` is ε `[batch, latent]`.
+    fn forward_train(&self, frames: Tensor<3>, teacher: f64, noise: Tensor<2>) -> Decoded {
+        let [_, length, _] = frames.dims();
         let (mean, log_variance) = self.encode(frames.clone().narrow(1, 0, length - 1));
-        let [_, latent] = mean.dims();
-        let noise = Tensor::<2>::random([batch, latent], Distribution::Normal(0.0, 1.0), &device);
         let z = mean.clone() + log_variance.clone().mul_scalar(0.5).exp() * noise;
         Decoded {
             raw: self.decode(&frames, z, teacher),
             mean,
             log_variance,
+        }
+    }
+}
+
+impl RvaeNet {
+    /// Each linear layer with its place in `layout`.
+    fn linears<'a>(&'a self, layout: &'a Layout) -> Vec<(&'a Linear, &'a LinearSlot)> {
+        let mut pairs: Vec<(&Linear, &LinearSlot)> = self
+            .mlp
+            .iter()
+            .zip(&layout.mlp)
+            .map(|(block, (slot, _))| (&block.linear, slot))
+            .collect();
+        pairs.extend([
+            (&self.encoder.input, &layout.encoder_input),
+            (&self.encoder.hidden, &layout.encoder_hidden),
+            (&self.mean, &layout.mean),
+            (&self.log_variance, &layout.log_variance),
+            (&self.latent_to_state, &layout.latent_to_state),
+            (&self.project, &layout.project),
+            (&self.decoder.input, &layout.decoder_input),
+            (&self.decoder.hidden, &layout.decoder_hidden),
+            (&self.latent_gates, &layout.latent_gates),
+            (&self.output_hidden, &layout.output_hidden),
+            (&self.output, &layout.output),
+        ]);
+        pairs
+    }
+
+    /// The same, to write.
+    fn linears_mut<'a>(&'a mut self, layout: &'a Layout) -> Vec<(&'a mut Linear, &'a LinearSlot)> {
+        let Self {
+            mlp,
+            encoder,
+            mean,
+            log_variance,
+            latent_to_state,
+            project,
+            decoder,
+            latent_gates,
+            output_hidden,
+            output,
+        } = self;
+        let mut pairs: Vec<(&mut Linear, &LinearSlot)> = mlp
+            .iter_mut()
+            .zip(&layout.mlp)
+            .map(|(block, (slot, _))| (&mut block.linear, slot))
+            .collect();
+        pairs.extend([
+            (&mut encoder.input, &layout.encoder_input),
+            (&mut encoder.hidden, &layout.encoder_hidden),
+            (mean, &layout.mean),
+            (log_variance, &layout.log_variance),
+            (latent_to_state, &layout.latent_to_state),
+            (project, &layout.project),
+            (&mut decoder.input, &layout.decoder_input),
+            (&mut decoder.hidden, &layout.decoder_hidden),
+            (latent_gates, &layout.latent_gates),
+            (output_hidden, &layout.output_hidden),
+            (output, &layout.output),
+        ]);
+        pairs
+    }
+
+    /// Every parameter in `layout` order, and the batch norms' running means and variances.
+    #[allow(clippy::type_complexity)]
+    fn flat_parameters(&self, layout: &Layout) -> Result<(Vec<f32>, Vec<Vec<f32>>, Vec<Vec<f32>>)> {
+        let mut params = vec![0.0f32; layout.size];
+        for (linear, slot) in self.linears(layout) {
+            params[slot.weight.clone()].copy_from_slice(&to_vec(linear.weight.val())?);
+            if let (Some(bias), Some(range)) = (&linear.bias, &slot.bias) {
+                params[range.clone()].copy_from_slice(&to_vec(bias.val())?);
+            }
+        }
+        let (mut means, mut variances) = (Vec::new(), Vec::new());
+        for (block, (_, norm)) in self.mlp.iter().zip(&layout.mlp) {
+            params[norm.gamma.clone()].copy_from_slice(&to_vec(block.norm.gamma.val())?);
+            params[norm.beta.clone()].copy_from_slice(&to_vec(block.norm.beta.val())?);
+            means.push(to_vec(block.norm.running_mean.value())?);
+            variances.push(to_vec(block.norm.running_var.value())?);
+        }
+        Ok((params, means, variances))
+    }
+
+    /// Sets every parameter from `params` (in `layout` order) and the running statistics.
+    fn set_flat_parameters(
+        &mut self,
+        layout: &Layout,
+        params: &[f32],
+        running_mean: &[Vec<f32>],
+        running_var: &[Vec<f32>],
+    ) {
+        let device = Device::flex();
+        let vector = |values: &[f32]| {
+            Tensor::<1>::from_data(TensorData::new(values.to_vec(), [values.len()]), &device)
+        };
+        for (linear, slot) in self.linears_mut(layout) {
+            linear.weight = Param::from_tensor(Tensor::<2>::from_data(
+                TensorData::new(
+                    params[slot.weight.clone()].to_vec(),
+                    [slot.inputs, slot.outputs],
+                ),
+                &device,
+            ));
+            if let Some(range) = &slot.bias {
+                linear.bias = Some(Param::from_tensor(vector(&params[range.clone()])));
+            }
+        }
+        for (l, (block, (_, norm))) in self.mlp.iter_mut().zip(&layout.mlp).enumerate() {
+            block.norm.gamma = Param::from_tensor(vector(&params[norm.gamma.clone()]));
+            block.norm.beta = Param::from_tensor(vector(&params[norm.beta.clone()]));
+            block.norm.running_mean = RunningState::new(vector(&running_mean[l]));
+            block.norm.running_var = RunningState::new(vector(&running_var[l]));
         }
     }
 }
@@ -585,8 +723,9 @@ struct RvaeFile {
     seeds: SeedBank,
 }
 
-/// Trains MINT-RVAE on normalised windows (all of `config.window` frames).
-/// `on_epoch(epoch, losses)` is called after each epoch. Same seed, same weights.
+/// Trains MINT-RVAE on normalised windows (all of `config.window` frames) with
+/// `options.engine`. `on_epoch(epoch, losses)` is called after each epoch. Same seed, same
+/// weights.
 pub fn train_rvae(
     config: &RvaeConfig,
     normalizer: Normalizer,
@@ -602,59 +741,11 @@ pub fn train_rvae(
         options.epochs,
         ("MINT-RVAE training windows", "MINT-RVAE options"),
     )?;
-    // One run at a time: burn's generator (initialisation, dropout, ε, teacher draws) is global.
-    let _serialised = TRAINING_LOCK
-        .lock()
-        .unwrap_or_else(std::sync::PoisonError::into_inner);
-    let device = Device::flex().autodiff();
-    device.seed(options.seed);
-    let mut net = config.init(&device)?;
-    let mut optimizer = AdamConfig::new()
-        .with_weight_decay(Some(WeightDecayConfig::new(options.weight_decay as f32)))
-        .init();
     let mut rng = ChaCha8Rng::seed_from_u64(options.seed);
-    let mut order: Vec<usize> = (0..windows.len()).collect();
-    let mut history = Vec::with_capacity(options.epochs);
-    let weights = &options.loss;
-    for epoch in 0..options.epochs {
-        order.shuffle(&mut rng);
-        let beta = weights.beta(epoch);
-        let teacher = teacher_forcing(epoch, options.epochs);
-        let mut sums = [0.0f64; 5];
-        let mut batches = 0usize;
-        for chunk in order.chunks(options.batch) {
-            let batch: Vec<&Window> = chunk.iter().map(|&i| &windows[i]).collect();
-            let frames = frames_tensor(&batch, &device);
-            let targets = frames.clone().narrow(1, 1, config.window - 1);
-            let decoded = net.forward_train(frames, teacher);
-            let terms = loss_terms(&decoded, targets, weights);
-            let total = terms.pose.clone().mul_scalar(weights.pose_weight)
-                + terms.emotion.clone().mul_scalar(weights.emotion_weight)
-                + terms.label.clone().mul_scalar(weights.label_weight)
-                + terms.kl.clone().mul_scalar(beta);
-            for (sum, term) in
-                sums.iter_mut()
-                    .zip([&total, &terms.pose, &terms.emotion, &terms.label, &terms.kl])
-            {
-                *sum += f64::from(term.clone().into_scalar::<f32>());
-            }
-            batches += 1;
-            let grads = GradientsParams::from_grads(total.backward(), &net);
-            net = optimizer.step(options.learning_rate, net, grads);
-        }
-        let n = batches.max(1) as f64;
-        let record = RvaeEpoch {
-            total: sums[0] / n,
-            pose: sums[1] / n,
-            emotion: sums[2] / n,
-            label: sums[3] / n,
-            kl: sums[4] / n,
-            beta,
-            teacher_forcing: teacher,
-        };
-        history.push(record);
-        on_epoch(epoch, &record);
-    }
+    let (net, history) = match options.engine {
+        RvaeEngine::Backprop => train_backprop(config, windows, options, &mut rng, &mut on_epoch)?,
+        RvaeEngine::Autodiff => train_autodiff(config, windows, options, &mut rng, &mut on_epoch)?,
+    };
     let mut seeds = SeedBank::default();
     let mut shuffled: Vec<&Window> = windows.iter().collect();
     shuffled.shuffle(&mut rng);
@@ -677,8 +768,166 @@ pub fn train_rvae(
             windows: windows.len(),
         },
         seeds,
-        net: net.valid(),
+        net,
     })
+}
+
+/// Sums of one epoch's batch losses → the epoch's record.
+#[derive(Default)]
+struct EpochSums {
+    sums: [f64; 5],
+    batches: usize,
+}
+
+impl EpochSums {
+    fn add(&mut self, terms: [f64; 5]) {
+        for (sum, term) in self.sums.iter_mut().zip(terms) {
+            *sum += term;
+        }
+        self.batches += 1;
+    }
+
+    fn record(&self, beta: f64, teacher: f64) -> RvaeEpoch {
+        let n = self.batches.max(1) as f64;
+        RvaeEpoch {
+            total: self.sums[0] / n,
+            pose: self.sums[1] / n,
+            emotion: self.sums[2] / n,
+            label: self.sums[3] / n,
+            kl: self.sums[4] / n,
+            beta,
+            teacher_forcing: teacher,
+        }
+    }
+}
+
+/// The initial network of `options.seed`, the same for both engines.
+fn initial_net(config: &RvaeConfig, seed: u64) -> Result<RvaeNet> {
+    // burn's generator (initialisation, and the autodiff engine's draws) is global.
+    let _serialised = TRAINING_LOCK
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner);
+    let device = Device::flex().autodiff();
+    device.seed(seed);
+    config.init(&device)
+}
+
+/// [`RvaeEngine::Backprop`]: dropout masks, ε and the teacher-forcing draws from a second
+/// stream of the seed's generator.
+fn train_backprop(
+    config: &RvaeConfig,
+    windows: &[Window],
+    options: &RvaeTrainOptions,
+    rng: &mut ChaCha8Rng,
+    on_epoch: &mut impl FnMut(usize, &RvaeEpoch),
+) -> Result<(RvaeNet, Vec<RvaeEpoch>)> {
+    let mut net = initial_net(config, options.seed)?.valid();
+    let layout = Layout::new(config);
+    let (params, running_mean, running_var) = net.flat_parameters(&layout)?;
+    let mut trainer = Backprop::new(config, params, running_mean, running_var);
+    let mut draws = ChaCha8Rng::seed_from_u64(options.seed);
+    draws.set_stream(1);
+    let mut order: Vec<usize> = (0..windows.len()).collect();
+    let mut history = Vec::with_capacity(options.epochs);
+    let weights = &options.loss;
+    let mut frames = Vec::new();
+    let mut noise = Vec::new();
+    for epoch in 0..options.epochs {
+        order.shuffle(rng);
+        let beta = weights.beta(epoch);
+        let teacher = teacher_forcing(epoch, options.epochs);
+        let mut sums = EpochSums::default();
+        for chunk in order.chunks(options.batch) {
+            frames.clear();
+            for &i in chunk {
+                for k in 0..config.window {
+                    frames.extend_from_slice(&frame_vector(&windows[i], k));
+                }
+            }
+            noise.clear();
+            noise.extend((0..chunk.len() * config.latent).map(|_| standard_normal(&mut draws)));
+            let terms = trainer.gradients(
+                &frames,
+                chunk.len(),
+                Schedule { teacher, beta },
+                weights,
+                &noise,
+                &mut draws,
+            );
+            sums.add([
+                terms.total,
+                terms.pose,
+                terms.emotion,
+                terms.label,
+                terms.kl,
+            ]);
+            trainer.adam(options.learning_rate, options.weight_decay);
+        }
+        let record = sums.record(beta, teacher);
+        history.push(record);
+        on_epoch(epoch, &record);
+    }
+    net.set_flat_parameters(
+        &layout,
+        &trainer.params,
+        &trainer.running_mean,
+        &trainer.running_var,
+    );
+    Ok((net, history))
+}
+
+/// [`RvaeEngine::Autodiff`]: burn's autodiff and optimiser; dropout, ε and the teacher-forcing
+/// draws from burn's global generator.
+fn train_autodiff(
+    config: &RvaeConfig,
+    windows: &[Window],
+    options: &RvaeTrainOptions,
+    rng: &mut ChaCha8Rng,
+    on_epoch: &mut impl FnMut(usize, &RvaeEpoch),
+) -> Result<(RvaeNet, Vec<RvaeEpoch>)> {
+    let _serialised = TRAINING_LOCK
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner);
+    let device = Device::flex().autodiff();
+    device.seed(options.seed);
+    let mut net = config.init(&device)?;
+    let mut optimizer = AdamConfig::new()
+        .with_weight_decay(Some(WeightDecayConfig::new(options.weight_decay as f32)))
+        .init();
+    let mut order: Vec<usize> = (0..windows.len()).collect();
+    let mut history = Vec::with_capacity(options.epochs);
+    let weights = &options.loss;
+    for epoch in 0..options.epochs {
+        order.shuffle(rng);
+        let beta = weights.beta(epoch);
+        let teacher = teacher_forcing(epoch, options.epochs);
+        let mut sums = EpochSums::default();
+        for chunk in order.chunks(options.batch) {
+            let batch: Vec<&Window> = chunk.iter().map(|&i| &windows[i]).collect();
+            let frames = frames_tensor(&batch, &device);
+            let targets = frames.clone().narrow(1, 1, config.window - 1);
+            let noise = Tensor::<2>::random(
+                [batch.len(), config.latent],
+                Distribution::Normal(0.0, 1.0),
+                &device,
+            );
+            let decoded = net.forward_train(frames, teacher, noise);
+            let terms = loss_terms(&decoded, targets, weights);
+            let total = terms.pose.clone().mul_scalar(weights.pose_weight)
+                + terms.emotion.clone().mul_scalar(weights.emotion_weight)
+                + terms.label.clone().mul_scalar(weights.label_weight)
+                + terms.kl.clone().mul_scalar(beta);
+            let values = [&total, &terms.pose, &terms.emotion, &terms.label, &terms.kl]
+                .map(|term| f64::from(term.clone().into_scalar::<f32>()));
+            sums.add(values);
+            let grads = GradientsParams::from_grads(total.backward(), &net);
+            net = optimizer.step(options.learning_rate, net, grads);
+        }
+        let record = sums.record(beta, teacher);
+        history.push(record);
+        on_epoch(epoch, &record);
+    }
+    Ok((net.valid(), history))
 }
 
 /// Which windows to generate.
@@ -909,6 +1158,166 @@ mod tests {
 
     fn scalar(t: Tensor<1>) -> f64 {
         f64::from(t.into_scalar::<f32>())
+    }
+
+    /// Small sizes, all different, so that a swapped dimension cannot go unnoticed.
+    fn odd_sizes() -> RvaeConfig {
+        RvaeConfig {
+            window: 6,
+            mlp: vec![13, 11],
+            encoder_hidden: 9,
+            latent: 5,
+            decoder_hidden: 7,
+            projection: 6,
+            output_hidden: 8,
+            dropout: 0.0,
+        }
+    }
+
+    /// Windows `[batch, T, 59]`: coordinates around 0 (some residuals past the Huber δ),
+    /// confidences in [0, 1], emotion distributions, labels 0/1.
+    fn random_frames(batch: usize, length: usize, rng: &mut ChaCha8Rng) -> Vec<f32> {
+        let mut frames = Vec::with_capacity(batch * length * FRAME_DIM);
+        for _ in 0..batch * length {
+            for _ in 0..KEYPOINTS {
+                frames.push(2.0 * standard_normal(rng));
+                frames.push(standard_normal(rng));
+                frames.push(rng.random::<f32>());
+            }
+            let emotion: Vec<f32> = (0..EMOTION_DIM)
+                .map(|_| rng.random::<f32>().powi(3))
+                .collect();
+            let sum: f32 = emotion.iter().sum();
+            frames.extend(emotion.iter().map(|e| e / sum));
+            frames.push(f32::from(u8::from(rng.random::<bool>())));
+        }
+        frames
+    }
+
+    fn close(ours: &[f32], reference: &[f32], what: &str) {
+        let norm = reference.iter().map(|v| v * v).sum::<f32>().sqrt();
+        let error = ours
+            .iter()
+            .zip(reference)
+            .map(|(a, b)| (a - b) * (a - b))
+            .sum::<f32>()
+            .sqrt();
+        assert!(
+            error <= 2e-3 * norm + 1e-6,
+            "{what}: |ours − burn| = {error}, |burn| = {norm}"
+        );
+    }
+
+    /// The hand-written pass against burn's autodiff on the same weights, windows and ε, with
+    /// full teacher forcing and with none (no random draws: dropout 0): the loss, every
+    /// parameter's gradient, the batch norms' running statistics, then one Adam step.
+    #[test]
+    fn hand_written_gradients_match_burn_autodiff() {
+        let config = odd_sizes();
+        let loss = RvaeLoss::default();
+        let (batch, length) = (5, config.window);
+        let mut rng = ChaCha8Rng::seed_from_u64(11);
+        let frames = random_frames(batch, length, &mut rng);
+        let noise: Vec<f32> = (0..batch * config.latent)
+            .map(|_| standard_normal(&mut rng))
+            .collect();
+        let layout = Layout::new(&config);
+        for teacher in [1.0, 0.0] {
+            let net = initial_net(&config, 3).unwrap();
+            let device = Device::flex().autodiff();
+            let frames_tensor = Tensor::<3>::from_data(
+                TensorData::new(frames.clone(), [batch, length, FRAME_DIM]),
+                &device,
+            );
+            let noise_tensor = Tensor::<2>::from_data(
+                TensorData::new(noise.clone(), [batch, config.latent]),
+                &device,
+            );
+            let (params, means, variances) = net.valid().flat_parameters(&layout).unwrap();
+            let mut ours = Backprop::new(&config, params, means, variances);
+            let beta = 0.3;
+            let decoded = net.forward_train(frames_tensor.clone(), teacher, noise_tensor);
+            let terms = loss_terms(&decoded, frames_tensor.narrow(1, 1, length - 1), &loss);
+            let total = terms.pose.mul_scalar(loss.pose_weight)
+                + terms.emotion.mul_scalar(loss.emotion_weight)
+                + terms.label.mul_scalar(loss.label_weight)
+                + terms.kl.mul_scalar(beta);
+            let reference = f64::from(total.clone().into_scalar::<f32>());
+            let mut draws = ChaCha8Rng::seed_from_u64(0);
+            let value = ours.gradients(
+                &frames,
+                batch,
+                Schedule { teacher, beta },
+                &loss,
+                &noise,
+                &mut draws,
+            );
+            assert!(
+                (value.total - reference).abs() <= 1e-4 * reference.abs(),
+                "teacher {teacher}: loss {} vs burn's {reference}",
+                value.total
+            );
+            let grads = total.backward();
+            let gradient = ours.gradient();
+            for (i, (linear, slot)) in net.linears(&layout).into_iter().enumerate() {
+                let weight = to_vec(linear.weight.val().grad(&grads).unwrap()).unwrap();
+                close(
+                    &gradient[slot.weight.clone()],
+                    &weight,
+                    &format!("linear {i} weight (teacher {teacher})"),
+                );
+                if let (Some(bias), Some(range)) = (&linear.bias, &slot.bias) {
+                    let bias = to_vec(bias.val().grad(&grads).unwrap()).unwrap();
+                    close(
+                        &gradient[range.clone()],
+                        &bias,
+                        &format!("linear {i} bias (teacher {teacher})"),
+                    );
+                }
+            }
+            for (l, (block, (_, norm))) in net.mlp.iter().zip(&layout.mlp).enumerate() {
+                let gamma = to_vec(block.norm.gamma.val().grad(&grads).unwrap()).unwrap();
+                let shift = to_vec(block.norm.beta.val().grad(&grads).unwrap()).unwrap();
+                close(
+                    &gradient[norm.gamma.clone()],
+                    &gamma,
+                    &format!("norm {l} γ"),
+                );
+                close(&gradient[norm.beta.clone()], &shift, &format!("norm {l} β"));
+                close(
+                    &ours.running_mean[l],
+                    &to_vec(block.norm.running_mean.value_sync()).unwrap(),
+                    "running mean",
+                );
+                close(
+                    &ours.running_var[l],
+                    &to_vec(block.norm.running_var.value_sync()).unwrap(),
+                    "running variance",
+                );
+            }
+            if teacher >= 1.0 {
+                let mut optimizer = AdamConfig::new()
+                    .with_weight_decay(Some(WeightDecayConfig::new(1e-5)))
+                    .init();
+                let grads = GradientsParams::from_grads(grads, &net);
+                let stepped = optimizer.step(1e-3, net, grads);
+                ours.adam(1e-3, 1e-5);
+                let (expected, _, _) = stepped.valid().flat_parameters(&layout).unwrap();
+                close(&ours.params, &expected, "parameters after one Adam step");
+                // A step must move them, or the comparison above proves nothing.
+                let (before, _, _) = initial_net(&config, 3)
+                    .unwrap()
+                    .valid()
+                    .flat_parameters(&layout)
+                    .unwrap();
+                assert!(
+                    ours.params
+                        .iter()
+                        .zip(&before)
+                        .any(|(a, b)| (a - b).abs() > 1e-4)
+                );
+            }
+        }
     }
 
     #[test]

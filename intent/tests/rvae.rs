@@ -6,7 +6,8 @@
 use hri_intent::data::{FrameRow, group_tracks};
 use hri_intent::features::{EMOTION_DIM, FEATURE_DIM, KEYPOINTS, POSE_DIM};
 use hri_intent::rvae::{
-    RvaeConfig, RvaeTrainOptions, SampleClass, TrainedRvae, train_rvae, window_is_positive,
+    RvaeConfig, RvaeEngine, RvaeTrainOptions, SampleClass, TrainedRvae, train_rvae,
+    window_is_positive,
 };
 use hri_intent::{IntentError, Normalizer, Window, windows};
 use rand::{Rng, SeedableRng};
@@ -77,15 +78,27 @@ fn options(epochs: usize) -> RvaeTrainOptions {
     options
 }
 
+/// Both engines (the hand-written pass, the default, and burn's autodiff) learn.
 #[test]
 fn loss_decreases_and_the_schedules_run() {
+    for engine in [RvaeEngine::Backprop, RvaeEngine::Autodiff] {
+        loss_decreases_with(engine);
+    }
+}
+
+fn loss_decreases_with(engine: RvaeEngine) {
     let (normalizer, w) = data();
-    let model = train_rvae(&small(), normalizer, &w, &options(12), |_, _| {}).unwrap();
+    let options = RvaeTrainOptions {
+        engine,
+        ..options(12)
+    };
+    let model = train_rvae(&small(), normalizer, &w, &options, |_, _| {}).unwrap();
+    assert_eq!(model.training.options.engine, engine);
     let epochs = &model.training.epochs;
     assert_eq!(epochs.len(), 12);
     assert!(
         epochs[11].pose < epochs[0].pose * 0.8,
-        "pose loss {} → {}",
+        "{engine:?}: pose loss {} → {}",
         epochs[0].pose,
         epochs[11].pose
     );
@@ -96,6 +109,17 @@ fn loss_decreases_and_the_schedules_run() {
     assert!(epochs[11].beta > 0.8 * 0.9);
     // The free-bits floor: 8 latents × 0.1.
     assert!(epochs.iter().all(|e| e.kl >= 0.8 - 1e-4), "{epochs:?}");
+}
+
+/// Model files written before the engine option hold no `engine`: they were trained through
+/// burn's autodiff and read as such.
+#[test]
+fn options_without_an_engine_read_as_autodiff() {
+    let mut json = serde_json::to_value(RvaeTrainOptions::default()).unwrap();
+    assert_eq!(json["engine"], "backprop");
+    json.as_object_mut().unwrap().remove("engine");
+    let options: RvaeTrainOptions = serde_json::from_value(json).unwrap();
+    assert_eq!(options.engine, RvaeEngine::Autodiff);
 }
 
 #[test]

@@ -6,7 +6,7 @@ use std::time::Instant;
 
 use hri_intent::data::{FrameRow, group_tracks};
 use hri_intent::features::{FEATURE_DIM, InputVariant, WINDOW};
-use hri_intent::rvae::{FRAME_DIM, RvaeConfig, RvaeTrainOptions, train_rvae};
+use hri_intent::rvae::{FRAME_DIM, RvaeConfig, RvaeEngine, RvaeTrainOptions, train_rvae};
 use hri_intent::{
     Architecture, IntentStream, ModelConfig, Normalizer, TrainOptions, train, windows,
 };
@@ -45,11 +45,19 @@ impl Default for IntentBenchOptions {
 pub struct RvaeRow {
     /// Windows in the epoch.
     pub windows: usize,
-    /// Ours, windows/s, in the first epoch (teacher forcing 1, as the peer runs it).
+    /// Ours (the default engine, the hand-written pass), windows/s, in the first epoch
+    /// (teacher forcing 1, as the peer runs it).
     pub train_windows_per_second: f64,
     /// Ours in the middle epoch of three (teacher forcing 0.5: both the true frames and the
     /// fed-back predictions go through the decoder, as in nearly all of the paper's 700).
     pub scheduled_sampling_windows_per_second: f64,
+    /// The same two epochs through burn's autodiff (the engine before the hand-written one),
+    /// timed in the same run, just before it.
+    pub autodiff_train_windows_per_second: f64,
+    /// burn's autodiff at teacher forcing 0.5.
+    pub autodiff_scheduled_sampling_windows_per_second: f64,
+    /// Hand-written / autodiff at teacher forcing 1 (> 1: the hand-written pass is faster).
+    pub ratio_vs_autodiff: f64,
     /// How the peer ran, or why not.
     pub peer: String,
     /// PyTorch on one thread, windows/s.
@@ -128,6 +136,29 @@ fn rows(count: usize) -> Vec<FrameRow> {
         .collect()
 }
 
+/// Windows/s of the first (teacher forcing 1) and second (0.5) of three MINT-RVAE epochs.
+fn rvae_epoch_rates(
+    training: &[hri_intent::Window],
+    normalizer: &Normalizer,
+    engine: RvaeEngine,
+) -> Result<[f64; 2]> {
+    let start = Instant::now();
+    let mut ends = Vec::with_capacity(3);
+    train_rvae(
+        &RvaeConfig::default(),
+        normalizer.clone(),
+        training,
+        &RvaeTrainOptions {
+            epochs: 3,
+            engine,
+            ..RvaeTrainOptions::default()
+        },
+        |_, _| ends.push(start.elapsed().as_secs_f64()),
+    )?;
+    let windows = training.len() as f64;
+    Ok([windows / ends[0], windows / (ends[1] - ends[0])])
+}
+
 /// Training and streaming speed of each backbone, and one MINT-RVAE epoch beside PyTorch's.
 pub fn measure(options: &IntentBenchOptions, progress: &ProgressBar) -> Result<IntentReport> {
     let args = options;
@@ -176,26 +207,12 @@ pub fn measure(options: &IntentBenchOptions, progress: &ProgressBar) -> Result<I
     }
     // MINT-RVAE at the paper's sizes, batch 64, three epochs: the first (teacher forcing 1, β 0)
     // is the one the peer runs; the second (teacher forcing 0.5) is what the paper's other
-    // epochs cost.
-    progress.set_message("MINT-RVAE: three epochs".to_owned());
-    let start = Instant::now();
-    let mut ends = Vec::with_capacity(3);
-    train_rvae(
-        &RvaeConfig::default(),
-        normalizer.clone(),
-        &training,
-        &RvaeTrainOptions {
-            epochs: 3,
-            ..RvaeTrainOptions::default()
-        },
-        |_, _| ends.push(start.elapsed().as_secs_f64()),
-    )?;
-    let epoch_seconds = |epoch: usize| {
-        let begin = if epoch == 0 { 0.0 } else { ends[epoch - 1] };
-        ends[epoch] - begin
-    };
-    let rvae_rate = training.len() as f64 / epoch_seconds(0);
-    let scheduled_rate = training.len() as f64 / epoch_seconds(1);
+    // epochs cost. burn's autodiff first, then the hand-written pass, in one process.
+    progress.set_message("MINT-RVAE: three epochs per engine".to_owned());
+    let [autodiff_rate, autodiff_scheduled] =
+        rvae_epoch_rates(&training, &normalizer, RvaeEngine::Autodiff)?;
+    let [rvae_rate, scheduled_rate] =
+        rvae_epoch_rates(&training, &normalizer, RvaeEngine::Backprop)?;
     progress.inc(1);
     progress.set_message("PyTorch: the same epoch".to_owned());
     let python = args.peer_python.clone().unwrap_or_else(default_peer_python);
@@ -236,6 +253,9 @@ pub fn measure(options: &IntentBenchOptions, progress: &ProgressBar) -> Result<I
         windows: training.len(),
         train_windows_per_second: rvae_rate,
         scheduled_sampling_windows_per_second: scheduled_rate,
+        autodiff_train_windows_per_second: autodiff_rate,
+        autodiff_scheduled_sampling_windows_per_second: autodiff_scheduled,
+        ratio_vs_autodiff: rvae_rate / autodiff_rate,
         peer,
         peer_windows_per_second_1_thread: peer_1,
         peer_windows_per_second_all_threads: peer_all,

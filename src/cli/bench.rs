@@ -283,8 +283,14 @@ fn intent(args: &IntentBenchArgs) -> anyhow::Result<()> {
     }
     let r = &report.mint_rvae;
     println!(
-        "  MINT-RVAE (MLP 256-128-64, GRU 128, latent 32): training {:.0} windows/s over {} windows at teacher forcing 1, {:.0} at 0.5",
+        "  MINT-RVAE (MLP 256-128-64, GRU 128, latent 32): training {:.0} windows/s over {} windows at teacher forcing 1, {:.0} at 0.5 (hand-written pass)",
         r.train_windows_per_second, r.windows, r.scheduled_sampling_windows_per_second
+    );
+    println!(
+        "  MINT-RVAE through burn's autodiff, the same run: {:.0} windows/s at teacher forcing 1, {:.0} at 0.5 (hand-written / autodiff {:.2})",
+        r.autodiff_train_windows_per_second,
+        r.autodiff_scheduled_sampling_windows_per_second,
+        r.ratio_vs_autodiff
     );
     match (
         r.peer_windows_per_second_1_thread,

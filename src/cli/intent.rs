@@ -13,7 +13,9 @@ use hri_intent::protocol::{
     MeanSd, ProtocolOptions, Variant, evaluate_model, run_protocol, tables_markdown,
 };
 use hri_intent::realism::{DiscriminatorOptions, discriminative_score, pca_embedding};
-use hri_intent::rvae::{RvaeTrainOptions, SampleClass, TrainedRvae, window_is_positive};
+use hri_intent::rvae::{
+    RvaeEngine, RvaeTrainOptions, SampleClass, TrainedRvae, window_is_positive,
+};
 use hri_intent::{Architecture, Normalizer, TrainedModel, Window, windows};
 use serde::Serialize;
 
@@ -193,6 +195,16 @@ pub struct RvaeTrainArgs {
     /// Seed.
     #[arg(long, default_value_t = 42)]
     seed: u64,
+    /// How gradients are computed: the hand-written pass, or burn's autodiff (the reference,
+    /// several times slower).
+    #[arg(long, value_enum, default_value = "backprop")]
+    engine: Engine,
+}
+
+#[derive(Debug, Clone, Copy, ValueEnum)]
+enum Engine {
+    Backprop,
+    Autodiff,
 }
 
 #[derive(Debug, Clone, Copy, ValueEnum)]
@@ -487,6 +499,10 @@ fn rvae_train_command(args: &RvaeTrainArgs) -> anyhow::Result<()> {
         epochs: args.epochs,
         batch: args.batch,
         seed: args.seed,
+        engine: match args.engine {
+            Engine::Backprop => RvaeEngine::Backprop,
+            Engine::Autodiff => RvaeEngine::Autodiff,
+        },
         ..RvaeTrainOptions::default()
     };
     options.loss.warmup_epochs = args.warmup_epochs;

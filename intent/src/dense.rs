@@ -1,0 +1,497 @@
+//! Row-major f32 matrix products for the hand-written MINT-RVAE pass (`rvae_backprop`). Its
+//! products are small (at most a few hundred on a side), where packing both operands for every
+//! call, as `matrixmultiply` does, took more time than the arithmetic (42 % against 33 % of an
+//! epoch's profile). So on a CPU with AVX-512 (or AVX2 and FMA) a product whose right operand
+//! is row-major runs [`avx512_kernel`] ([`avx2_kernel`]): 8 × 32 (4 × 16) blocks of the result
+//! held in registers, the left operand read through its strides (as it is or transposed),
+//! nothing packed, one thread (a thread per product over both cores was slower: the products
+//! are too short for a thread's start). Each value is the same chain of fused multiply-adds
+//! whichever kernel or edge computes it. Any other product, or any CPU without those features,
+//! goes to `matrixmultiply`'s sgemm.
+
+/// A row-major `rows × cols` matrix, element (i, j) at `data[i * cols + j]`, read as it is or
+/// as its transpose.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Mat<'a> {
+    data: &'a [f32],
+    rows: usize,
+    cols: usize,
+    transposed: bool,
+}
+
+impl<'a> Mat<'a> {
+    /// The first `rows * cols` values of `data` as a `rows × cols` matrix.
+    ///
+    /// # Panics
+    /// If `data` is shorter than that (a caller's sizing bug).
+    pub(crate) fn new(data: &'a [f32], rows: usize, cols: usize) -> Self {
+        assert!(
+            data.len() >= rows * cols,
+            "a {rows} × {cols} matrix needs {} values, got {}",
+            rows * cols,
+            data.len()
+        );
+        Self {
+            data: &data[..rows * cols],
+            rows,
+            cols,
+            transposed: false,
+        }
+    }
+
+    /// The same values read as the transpose.
+    pub(crate) fn t(self) -> Self {
+        Self {
+            transposed: !self.transposed,
+            ..self
+        }
+    }
+
+    /// (rows, cols) as read.
+    fn shape(&self) -> (usize, usize) {
+        if self.transposed {
+            (self.cols, self.rows)
+        } else {
+            (self.rows, self.cols)
+        }
+    }
+
+    /// (row stride, column stride) as read.
+    fn strides(&self) -> (isize, isize) {
+        let cols = self.cols as isize;
+        if self.transposed {
+            (1, cols)
+        } else {
+            (cols, 1)
+        }
+    }
+}
+
+/// `c = a · b + beta · c` with `c` row-major `m × n` (m = a's rows, n = b's columns). With
+/// `beta == 0` the old contents of `c` are not read.
+///
+/// # Panics
+/// If the inner sizes differ or `c` is shorter than `m × n` (a caller's sizing bug).
+#[allow(unsafe_code)]
+pub(crate) fn gemm(a: Mat<'_>, b: Mat<'_>, c: &mut [f32], beta: f32) {
+    let (m, k) = a.shape();
+    let (k_b, n) = b.shape();
+    assert_eq!(k, k_b, "inner sizes of a product: {m} × {k} · {k_b} × {n}");
+    assert!(
+        c.len() >= m * n,
+        "a {m} × {n} product into {} values",
+        c.len()
+    );
+    if m == 0 || n == 0 {
+        return;
+    }
+    let (rsa, csa) = a.strides();
+    let (rsb, csb) = b.strides();
+    let c = &mut c[..m * n];
+    #[cfg(target_arch = "x86_64")]
+    if let (false, Some(kernel)) = (b.transposed, fast_kernel()) {
+        kernel.run(
+            m,
+            k,
+            n,
+            a.data,
+            (rsa as usize, csa as usize),
+            b.data,
+            c,
+            beta,
+        );
+        return;
+    }
+    // SAFETY: `Mat::new` checked that `data` holds exactly rows × cols values, and the strides
+    // address element (i, j) of the shape as read at i·rs + j·cs ≤ rows·cols − 1 for either
+    // orientation; `c` holds m × n values addressed at i·n + j; `c` is a unique borrow, so it
+    // cannot alias `a` or `b`.
+    unsafe {
+        matrixmultiply::sgemm(
+            m,
+            k,
+            n,
+            1.0,
+            a.data.as_ptr(),
+            rsa,
+            csa,
+            b.data.as_ptr(),
+            rsb,
+            csb,
+            beta,
+            c.as_mut_ptr(),
+            n as isize,
+            1,
+        );
+    }
+}
+
+/// The blocked kernels this CPU can run.
+#[cfg(target_arch = "x86_64")]
+#[derive(Debug, Clone, Copy)]
+enum Kernel {
+    Avx512,
+    Avx2,
+}
+
+/// The widest kernel the CPU has, if any.
+#[cfg(target_arch = "x86_64")]
+fn fast_kernel() -> Option<Kernel> {
+    if std::arch::is_x86_feature_detected!("avx512f") {
+        Some(Kernel::Avx512)
+    } else if std::arch::is_x86_feature_detected!("avx2")
+        && std::arch::is_x86_feature_detected!("fma")
+    {
+        Some(Kernel::Avx2)
+    } else {
+        None
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+impl Kernel {
+    /// `c = a · b + beta · c` for `m` rows (see [`avx2_kernel`]).
+    #[allow(clippy::too_many_arguments, unsafe_code)]
+    fn run(
+        self,
+        m: usize,
+        k: usize,
+        n: usize,
+        a: &[f32],
+        strides: (usize, usize),
+        b: &[f32],
+        c: &mut [f32],
+        beta: f32,
+    ) {
+        match self {
+            // SAFETY: `fast_kernel` returned this variant only after finding AVX-512F, the only
+            // requirement of a `target_feature` function beyond its signature.
+            Self::Avx512 => unsafe { avx512_kernel(m, k, n, a, strides, b, c, beta) },
+            // SAFETY: likewise for AVX2 and FMA.
+            Self::Avx2 => unsafe { avx2_kernel(m, k, n, a, strides, b, c, beta) },
+        }
+    }
+}
+
+/// Rows of the result per register block, and columns (two 8-lane registers).
+const BLOCK_ROWS: usize = 4;
+const BLOCK_COLS: usize = 16;
+
+/// `c = a · b + beta · c`, `a` read at `i · rsa + p · csa`, `b` row-major `k × n`: the blocked
+/// kernel of [`gemm`], compiled for AVX2 and FMA. Column blocks outside, so that a 16-column
+/// panel of `b` stays in L1 while every row block of `a` passes over it; edges that do not fill
+/// a block take the scalar path with the same fused multiply-adds.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+#[allow(clippy::too_many_arguments, unsafe_code)]
+fn avx2_kernel(
+    m: usize,
+    k: usize,
+    n: usize,
+    a: &[f32],
+    (rsa, csa): (usize, usize),
+    b: &[f32],
+    c: &mut [f32],
+    beta: f32,
+) {
+    use std::arch::x86_64::{
+        _mm256_add_ps, _mm256_fmadd_ps, _mm256_loadu_ps, _mm256_set1_ps, _mm256_setzero_ps,
+        _mm256_storeu_ps,
+    };
+    scale(c, beta);
+    for j0 in (0..n).step_by(BLOCK_COLS) {
+        let cols = BLOCK_COLS.min(n - j0);
+        for i0 in (0..m).step_by(BLOCK_ROWS) {
+            let rows = BLOCK_ROWS.min(m - i0);
+            if rows < BLOCK_ROWS || cols < BLOCK_COLS {
+                scalar_block(a, (rsa, csa), b, c, (i0, rows), (j0, cols), k, n);
+                continue;
+            }
+            // Eight named accumulators (4 rows × 2 registers) that stay in registers. Plain
+            // loops with running offsets: no closures or iterator adapters, which were not
+            // inlined into this function, and one checked addition per step in debug builds.
+            let zero = _mm256_setzero_ps();
+            let (mut c00, mut c01, mut c10, mut c11) = (zero, zero, zero, zero);
+            let (mut c20, mut c21, mut c30, mut c31) = (zero, zero, zero, zero);
+            // Where a's four values of step p start (they are rsa apart; the next step's start
+            // csa further).
+            let (mut a_at, a_step, a_apart) = (i0 * rsa, csa, rsa);
+            let mut b_at = j0;
+            for _ in 0..k {
+                let panel = &b[b_at..b_at + BLOCK_COLS];
+                let values = &a[a_at..=a_at + 3 * a_apart];
+                // SAFETY: `panel` holds 16 values: two 8-value loads stay inside it.
+                let (low, high) = unsafe {
+                    (
+                        _mm256_loadu_ps(panel.as_ptr()),
+                        _mm256_loadu_ps(panel[8..].as_ptr()),
+                    )
+                };
+                let v0 = _mm256_set1_ps(values[0]);
+                let v1 = _mm256_set1_ps(values[a_apart]);
+                let v2 = _mm256_set1_ps(values[2 * a_apart]);
+                let v3 = _mm256_set1_ps(values[3 * a_apart]);
+                c00 = _mm256_fmadd_ps(v0, low, c00);
+                c01 = _mm256_fmadd_ps(v0, high, c01);
+                c10 = _mm256_fmadd_ps(v1, low, c10);
+                c11 = _mm256_fmadd_ps(v1, high, c11);
+                c20 = _mm256_fmadd_ps(v2, low, c20);
+                c21 = _mm256_fmadd_ps(v2, high, c21);
+                c30 = _mm256_fmadd_ps(v3, low, c30);
+                c31 = _mm256_fmadd_ps(v3, high, c31);
+                a_at += a_step;
+                b_at += n;
+            }
+            let sums = [(c00, c01), (c10, c11), (c20, c21), (c30, c31)];
+            for (r, (low_sum, high_sum)) in sums.into_iter().enumerate() {
+                let out = &mut c[(i0 + r) * n + j0..(i0 + r) * n + j0 + BLOCK_COLS];
+                // SAFETY: `out` holds 16 values: the loads and stores stay inside it.
+                unsafe {
+                    let low = _mm256_add_ps(_mm256_loadu_ps(out.as_ptr()), low_sum);
+                    let high = _mm256_add_ps(_mm256_loadu_ps(out[8..].as_ptr()), high_sum);
+                    _mm256_storeu_ps(out.as_mut_ptr(), low);
+                    _mm256_storeu_ps(out[8..].as_mut_ptr(), high);
+                }
+            }
+        }
+    }
+}
+
+/// Rows and columns of a register block of [`avx512_kernel`] (two 16-lane registers a row).
+const WIDE_ROWS: usize = 8;
+const WIDE_COLS: usize = 32;
+
+/// [`avx2_kernel`] for AVX-512: 8 × 32 blocks in sixteen registers. Each value of the result is
+/// the same chain of fused multiply-adds over k in the same order as in the AVX2 kernel and
+/// the scalar edges, so the three give the same bits.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+#[allow(clippy::too_many_arguments, unsafe_code)]
+fn avx512_kernel(
+    m: usize,
+    k: usize,
+    n: usize,
+    a: &[f32],
+    (rsa, csa): (usize, usize),
+    b: &[f32],
+    c: &mut [f32],
+    beta: f32,
+) {
+    use std::arch::x86_64::{
+        __m512, _mm512_add_ps, _mm512_fmadd_ps, _mm512_loadu_ps, _mm512_set1_ps, _mm512_setzero_ps,
+        _mm512_storeu_ps,
+    };
+    scale(c, beta);
+    for j0 in (0..n).step_by(WIDE_COLS) {
+        let cols = WIDE_COLS.min(n - j0);
+        for i0 in (0..m).step_by(WIDE_ROWS) {
+            let rows = WIDE_ROWS.min(m - i0);
+            if rows < WIDE_ROWS || cols < WIDE_COLS {
+                // The edge in blocks the scalar path takes (at most 4 × 16 each).
+                for edge_j in (j0..j0 + cols).step_by(BLOCK_COLS) {
+                    for edge_i in (i0..i0 + rows).step_by(BLOCK_ROWS) {
+                        let block_rows = BLOCK_ROWS.min(i0 + rows - edge_i);
+                        let block_cols = BLOCK_COLS.min(j0 + cols - edge_j);
+                        scalar_block(
+                            a,
+                            (rsa, csa),
+                            b,
+                            c,
+                            (edge_i, block_rows),
+                            (edge_j, block_cols),
+                            k,
+                            n,
+                        );
+                    }
+                }
+                continue;
+            }
+            let mut acc: [__m512; 2 * WIDE_ROWS] = [_mm512_setzero_ps(); 2 * WIDE_ROWS];
+            let mut a_at = i0 * rsa;
+            let mut b_at = j0;
+            for _ in 0..k {
+                let panel = &b[b_at..b_at + WIDE_COLS];
+                let values = &a[a_at..=a_at + (WIDE_ROWS - 1) * rsa];
+                // SAFETY: `panel` holds 32 values: two 16-value loads stay inside it.
+                let (low, high) = unsafe {
+                    (
+                        _mm512_loadu_ps(panel.as_ptr()),
+                        _mm512_loadu_ps(panel[16..].as_ptr()),
+                    )
+                };
+                for r in 0..WIDE_ROWS {
+                    let value = _mm512_set1_ps(values[r * rsa]);
+                    acc[2 * r] = _mm512_fmadd_ps(value, low, acc[2 * r]);
+                    acc[2 * r + 1] = _mm512_fmadd_ps(value, high, acc[2 * r + 1]);
+                }
+                a_at += csa;
+                b_at += n;
+            }
+            for r in 0..WIDE_ROWS {
+                let out = &mut c[(i0 + r) * n + j0..(i0 + r) * n + j0 + WIDE_COLS];
+                // SAFETY: `out` holds 32 values: the loads and stores stay inside it.
+                unsafe {
+                    let low = _mm512_add_ps(_mm512_loadu_ps(out.as_ptr()), acc[2 * r]);
+                    let high = _mm512_add_ps(_mm512_loadu_ps(out[16..].as_ptr()), acc[2 * r + 1]);
+                    _mm512_storeu_ps(out.as_mut_ptr(), low);
+                    _mm512_storeu_ps(out[16..].as_mut_ptr(), high);
+                }
+            }
+        }
+    }
+}
+
+/// `c = beta · c`, the kernels adding the product on top; `beta == 0` clears whatever `c`
+/// held, NaN included.
+fn scale(c: &mut [f32], beta: f32) {
+    if beta == 0.0 {
+        c.fill(0.0);
+    } else if beta != 1.0 {
+        for v in c.iter_mut() {
+            *v *= beta;
+        }
+    }
+}
+
+/// A block of at most 4 × 16 at (i0, j0) added into `c` one value at a time.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+#[allow(clippy::too_many_arguments)]
+fn scalar_block(
+    a: &[f32],
+    (rsa, csa): (usize, usize),
+    b: &[f32],
+    c: &mut [f32],
+    (i0, rows): (usize, usize),
+    (j0, cols): (usize, usize),
+    k: usize,
+    n: usize,
+) {
+    let mut acc = [[0.0f32; BLOCK_COLS]; BLOCK_ROWS];
+    for p in 0..k {
+        let panel = &b[p * n + j0..p * n + j0 + cols];
+        for (r, acc_row) in acc.iter_mut().enumerate().take(rows) {
+            let value = a[(i0 + r) * rsa + p * csa];
+            for (sum, &bv) in acc_row.iter_mut().zip(panel) {
+                *sum = value.mul_add(bv, *sum);
+            }
+        }
+    }
+    for (r, acc_row) in acc.iter().enumerate().take(rows) {
+        let out = &mut c[(i0 + r) * n + j0..(i0 + r) * n + j0 + cols];
+        for (o, &v) in out.iter_mut().zip(acc_row) {
+            *o += v;
+        }
+    }
+}
+
+/// Adds each row of `m` (`rows × cols`) into `sums` (`cols`): the bias gradient of a layer.
+pub(crate) fn add_column_sums(m: &[f32], cols: usize, sums: &mut [f32]) {
+    for row in m.chunks_exact(cols) {
+        for (s, v) in sums.iter_mut().zip(row) {
+            *s += v;
+        }
+    }
+}
+
+/// Adds `bias` (`cols`) to every row of `m`.
+pub(crate) fn add_bias(m: &mut [f32], bias: &[f32]) {
+    for row in m.chunks_exact_mut(bias.len()) {
+        for (v, b) in row.iter_mut().zip(bias) {
+            *v += b;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn naive(a: &[f32], m: usize, k: usize, b: &[f32], n: usize) -> Vec<f32> {
+        let mut c = vec![0.0; m * n];
+        for i in 0..m {
+            for j in 0..n {
+                c[i * n + j] = (0..k).map(|p| a[i * k + p] * b[p * n + j]).sum();
+            }
+        }
+        c
+    }
+
+    fn transpose(a: &[f32], rows: usize, cols: usize) -> Vec<f32> {
+        let mut t = vec![0.0; a.len()];
+        for i in 0..rows {
+            for j in 0..cols {
+                t[j * rows + i] = a[i * cols + j];
+            }
+        }
+        t
+    }
+
+    /// Sizes with full register blocks of either kernel and edges in both directions.
+    #[test]
+    fn products_match_the_definition_in_every_orientation() {
+        let (m, k, n) = (19, 9, 70);
+        let a: Vec<f32> = (0..m * k).map(|i| ((i * 7 % 13) as f32) - 6.0).collect();
+        let b: Vec<f32> = (0..k * n).map(|i| ((i * 5 % 11) as f32) / 3.0).collect();
+        let expected = naive(&a, m, k, &b, n);
+        let a_t = transpose(&a, m, k);
+        let b_t = transpose(&b, k, n);
+        for (a_mat, b_mat) in [
+            (Mat::new(&a, m, k), Mat::new(&b, k, n)),
+            (Mat::new(&a_t, k, m).t(), Mat::new(&b, k, n)),
+            (Mat::new(&a, m, k), Mat::new(&b_t, n, k).t()),
+            (Mat::new(&a_t, k, m).t(), Mat::new(&b_t, n, k).t()),
+        ] {
+            let mut c = vec![f32::NAN; m * n];
+            gemm(a_mat, b_mat, &mut c, 0.0);
+            for (x, y) in c.iter().zip(&expected) {
+                assert!((x - y).abs() < 1e-3, "{x} vs {y}");
+            }
+        }
+        // beta = 1 accumulates.
+        let mut c = expected.clone();
+        gemm(Mat::new(&a, m, k), Mat::new(&b, k, n), &mut c, 1.0);
+        for (x, y) in c.iter().zip(&expected) {
+            assert!((x - 2.0 * y).abs() < 1e-3);
+        }
+    }
+
+    /// Every value is one chain of fused multiply-adds over k in order, whichever kernel or
+    /// edge computed it: the same bits as that chain written out, in both orientations of a.
+    #[test]
+    fn every_value_is_the_same_fused_chain() {
+        if !(std::arch::is_x86_feature_detected!("avx2")
+            && std::arch::is_x86_feature_detected!("fma"))
+        {
+            return; // matrixmultiply's order is its own.
+        }
+        for (m, k, n) in [(21, 37, 75), (75, 150, 100)] {
+            let a: Vec<f32> = (0..m * k)
+                .map(|i| ((i * 7919 % 1000) as f32) / 997.0 - 0.5)
+                .collect();
+            let b: Vec<f32> = (0..k * n)
+                .map(|i| ((i * 104_729 % 1000) as f32) / 991.0 - 0.5)
+                .collect();
+            let a_t = transpose(&a, m, k);
+            for a_mat in [Mat::new(&a, m, k), Mat::new(&a_t, k, m).t()] {
+                let mut c = vec![f32::NAN; m * n];
+                gemm(a_mat, Mat::new(&b, k, n), &mut c, 0.0);
+                for i in 0..m {
+                    for j in 0..n {
+                        let chain =
+                            (0..k).fold(0.0f32, |sum, p| a[i * k + p].mul_add(b[p * n + j], sum));
+                        assert_eq!(c[i * n + j].to_bits(), chain.to_bits(), "({i}, {j})");
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    #[should_panic(expected = "inner sizes")]
+    fn mismatched_sizes_are_refused() {
+        let a = [0.0; 6];
+        let mut c = [0.0; 4];
+        gemm(Mat::new(&a, 2, 3), Mat::new(&a, 2, 3), &mut c, 0.0);
+    }
+}
