@@ -47,9 +47,10 @@
 //! ([`RvaeEngine::Autodiff`]) is kept as the reference the hand-written gradients are tested
 //! against and as the baseline of `hri-bench bench intent`. Both GRUs are `FusedGru` cells
 //! (`fused_gru.rs`: PyTorch's `nn.GRU` formula and initialisation). The hand-written pass's
-//! matrix products are `matrixmultiply`'s, whose kernel (FMA, AVX or SSE2) follows the CPU, so
-//! a seed gives the same MINT-RVAE on every run of one machine, not on every machine (the
-//! default intent model does not use MINT-RVAE).
+//! matrix products are `dense.rs`'s kernels, which give the same bits with AVX-512 as with AVX2
+//! and FMA (`matrixmultiply` on CPUs with neither). A seed gives the same MINT-RVAE on every
+//! run of one machine; across machines libm's `exp` (glibc picks it by CPU) may still differ.
+//! The default intent model does not use MINT-RVAE.
 
 use std::path::Path;
 
