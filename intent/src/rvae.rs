@@ -802,15 +802,46 @@ impl EpochSums {
     }
 }
 
-/// The initial network of `options.seed`, the same for both engines.
+/// The initial network of `seed`, the same for both engines. It draws from burn's global
+/// generator, so the caller holds [`TRAINING_LOCK`].
 fn initial_net(config: &RvaeConfig, seed: u64) -> Result<RvaeNet> {
-    // burn's generator (initialisation, and the autodiff engine's draws) is global.
-    let _serialised = TRAINING_LOCK
-        .lock()
-        .unwrap_or_else(std::sync::PoisonError::into_inner);
     let device = Device::flex().autodiff();
     device.seed(seed);
     config.init(&device)
+}
+
+fn training_lock() -> std::sync::MutexGuard<'static, ()> {
+    TRAINING_LOCK
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner)
+}
+
+/// The epochs both engines share: shuffle, the epoch's schedule, `step` on every batch (it
+/// returns the batch's total, pose, emotion, label and KL terms), the epoch's record.
+fn run_epochs(
+    windows: usize,
+    options: &RvaeTrainOptions,
+    rng: &mut ChaCha8Rng,
+    on_epoch: &mut impl FnMut(usize, &RvaeEpoch),
+    mut step: impl FnMut(&[usize], Schedule) -> [f64; 5],
+) -> Vec<RvaeEpoch> {
+    let mut order: Vec<usize> = (0..windows).collect();
+    let mut history = Vec::with_capacity(options.epochs);
+    for epoch in 0..options.epochs {
+        order.shuffle(rng);
+        let schedule = Schedule {
+            teacher: teacher_forcing(epoch, options.epochs),
+            beta: options.loss.beta(epoch),
+        };
+        let mut sums = EpochSums::default();
+        for chunk in order.chunks(options.batch) {
+            sums.add(step(chunk, schedule));
+        }
+        let record = sums.record(schedule.beta, schedule.teacher);
+        history.push(record);
+        on_epoch(epoch, &record);
+    }
+    history
 }
 
 /// [`RvaeEngine::Backprop`]: dropout masks, ε and the teacher-forcing draws from a second
@@ -822,52 +853,43 @@ fn train_backprop(
     rng: &mut ChaCha8Rng,
     on_epoch: &mut impl FnMut(usize, &RvaeEpoch),
 ) -> Result<(RvaeNet, Vec<RvaeEpoch>)> {
-    let mut net = initial_net(config, options.seed)?.valid();
+    let mut net = {
+        let _serialised = training_lock();
+        initial_net(config, options.seed)?.valid()
+    };
     let layout = Layout::new(config);
     let (params, running_mean, running_var) = net.flat_parameters(&layout)?;
     let mut trainer = Backprop::new(config, params, running_mean, running_var);
     let mut draws = ChaCha8Rng::seed_from_u64(options.seed);
     draws.set_stream(1);
-    let mut order: Vec<usize> = (0..windows.len()).collect();
-    let mut history = Vec::with_capacity(options.epochs);
-    let weights = &options.loss;
     let mut frames = Vec::new();
     let mut noise = Vec::new();
-    for epoch in 0..options.epochs {
-        order.shuffle(rng);
-        let beta = weights.beta(epoch);
-        let teacher = teacher_forcing(epoch, options.epochs);
-        let mut sums = EpochSums::default();
-        for chunk in order.chunks(options.batch) {
-            frames.clear();
-            for &i in chunk {
-                for k in 0..config.window {
-                    frames.extend_from_slice(&frame_vector(&windows[i], k));
-                }
+    let history = run_epochs(windows.len(), options, rng, on_epoch, |chunk, schedule| {
+        frames.clear();
+        for &i in chunk {
+            for k in 0..config.window {
+                frames.extend_from_slice(&frame_vector(&windows[i], k));
             }
-            noise.clear();
-            noise.extend((0..chunk.len() * config.latent).map(|_| standard_normal(&mut draws)));
-            let terms = trainer.gradients(
-                &frames,
-                chunk.len(),
-                Schedule { teacher, beta },
-                weights,
-                &noise,
-                &mut draws,
-            );
-            sums.add([
-                terms.total,
-                terms.pose,
-                terms.emotion,
-                terms.label,
-                terms.kl,
-            ]);
-            trainer.adam(options.learning_rate, options.weight_decay);
         }
-        let record = sums.record(beta, teacher);
-        history.push(record);
-        on_epoch(epoch, &record);
-    }
+        noise.clear();
+        noise.extend((0..chunk.len() * config.latent).map(|_| standard_normal(&mut draws)));
+        let terms = trainer.gradients(
+            &frames,
+            chunk.len(),
+            schedule,
+            &options.loss,
+            &noise,
+            &mut draws,
+        );
+        trainer.adam(options.learning_rate, options.weight_decay);
+        [
+            terms.total,
+            terms.pose,
+            terms.emotion,
+            terms.label,
+            terms.kl,
+        ]
+    });
     net.set_flat_parameters(
         &layout,
         &trainer.params,
@@ -878,7 +900,7 @@ fn train_backprop(
 }
 
 /// [`RvaeEngine::Autodiff`]: burn's autodiff and optimiser; dropout, ε and the teacher-forcing
-/// draws from burn's global generator.
+/// draws from burn's global generator (held for the whole run).
 fn train_autodiff(
     config: &RvaeConfig,
     windows: &[Window],
@@ -886,48 +908,35 @@ fn train_autodiff(
     rng: &mut ChaCha8Rng,
     on_epoch: &mut impl FnMut(usize, &RvaeEpoch),
 ) -> Result<(RvaeNet, Vec<RvaeEpoch>)> {
-    let _serialised = TRAINING_LOCK
-        .lock()
-        .unwrap_or_else(std::sync::PoisonError::into_inner);
+    let _serialised = training_lock();
     let device = Device::flex().autodiff();
-    device.seed(options.seed);
-    let mut net = config.init(&device)?;
+    let mut net = initial_net(config, options.seed)?;
     let mut optimizer = AdamConfig::new()
         .with_weight_decay(Some(WeightDecayConfig::new(options.weight_decay as f32)))
         .init();
-    let mut order: Vec<usize> = (0..windows.len()).collect();
-    let mut history = Vec::with_capacity(options.epochs);
     let weights = &options.loss;
-    for epoch in 0..options.epochs {
-        order.shuffle(rng);
-        let beta = weights.beta(epoch);
-        let teacher = teacher_forcing(epoch, options.epochs);
-        let mut sums = EpochSums::default();
-        for chunk in order.chunks(options.batch) {
-            let batch: Vec<&Window> = chunk.iter().map(|&i| &windows[i]).collect();
-            let frames = frames_tensor(&batch, &device);
-            let targets = frames.clone().narrow(1, 1, config.window - 1);
-            let noise = Tensor::<2>::random(
-                [batch.len(), config.latent],
-                Distribution::Normal(0.0, 1.0),
-                &device,
-            );
-            let decoded = net.forward_train(frames, teacher, noise);
-            let terms = loss_terms(&decoded, targets, weights);
-            let total = terms.pose.clone().mul_scalar(weights.pose_weight)
-                + terms.emotion.clone().mul_scalar(weights.emotion_weight)
-                + terms.label.clone().mul_scalar(weights.label_weight)
-                + terms.kl.clone().mul_scalar(beta);
-            let values = [&total, &terms.pose, &terms.emotion, &terms.label, &terms.kl]
-                .map(|term| f64::from(term.clone().into_scalar::<f32>()));
-            sums.add(values);
-            let grads = GradientsParams::from_grads(total.backward(), &net);
-            net = optimizer.step(options.learning_rate, net, grads);
-        }
-        let record = sums.record(beta, teacher);
-        history.push(record);
-        on_epoch(epoch, &record);
-    }
+    let history = run_epochs(windows.len(), options, rng, on_epoch, |chunk, schedule| {
+        let batch: Vec<&Window> = chunk.iter().map(|&i| &windows[i]).collect();
+        let frames = frames_tensor(&batch, &device);
+        let targets = frames.clone().narrow(1, 1, config.window - 1);
+        let noise = Tensor::<2>::random(
+            [batch.len(), config.latent],
+            Distribution::Normal(0.0, 1.0),
+            &device,
+        );
+        let decoded = net.forward_train(frames, schedule.teacher, noise);
+        let terms = loss_terms(&decoded, targets, weights);
+        let total = terms.pose.clone().mul_scalar(weights.pose_weight)
+            + terms.emotion.clone().mul_scalar(weights.emotion_weight)
+            + terms.label.clone().mul_scalar(weights.label_weight)
+            + terms.kl.clone().mul_scalar(schedule.beta);
+        let values = [&total, &terms.pose, &terms.emotion, &terms.label, &terms.kl]
+            .map(|term| f64::from(term.clone().into_scalar::<f32>()));
+        let grads = GradientsParams::from_grads(total.backward(), &net);
+        // The optimiser takes the module by value; the clone shares its tensors.
+        net = optimizer.step(options.learning_rate, net.clone(), grads);
+        values
+    });
     Ok((net.valid(), history))
 }
 
@@ -1223,6 +1232,8 @@ mod tests {
             .map(|_| standard_normal(&mut rng))
             .collect();
         let layout = Layout::new(&config);
+        // Initialisation draws from burn's global generator.
+        let _serialised = training_lock();
         for teacher in [1.0, 0.0] {
             let net = initial_net(&config, 3).unwrap();
             let device = Device::flex().autodiff();
