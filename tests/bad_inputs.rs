@@ -941,3 +941,46 @@ fn every_bad_input_fails_fast_with_its_exact_error() {
     assert!(BAD_INPUTS.len() >= 40, "{} bad inputs", BAD_INPUTS.len());
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
+
+/// `scripts/setup` refuses an option it does not know, or a stage it does not have, before it
+/// installs or downloads anything: exit 2 and one `error:` line naming what it expected.
+#[test]
+fn the_setup_script_refuses_an_unknown_option_or_stage() {
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("scripts/setup");
+    let cases: &[(&[&str], &str)] = &[
+        (
+            &["--stage", "tests"],
+            "[setup] error: --stage needs build, runtime or all, got \"tests\"",
+        ),
+        (
+            &["--stage"],
+            "[setup] error: --stage needs build, runtime or all, got \"\"",
+        ),
+        (
+            &["--fast"],
+            "[setup] error: unknown option --fast (expected --peer or --stage build|runtime|all)",
+        ),
+    ];
+    for (args, expected) in cases {
+        let output = Command::new("bash")
+            .arg(&script)
+            .args(*args)
+            // An empty cache: were the option taken, the script would start installing.
+            .env(
+                "HRI_BENCH_CACHE",
+                PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("no-setup"),
+            )
+            .output()
+            .unwrap();
+        assert_eq!(output.status.code(), Some(2), "scripts/setup {args:?}");
+        assert_eq!(
+            String::from_utf8_lossy(&output.stderr).trim_end(),
+            *expected
+        );
+        assert!(
+            output.stdout.is_empty(),
+            "scripts/setup {args:?} printed {:?}",
+            output.stdout
+        );
+    }
+}
