@@ -2,16 +2,19 @@
 """Summarise a `cargo build --timings` report: wall time, CPU use, and where the time went.
 
 Usage: python3 scripts/build_timings.py REPORT.html [OLD_REPORT.html] [--top N]
+                                         [--profile Cargo.toml]
 
 REPORT is the HTML file cargo writes under target/cargo-timings/ (cargo-timing.html is the
-newest). With a second report, each crate's time is shown beside the other's. Standard
-library only, so it runs before any venv exists.
+newest). With a second report, each crate's time is shown beside the other's. With --profile,
+the crates are also summed by the opt-level that manifest's [profile.release.package] gives
+them ("default" for the rest). Standard library only, so it runs before any venv exists.
 """
 
 import collections
 import json
 import re
 import sys
+import tomllib
 
 # Crates grouped by the prefix of their name, so a family (zenoh-*, burn-*, wgpu-*) reads as one.
 FAMILIES = ["zenoh", "burn", "wgpu", "naga", "stabby", "rapier", "parry", "regex", "tokio",
@@ -52,12 +55,29 @@ def family(name):
     return next((f for f in FAMILIES if name.startswith(f)), "other")
 
 
+def release_opt_levels(path):
+    """Package name -> opt-level from a manifest's [profile.release.package] ("*" left out)."""
+    try:
+        with open(path, "rb") as handle:
+            manifest = tomllib.load(handle)
+    except (OSError, tomllib.TOMLDecodeError) as error:
+        fail(f"{path}: cannot read it as TOML: {error}")
+    packages = manifest.get("profile", {}).get("release", {}).get("package", {})
+    return {name: str(table["opt-level"]) for name, table in packages.items()
+            if name != "*" and isinstance(table, dict) and "opt-level" in table}
+
+
 def main(argv):
     top = 30
     paths = []
+    profile = None
     args = iter(argv)
     for arg in args:
-        if arg == "--top":
+        if arg == "--profile":
+            profile = next(args, None)
+            if profile is None:
+                fail("--profile needs a Cargo.toml")
+        elif arg == "--top":
             value = next(args, None)
             if value is None or not value.isdigit():
                 fail("--top needs a whole number")
@@ -65,7 +85,8 @@ def main(argv):
         else:
             paths.append(arg)
     if not 1 <= len(paths) <= 2:
-        fail("expected REPORT.html [OLD_REPORT.html] [--top N]")
+        fail("expected REPORT.html [OLD_REPORT.html] [--top N] [--profile Cargo.toml]")
+    levels = release_opt_levels(profile) if profile else None
     new = load(paths[0])
     old = load(paths[1]) if len(paths) == 2 else None
     reports = [("this", new)] + ([("other", old)] if old else [])
@@ -83,6 +104,20 @@ def main(argv):
     for name, seconds in families.most_common():
         other = f" / {old_families[name]:7.1f}" if old else ""
         print(f"  {seconds:7.1f}{other}  {name}")
+    if levels is not None:
+        groups = collections.Counter()
+        old_groups = collections.Counter()
+        for name, seconds in new["per_crate"].items():
+            groups[levels.get(name, "default")] += seconds
+        if old:
+            for name, seconds in old["per_crate"].items():
+                old_groups[levels.get(name, "default")] += seconds
+        print(f"\nunit seconds by opt-level in {profile}" + (" (this / other)" if old else ""))
+        for level in sorted(groups):
+            count = sum(1 for v in levels.values() if v == level) if level != "default" else None
+            other = f" / {old_groups[level]:7.1f}" if old else ""
+            label = f"opt-level {level} ({count} packages)" if count is not None else "the rest"
+            print(f"  {groups[level]:7.1f}{other}  {label}")
     print(f"\ntop {top} crates" + (" (this / other)" if old else ""))
     for name, seconds in new["per_crate"].most_common(top):
         other = f" / {old['per_crate'][name]:7.1f}" if old else ""
