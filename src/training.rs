@@ -20,6 +20,8 @@ pub struct Augmentation {
     pub rvae_model: Option<PathBuf>,
     /// Epochs of that MINT-RVAE (paper: 700).
     pub rvae_epochs: usize,
+    /// The stride of its training windows ([`hri_intent::rvae::RvaeTrainOptions::stride`]).
+    pub rvae_stride: usize,
     /// Minority / majority window ratio after augmentation (1.0: balanced).
     pub ratio: f64,
 }
@@ -129,6 +131,7 @@ pub fn train_on_rows(
                 &RvaeTrainOptions {
                     epochs: augment.rvae_epochs,
                     seed: request.seed,
+                    stride: augment.rvae_stride,
                     ..RvaeTrainOptions::default()
                 },
                 progress,

@@ -405,6 +405,22 @@ const BAD_INPUTS: &[BadInput] = &[
         error: "error: {dir}/model/mint-rvae.json: missing: the folder holds intent-model.json instead (a model of the other kind)",
         code: 1,
     },
+    BadInput {
+        what: "a MINT-RVAE window stride of zero",
+        args: &[
+            "intent",
+            "rvae",
+            "train",
+            "--data",
+            "{dir}/rows.jsonl",
+            "--out",
+            "{dir}/rvae",
+            "--stride",
+            "0",
+        ],
+        error: "error: invalid value '0' for '--stride <STRIDE>': expected 1 or more (1 takes every window, 15 non-overlapping chunks)",
+        code: 2,
+    },
     // --- detector files -------------------------------------------------------------------
     BadInput {
         what: "detector file without its [detector] table",
@@ -893,10 +909,11 @@ fn every_bad_input_fails_fast_with_its_exact_error() {
         use std::os::unix::fs::PermissionsExt;
         std::fs::set_permissions(&xdg, std::fs::Permissions::from_mode(0o700)).unwrap();
     }
-    let repo = env!("CARGO_MANIFEST_DIR");
+    let repo = std::env::var("CARGO_MANIFEST_DIR")
+        .expect("cargo sets CARGO_MANIFEST_DIR when it runs a test");
     let fill = |text: &str| {
         text.replace("{dir}", &dir.display().to_string())
-            .replace("{repo}", repo)
+            .replace("{repo}", &repo)
     };
 
     // The base scenario is valid: each edit's error is that edit's.
@@ -946,7 +963,11 @@ fn every_bad_input_fails_fast_with_its_exact_error() {
 /// installs or downloads anything: exit 2 and one `error:` line naming what it expected.
 #[test]
 fn the_setup_script_refuses_an_unknown_option_or_stage() {
-    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("scripts/setup");
+    let script = std::path::PathBuf::from(
+        std::env::var("CARGO_MANIFEST_DIR")
+            .expect("cargo sets CARGO_MANIFEST_DIR when it runs a test"),
+    )
+    .join("scripts/setup");
     let cases: &[(&[&str], &str)] = &[
         (
             &["--stage", "tests"],

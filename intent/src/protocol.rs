@@ -546,7 +546,7 @@ pub fn tables_markdown(results: &ProtocolResults) -> String {
     let mut out = String::new();
     let o = &results.options;
     out.push_str(&format!(
-        "# Intent detection, the paper's protocol\n\nτ = {}, T = {}, k_run = {}, a window truly positive from {} positive frames. Backbones: {} epochs, batch {}, Adam lr {}, {} training seed(s) per split; MINT-RVAE: {} epochs, rebalanced to minority/majority = {}. Cells: mean ± s.d. over the runs (folds × seeds) [95 % Student-t interval of the mean].\n\n",
+        "# Intent detection, the paper's protocol\n\nτ = {}, T = {}, k_run = {}, a window truly positive from {} positive frames. Backbones: {} epochs, batch {}, Adam lr {}, {} training seed(s) per split; MINT-RVAE: {} epochs on the windows starting every {} frame(s), rebalanced to minority/majority = {}. Cells: mean ± s.d. over the runs (folds × seeds) [95 % Student-t interval of the mean].\n\n",
         o.tau,
         o.rule.window,
         o.rule.k_run,
@@ -556,6 +556,7 @@ pub fn tables_markdown(results: &ProtocolResults) -> String {
         o.train.learning_rate,
         o.seeds.max(1),
         o.rvae_train.epochs,
+        o.rvae_train.stride,
         o.augment_ratio
     ));
     out.push_str(&format!(

@@ -269,6 +269,25 @@ pub struct RvaeTrainOptions {
     /// How the gradients are computed.
     #[serde(default = "RvaeEngine::before_the_option")]
     pub engine: RvaeEngine,
+    /// Which of the sliding windows train it: those whose first frame is a multiple of
+    /// `stride` into its track. 1 (the default) takes every window; the window length (15)
+    /// cuts each track into non-overlapping chunks. The paper trains on "chunks of data
+    /// sequence (with a window size of T = 15 frames)" (§III-A) and gives no stride.
+    #[serde(default = "RvaeTrainOptions::every_window")]
+    pub stride: usize,
+}
+
+impl RvaeTrainOptions {
+    /// The stride of models saved before the option: every window.
+    fn every_window() -> usize {
+        1
+    }
+
+    /// Whether `window` is one of those that train at this stride.
+    #[must_use]
+    pub fn takes(&self, window: &Window) -> bool {
+        window.start.is_multiple_of(self.stride.max(1))
+    }
 }
 
 impl Default for RvaeTrainOptions {
@@ -281,6 +300,7 @@ impl Default for RvaeTrainOptions {
             seed: 42,
             loss: RvaeLoss::default(),
             engine: RvaeEngine::Backprop,
+            stride: 1,
         }
     }
 }
@@ -735,6 +755,24 @@ pub fn train_rvae(
     mut on_epoch: impl FnMut(usize, &RvaeEpoch),
 ) -> Result<TrainedRvae> {
     config.validate()?;
+    if options.stride == 0 {
+        return Err(IntentError::InvalidArgument {
+            what: "MINT-RVAE options",
+            reason: "stride must be at least 1 (1 takes every window)".to_owned(),
+        });
+    }
+    // The windows say where they start, so every stride-th one of each track is a filter.
+    let strided: Vec<Window>;
+    let windows = if options.stride > 1 {
+        strided = windows
+            .iter()
+            .filter(|w| options.takes(w))
+            .cloned()
+            .collect();
+        &strided[..]
+    } else {
+        windows
+    };
     check_training_inputs(
         windows,
         config.window,

@@ -122,6 +122,56 @@ fn options_without_an_engine_read_as_autodiff() {
     assert_eq!(options.engine, RvaeEngine::Autodiff);
 }
 
+/// A stride keeps the windows that start on its multiples, which is training on exactly those
+/// windows; files written before the option read as stride 1, and stride 0 is refused.
+#[test]
+fn a_stride_trains_on_every_nth_window_of_each_track() {
+    let (normalizer, w) = data();
+    // 12 tracks of 30 frames: 16 windows each, starting at 0..=15; stride 15 keeps 0 and 15.
+    assert_eq!(w.len(), 12 * 16);
+    let chunked = RvaeTrainOptions {
+        stride: 15,
+        ..options(2)
+    };
+    let strided = train_rvae(&small(), normalizer.clone(), &w, &chunked, |_, _| {}).unwrap();
+    assert_eq!(strided.training.windows, 12 * 2);
+    assert_eq!(strided.training.options.stride, 15);
+    let chosen: Vec<Window> = w
+        .iter()
+        .filter(|x| x.start.is_multiple_of(15))
+        .cloned()
+        .collect();
+    let direct = train_rvae(
+        &small(),
+        normalizer.clone(),
+        &chosen,
+        &options(2),
+        |_, _| {},
+    )
+    .unwrap();
+    assert_eq!(strided.training.epochs, direct.training.epochs);
+    let every = train_rvae(&small(), normalizer.clone(), &w, &options(2), |_, _| {}).unwrap();
+    assert_eq!(every.training.windows, 12 * 16);
+    assert_ne!(every.training.epochs, strided.training.epochs);
+
+    let mut json = serde_json::to_value(RvaeTrainOptions::default()).unwrap();
+    assert_eq!(json["stride"], 1);
+    json.as_object_mut().unwrap().remove("stride");
+    let old: RvaeTrainOptions = serde_json::from_value(json).unwrap();
+    assert_eq!(old.stride, 1);
+
+    let zero = RvaeTrainOptions {
+        stride: 0,
+        ..options(2)
+    };
+    let error = train_rvae(&small(), normalizer, &w, &zero, |_, _| {}).unwrap_err();
+    assert!(
+        matches!(error, IntentError::InvalidArgument { .. })
+            && error.to_string().contains("stride"),
+        "{error}"
+    );
+}
+
 #[test]
 fn same_seed_same_model_and_save_load_is_exact() {
     let (normalizer, w) = data();

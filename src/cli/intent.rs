@@ -87,6 +87,10 @@ pub struct TrainArgs {
     /// Epochs of that MINT-RVAE (paper: 700).
     #[arg(long, default_value_t = 700)]
     rvae_epochs: usize,
+    /// That MINT-RVAE trains on the windows starting every N frames (1: all; 15: chunks).
+    #[arg(long, default_value_t = 1,
+        value_parser = window_stride)]
+    rvae_stride: usize,
     /// Minority / majority window ratio after augmentation (1.0: balanced).
     #[arg(long, default_value_t = 1.0)]
     augment_ratio: f64,
@@ -138,6 +142,10 @@ pub struct EvalArgs {
     /// Protocol: MINT-RVAE training epochs (paper: 700).
     #[arg(long, default_value_t = 700)]
     rvae_epochs: usize,
+    /// Protocol: MINT-RVAE trains on the windows starting every N frames (1: all; 15: chunks).
+    #[arg(long, default_value_t = 1,
+        value_parser = window_stride)]
+    rvae_stride: usize,
     /// Protocol: cross-validation folds (paper: 5).
     #[arg(long, default_value_t = 5)]
     folds: usize,
@@ -199,6 +207,11 @@ pub struct RvaeTrainArgs {
     /// several times slower).
     #[arg(long, value_enum, default_value = "backprop")]
     engine: Engine,
+    /// Train on the windows starting every N frames of a track: 1, every sliding window; 15,
+    /// non-overlapping chunks (the paper gives no stride).
+    #[arg(long, default_value_t = 1,
+        value_parser = window_stride)]
+    stride: usize,
 }
 
 #[derive(Debug, Clone, Copy, ValueEnum)]
@@ -292,6 +305,7 @@ fn train_one(
         augment: (args.augment == Some(Augment::MintRvae)).then(|| Augmentation {
             rvae_model: args.rvae_model.clone(),
             rvae_epochs: args.rvae_epochs,
+            rvae_stride: args.rvae_stride,
             ratio: args.augment_ratio,
         }),
     };
@@ -480,6 +494,17 @@ fn eval_command(args: &EvalArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// A MINT-RVAE window stride: a whole number of frames, 1 or more.
+fn window_stride(text: &str) -> Result<usize, String> {
+    match text.parse::<usize>() {
+        Ok(0) => {
+            Err("expected 1 or more (1 takes every window, 15 non-overlapping chunks)".to_owned())
+        }
+        Ok(stride) => Ok(stride),
+        Err(e) => Err(format!("{e}; expected a whole number of frames, 1 or more")),
+    }
+}
+
 fn rows_and_windows(data: &Path) -> anyhow::Result<(Normalizer, Vec<Window>)> {
     let rows = read_rows(data)?;
     if rows.is_empty() {
@@ -503,6 +528,7 @@ fn rvae_train_command(args: &RvaeTrainArgs) -> anyhow::Result<()> {
             Engine::Backprop => RvaeEngine::Backprop,
             Engine::Autodiff => RvaeEngine::Autodiff,
         },
+        stride: args.stride,
         ..RvaeTrainOptions::default()
     };
     options.loss.warmup_epochs = args.warmup_epochs;
@@ -517,10 +543,12 @@ fn rvae_train_command(args: &RvaeTrainArgs) -> anyhow::Result<()> {
     let epochs = &model.training.epochs;
     let first = epochs.first().map_or(f64::NAN, |e| e.total);
     let last = epochs.last().map_or(f64::NAN, |e| e.total);
+    let trained_on = || training.iter().filter(|w| model.training.options.takes(w));
     println!(
-        "trained MINT-RVAE on {} windows ({} positive) for {} epochs: loss {first:.4} → {last:.4}; saved {} (loss curve loss.png)",
-        training.len(),
-        training.iter().filter(|w| window_is_positive(w)).count(),
+        "trained MINT-RVAE on {} windows ({} positive; stride {}) for {} epochs: loss {first:.4} → {last:.4}; saved {} (loss curve loss.png)",
+        trained_on().count(),
+        trained_on().filter(|w| window_is_positive(w)).count(),
+        args.stride,
         epochs.len(),
         args.out.display()
     );
@@ -651,6 +679,7 @@ fn protocol_command(args: &EvalArgs) -> anyhow::Result<()> {
     options.train.epochs = args.epochs;
     options.train.seed = args.seed;
     options.rvae_train.epochs = args.rvae_epochs;
+    options.rvae_train.stride = args.rvae_stride;
     options.rvae_train.seed = args.seed;
     let bar = progress::bar(1, "paper protocol");
     let results = run_protocol(&rows, &options, |done, total, what| {
