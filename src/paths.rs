@@ -12,15 +12,23 @@ pub fn asset_dir() -> PathBuf {
     hri_sim::human::assets::default_asset_dir(&cache_dir())
 }
 
-/// The repository's scenario folder: `./scenarios` when run from the repository root, else the
-/// one next to the sources this binary was built from.
-#[must_use]
-pub fn scenarios_dir() -> PathBuf {
-    let local = PathBuf::from("scenarios");
-    if local.is_dir() {
+/// A path of the repository: under the working directory when it is there (run from the
+/// repository root, as the scripts and cargo's test runner do), else next to the sources this
+/// binary was built from. The working directory comes first because cargo reuses a build made
+/// in another checkout that shares its target folder, and the path compiled in is that
+/// checkout's, which may be gone or hold other files.
+fn in_repository(relative: &str) -> PathBuf {
+    let local = PathBuf::from(relative);
+    if local.exists() {
         return local;
     }
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenarios")
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(relative)
+}
+
+/// The repository's scenario folder (`scenarios`, found as [`repository_file`] finds files).
+#[must_use]
+pub fn scenarios_dir() -> PathBuf {
+    in_repository("scenarios")
 }
 
 /// The shipped regression suites (`scenarios/suites`).
@@ -29,8 +37,9 @@ pub fn suites_dir() -> PathBuf {
     scenarios_dir().join("suites")
 }
 
-/// A file of the repository (scripts, peers), next to the sources this binary was built from.
+/// A file of the repository (scripts, peers): under the working directory when it is there,
+/// else next to the sources this binary was built from.
 #[must_use]
 pub fn repository_file(relative: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(relative)
+    in_repository(relative)
 }

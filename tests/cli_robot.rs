@@ -64,8 +64,12 @@ fn robot_info_json_has_the_documented_shape() {
 
 #[test]
 fn robot_info_reads_a_urdf_file_and_prints_a_table() {
-    let urdf = concat!(env!("CARGO_MANIFEST_DIR"), "/urdf/mycobot_320.urdf");
-    let output = hri_bench(&["robot", "info", urdf]);
+    let urdf = format!(
+        "{}/urdf/mycobot_320.urdf",
+        std::env::var("CARGO_MANIFEST_DIR")
+            .expect("cargo sets CARGO_MANIFEST_DIR when it runs a test")
+    );
+    let output = hri_bench(&["robot", "info", &urdf]);
     assert!(output.status.success());
     let text = String::from_utf8_lossy(&output.stdout);
     assert!(
@@ -77,11 +81,12 @@ fn robot_info_reads_a_urdf_file_and_prints_a_table() {
 
 #[test]
 fn bad_urdf_exits_non_zero_naming_file_and_line() {
-    let urdf = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/robot/tests/fixtures/unknown_joint_type.urdf"
+    let urdf = format!(
+        "{}/robot/tests/fixtures/unknown_joint_type.urdf",
+        std::env::var("CARGO_MANIFEST_DIR")
+            .expect("cargo sets CARGO_MANIFEST_DIR when it runs a test")
     );
-    let output = hri_bench(&["robot", "info", urdf]);
+    let output = hri_bench(&["robot", "info", &urdf]);
     assert!(!output.status.success());
     let stderr = String::from_utf8_lossy(&output.stderr);
     assert!(stderr.contains("unknown_joint_type.urdf:7"), "{stderr}");
@@ -90,11 +95,12 @@ fn bad_urdf_exits_non_zero_naming_file_and_line() {
 
 #[test]
 fn harmless_elements_are_printed_as_warnings() {
-    let urdf = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/robot/tests/fixtures/harmless_extras.urdf"
+    let urdf = format!(
+        "{}/robot/tests/fixtures/harmless_extras.urdf",
+        std::env::var("CARGO_MANIFEST_DIR")
+            .expect("cargo sets CARGO_MANIFEST_DIR when it runs a test")
     );
-    let output = hri_bench(&["robot", "info", urdf]);
+    let output = hri_bench(&["robot", "info", &urdf]);
     assert!(output.status.success());
     let stderr = String::from_utf8_lossy(&output.stderr);
     assert!(

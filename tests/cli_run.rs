@@ -22,7 +22,10 @@ fn out_dir(name: &str) -> PathBuf {
 fn bench(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_hri-bench"))
         .args(args)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .current_dir(
+            std::env::var("CARGO_MANIFEST_DIR")
+                .expect("cargo sets CARGO_MANIFEST_DIR when it runs a test"),
+        )
         .output()
         .unwrap()
 }
@@ -31,7 +34,10 @@ fn bench(args: &[&str]) -> Output {
 fn bench_within(args: &[&str], limit: std::time::Duration) -> bool {
     let mut child = Command::new(env!("CARGO_BIN_EXE_hri-bench"))
         .args(args)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .current_dir(
+            std::env::var("CARGO_MANIFEST_DIR")
+                .expect("cargo sets CARGO_MANIFEST_DIR when it runs a test"),
+        )
         .stdout(std::process::Stdio::null())
         .stderr(std::process::Stdio::null())
         .spawn()
@@ -217,8 +223,14 @@ fn direct_approach_is_detected_the_arm_greets_and_the_trace_opens() {
     }
     // The repository's Foxglove layout shows only topics the trace has.
     let layout: Value = serde_json::from_slice(
-        &std::fs::read(Path::new(env!("CARGO_MANIFEST_DIR")).join("foxglove/hri-bench.json"))
-            .unwrap(),
+        &std::fs::read(
+            std::path::PathBuf::from(
+                std::env::var("CARGO_MANIFEST_DIR")
+                    .expect("cargo sets CARGO_MANIFEST_DIR when it runs a test"),
+            )
+            .join("foxglove/hri-bench.json"),
+        )
+        .unwrap(),
     )
     .unwrap();
     let mut referenced = Vec::new();
@@ -353,7 +365,10 @@ fn a_killed_perception_node_fails_the_scenario_with_a_reason() {
             "--report",
             dir.to_str().unwrap(),
         ])
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .current_dir(
+            std::env::var("CARGO_MANIFEST_DIR")
+                .expect("cargo sets CARGO_MANIFEST_DIR when it runs a test"),
+        )
         .stdout(Stdio::null())
         .stderr(Stdio::null())
         .spawn()
@@ -469,7 +484,10 @@ fn ctrl_c_still_writes_the_report_and_a_complete_trace() {
         ])
         .arg("--record")
         .arg(&trace)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .current_dir(
+            std::env::var("CARGO_MANIFEST_DIR")
+                .expect("cargo sets CARGO_MANIFEST_DIR when it runs a test"),
+        )
         .stdout(Stdio::null())
         .stderr(Stdio::null())
         .spawn()
@@ -775,7 +793,10 @@ fn a_trace_cut_by_kill_9_is_read_up_to_the_cut_and_replayed() {
     let mut recorder = Command::new(env!("CARGO_BIN_EXE_hri-bench"))
         .args(["record", suite.to_str().unwrap(), "--out"])
         .arg(&trace)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .current_dir(
+            std::env::var("CARGO_MANIFEST_DIR")
+                .expect("cargo sets CARGO_MANIFEST_DIR when it runs a test"),
+        )
         .stdout(Stdio::null())
         .stderr(Stdio::null())
         .spawn()

@@ -32,7 +32,10 @@ fn tune_writes_a_recommendation_plots_and_a_report() {
             ])
             .arg("--out")
             .arg(&out)
-            .current_dir(env!("CARGO_MANIFEST_DIR"))
+            .current_dir(
+                std::env::var("CARGO_MANIFEST_DIR")
+                    .expect("cargo sets CARGO_MANIFEST_DIR when it runs a test"),
+            )
             .output()
             .unwrap()
     };
@@ -91,7 +94,10 @@ fn tune_writes_a_recommendation_plots_and_a_report() {
         .args(["--tau", "0.3:0.9:0.1", "--k-run", "3:9"])
         .args(["--validate", "scenarios/suites/negatives", "--out"])
         .arg(&validated)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .current_dir(
+            std::env::var("CARGO_MANIFEST_DIR")
+                .expect("cargo sets CARGO_MANIFEST_DIR when it runs a test"),
+        )
         .output()
         .unwrap();
     common::assert_succeeded(&output);
@@ -121,7 +127,10 @@ fn tune_writes_a_recommendation_plots_and_a_report() {
             "--detector",
         ])
         .arg(&bad)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .current_dir(
+            std::env::var("CARGO_MANIFEST_DIR")
+                .expect("cargo sets CARGO_MANIFEST_DIR when it runs a test"),
+        )
         .output()
         .unwrap();
     assert!(!output.status.success());

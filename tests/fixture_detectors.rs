@@ -25,7 +25,10 @@ fn run(model: &Path, scenario: &str, report: &Path) -> (bool, Value) {
         .arg(model)
         .arg("--report")
         .arg(report)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .current_dir(
+            std::env::var("CARGO_MANIFEST_DIR")
+                .expect("cargo sets CARGO_MANIFEST_DIR when it runs a test"),
+        )
         .output()
         .unwrap();
     let text = std::fs::read(report.join("report.json")).unwrap_or_else(|_| {

@@ -37,7 +37,11 @@ fn runner(cases: u32) -> TestRunner {
 }
 
 fn repository(relative: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(relative)
+    PathBuf::from(
+        std::env::var("CARGO_MANIFEST_DIR")
+            .expect("cargo sets CARGO_MANIFEST_DIR when it runs a test"),
+    )
+    .join(relative)
 }
 
 fn scratch(name: &str) -> PathBuf {

@@ -11,7 +11,11 @@ use hri_bench::default_model::{self, TRAINING_CASES_FILE, TrainingCase};
 use hri_bench::suite::load_cases;
 
 fn repository(relative: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(relative)
+    PathBuf::from(
+        std::env::var("CARGO_MANIFEST_DIR")
+            .expect("cargo sets CARGO_MANIFEST_DIR when it runs a test"),
+    )
+    .join(relative)
 }
 
 /// A scenario file's script: its people, paths and actions, without the name, description,

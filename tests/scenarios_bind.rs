@@ -18,7 +18,11 @@ const VARIANTS: u32 = 4;
 #[test]
 fn every_person_is_in_view_long_enough_and_every_bound_binds() {
     let assets = HumanAssets::load(&hri_bench::paths::asset_dir()).unwrap();
-    let suites = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenarios/suites");
+    let suites = std::path::PathBuf::from(
+        std::env::var("CARGO_MANIFEST_DIR")
+            .expect("cargo sets CARGO_MANIFEST_DIR when it runs a test"),
+    )
+    .join("scenarios/suites");
     let cases = load_cases(&suites, Some(VARIANTS), 0).unwrap();
     // Frames in view a decision needs: the warm-up, then k_run frames at or above τ.
     let needed = WINDOW - 1 + K_RUN;

@@ -51,9 +51,10 @@ fn macro_f1_and_balanced_accuracy_by_hand() {
 
 #[test]
 fn agrees_with_scikit_learn_on_random_data() {
-    let text = std::fs::read_to_string(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/tests/fixtures/sklearn_reference.json"
+    let text = std::fs::read_to_string(format!(
+        "{}/tests/fixtures/sklearn_reference.json",
+        std::env::var("CARGO_MANIFEST_DIR")
+            .expect("cargo sets CARGO_MANIFEST_DIR when it runs a test")
     ))
     .unwrap();
     let reference: serde_json::Value = serde_json::from_str(&text).unwrap();

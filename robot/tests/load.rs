@@ -2,16 +2,19 @@
 
 #![allow(clippy::unwrap_used)] // a panic is how a test reports failure
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use hri_robot::{
     Geometry, JointKind, LinkRole, LoadOptions, MeshResolver, RobotError, RobotModel, WarningKind,
 };
 
 fn fixture(name: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("tests/fixtures")
-        .join(name)
+    std::path::PathBuf::from(
+        std::env::var("CARGO_MANIFEST_DIR")
+            .expect("cargo sets CARGO_MANIFEST_DIR when it runs a test"),
+    )
+    .join("tests/fixtures")
+    .join(name)
 }
 
 fn load(name: &str) -> Result<RobotModel, RobotError> {

@@ -169,7 +169,11 @@ fn the_shipped_suites_and_training_scripts_load_and_hold_hundreds_of_sequences()
     for (root, suite) in ["suites", "training"].into_iter().flat_map(|root| {
         ["library", "corridor", "two-person", "negatives"].map(move |suite| (root, suite))
     }) {
-        let root = Path::new(env!("CARGO_MANIFEST_DIR")).join(root);
+        let root = std::path::PathBuf::from(
+            std::env::var("CARGO_MANIFEST_DIR")
+                .expect("cargo sets CARGO_MANIFEST_DIR when it runs a test"),
+        )
+        .join(root);
         let scenarios = load_suite(&root.join(suite)).unwrap();
         assert!(!scenarios.is_empty(), "{suite}");
         for scenario in scenarios {
