@@ -19,6 +19,14 @@ use hri_intent::data::{FrameRow, write_jsonl};
 use hri_intent::features::FEATURE_DIM;
 use hri_perception::onnx_writer::{int_attribute, ints_attribute, model, node, value_info};
 
+/// This package's folder, read when the test runs: cargo may reuse a binary built in another
+/// checkout that shares the target folder, with that checkout's path compiled in.
+fn package_dir() -> std::path::PathBuf {
+    std::env::var_os("CARGO_MANIFEST_DIR")
+        .expect("cargo sets CARGO_MANIFEST_DIR when it runs a test")
+        .into()
+}
+
 /// One bad input.
 struct BadInput {
     /// What is wrong with it.
@@ -909,8 +917,7 @@ fn every_bad_input_fails_fast_with_its_exact_error() {
         use std::os::unix::fs::PermissionsExt;
         std::fs::set_permissions(&xdg, std::fs::Permissions::from_mode(0o700)).unwrap();
     }
-    let repo = std::env::var("CARGO_MANIFEST_DIR")
-        .expect("cargo sets CARGO_MANIFEST_DIR when it runs a test");
+    let repo = package_dir().display().to_string();
     let fill = |text: &str| {
         text.replace("{dir}", &dir.display().to_string())
             .replace("{repo}", &repo)
@@ -963,11 +970,7 @@ fn every_bad_input_fails_fast_with_its_exact_error() {
 /// installs or downloads anything: exit 2 and one `error:` line naming what it expected.
 #[test]
 fn the_setup_script_refuses_an_unknown_option_or_stage() {
-    let script = std::path::PathBuf::from(
-        std::env::var("CARGO_MANIFEST_DIR")
-            .expect("cargo sets CARGO_MANIFEST_DIR when it runs a test"),
-    )
-    .join("scripts/setup");
+    let script = package_dir().join("scripts/setup");
     let cases: &[(&[&str], &str)] = &[
         (
             &["--stage", "tests"],

@@ -4,6 +4,14 @@
 
 use std::process::{Command, Output};
 
+/// This package's folder, read when the test runs: cargo may reuse a binary built in another
+/// checkout that shares the target folder, with that checkout's path compiled in.
+fn package_dir() -> std::path::PathBuf {
+    std::env::var_os("CARGO_MANIFEST_DIR")
+        .expect("cargo sets CARGO_MANIFEST_DIR when it runs a test")
+        .into()
+}
+
 fn hri_bench(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_hri-bench"))
         .args(args)
@@ -64,11 +72,10 @@ fn robot_info_json_has_the_documented_shape() {
 
 #[test]
 fn robot_info_reads_a_urdf_file_and_prints_a_table() {
-    let urdf = format!(
-        "{}/urdf/mycobot_320.urdf",
-        std::env::var("CARGO_MANIFEST_DIR")
-            .expect("cargo sets CARGO_MANIFEST_DIR when it runs a test")
-    );
+    let urdf = package_dir()
+        .join("urdf/mycobot_320.urdf")
+        .display()
+        .to_string();
     let output = hri_bench(&["robot", "info", &urdf]);
     assert!(output.status.success());
     let text = String::from_utf8_lossy(&output.stdout);
@@ -81,11 +88,10 @@ fn robot_info_reads_a_urdf_file_and_prints_a_table() {
 
 #[test]
 fn bad_urdf_exits_non_zero_naming_file_and_line() {
-    let urdf = format!(
-        "{}/robot/tests/fixtures/unknown_joint_type.urdf",
-        std::env::var("CARGO_MANIFEST_DIR")
-            .expect("cargo sets CARGO_MANIFEST_DIR when it runs a test")
-    );
+    let urdf = package_dir()
+        .join("robot/tests/fixtures/unknown_joint_type.urdf")
+        .display()
+        .to_string();
     let output = hri_bench(&["robot", "info", &urdf]);
     assert!(!output.status.success());
     let stderr = String::from_utf8_lossy(&output.stderr);
@@ -95,11 +101,10 @@ fn bad_urdf_exits_non_zero_naming_file_and_line() {
 
 #[test]
 fn harmless_elements_are_printed_as_warnings() {
-    let urdf = format!(
-        "{}/robot/tests/fixtures/harmless_extras.urdf",
-        std::env::var("CARGO_MANIFEST_DIR")
-            .expect("cargo sets CARGO_MANIFEST_DIR when it runs a test")
-    );
+    let urdf = package_dir()
+        .join("robot/tests/fixtures/harmless_extras.urdf")
+        .display()
+        .to_string();
     let output = hri_bench(&["robot", "info", &urdf]);
     assert!(output.status.success());
     let stderr = String::from_utf8_lossy(&output.stderr);

@@ -10,6 +10,14 @@ use std::time::{Duration, Instant};
 
 use serde_json::Value;
 
+/// This package's folder, read when the test runs: cargo may reuse a binary built in another
+/// checkout that shares the target folder, with that checkout's path compiled in.
+fn package_dir() -> std::path::PathBuf {
+    std::env::var_os("CARGO_MANIFEST_DIR")
+        .expect("cargo sets CARGO_MANIFEST_DIR when it runs a test")
+        .into()
+}
+
 fn out_dir(name: &str) -> PathBuf {
     let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR"))
         .join("cli_run")
@@ -22,10 +30,7 @@ fn out_dir(name: &str) -> PathBuf {
 fn bench(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_hri-bench"))
         .args(args)
-        .current_dir(
-            std::env::var("CARGO_MANIFEST_DIR")
-                .expect("cargo sets CARGO_MANIFEST_DIR when it runs a test"),
-        )
+        .current_dir(package_dir())
         .output()
         .unwrap()
 }
@@ -34,10 +39,7 @@ fn bench(args: &[&str]) -> Output {
 fn bench_within(args: &[&str], limit: std::time::Duration) -> bool {
     let mut child = Command::new(env!("CARGO_BIN_EXE_hri-bench"))
         .args(args)
-        .current_dir(
-            std::env::var("CARGO_MANIFEST_DIR")
-                .expect("cargo sets CARGO_MANIFEST_DIR when it runs a test"),
-        )
+        .current_dir(package_dir())
         .stdout(std::process::Stdio::null())
         .stderr(std::process::Stdio::null())
         .spawn()
@@ -223,14 +225,7 @@ fn direct_approach_is_detected_the_arm_greets_and_the_trace_opens() {
     }
     // The repository's Foxglove layout shows only topics the trace has.
     let layout: Value = serde_json::from_slice(
-        &std::fs::read(
-            std::path::PathBuf::from(
-                std::env::var("CARGO_MANIFEST_DIR")
-                    .expect("cargo sets CARGO_MANIFEST_DIR when it runs a test"),
-            )
-            .join("foxglove/hri-bench.json"),
-        )
-        .unwrap(),
+        &std::fs::read(package_dir().join("foxglove/hri-bench.json")).unwrap(),
     )
     .unwrap();
     let mut referenced = Vec::new();
@@ -365,10 +360,7 @@ fn a_killed_perception_node_fails_the_scenario_with_a_reason() {
             "--report",
             dir.to_str().unwrap(),
         ])
-        .current_dir(
-            std::env::var("CARGO_MANIFEST_DIR")
-                .expect("cargo sets CARGO_MANIFEST_DIR when it runs a test"),
-        )
+        .current_dir(package_dir())
         .stdout(Stdio::null())
         .stderr(Stdio::null())
         .spawn()
@@ -484,10 +476,7 @@ fn ctrl_c_still_writes_the_report_and_a_complete_trace() {
         ])
         .arg("--record")
         .arg(&trace)
-        .current_dir(
-            std::env::var("CARGO_MANIFEST_DIR")
-                .expect("cargo sets CARGO_MANIFEST_DIR when it runs a test"),
-        )
+        .current_dir(package_dir())
         .stdout(Stdio::null())
         .stderr(Stdio::null())
         .spawn()
@@ -793,10 +782,7 @@ fn a_trace_cut_by_kill_9_is_read_up_to_the_cut_and_replayed() {
     let mut recorder = Command::new(env!("CARGO_BIN_EXE_hri-bench"))
         .args(["record", suite.to_str().unwrap(), "--out"])
         .arg(&trace)
-        .current_dir(
-            std::env::var("CARGO_MANIFEST_DIR")
-                .expect("cargo sets CARGO_MANIFEST_DIR when it runs a test"),
-        )
+        .current_dir(package_dir())
         .stdout(Stdio::null())
         .stderr(Stdio::null())
         .spawn()

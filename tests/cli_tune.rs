@@ -9,6 +9,14 @@ mod common;
 use std::path::PathBuf;
 use std::process::Command;
 
+/// This package's folder, read when the test runs: cargo may reuse a binary built in another
+/// checkout that shares the target folder, with that checkout's path compiled in.
+fn package_dir() -> std::path::PathBuf {
+    std::env::var_os("CARGO_MANIFEST_DIR")
+        .expect("cargo sets CARGO_MANIFEST_DIR when it runs a test")
+        .into()
+}
+
 #[test]
 fn tune_writes_a_recommendation_plots_and_a_report() {
     let out = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("cli_tune");
@@ -32,10 +40,7 @@ fn tune_writes_a_recommendation_plots_and_a_report() {
             ])
             .arg("--out")
             .arg(&out)
-            .current_dir(
-                std::env::var("CARGO_MANIFEST_DIR")
-                    .expect("cargo sets CARGO_MANIFEST_DIR when it runs a test"),
-            )
+            .current_dir(package_dir())
             .output()
             .unwrap()
     };
@@ -94,10 +99,7 @@ fn tune_writes_a_recommendation_plots_and_a_report() {
         .args(["--tau", "0.3:0.9:0.1", "--k-run", "3:9"])
         .args(["--validate", "scenarios/suites/negatives", "--out"])
         .arg(&validated)
-        .current_dir(
-            std::env::var("CARGO_MANIFEST_DIR")
-                .expect("cargo sets CARGO_MANIFEST_DIR when it runs a test"),
-        )
+        .current_dir(package_dir())
         .output()
         .unwrap();
     common::assert_succeeded(&output);
@@ -127,10 +129,7 @@ fn tune_writes_a_recommendation_plots_and_a_report() {
             "--detector",
         ])
         .arg(&bad)
-        .current_dir(
-            std::env::var("CARGO_MANIFEST_DIR")
-                .expect("cargo sets CARGO_MANIFEST_DIR when it runs a test"),
-        )
+        .current_dir(package_dir())
         .output()
         .unwrap();
     assert!(!output.status.success());
