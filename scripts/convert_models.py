@@ -38,6 +38,8 @@ OPSET = 17
 MODELS = {
     "movenet-multipose": ("movenet-multipose", "multi-person COCO-17 pose",
                           "Apache-2.0 (Google MoveNet), packaged MIT by vladmandic"),
+    "movenet-lightning": ("movenet-lightning", "single-person COCO-17 pose on a 192x192 crop",
+                          "Apache-2.0 (Google MoveNet), packaged MIT by vladmandic"),
     "blazeface": ("blazeface", "face detector (back-camera BlazeFace, 256x256)",
                   "Apache-2.0 (Google MediaPipe BlazeFace), packaged MIT by vladmandic"),
     "emotion": ("emotion", "7-class facial emotion (mini-Xception, 64x64 grey)",
@@ -115,6 +117,7 @@ def reference_input(shape, dtype):
 def fixed_shape(name):
     return {
         "movenet-multipose": ([1, 256, 256, 3], np.int32),
+        "movenet-lightning": ([1, 192, 192, 3], np.int32),
         "blazeface": ([1, 256, 256, 3], np.float32),
         "emotion": ([1, 64, 64, 1], np.float32),
     }[name]

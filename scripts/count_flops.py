@@ -18,9 +18,11 @@ import onnx
 import onnxruntime
 
 # The shapes the Rust pipeline feeds (640 x 480 frames): MoveNet at a long side of 256 with
-# the short side padded to a multiple of 32, BlazeFace per head region, emotion per face.
+# the short side padded to a multiple of 32, Lightning per followed person's crop, BlazeFace
+# per head region, emotion per face.
 INPUTS = {
     "movenet-multipose.onnx": [1, 192, 256, 3],
+    "movenet-lightning.onnx": [1, 192, 192, 3],
     "blazeface.onnx": [1, 256, 256, 3],
     "emotion.onnx": [1, 64, 64, 1],
 }

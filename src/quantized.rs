@@ -25,8 +25,8 @@ const CALIBRATION_VARIANTS: u32 = 1;
 
 const COMPLETE: &str = ".complete";
 
-/// How a run sets up perception (`--precision`, `--threads`, `--face-refresh` on `run`,
-/// `test`, `replay` and `node perception`).
+/// How a run sets up perception (`--precision`, `--threads`, `--face-refresh`, `--follow` on
+/// `run`, `test`, `replay` and `node perception`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct PerceptionSettings {
     /// The pose and face networks' precision (default fp32).
@@ -36,6 +36,9 @@ pub struct PerceptionSettings {
     /// Frames between a track's face searches ([`PerceptionConfig::face_refresh`]; 1: every
     /// frame).
     pub face_refresh: u32,
+    /// Follow people with MoveNet Lightning on crops, the multi-person detector every this
+    /// many frames ([`hri_perception::FollowConfig`]); `None`: the detector on every frame.
+    pub follow: Option<u32>,
 }
 
 impl Default for PerceptionSettings {
@@ -44,6 +47,7 @@ impl Default for PerceptionSettings {
             precision: Precision::Fp32,
             threads: hri_perception::DEFAULT_THREADS,
             face_refresh: 1,
+            follow: None,
         }
     }
 }
@@ -60,17 +64,27 @@ impl PerceptionSettings {
                 "0; expected at least 1 (frames between a track's face searches)",
             ));
         }
+        if self.follow == Some(0) {
+            return Err(Error::invalid(
+                "--follow",
+                "0; expected at least 1 (frames between multi-person detections)",
+            ));
+        }
         Ok(())
     }
 
-    /// The settings as reports name them: the precision, and the face-search interval when it
-    /// is not every frame.
+    /// The settings as reports name them: the precision, the face-search interval when it is
+    /// not every frame, and the detector's interval when people are followed on crops.
     #[must_use]
     pub fn label(&self) -> String {
-        match self.face_refresh {
-            1 => self.precision.name().to_owned(),
-            n => format!("{}, faces every {n} frames", self.precision),
+        let mut label = self.precision.name().to_owned();
+        if self.face_refresh != 1 {
+            label.push_str(&format!(", faces every {} frames", self.face_refresh));
         }
+        if let Some(n) = self.follow {
+            label.push_str(&format!(", followed on crops, detector every {n} frames"));
+        }
+        label
     }
 
     /// The perception config, quantising the int8 networks into the cache first if they are
@@ -83,6 +97,7 @@ impl PerceptionSettings {
                 ..hri_perception::RuntimeConfig::default()
             },
             face_refresh: self.face_refresh,
+            follow: self.follow.map(hri_perception::FollowConfig::every),
             ..config(self.precision, progress)?
         })
     }

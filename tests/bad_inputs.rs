@@ -261,6 +261,12 @@ const BAD_INPUTS: &[BadInput] = &[
         code: 1,
     },
     BadInput {
+        what: "following on crops with a zero detector interval",
+        args: &["run", "{dir}/base.toml", "--follow", "0"],
+        error: "error: --follow: 0; expected at least 1 (frames between multi-person detections)",
+        code: 1,
+    },
+    BadInput {
         what: "no runner at all",
         args: &["run", "{dir}/base.toml", "--jobs", "0"],
         error: "error: --jobs: 0; expected at least 1",

@@ -178,6 +178,45 @@ fn direct_approach_is_detected_the_arm_greets_and_the_trace_opens() {
         "fp32, faces every 3 frames"
     );
 
+    // Following people on crops is deterministic too: two replays, the same scores.
+    let follow = |name: &str| {
+        let out = dir.join(name);
+        let replay = bench(&[
+            "replay",
+            trace.to_str().unwrap(),
+            "--face-refresh",
+            "3",
+            "--follow",
+            "5",
+            "--report",
+            out.to_str().unwrap(),
+        ]);
+        assert!(
+            replay.status.success(),
+            "{}",
+            String::from_utf8_lossy(&replay.stderr)
+        );
+        report(&out)
+    };
+    let (first, second) = (follow("replay-follow-a"), follow("replay-follow-b"));
+    assert_eq!(
+        first["perception"],
+        "fp32, faces every 3 frames, followed on crops, detector every 5 frames"
+    );
+    // Every decision, and the per-frame probabilities behind the suite metrics.
+    assert_eq!(
+        first["scenarios"][0]["decisions"],
+        second["scenarios"][0]["decisions"]
+    );
+    for field in ["frame_metrics", "sequence_metrics", "coverage"] {
+        assert!(first["summary"][field].is_object(), "{field}");
+        assert_eq!(first["summary"][field], second["summary"][field], "{field}");
+    }
+    assert_eq!(
+        first["summary"]["median_onset_latency_ms"],
+        second["summary"]["median_onset_latency_ms"]
+    );
+
     // The official Python reader opens the trace, finds its summary (indexed) and every channel.
     let python = cache().join("runtime-venv/bin/python");
     let check = Command::new(python)

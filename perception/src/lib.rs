@@ -21,11 +21,13 @@ pub use error::{PerceptionError, Result};
 pub use face::{EMOTION_CROP_SCALE, EmotionNet, Face, FaceDetector, emotion_crop};
 pub use image::{Frame, Letterbox, iou, nms};
 pub use pipeline::{
-    FaceStatus, FramePoses, NO_FACE_EMOTION, Perception, PerceptionConfig, PersonObservation,
-    PersonStage, PoseStage, Precision, StageTimings, head_region, quantized_models_dir,
+    FaceStatus, FollowConfig, FramePoses, NO_FACE_EMOTION, Perception, PerceptionConfig,
+    PersonObservation, PersonStage, PoseStage, Precision, StageTimings, head_region,
+    quantized_models_dir,
 };
 pub use pose::{
-    MoveNet, PoseDetection, PoseEstimator, PoseFormat, YoloPose, decode_movenet, decode_yolov8,
+    FOLLOW_CROP_SCALE, FollowPose, MoveNet, PoseDetection, PoseEstimator, PoseFormat, PoseRuns,
+    SINGLE_POSE_INPUT, SinglePose, YoloPose, decode_movenet, decode_single_pose, decode_yolov8,
 };
 pub use runtime::{
     DEFAULT_THREADS, InputTensor, Network, OutputTensor, RuntimeConfig, cache_dir, default_library,

@@ -9,7 +9,9 @@ use serde::{Deserialize, Serialize};
 
 use crate::face::{EmotionNet, Face, FaceDetector};
 use crate::image::{Frame, iou};
-use crate::pose::{MoveNet, PoseDetection, PoseEstimator, PoseFormat, YoloPose};
+use crate::pose::{
+    FollowPose, MoveNet, PoseDetection, PoseEstimator, PoseFormat, PoseRuns, SinglePose, YoloPose,
+};
 use crate::runtime::{RuntimeConfig, default_models_dir};
 use crate::track::{Tracker, TrackerConfig};
 use crate::{PerceptionError, Result};
@@ -49,6 +51,16 @@ pub struct StageTimings {
     /// Faces the emotion batch read.
     #[serde(default)]
     pub emotion_reads: u32,
+    /// Multi-person detector passes (1 a frame unless people are followed on crops).
+    #[serde(default = "one")]
+    pub pose_detections: u32,
+    /// Single-person passes over crops ([`PerceptionConfig::follow`]).
+    #[serde(default)]
+    pub pose_crops: u32,
+}
+
+fn one() -> u32 {
+    1
 }
 
 impl StageTimings {
@@ -228,6 +240,29 @@ pub struct PerceptionConfig {
     /// face search is a third of a person's perception time (`bench perception`), and a
     /// rendered expression changes over seconds, not frames.
     pub face_refresh: u32,
+    /// Follow people with MoveNet Lightning on crops between multi-person detections
+    /// ([`FollowPose`]); `None` (the default) runs the multi-person network on every frame.
+    pub follow: Option<FollowConfig>,
+}
+
+/// How [`FollowPose`] follows people between multi-person detections.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct FollowConfig {
+    /// The single-person network (`movenet-lightning.onnx`).
+    pub model: PathBuf,
+    /// Frames between multi-person detections while everyone stays followed.
+    pub detect_every: u32,
+}
+
+impl FollowConfig {
+    /// The setup's Lightning file, detecting every `detect_every` frames.
+    #[must_use]
+    pub fn every(detect_every: u32) -> Self {
+        Self {
+            model: default_models_dir().join("movenet-lightning.onnx"),
+            detect_every,
+        }
+    }
 }
 
 impl PerceptionConfig {
@@ -255,6 +290,7 @@ impl Default for PerceptionConfig {
             emotion_model: models.join("emotion.onnx"),
             tracker: TrackerConfig::default(),
             face_refresh: 1,
+            follow: None,
         }
     }
 }
@@ -324,7 +360,7 @@ impl Perception {
                 reason: format!("{}: expected 0..=1", config.min_person_score),
             });
         }
-        let estimator: Box<dyn PoseEstimator> = match config.pose_format {
+        let detector: Box<dyn PoseEstimator> = match config.pose_format {
             PoseFormat::MoveNet => {
                 let mut net =
                     MoveNet::load(&config.runtime, &config.pose_model, config.pose_input)?;
@@ -334,6 +370,15 @@ impl Perception {
             PoseFormat::Yolov8 => {
                 let mut net =
                     YoloPose::load(&config.runtime, &config.pose_model, config.pose_input)?;
+                net.min_score = config.min_person_score;
+                Box::new(net)
+            }
+        };
+        let estimator: Box<dyn PoseEstimator> = match &config.follow {
+            None => detector,
+            Some(follow) => {
+                let single = SinglePose::load(&config.runtime, &follow.model)?;
+                let mut net = FollowPose::new(detector, single, follow.detect_every)?;
                 net.min_score = config.min_person_score;
                 Box::new(net)
             }
@@ -358,8 +403,9 @@ impl Perception {
         self.timings
     }
 
-    /// Forgets the tracks (start of a new sequence).
+    /// Forgets the tracks and the followed people (start of a new sequence).
     pub fn reset(&mut self) {
+        self.pose.reset();
         self.people.reset();
     }
 
@@ -385,6 +431,8 @@ pub struct FramePoses {
     pub people: Vec<PoseDetection>,
     /// Milliseconds of the pose stage.
     pub pose_ms: f64,
+    /// The networks it ran.
+    pub runs: PoseRuns,
 }
 
 /// The first stage of [`Perception`]: the pose network and its decoding.
@@ -408,7 +456,13 @@ impl PoseStage {
         Ok(FramePoses {
             people,
             pose_ms: ms_since(start),
+            runs: self.estimator.last_runs(),
         })
+    }
+
+    /// Forgets the people followed so far (start of a new sequence).
+    pub fn reset(&mut self) {
+        self.estimator.reset();
     }
 }
 
@@ -450,9 +504,15 @@ impl PersonStage {
         frame: &Frame,
         poses: FramePoses,
     ) -> Result<(Vec<PersonObservation>, StageTimings)> {
-        let FramePoses { people, pose_ms } = poses;
+        let FramePoses {
+            people,
+            pose_ms,
+            runs,
+        } = poses;
         let mut timings = StageTimings {
             pose_ms,
+            pose_detections: runs.detections,
+            pose_crops: runs.crops,
             ..StageTimings::default()
         };
         // Tracking needs only the poses; it runs first so that a track's last face search

@@ -182,6 +182,44 @@ pub struct Accuracy {
 }
 
 impl Accuracy {
+    /// Scores one rendered frame's people against its truth: found, PCK at 0.2 of the visible
+    /// keypoints, face recall.
+    pub fn add_frame<'a>(
+        &mut self,
+        found: &[PersonObservation],
+        truth: impl IntoIterator<Item = &'a hri_sim::PersonTruth>,
+    ) {
+        for person in truth {
+            let Some(truth_box) = person.bbox else {
+                continue;
+            };
+            self.people += 1;
+            let Some(detection) = matched(found, truth_box) else {
+                continue;
+            };
+            self.found += 1;
+            let reach = 0.2 * torso(&person.keypoints);
+            for (k, t) in person.keypoints.iter().enumerate() {
+                if t[2] < 2.0 {
+                    continue;
+                }
+                self.keypoints += 1;
+                let p = detection.keypoints[k];
+                let d =
+                    ((f64::from(p[0]) - t[0]).powi(2) + (f64::from(p[1]) - t[1]).powi(2)).sqrt();
+                self.keypoints_correct += usize::from(d <= reach);
+            }
+            if let Some(face_box) = person.face_box {
+                self.faces += 1;
+                self.faces_found += usize::from(
+                    detection
+                        .face
+                        .is_some_and(|f| inside(centre(f.bbox), face_box)),
+                );
+            }
+        }
+    }
+
     /// PCK at 0.2 on the rendered frames.
     #[must_use]
     pub fn pck(&self) -> f64 {
@@ -284,35 +322,7 @@ pub fn accuracy(
         for (frame, truth) in &snapshots {
             perception.reset();
             let found = perception.process(frame)?;
-            for person in truth {
-                let Some(truth_box) = person.bbox else {
-                    continue;
-                };
-                score.people += 1;
-                let Some(detection) = matched(&found, truth_box) else {
-                    continue;
-                };
-                score.found += 1;
-                let reach = 0.2 * torso(&person.keypoints);
-                for (k, t) in person.keypoints.iter().enumerate() {
-                    if t[2] < 2.0 {
-                        continue;
-                    }
-                    score.keypoints += 1;
-                    let p = detection.keypoints[k];
-                    let d = ((f64::from(p[0]) - t[0]).powi(2) + (f64::from(p[1]) - t[1]).powi(2))
-                        .sqrt();
-                    score.keypoints_correct += usize::from(d <= reach);
-                }
-                if let Some(face_box) = person.face_box {
-                    score.faces += 1;
-                    score.faces_found += usize::from(
-                        detection
-                            .face
-                            .is_some_and(|f| inside(centre(f.bbox), face_box)),
-                    );
-                }
-            }
+            score.add_frame(&found, truth.iter());
             progress.tick();
         }
         for (photo, fp32) in photos.iter().zip(&reference) {

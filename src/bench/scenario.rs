@@ -13,7 +13,15 @@ use zenoh::Wait;
 
 use super::median;
 use crate::error::{Error, Result};
+use crate::quantized::PerceptionSettings;
 use crate::suite::{SuiteOptions, run_suite};
+
+/// The cheaper perception the bench times beside the default: a face search every third frame
+/// per track, and people followed on crops with the multi-person network every 15th frame
+/// (once a second at 15 fps).
+const FAST_FACE_REFRESH: u32 = 3;
+/// See [`FAST_FACE_REFRESH`].
+const FAST_FOLLOW: u32 = 15;
 
 /// What `bench scenario` measures.
 #[derive(Debug, Clone)]
@@ -136,17 +144,46 @@ pub fn measure(
         // rides on the arm, so frame k + 1 shows the command decided on frame k.
         // The factor is over the frame loop; the set-up (world, nodes loading their models,
         // the first frame's shaders) is reported beside it.
-        for (latency, name) in [
-            (0u64, "lockstep"),
-            (1, "lockstep_pipelined_1_frame"),
-            (2, "lockstep_pipelined_2_frames"),
-        ] {
+        // Then serial again with the cheaper settings (`--face-refresh 3 --follow 15`), one
+        // person and three: issue 18's real-time goals are over serial lockstep.
+        let corridor =
+            hri_scenarios::load(&suite.join("corridor/passers-and-approacher.toml"))?.case(0);
+        let fast = PerceptionSettings {
+            face_refresh: FAST_FACE_REFRESH,
+            follow: Some(FAST_FOLLOW),
+            ..PerceptionSettings::default()
+        };
+        let runs = [
+            (&case, 0u64, PerceptionSettings::default(), "lockstep"),
+            (
+                &case,
+                1,
+                PerceptionSettings::default(),
+                "lockstep_pipelined_1_frame",
+            ),
+            (
+                &case,
+                2,
+                PerceptionSettings::default(),
+                "lockstep_pipelined_2_frames",
+            ),
+            (&case, 0, fast, "lockstep_fast"),
+            (
+                &corridor,
+                0,
+                PerceptionSettings::default(),
+                "lockstep_3_people",
+            ),
+            (&corridor, 0, fast, "lockstep_3_people_fast"),
+        ];
+        for (case, latency, perception, name) in runs {
             let mut options = SuiteOptions::new(args.model.clone());
             options.timeout = Duration::from_secs(30);
             options.latency_frames = latency;
+            options.perception = perception;
             let run = run_suite(
                 "bench",
-                std::slice::from_ref(&case),
+                std::slice::from_ref(case),
                 &options,
                 &ProgressBar::hidden(),
             )?;
@@ -163,20 +200,30 @@ pub fn measure(
             out.insert(format!("{name}_real_time_factor"), json!(sim_s / loop_s));
             out.insert(format!("{name}_setup_s"), json!(wall_s - loop_s));
             out.insert(format!("{name}_passed"), json!(passed));
+            out.insert(format!("{name}_perception"), json!(perception.label()));
         }
-        // 4. Where a serial frame's time goes, one person and three, with a face search on
-        // every frame and on every third (`--face-refresh 3`), interleaved.
+        // 4. Where a serial frame's time goes, one person and three: a face search on every
+        // frame, on every third (`--face-refresh 3`), and that with people followed on crops
+        // (`--follow 15`), interleaved.
         for (script, name) in [
             ("library/direct-approach.toml", "stages_1_person"),
             ("corridor/passers-and-approacher.toml", "stages_3_people"),
         ] {
             let case = hri_scenarios::load(&suite.join(script))?.case(0);
-            for face_refresh in [1, 3] {
-                let key = match face_refresh {
-                    1 => name.to_owned(),
-                    n => format!("{name}_face_refresh_{n}"),
-                };
-                let shares = stage_shares(&case, &assets, &args.model, face_refresh, progress)?;
+            for (face_refresh, follow) in [
+                (1, None),
+                (FAST_FACE_REFRESH, None),
+                (FAST_FACE_REFRESH, Some(FAST_FOLLOW)),
+            ] {
+                let mut key = name.to_owned();
+                if face_refresh != 1 {
+                    key.push_str(&format!("_face_refresh_{face_refresh}"));
+                }
+                if let Some(n) = follow {
+                    key.push_str(&format!("_follow_{n}"));
+                }
+                let shares =
+                    stage_shares(&case, &assets, &args.model, face_refresh, follow, progress)?;
                 out.insert(key, shares);
             }
         }
@@ -187,20 +234,24 @@ pub fn measure(
 /// Every stage of the serial loop timed in one thread, without the bus: physics (people and
 /// arm stepped one frame), render, pose, face search, emotion, features + tracking, intent
 /// (one model step and detector update per track). Returns the mean ms per frame of each, its
-/// share, the compute-only real-time factor, and the networks' floor: the GFLOP counted from
-/// their graphs for the searches and faces this case had, over this CPU's fp32 peak on the
-/// perception threads (`bench perception` says how the peak is reckoned).
+/// share, the compute-only real-time factor, the networks' floor (the GFLOP counted from
+/// their graphs for the detections, crops, searches and faces this case had, over this CPU's
+/// fp32 peak on the perception threads; `bench perception` says how the peak is reckoned),
+/// and the pose and faces against the case's truth on every frame (people found, PCK at 0.2,
+/// face recall), so that a cheaper setting's accuracy is read beside its speed.
 pub fn stage_shares(
     case: &hri_scenarios::Case,
     assets: &HumanAssets,
     model: &std::path::Path,
     face_refresh: u32,
+    follow: Option<u32>,
     progress: &ProgressBar,
 ) -> Result<Value> {
-    use hri_perception::{Frame, Perception, PerceptionConfig};
+    use hri_perception::{FollowConfig, Frame, Perception, PerceptionConfig};
     let mut world = World::new(case, assets, true)?;
     let config = PerceptionConfig {
         face_refresh,
+        follow: follow.map(FollowConfig::every),
         ..PerceptionConfig::default()
     };
     let threads = config.runtime.threads as f64;
@@ -212,6 +263,9 @@ pub fn stage_shares(
     // physics, render, pose, face, emotion, features + tracking, intent (ms, summed)
     let mut ms = [0.0f64; 7];
     let (mut searches, mut faces) = (0usize, 0usize);
+    let (mut detections, mut crops) = (0usize, 0usize);
+    // The pose and faces against the truth, as `bench perception` scores its renders.
+    let mut accuracy = super::perception::Accuracy::default();
     let elapsed_ms = |start: Instant| start.elapsed().as_secs_f64() * 1e3;
     for _ in 0..frames {
         let start = Instant::now();
@@ -222,6 +276,7 @@ pub fn stage_shares(
             .ok_or_else(|| Error::invalid("bench scenario", "no frame rendered"))?;
         let frame = Frame::from_rgb(image.width, image.height, image.rgb)?;
         let people = perception.process(&frame)?;
+        accuracy.add_frame(&people, observation.truth.iter().map(|t| &t.truth));
         let t = perception.timings();
         ms[2] += t.pose_ms;
         ms[3] += t.face_ms;
@@ -230,6 +285,8 @@ pub fn stage_shares(
         // The searches and emotion reads that ran (a face refresh skips some).
         searches += t.face_searches as usize;
         faces += t.emotion_reads as usize;
+        detections += t.pose_detections as usize;
+        crops += t.pose_crops as usize;
         let start = Instant::now();
         for person in &people {
             intent.update_track(person.track_id, &person.features, person.bbox)?;
@@ -260,7 +317,8 @@ pub fn stage_shares(
     }
     let flops = super::perception::network_gflop()?;
     let gflop = |name: &str| flops[name]["gflop"].as_f64().unwrap_or(f64::NAN);
-    let network_gflop = (gflop("movenet-multipose") * n
+    let network_gflop = (gflop("movenet-multipose") * detections as f64
+        + gflop("movenet-lightning") * crops as f64
         + gflop("blazeface") * searches as f64
         + gflop("emotion") * faces as f64)
         / n;
@@ -269,6 +327,15 @@ pub fn stage_shares(
     Ok(json!({
         "people": case.people.len(),
         "face_refresh": face_refresh,
+        "follow": follow,
+        "pose_detections": detections,
+        "pose_crops": crops,
+        "accuracy": {
+            "counts": accuracy,
+            "found": accuracy.found as f64 / accuracy.people.max(1) as f64,
+            "pck_0_2": accuracy.pck(),
+            "face_recall": accuracy.face_recall(),
+        },
         "frames": frames,
         "compute_real_time_factor": world.frame_period() * 1e3 / total,
         "ms_per_frame": total,

@@ -429,11 +429,14 @@ fn scenario(args: &ScenarioBenchArgs) -> anyhow::Result<()> {
 fn print_stage_shares(key: &str, value: &serde_json::Value) {
     let number = |v: &serde_json::Value| v.as_f64().unwrap_or(f64::NAN);
     println!(
-        "\n{key}: {} people, {} frames, {:.1} ms a frame, compute-only {:.2}× real time",
+        "\n{key}: {} people, {} frames, {:.1} ms a frame, compute-only {:.2}× real time; \
+         {} multi-person detections, {} single-person crops",
         value["people"],
         value["frames"],
         number(&value["ms_per_frame"]),
-        number(&value["compute_real_time_factor"])
+        number(&value["compute_real_time_factor"]),
+        value["pose_detections"],
+        value["pose_crops"],
     );
     if let Some(stages) = value["stages"].as_object() {
         for (stage, figures) in stages {
@@ -451,6 +454,13 @@ fn print_stage_shares(key: &str, value: &serde_json::Value) {
         number(&value["network_floor_ms_per_frame"]),
         number(&value["peak_gflop_per_s"]),
         value["peak_rule"].as_str().unwrap_or("?")
+    );
+    let accuracy = &value["accuracy"];
+    println!(
+        "  against the truth: {:.3} of people found, PCK@0.2 {:.3}, face recall {:.3}",
+        number(&accuracy["found"]),
+        number(&accuracy["pck_0_2"]),
+        number(&accuracy["face_recall"]),
     );
 }
 

@@ -34,6 +34,9 @@ pub struct DatasetArgs {
     /// Full runs: cases run at once, each on its own runner and nodes (the rows do not change).
     #[arg(long, default_value_t = 1)]
     jobs: usize,
+    /// How perception runs in the full runs (ignored with `--oracle`).
+    #[command(flatten)]
+    perception: super::run::PerceptionArgs,
 }
 
 pub fn run(args: &DatasetArgs) -> anyhow::Result<()> {
@@ -48,6 +51,7 @@ pub fn run(args: &DatasetArgs) -> anyhow::Result<()> {
         let bar = progress::bar(total_frames(&cases), "dataset");
         let options = SuiteOptions {
             jobs: args.jobs,
+            perception: args.perception.settings()?,
             ..SuiteOptions::new(model)
         };
         let rows = perception_rows(&cases, &options, &bar);

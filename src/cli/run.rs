@@ -38,6 +38,11 @@ pub struct PerceptionArgs {
     /// last ones (default 1: every frame).
     #[arg(long, default_value_t = 1)]
     face_refresh: u32,
+    /// Follow each person with MoveNet Lightning on a crop around its last box, and run the
+    /// multi-person network only every N frames, when someone is lost, or while nobody is
+    /// followed (default: the multi-person network on every frame).
+    #[arg(long, value_name = "N")]
+    follow: Option<u32>,
 }
 
 impl PerceptionArgs {
@@ -48,6 +53,7 @@ impl PerceptionArgs {
             precision: self.precision,
             threads: self.threads,
             face_refresh: self.face_refresh,
+            follow: self.follow,
         };
         settings.validate()?;
         hri_bench::quantized::config_with_progress(self.precision)?;

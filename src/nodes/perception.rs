@@ -85,10 +85,12 @@ pub fn spawn_perception(
 ) -> Result<JoinHandle<Result<()>>> {
     let link = Link::new(context, PARTICIPANT);
     spawn_named("perception-pose", move || {
-        let (mut pose_stage, person_stage) = match Perception::new(&config) {
+        let (pose_stage, person_stage) = match Perception::new(&config) {
             Ok(p) => p.into_stages(),
             Err(e) => return serve_failed(&link, Error::from(e)),
         };
+        // Both the reset and the frame handler reach the pose stage (it may follow people).
+        let pose_stage = std::cell::RefCell::new(pose_stage);
         // Two frames queued at most: the pose thread never runs far ahead of the sim.
         let (work, queue) = std::sync::mpsc::sync_channel::<PersonWork>(2);
         let person_thread = spawn_person_stage(link.clone(), person_stage, queue)?;
@@ -96,13 +98,14 @@ pub fn spawn_perception(
             &link,
             CAMERA_IMAGE,
             || {
+                pose_stage.borrow_mut().reset();
                 // A closed queue means the person thread failed; the next frame reports it.
                 let _ = work.send(PersonWork::Reset);
             },
             |bytes| {
                 let (header, rgb) = topics::decode_frame(bytes)?;
                 let frame = Frame::from_rgb(header.width, header.height, rgb.to_vec())?;
-                let poses = pose_stage.estimate(&frame)?;
+                let poses = pose_stage.borrow_mut().estimate(&frame)?;
                 work.send(PersonWork::Frame {
                     header,
                     frame,
