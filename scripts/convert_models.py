@@ -42,6 +42,8 @@ MODELS = {
                           "Apache-2.0 (Google MoveNet), packaged MIT by vladmandic"),
     "blazeface": ("blazeface", "face detector (back-camera BlazeFace, 256x256)",
                   "Apache-2.0 (Google MediaPipe BlazeFace), packaged MIT by vladmandic"),
+    "blazeface-front": ("blazeface-front", "face detector (front-camera BlazeFace, 128x128)",
+                        "Apache-2.0 (Google MediaPipe BlazeFace), packaged MIT by vladmandic"),
     "emotion": ("emotion", "7-class facial emotion (mini-Xception, 64x64 grey)",
                 "MIT (oarriaga/face_classification mini-Xception), packaged MIT by vladmandic"),
 }
@@ -119,6 +121,7 @@ def fixed_shape(name):
         "movenet-multipose": ([1, 256, 256, 3], np.int32),
         "movenet-lightning": ([1, 192, 192, 3], np.int32),
         "blazeface": ([1, 256, 256, 3], np.float32),
+        "blazeface-front": ([1, 128, 128, 3], np.float32),
         "emotion": ([1, 64, 64, 1], np.float32),
     }[name]
 

@@ -24,6 +24,7 @@ INPUTS = {
     "movenet-multipose.onnx": [1, 192, 256, 3],
     "movenet-lightning.onnx": [1, 192, 192, 3],
     "blazeface.onnx": [1, 256, 256, 3],
+    "blazeface-front.onnx": [1, 128, 128, 3],
     "emotion.onnx": [1, 64, 64, 1],
 }
 

@@ -39,6 +39,9 @@ pub struct PerceptionSettings {
     /// Follow people with MoveNet Lightning on crops, the multi-person detector every this
     /// many frames ([`hri_perception::FollowConfig`]); `None`: the detector on every frame.
     pub follow: Option<u32>,
+    /// Which BlazeFace searches the head regions (the front-camera one is fp32 at every
+    /// precision: only the back-camera one is quantised).
+    pub face_model: hri_perception::FaceModel,
 }
 
 impl Default for PerceptionSettings {
@@ -48,6 +51,7 @@ impl Default for PerceptionSettings {
             threads: hri_perception::DEFAULT_THREADS,
             face_refresh: 1,
             follow: None,
+            face_model: hri_perception::FaceModel::Back,
         }
     }
 }
@@ -84,6 +88,9 @@ impl PerceptionSettings {
         if let Some(n) = self.follow {
             label.push_str(&format!(", followed on crops, detector every {n} frames"));
         }
+        if self.face_model != hri_perception::FaceModel::Back {
+            label.push_str(&format!(", {} face model", self.face_model));
+        }
         label
     }
 
@@ -91,6 +98,11 @@ impl PerceptionSettings {
     /// asked for and missing.
     pub fn config(&self, progress: &ProgressBar) -> Result<PerceptionConfig> {
         self.validate()?;
+        let base = config(self.precision, progress)?;
+        let face_model = match self.face_model {
+            hri_perception::FaceModel::Back => base.face_model.clone(),
+            other => other.model_path(),
+        };
         Ok(PerceptionConfig {
             runtime: hri_perception::RuntimeConfig {
                 threads: self.threads,
@@ -98,7 +110,8 @@ impl PerceptionSettings {
             },
             face_refresh: self.face_refresh,
             follow: self.follow.map(hri_perception::FollowConfig::every),
-            ..config(self.precision, progress)?
+            face_model,
+            ..base
         })
     }
 }

@@ -267,6 +267,12 @@ const BAD_INPUTS: &[BadInput] = &[
         code: 1,
     },
     BadInput {
+        what: "an unknown face model",
+        args: &["run", "{dir}/base.toml", "--face-model", "side"],
+        error: "error: invalid value 'side' for '--face-model <FACE_MODEL>': invalid face model: \"side\": expected back or front",
+        code: 2,
+    },
+    BadInput {
         what: "no runner at all",
         args: &["run", "{dir}/base.toml", "--jobs", "0"],
         error: "error: --jobs: 0; expected at least 1",

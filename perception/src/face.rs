@@ -1,5 +1,6 @@
-//! Faces (BlazeFace, back-camera model, 256 × 256) and 7-class emotion (mini-Xception, 64 × 64
-//! grey), with the crop rules both depend on.
+//! Faces (BlazeFace: the back-camera model at 256 × 256 by default, or the front-camera one at
+//! 128 × 128) and 7-class emotion (mini-Xception, 64 × 64 grey), with the crop rules both
+//! depend on.
 
 use std::path::Path;
 
@@ -7,7 +8,7 @@ use crate::image::{Frame, nms};
 use crate::runtime::{InputTensor, Network, RuntimeConfig};
 use crate::{PerceptionError, Result};
 
-/// BlazeFace's input side.
+/// The back-camera BlazeFace's input side, taken when a model does not declare its own.
 const FACE_INPUT: usize = 256;
 /// The emotion network's input side.
 const EMOTION_INPUT: usize = 64;
@@ -44,21 +45,40 @@ fn anchors() -> Vec<[f32; 2]> {
     out
 }
 
-/// BlazeFace over square regions of a frame.
+/// BlazeFace over square regions of a frame. Both of the package's models share the anchor
+/// layout (16 × 16 cells with two anchors, 8 × 8 with six, over the input); they differ in the
+/// input side, which is read from the model.
 #[derive(Debug)]
 pub struct FaceDetector {
     network: Network,
     anchors: Vec<[f32; 2]>,
+    /// Input side in pixels (256 back camera, 128 front camera).
+    input: usize,
     /// Faces below this score are dropped.
     pub min_score: f32,
 }
 
 impl FaceDetector {
-    /// Loads `blazeface.onnx`.
+    /// Loads `blazeface.onnx` or `blazeface-front.onnx`: a square NHWC input whose side is
+    /// a multiple of 16.
     pub fn load(config: &RuntimeConfig, path: &Path) -> Result<Self> {
+        let network = Network::load(config, path)?;
+        let input = match network.input_shape().as_deref() {
+            Some([_, h, w, 3]) if h == w && *h > 0 && h % 16 == 0 => *h as usize,
+            Some([_, h, w, 3]) if *h <= 0 && *w <= 0 => FACE_INPUT,
+            other => {
+                return Err(PerceptionError::ModelShape {
+                    path: path.to_path_buf(),
+                    reason: format!(
+                        "input shape {other:?}, expected [1, S, S, 3] with S a multiple of 16"
+                    ),
+                });
+            }
+        };
         Ok(Self {
-            network: Network::load(config, path)?,
+            network,
             anchors: anchors(),
+            input,
             min_score: 0.5,
         })
     }
@@ -67,11 +87,11 @@ impl FaceDetector {
     pub fn detect_in(&mut self, frame: &Frame, region: [f32; 3]) -> Result<Vec<Face>> {
         let [x, y, side] = region;
         let pixels: Vec<f32> = frame
-            .crop_square(x, y, side, FACE_INPUT)
+            .crop_square(x, y, side, self.input)
             .into_iter()
             .map(|v| v / 127.5 - 1.0)
             .collect();
-        let n = FACE_INPUT as i64;
+        let n = self.input as i64;
         let outputs = self
             .network
             .run("BlazeFace", InputTensor::F32(vec![1, n, n, 3], pixels))?;
@@ -103,7 +123,8 @@ impl FaceDetector {
             .chunks_exact(16)
             .chain(boxes8.values.chunks_exact(16))
             .collect();
-        let scale = side / FACE_INPUT as f32;
+        let input = self.input as f32;
+        let scale = side / input;
         let mut boxes = Vec::new();
         let mut kept_scores = Vec::new();
         for (i, (&logit, raw)) in scores.iter().zip(&raw).enumerate() {
@@ -111,8 +132,8 @@ impl FaceDetector {
             if score < self.min_score {
                 continue;
             }
-            let centre_x = self.anchors[i][0] * FACE_INPUT as f32 + raw[0];
-            let centre_y = self.anchors[i][1] * FACE_INPUT as f32 + raw[1];
+            let centre_x = self.anchors[i][0] * input + raw[0];
+            let centre_y = self.anchors[i][1] * input + raw[1];
             let (w, h) = (raw[2], raw[3]);
             boxes.push([
                 x + (centre_x - w / 2.0) * scale,

@@ -21,7 +21,7 @@ pub use error::{PerceptionError, Result};
 pub use face::{EMOTION_CROP_SCALE, EmotionNet, Face, FaceDetector, emotion_crop};
 pub use image::{Frame, Letterbox, iou, nms};
 pub use pipeline::{
-    FaceStatus, FollowConfig, FramePoses, NO_FACE_EMOTION, Perception, PerceptionConfig,
+    FaceModel, FaceStatus, FollowConfig, FramePoses, NO_FACE_EMOTION, Perception, PerceptionConfig,
     PersonObservation, PersonStage, PoseStage, Precision, StageTimings, head_region,
     quantized_models_dir,
 };

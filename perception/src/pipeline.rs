@@ -208,6 +208,60 @@ impl std::str::FromStr for Precision {
     }
 }
 
+/// Which of the package's BlazeFace models searches the head regions.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum FaceModel {
+    /// The back-camera model, 256 × 256 (0.38 GFLOP a search): the default.
+    #[default]
+    Back,
+    /// The front-camera model, 128 × 128 (0.06 GFLOP a search), trained on faces that fill
+    /// more of the picture.
+    Front,
+}
+
+impl FaceModel {
+    /// Both, in report order.
+    pub const ALL: [Self; 2] = [Self::Back, Self::Front];
+
+    /// The name used on the command line and in reports.
+    #[must_use]
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Back => "back",
+            Self::Front => "front",
+        }
+    }
+
+    /// The setup's fp32 file of this model.
+    #[must_use]
+    pub fn model_path(self) -> PathBuf {
+        match self {
+            Self::Back => default_models_dir().join("blazeface.onnx"),
+            Self::Front => default_models_dir().join("blazeface-front.onnx"),
+        }
+    }
+}
+
+impl std::fmt::Display for FaceModel {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl std::str::FromStr for FaceModel {
+    type Err = PerceptionError;
+    fn from_str(s: &str) -> Result<Self> {
+        Self::ALL
+            .into_iter()
+            .find(|m| m.name() == s)
+            .ok_or_else(|| PerceptionError::InvalidConfig {
+                what: "face model",
+                reason: format!("{s:?}: expected back or front"),
+            })
+    }
+}
+
 /// Where the quantised networks live: `<cache>/models/int8-r2` (bump the revision when the
 /// recipe changes, so a stale file is never loaded).
 #[must_use]

@@ -152,6 +152,14 @@ impl Network {
         })
     }
 
+    /// The first input's shape as the model declares it (−1 for a free dimension), if it is a
+    /// tensor.
+    #[must_use]
+    pub fn input_shape(&self) -> Option<Vec<i64>> {
+        let input = self.session.inputs().first()?;
+        input.dtype().tensor_shape().map(|shape| shape.to_vec())
+    }
+
     /// Names of the model's inputs.
     #[must_use]
     pub fn input_names(&self) -> Vec<String> {

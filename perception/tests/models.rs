@@ -390,3 +390,27 @@ fn following_on_crops_keeps_the_detectors_person_and_detects_again_when_due_or_l
     .to_string();
     assert!(error.contains("detect_every"), "{error}");
 }
+
+#[test]
+fn the_front_camera_face_model_finds_the_astronauts_face_where_the_back_one_does() {
+    use hri_perception::{FaceModel, FaceStatus, Perception, PerceptionConfig};
+    let photo = Frame::read_png(&skimage_photo("astronaut.png")).unwrap();
+    let face = |model: FaceModel| {
+        let mut perception = Perception::new(&PerceptionConfig {
+            face_model: model.model_path(),
+            ..PerceptionConfig::default()
+        })
+        .unwrap();
+        let people = perception.process(&photo).unwrap();
+        assert_eq!(people.len(), 1, "one astronaut");
+        assert_eq!(people[0].face_status, FaceStatus::Found, "{model}");
+        people[0].face.unwrap().bbox
+    };
+    let (back, front) = (face(FaceModel::Back), face(FaceModel::Front));
+    // Boxes scaled from a 128-pixel input: the same face, within a coarser grid.
+    let iou = hri_perception::iou(back, front);
+    assert!(iou > 0.5, "IoU {iou}: back {back:?}, front {front:?}");
+    assert_ne!(back, front, "two models, two boxes");
+    assert_eq!("front".parse::<FaceModel>().ok(), Some(FaceModel::Front));
+    assert!("side".parse::<FaceModel>().is_err());
+}

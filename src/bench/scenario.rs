@@ -19,9 +19,33 @@ use crate::suite::{SuiteOptions, run_suite};
 /// The cheaper perception the bench times beside the default: a face search every third frame
 /// per track, and people followed on crops with the multi-person network every 15th frame
 /// (once a second at 15 fps).
-const FAST_FACE_REFRESH: u32 = 3;
-/// See [`FAST_FACE_REFRESH`].
-const FAST_FOLLOW: u32 = 15;
+const FAST: PerceptionSettings = PerceptionSettings {
+    precision: hri_perception::Precision::Fp32,
+    threads: hri_perception::DEFAULT_THREADS,
+    face_refresh: 3,
+    follow: Some(15),
+    face_model: hri_perception::FaceModel::Back,
+};
+/// [`FAST`] with the front-camera face detector.
+const FASTEST: PerceptionSettings = PerceptionSettings {
+    face_model: hri_perception::FaceModel::Front,
+    ..FAST
+};
+
+/// A key's suffix for the settings that differ from the default.
+fn settings_suffix(settings: &PerceptionSettings) -> String {
+    let mut suffix = String::new();
+    if settings.face_refresh != 1 {
+        suffix.push_str(&format!("_face_refresh_{}", settings.face_refresh));
+    }
+    if let Some(n) = settings.follow {
+        suffix.push_str(&format!("_follow_{n}"));
+    }
+    if settings.face_model != hri_perception::FaceModel::Back {
+        suffix.push_str(&format!("_{}_face", settings.face_model));
+    }
+    suffix
+}
 
 /// What `bench scenario` measures.
 #[derive(Debug, Clone)]
@@ -144,15 +168,11 @@ pub fn measure(
         // rides on the arm, so frame k + 1 shows the command decided on frame k.
         // The factor is over the frame loop; the set-up (world, nodes loading their models,
         // the first frame's shaders) is reported beside it.
-        // Then serial again with the cheaper settings (`--face-refresh 3 --follow 15`), one
-        // person and three: issue 18's real-time goals are over serial lockstep.
+        // Then serial again with the cheaper settings (`--face-refresh 3 --follow 15`, and
+        // that with `--face-model front`), one person and three: issue 18's real-time goals
+        // are over serial lockstep.
         let corridor =
             hri_scenarios::load(&suite.join("corridor/passers-and-approacher.toml"))?.case(0);
-        let fast = PerceptionSettings {
-            face_refresh: FAST_FACE_REFRESH,
-            follow: Some(FAST_FOLLOW),
-            ..PerceptionSettings::default()
-        };
         let runs = [
             (&case, 0u64, PerceptionSettings::default(), "lockstep"),
             (
@@ -167,14 +187,16 @@ pub fn measure(
                 PerceptionSettings::default(),
                 "lockstep_pipelined_2_frames",
             ),
-            (&case, 0, fast, "lockstep_fast"),
+            (&case, 0, FAST, "lockstep_fast"),
+            (&case, 0, FASTEST, "lockstep_fastest"),
             (
                 &corridor,
                 0,
                 PerceptionSettings::default(),
                 "lockstep_3_people",
             ),
-            (&corridor, 0, fast, "lockstep_3_people_fast"),
+            (&corridor, 0, FAST, "lockstep_3_people_fast"),
+            (&corridor, 0, FASTEST, "lockstep_3_people_fastest"),
         ];
         for (case, latency, perception, name) in runs {
             let mut options = SuiteOptions::new(args.model.clone());
@@ -203,27 +225,20 @@ pub fn measure(
             out.insert(format!("{name}_perception"), json!(perception.label()));
         }
         // 4. Where a serial frame's time goes, one person and three: a face search on every
-        // frame, on every third (`--face-refresh 3`), and that with people followed on crops
-        // (`--follow 15`), interleaved.
+        // frame, on every third (`--face-refresh 3`), that with people followed on crops
+        // (`--follow 15`), and that with the front-camera face detector, interleaved.
         for (script, name) in [
             ("library/direct-approach.toml", "stages_1_person"),
             ("corridor/passers-and-approacher.toml", "stages_3_people"),
         ] {
             let case = hri_scenarios::load(&suite.join(script))?.case(0);
-            for (face_refresh, follow) in [
-                (1, None),
-                (FAST_FACE_REFRESH, None),
-                (FAST_FACE_REFRESH, Some(FAST_FOLLOW)),
-            ] {
-                let mut key = name.to_owned();
-                if face_refresh != 1 {
-                    key.push_str(&format!("_face_refresh_{face_refresh}"));
-                }
-                if let Some(n) = follow {
-                    key.push_str(&format!("_follow_{n}"));
-                }
-                let shares =
-                    stage_shares(&case, &assets, &args.model, face_refresh, follow, progress)?;
+            let faces_every_3 = PerceptionSettings {
+                face_refresh: FAST.face_refresh,
+                ..PerceptionSettings::default()
+            };
+            for settings in [PerceptionSettings::default(), faces_every_3, FAST, FASTEST] {
+                let key = format!("{name}{}", settings_suffix(&settings));
+                let shares = stage_shares(&case, &assets, &args.model, &settings, progress)?;
                 out.insert(key, shares);
             }
         }
@@ -243,17 +258,12 @@ pub fn stage_shares(
     case: &hri_scenarios::Case,
     assets: &HumanAssets,
     model: &std::path::Path,
-    face_refresh: u32,
-    follow: Option<u32>,
+    settings: &PerceptionSettings,
     progress: &ProgressBar,
 ) -> Result<Value> {
-    use hri_perception::{FollowConfig, Frame, Perception, PerceptionConfig};
+    use hri_perception::{FaceModel, Frame, Perception};
     let mut world = World::new(case, assets, true)?;
-    let config = PerceptionConfig {
-        face_refresh,
-        follow: follow.map(FollowConfig::every),
-        ..PerceptionConfig::default()
-    };
+    let config = settings.config(&ProgressBar::hidden())?;
     let threads = config.runtime.threads as f64;
     let mut perception = Perception::new(&config)?;
     let mut intent = crate::nodes::IntentTask::load(model, hri_intent::DetectorConfig::default())?;
@@ -319,15 +329,20 @@ pub fn stage_shares(
     let gflop = |name: &str| flops[name]["gflop"].as_f64().unwrap_or(f64::NAN);
     let network_gflop = (gflop("movenet-multipose") * detections as f64
         + gflop("movenet-lightning") * crops as f64
-        + gflop("blazeface") * searches as f64
+        + gflop(match settings.face_model {
+            FaceModel::Back => "blazeface",
+            FaceModel::Front => "blazeface-front",
+        }) * searches as f64
         + gflop("emotion") * faces as f64)
         / n;
     let (peak, rule) = super::perception::peak_gflop_per_s_per_core();
     let network_ms = (ms[2] + ms[3] + ms[4]) / n;
     Ok(json!({
         "people": case.people.len(),
-        "face_refresh": face_refresh,
-        "follow": follow,
+        "face_refresh": settings.face_refresh,
+        "follow": settings.follow,
+        "face_model": settings.face_model.name(),
+        "perception": settings.label(),
         "pose_detections": detections,
         "pose_crops": crops,
         "accuracy": {

@@ -43,6 +43,10 @@ pub struct PerceptionArgs {
     /// followed (default: the multi-person network on every frame).
     #[arg(long, value_name = "N")]
     follow: Option<u32>,
+    /// Which BlazeFace searches the head regions: back (256 × 256, the default) or front
+    /// (128 × 128, a sixth of the work).
+    #[arg(long, default_value = "back", value_parser = parse_face_model)]
+    face_model: hri_perception::FaceModel,
 }
 
 impl PerceptionArgs {
@@ -54,6 +58,7 @@ impl PerceptionArgs {
             threads: self.threads,
             face_refresh: self.face_refresh,
             follow: self.follow,
+            face_model: self.face_model,
         };
         settings.validate()?;
         hri_bench::quantized::config_with_progress(self.precision)?;
@@ -155,6 +160,11 @@ pub struct DemoArgs {
 }
 
 /// Parses `--precision`.
+fn parse_face_model(s: &str) -> Result<hri_perception::FaceModel, String> {
+    s.parse()
+        .map_err(|e: hri_perception::PerceptionError| e.to_string())
+}
+
 pub fn parse_precision(s: &str) -> Result<Precision, String> {
     s.parse()
         .map_err(|e: hri_perception::PerceptionError| e.to_string())
