@@ -243,3 +243,41 @@ fn run_quantize_script(frames_dir: &Path, out: &Path) -> Result<()> {
     }
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_label_names_every_setting_that_differs_from_the_default_and_zeroes_are_refused() {
+        let default = PerceptionSettings::default();
+        assert_eq!(default.label(), "fp32");
+        let fastest = PerceptionSettings {
+            face_refresh: 3,
+            follow: Some(15),
+            face_model: hri_perception::FaceModel::Front,
+            ..default
+        };
+        assert_eq!(
+            fastest.label(),
+            "fp32, faces every 3 frames, followed on crops, detector every 15 frames, front face model"
+        );
+        assert!(fastest.validate().is_ok());
+        for bad in [
+            PerceptionSettings {
+                follow: Some(0),
+                ..default
+            },
+            PerceptionSettings {
+                face_refresh: 0,
+                ..default
+            },
+            PerceptionSettings {
+                threads: 0,
+                ..default
+            },
+        ] {
+            assert!(bad.validate().is_err(), "{bad:?}");
+        }
+    }
+}

@@ -362,3 +362,24 @@ pub fn stage_shares(
         "peak_rule": format!("{rule} × {threads} threads"),
     }))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn each_timed_setting_gets_its_own_key() {
+        let keys: Vec<String> = [PerceptionSettings::default(), FAST, FASTEST]
+            .iter()
+            .map(settings_suffix)
+            .collect();
+        assert_eq!(
+            keys,
+            [
+                "",
+                "_face_refresh_3_follow_15",
+                "_face_refresh_3_follow_15_front_face"
+            ]
+        );
+    }
+}
