@@ -159,38 +159,12 @@ fn direct_approach_is_detected_the_arm_greets_and_the_trace_opens() {
     assert_eq!(replayed["perception"], "fp32");
 
     // Replay takes the perception flags of `run`, and its report names them.
-    let refresh_dir = dir.join("replay-refresh");
-    let replay = bench(&[
-        "replay",
-        trace.to_str().unwrap(),
-        "--face-refresh",
-        "3",
-        "--report",
-        refresh_dir.to_str().unwrap(),
-    ]);
-    assert!(
-        replay.status.success(),
-        "{}",
-        String::from_utf8_lossy(&replay.stderr)
-    );
-    assert_eq!(
-        report(&refresh_dir)["perception"],
-        "fp32, faces every 3 frames"
-    );
-
-    // Following people on crops is deterministic too: two replays, the same scores.
-    let follow = |name: &str| {
+    let replay_with = |name: &str, flags: &[&str]| {
         let out = dir.join(name);
-        let replay = bench(&[
-            "replay",
-            trace.to_str().unwrap(),
-            "--face-refresh",
-            "3",
-            "--follow",
-            "5",
-            "--report",
-            out.to_str().unwrap(),
-        ]);
+        let mut args = vec!["replay", trace.to_str().unwrap()];
+        args.extend_from_slice(flags);
+        args.extend(["--report", out.to_str().unwrap()]);
+        let replay = bench(&args);
         assert!(
             replay.status.success(),
             "{}",
@@ -198,6 +172,13 @@ fn direct_approach_is_detected_the_arm_greets_and_the_trace_opens() {
         );
         report(&out)
     };
+    assert_eq!(
+        replay_with("replay-refresh", &["--face-refresh", "3"])["perception"],
+        "fp32, faces every 3 frames"
+    );
+
+    // Following people on crops is deterministic too: two replays, the same scores.
+    let follow = |name: &str| replay_with(name, &["--face-refresh", "3", "--follow", "5"]);
     let (first, second) = (follow("replay-follow-a"), follow("replay-follow-b"));
     assert_eq!(
         first["perception"],

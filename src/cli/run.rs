@@ -45,7 +45,7 @@ pub struct PerceptionArgs {
     follow: Option<u32>,
     /// Which BlazeFace searches the head regions: back (256 × 256, the default) or front
     /// (128 × 128, a sixth of the work).
-    #[arg(long, default_value = "back", value_parser = parse_face_model)]
+    #[arg(long, default_value = "back", value_parser = parse_setting::<hri_perception::FaceModel>)]
     face_model: hri_perception::FaceModel,
 }
 
@@ -160,14 +160,17 @@ pub struct DemoArgs {
 }
 
 /// Parses `--precision`.
-fn parse_face_model(s: &str) -> Result<hri_perception::FaceModel, String> {
+/// Parses a perception setting (precision, face model) for clap, with the library's message.
+fn parse_setting<T>(s: &str) -> Result<T, String>
+where
+    T: std::str::FromStr<Err = hri_perception::PerceptionError>,
+{
     s.parse()
         .map_err(|e: hri_perception::PerceptionError| e.to_string())
 }
 
 pub fn parse_precision(s: &str) -> Result<Precision, String> {
-    s.parse()
-        .map_err(|e: hri_perception::PerceptionError| e.to_string())
+    parse_setting(s)
 }
 
 impl RunOptions {
