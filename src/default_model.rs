@@ -17,8 +17,11 @@ use crate::error::{Error, Result};
 use crate::suite::{SuiteOptions, load_cases};
 use crate::training::{TrainRequest, train_on_rows};
 
-/// The recipe's name; bump it when the recipe changes.
-pub const RECIPE: &str = "default-gru-multimodal-v9";
+/// The recipe's name; bump it when the recipe changes. v10: the perception rows are made with
+/// the bench's default perception since it became faster (faces every third frame, people
+/// followed on crops, the front-camera face model); v9 made them with every network on every
+/// frame.
+pub const RECIPE: &str = "default-gru-multimodal-v10";
 
 /// Variants per training script in the oracle rows.
 const ORACLE_VARIANTS: u32 = 6;
@@ -110,7 +113,7 @@ pub fn resolve_with_progress(model: Option<&Path>) -> Result<PathBuf> {
     }
     let bar = crate::progress::bar(
         0,
-        "training the default intent model once (14–20 min on 2 cores)",
+        "training the default intent model once (about 6 min on 2 cores in a release build, longer in a debug one)",
     );
     let dir = ensure(&bar);
     bar.finish_and_clear();
@@ -125,8 +128,10 @@ pub fn is_cached() -> Result<bool> {
 /// The default intent model folder, trained first if it is not cached, in three seeded steps:
 /// 1. oracle rows over the training scripts (first 6 variants of each file), and a pose-only
 ///    GRU on them: a bootstrap model for the next step's arm;
-/// 2. full-perception rows (variants 0 and 1 of each file), the arm reacting to the bootstrap
-///    model: MoveNet's and the emotion net's real features on rendered people;
+/// 2. full-perception rows (variants 0 and 1 of each file) with the bench's default
+///    perception ([`crate::quantized::PerceptionSettings::default`]), the arm reacting to the
+///    bootstrap model: MoveNet's and the emotion net's real features on rendered people, read
+///    as the default runs read them;
 /// 3. a multimodal GRU (the paper's best input) on both sets together. The oracle rows alone
 ///    do not transfer: the emotion net reads rendered faces otherwise than the oracle's clean
 ///    vectors, and MoveNet's keypoints on rendered bodies differ from the truth's.

@@ -44,19 +44,42 @@ pub struct PerceptionSettings {
     pub face_model: hri_perception::FaceModel,
 }
 
+/// The default face-search interval: a track's face every third frame (5 times a second at
+/// 15 fps).
+pub const DEFAULT_FACE_REFRESH: u32 = 3;
+/// The default multi-person detection interval while people are followed on crops: every
+/// 15th frame, once a second at 15 fps.
+pub const DEFAULT_FOLLOW: u32 = 15;
+
+/// The bench's default: fp32, faces every [`DEFAULT_FACE_REFRESH`] frames, people followed
+/// on crops with the multi-person network every [`DEFAULT_FOLLOW`] frames, and the
+/// front-camera face model. About twice as fast as [`PerceptionSettings::FULL`] and, with
+/// the default intent model trained on rows made so, better on every suite figure
+/// (ARCHITECTURE.md, "Following on crops").
 impl Default for PerceptionSettings {
     fn default() -> Self {
         Self {
-            precision: Precision::Fp32,
-            threads: hri_perception::DEFAULT_THREADS,
-            face_refresh: 1,
-            follow: None,
-            face_model: hri_perception::FaceModel::Back,
+            face_refresh: DEFAULT_FACE_REFRESH,
+            follow: Some(DEFAULT_FOLLOW),
+            face_model: hri_perception::FaceModel::Front,
+            ..Self::FULL
         }
     }
 }
 
 impl PerceptionSettings {
+    /// Every network on every frame: MultiPose for everyone, the back-camera face model over
+    /// every track's head regions (`--face-refresh 1 --follow off --face-model back`; the
+    /// bench's default up to [`crate::default_model::RECIPE`] v9, and what `bench perception`
+    /// times).
+    pub const FULL: Self = Self {
+        precision: Precision::Fp32,
+        threads: hri_perception::DEFAULT_THREADS,
+        face_refresh: 1,
+        follow: None,
+        face_model: hri_perception::FaceModel::Back,
+    };
+
     /// Refuses zero threads and a zero face refresh, naming the flag.
     pub fn validate(&self) -> Result<()> {
         if self.threads == 0 {
@@ -71,14 +94,15 @@ impl PerceptionSettings {
         if self.follow == Some(0) {
             return Err(Error::invalid(
                 "--follow",
-                "0; expected at least 1 (frames between multi-person detections)",
+                "0; expected off or at least 1 (frames between multi-person detections)",
             ));
         }
         Ok(())
     }
 
-    /// The settings as reports name them: the precision, the face-search interval when it is
-    /// not every frame, and the detector's interval when people are followed on crops.
+    /// The settings as reports name them: the precision, then each departure from
+    /// [`Self::FULL`] (the face-search interval when it is not every frame, the detector's
+    /// interval when people are followed on crops, the face model when it is not the back one).
     #[must_use]
     pub fn label(&self) -> String {
         let mut label = self.precision.name().to_owned();
@@ -249,20 +273,26 @@ mod tests {
     use super::*;
 
     #[test]
-    fn the_label_names_every_setting_that_differs_from_the_default_and_zeroes_are_refused() {
+    fn the_label_names_every_setting_that_departs_from_every_network_on_every_frame_and_zeroes_are_refused()
+     {
+        let full = PerceptionSettings::FULL;
+        assert_eq!(full.label(), "fp32");
         let default = PerceptionSettings::default();
-        assert_eq!(default.label(), "fp32");
-        let fastest = PerceptionSettings {
-            face_refresh: 3,
-            follow: Some(15),
-            face_model: hri_perception::FaceModel::Front,
-            ..default
-        };
         assert_eq!(
-            fastest.label(),
+            default,
+            PerceptionSettings {
+                face_refresh: 3,
+                follow: Some(15),
+                face_model: hri_perception::FaceModel::Front,
+                ..full
+            }
+        );
+        assert_eq!(
+            default.label(),
             "fp32, faces every 3 frames, followed on crops, detector every 15 frames, front face model"
         );
-        assert!(fastest.validate().is_ok());
+        assert!(default.validate().is_ok());
+        assert!(full.validate().is_ok());
         for bad in [
             PerceptionSettings {
                 follow: Some(0),

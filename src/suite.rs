@@ -55,9 +55,9 @@ pub struct SuiteOptions {
     /// Incremented after each case ends (default none): for a caller that watches the run,
     /// e.g. `bench soak` sampling memory between cases.
     pub cases_done: Option<Arc<AtomicUsize>>,
-    /// The perception networks' precision, threads and face-search interval (default fp32,
-    /// [`hri_perception::DEFAULT_THREADS`], faces every frame; int8 files are made into the
-    /// cache on first use, [`crate::quantized`]).
+    /// The perception networks' precision, threads, face-search interval, following and face
+    /// model (default [`PerceptionSettings::default`]; int8 files are made into the cache on
+    /// first use, [`crate::quantized`]).
     pub perception: PerceptionSettings,
     /// Cases run at once, each on its own runner, bus session and nodes (default 1). More than
     /// one needs lockstep, no suite-wide trace and no external nodes; see [`run_suite`].

@@ -263,8 +263,14 @@ const BAD_INPUTS: &[BadInput] = &[
     BadInput {
         what: "following on crops with a zero detector interval",
         args: &["run", "{dir}/base.toml", "--follow", "0"],
-        error: "error: --follow: 0; expected at least 1 (frames between multi-person detections)",
+        error: "error: --follow: 0; expected off or at least 1 (frames between multi-person detections)",
         code: 1,
+    },
+    BadInput {
+        what: "following on crops with neither off nor a number",
+        args: &["run", "{dir}/base.toml", "--follow", "never"],
+        error: "error: invalid value 'never' for '--follow <N|off>': \"never\": expected off or a number of frames",
+        code: 2,
     },
     BadInput {
         what: "an unknown face model",

@@ -156,29 +156,47 @@ fn direct_approach_is_detected_the_arm_greets_and_the_trace_opens() {
         replayed["scenarios"][0]["people"][0]["onset_latency_ms"],
         person["onset_latency_ms"]
     );
-    assert_eq!(replayed["perception"], "fp32");
+    assert_eq!(
+        replayed["perception"],
+        "fp32, faces every 3 frames, followed on crops, detector every 15 frames, front face model"
+    );
 
-    // Replay takes the perception flags of `run`, and its report names them.
-    let replay_with = |name: &str, flags: &[&str]| {
+    // Replay takes the perception flags of `run`, and its report names them. Another
+    // perception may fail the case (the default model was trained on the default's rows), so
+    // only a scored case is asserted here; the determinism replays below must pass.
+    let replay_scored = |name: &str, flags: &[&str]| {
         let out = dir.join(name);
         let mut args = vec!["replay", trace.to_str().unwrap()];
         args.extend_from_slice(flags);
         args.extend(["--report", out.to_str().unwrap()]);
         let replay = bench(&args);
+        let stderr = String::from_utf8_lossy(&replay.stderr).into_owned();
         assert!(
-            replay.status.success(),
-            "{}",
-            String::from_utf8_lossy(&replay.stderr)
+            replay.status.success() || stderr.contains("error: 1 of 1 scenarios failed"),
+            "{stderr}"
         );
-        report(&out)
+        (replay.status.success(), report(&out))
     };
+    let replay_with = |name: &str, flags: &[&str]| {
+        let (passed, report) = replay_scored(name, flags);
+        assert!(passed, "{name}: {}", report["scenarios"][0]["reasons"]);
+        report
+    };
+    let every_network_on_every_frame = [
+        "--face-refresh",
+        "1",
+        "--follow",
+        "off",
+        "--face-model",
+        "back",
+    ];
     assert_eq!(
-        replay_with("replay-refresh", &["--face-refresh", "3"])["perception"],
-        "fp32, faces every 3 frames"
+        replay_scored("replay-full", &every_network_on_every_frame).1["perception"],
+        "fp32"
     );
 
     // Following people on crops is deterministic too: two replays, the same scores.
-    let follow = |name: &str| replay_with(name, &["--face-refresh", "3", "--follow", "5"]);
+    let follow = |name: &str| replay_with(name, &["--follow", "5", "--face-model", "back"]);
     let (first, second) = (follow("replay-follow-a"), follow("replay-follow-b"));
     assert_eq!(
         first["perception"],

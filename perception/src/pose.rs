@@ -231,21 +231,33 @@ pub const FOLLOW_CROP_SCALE: f32 = 1.25;
 
 /// Multi-person pose for less work: a multi-person detector finds people, then MoveNet
 /// Lightning follows each on a crop around its last box. The detector runs on the first frame,
-/// every `detect_every` frames after, on any frame after a person was lost (mean keypoint
-/// confidence under `min_score`, or fewer than two keypoints confident in this frame and the
-/// last), on every frame where two followed boxes overlap (a crop would hold both people),
-/// and on every frame while nobody is followed, so a newcomer waits at most
-/// `detect_every` − 1 frames while others are in view. A followed person's box moves and
+/// every `detect_every` frames after, on the frame after a followed person was lost (mean
+/// keypoint confidence under `min_score`, or fewer than two keypoints confident in this frame
+/// and the last: they walked out of view or turned away), on every frame after someone was
+/// hidden (two crops settled on one person, or a detection found fewer people than were
+/// followed) until it finds as many people as before or `search_after_loss` frames have
+/// passed, on every frame where two followed boxes overlap (a crop would hold both people),
+/// and on every frame while nobody is followed. So a newcomer waits at most `detect_every` − 1
+/// frames while others are in view, and a person who comes back from behind another within
+/// `search_after_loss` frames is found again at once. A followed person's box moves and
 /// scales with its keypoints, so that its box-normalised features keep the detector's
-/// framing. Deterministic: the state is the last frame's poses and a frame counter.
+/// framing. Deterministic: the state is the last frame's poses and frame counters.
 pub struct FollowPose {
     detector: Box<dyn PoseEstimator>,
     single: SinglePose,
     detect_every: u32,
     /// Followed people below this mean keypoint confidence are lost.
     pub min_score: f32,
+    /// Frames the detector runs on after someone was hidden (default 0: only the next one).
+    /// The pipeline sets the tracker's `max_missed`, so the detector searches for as long as
+    /// the hidden person's track coasts and can take them back under their id.
+    pub search_after_loss: u32,
     followed: Vec<Followed>,
     frames_to_detect: u32,
+    /// Frames of search left after someone was hidden, and how many people were followed
+    /// before: the search ends early once the detector finds that many again.
+    searching: u32,
+    expected: usize,
     last_runs: PoseRuns,
 }
 
@@ -355,14 +367,34 @@ impl FollowPose {
             single,
             detect_every,
             min_score: 0.2,
+            search_after_loss: 0,
             followed: Vec::new(),
             frames_to_detect: 0,
+            searching: 0,
+            expected: 0,
             last_runs: PoseRuns::default(),
         })
     }
 
+    /// Searches with the detector until it finds `followed` people again, for at most
+    /// `search_after_loss` frames.
+    fn start_search(&mut self, followed: usize) {
+        self.expected = if self.searching > 0 {
+            self.expected.max(followed)
+        } else {
+            followed
+        };
+        self.searching = self.search_after_loss;
+    }
+
     fn detect(&mut self, frame: &Frame) -> Result<Vec<PoseDetection>> {
         let people = self.detector.estimate(frame)?;
+        if people.len() < self.followed.len() {
+            // Someone followed a frame ago is not found: most likely hidden behind another.
+            self.start_search(self.followed.len());
+        } else if people.len() >= self.expected {
+            self.searching = 0;
+        }
         self.followed = people
             .iter()
             .map(|pose| Followed { pose: pose.clone() })
@@ -393,13 +425,17 @@ impl FollowPose {
         let boxes: Vec<[f32; 4]> = next.iter().map(|p| p.pose.bbox).collect();
         let scores: Vec<f32> = next.iter().map(|p| p.pose.score).collect();
         let kept = nms(&boxes, &scores, 0.5);
-        lost |= kept.len() < next.len();
+        let merged = kept.len() < next.len();
         self.followed = kept.into_iter().map(|i| next[i].clone()).collect();
-        self.frames_to_detect = if lost {
-            0
+        if merged {
+            // One of them is likely hidden behind the other.
+            self.start_search(next.len());
+        }
+        if lost || merged {
+            self.frames_to_detect = 0;
         } else {
-            self.frames_to_detect.saturating_sub(1)
-        };
+            self.frames_to_detect = self.frames_to_detect.saturating_sub(1);
+        }
         Ok(self.followed.iter().map(|p| p.pose.clone()).collect())
     }
 }
@@ -416,7 +452,13 @@ fn crowded(followed: &[Followed]) -> bool {
 
 impl PoseEstimator for FollowPose {
     fn estimate(&mut self, frame: &Frame) -> Result<Vec<PoseDetection>> {
-        if self.followed.is_empty() || self.frames_to_detect == 0 || crowded(&self.followed) {
+        let searching = self.searching > 0;
+        self.searching = self.searching.saturating_sub(1);
+        if self.followed.is_empty()
+            || self.frames_to_detect == 0
+            || searching
+            || crowded(&self.followed)
+        {
             self.detect(frame)
         } else {
             self.follow(frame)
@@ -435,6 +477,8 @@ impl PoseEstimator for FollowPose {
         self.detector.reset();
         self.followed.clear();
         self.frames_to_detect = 0;
+        self.searching = 0;
+        self.expected = 0;
     }
 }
 

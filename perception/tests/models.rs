@@ -319,17 +319,34 @@ fn shifted_right(frame: &Frame, dx: usize) -> Frame {
     Frame::from_rgb(frame.width, frame.height, rgb).unwrap()
 }
 
+/// `left` and `right` side by side in one frame twice as wide.
+fn side_by_side(left: &Frame, right: &Frame) -> Frame {
+    let (w, h) = (left.width as usize, left.height as usize);
+    let mut rgb = Vec::with_capacity(4 * w * h * 3);
+    for y in 0..h {
+        rgb.extend_from_slice(&left.rgb[y * w * 3..(y + 1) * w * 3]);
+        rgb.extend_from_slice(&right.rgb[y * w * 3..(y + 1) * w * 3]);
+    }
+    Frame::from_rgb(left.width * 2, left.height, rgb).unwrap()
+}
+
 #[test]
 fn following_on_crops_keeps_the_detectors_person_and_detects_again_when_due_or_lost() {
-    use hri_perception::{FollowConfig, Perception, PerceptionConfig};
+    use hri_perception::{FollowConfig, Perception, PerceptionConfig, TrackerConfig};
     let photo = Frame::read_png(&skimage_photo("astronaut.png")).unwrap();
     let moved = shifted_right(&photo, 24);
     let black = Frame::from_rgb(photo.width, photo.height, vec![0; photo.rgb.len()]).unwrap();
     let mut detector_only = Perception::new(&PerceptionConfig::default()).unwrap();
     let reference = detector_only.process(&moved).unwrap();
     assert_eq!(reference.len(), 1, "one astronaut");
+    // The tracker coasts a lost track for 2 frames, so the detector searches for 2 after someone
+    // is hidden.
     let mut perception = Perception::new(&PerceptionConfig {
         follow: Some(FollowConfig::every(3)),
+        tracker: TrackerConfig {
+            max_missed: 2,
+            ..TrackerConfig::default()
+        },
         ..PerceptionConfig::default()
     })
     .unwrap();
@@ -373,9 +390,55 @@ fn following_on_crops_keeps_the_detectors_person_and_detects_again_when_due_or_l
         (1, 0),
         "the detector is due on the fourth frame"
     );
-    // A lost person brings the detector back on the next frame; nobody followed keeps it on.
+    // A person lost on a crop (out of view, say) brings the detector back on the next frame.
     let (gone, runs) = step(&black, false);
     assert_eq!((gone.len(), runs), (0, (0, 1)));
+    assert_eq!(step(&moved, false).1, (1, 0));
+    assert_eq!(step(&moved, false).1, (0, 1));
+    assert_eq!(step(&moved, false).1, (0, 1));
+    // A detection that misses someone it followed (hidden behind another, say) keeps the
+    // detector on, with the others followed or not, until it finds as many people again or the
+    // tracker stops coasting the missing track (2 frames here); then crops resume.
+    let two = side_by_side(&photo, &moved);
+    let one = side_by_side(&photo, &black);
+    let (both, runs) = step(&two, true);
+    assert_eq!((both.len(), runs), (2, (1, 0)), "two astronauts");
+    assert_eq!(step(&two, false).1, (0, 2));
+    assert_eq!(step(&two, false).1, (0, 2));
+    let (hidden, runs) = step(&one, false);
+    assert_eq!((hidden.len(), runs), (1, (1, 0)), "the detector is due");
+    assert_eq!(step(&one, false).1, (1, 0), "searching");
+    assert_eq!(step(&one, false).1, (1, 0), "still searching");
+    assert_eq!(step(&one, false).1, (0, 1), "the search timed out");
+    let (hidden, runs) = step(&one, false);
+    assert_eq!((hidden.len(), runs), (1, (0, 1)));
+    // Found again before the search times out: it ends there.
+    let mut two_again = Perception::new(&PerceptionConfig {
+        follow: Some(FollowConfig::every(2)),
+        ..PerceptionConfig::default()
+    })
+    .unwrap();
+    let mut runs_on = |frame: &Frame| {
+        let people = two_again.process(frame).unwrap();
+        let t = two_again.timings();
+        (people, (t.pose_detections, t.pose_crops))
+    };
+    let (both, _) = runs_on(&two);
+    assert_eq!(runs_on(&two).1, (0, 2));
+    assert_eq!(runs_on(&one).1, (1, 0), "the detector is due and finds one");
+    assert_eq!(runs_on(&one).1, (1, 0), "searching");
+    let (back, runs) = runs_on(&two);
+    assert_eq!((back.len(), runs), (2, (1, 0)));
+    let ids = |people: &[hri_perception::PersonObservation]| {
+        let mut ids: Vec<u32> = people.iter().map(|p| p.track_id).collect();
+        ids.sort_unstable();
+        ids
+    };
+    assert_eq!(ids(&back), ids(&both), "the coasting track takes them back");
+    assert_eq!(runs_on(&two).1, (0, 2), "found again: the search is over");
+    // Nobody followed keeps the detector on.
+    assert_eq!(step(&photo, true).1, (1, 0));
+    assert_eq!(step(&black, false).1, (0, 1));
     assert_eq!(step(&black, false).1, (1, 0));
     assert_eq!(step(&black, false).1, (1, 0));
     // A new sequence starts with the detector.

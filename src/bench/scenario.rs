@@ -16,32 +16,25 @@ use crate::error::{Error, Result};
 use crate::quantized::PerceptionSettings;
 use crate::suite::{SuiteOptions, run_suite};
 
-/// The cheaper perception the bench times beside the default: a face search every third frame
-/// per track, and people followed on crops with the multi-person network every 15th frame
-/// (once a second at 15 fps).
-const FAST: PerceptionSettings = PerceptionSettings {
-    precision: hri_perception::Precision::Fp32,
-    threads: hri_perception::DEFAULT_THREADS,
-    face_refresh: 3,
-    follow: Some(15),
-    face_model: hri_perception::FaceModel::Back,
-};
-/// [`FAST`] with the front-camera face detector.
-const FASTEST: PerceptionSettings = PerceptionSettings {
-    face_model: hri_perception::FaceModel::Front,
-    ..FAST
-};
+/// Every network on every frame (the default up to the default model's recipe v9), timed
+/// beside the default.
+const FULL: PerceptionSettings = PerceptionSettings::FULL;
 
-/// A key's suffix for the settings that differ from the default.
+/// A key's suffix for each setting that departs from the default
+/// ([`PerceptionSettings::default`]): none for the default itself.
 fn settings_suffix(settings: &PerceptionSettings) -> String {
+    let default = PerceptionSettings::default();
     let mut suffix = String::new();
-    if settings.face_refresh != 1 {
+    if settings.face_refresh != default.face_refresh {
         suffix.push_str(&format!("_face_refresh_{}", settings.face_refresh));
     }
-    if let Some(n) = settings.follow {
-        suffix.push_str(&format!("_follow_{n}"));
+    if settings.follow != default.follow {
+        match settings.follow {
+            Some(n) => suffix.push_str(&format!("_follow_{n}")),
+            None => suffix.push_str("_no_follow"),
+        }
     }
-    if settings.face_model != hri_perception::FaceModel::Back {
+    if settings.face_model != default.face_model {
         suffix.push_str(&format!("_{}_face", settings.face_model));
     }
     suffix
@@ -168,35 +161,19 @@ pub fn measure(
         // rides on the arm, so frame k + 1 shows the command decided on frame k.
         // The factor is over the frame loop; the set-up (world, nodes loading their models,
         // the first frame's shaders) is reported beside it.
-        // Then serial again with the cheaper settings (`--face-refresh 3 --follow 15`, and
-        // that with `--face-model front`), one person and three: issue 18's real-time goals
-        // are over serial lockstep.
+        // Then serial again with every network on every frame (`--face-refresh 1 --follow off
+        // --face-model back`), and both settings with three people: issue 18's real-time
+        // goals are over serial lockstep.
         let corridor =
             hri_scenarios::load(&suite.join("corridor/passers-and-approacher.toml"))?.case(0);
+        let default = PerceptionSettings::default();
         let runs = [
-            (&case, 0u64, PerceptionSettings::default(), "lockstep"),
-            (
-                &case,
-                1,
-                PerceptionSettings::default(),
-                "lockstep_pipelined_1_frame",
-            ),
-            (
-                &case,
-                2,
-                PerceptionSettings::default(),
-                "lockstep_pipelined_2_frames",
-            ),
-            (&case, 0, FAST, "lockstep_fast"),
-            (&case, 0, FASTEST, "lockstep_fastest"),
-            (
-                &corridor,
-                0,
-                PerceptionSettings::default(),
-                "lockstep_3_people",
-            ),
-            (&corridor, 0, FAST, "lockstep_3_people_fast"),
-            (&corridor, 0, FASTEST, "lockstep_3_people_fastest"),
+            (&case, 0u64, default, "lockstep"),
+            (&case, 1, default, "lockstep_pipelined_1_frame"),
+            (&case, 2, default, "lockstep_pipelined_2_frames"),
+            (&case, 0, FULL, "lockstep_full"),
+            (&corridor, 0, default, "lockstep_3_people"),
+            (&corridor, 0, FULL, "lockstep_3_people_full"),
         ];
         for (case, latency, perception, name) in runs {
             let mut options = SuiteOptions::new(args.model.clone());
@@ -224,19 +201,23 @@ pub fn measure(
             out.insert(format!("{name}_passed"), json!(passed));
             out.insert(format!("{name}_perception"), json!(perception.label()));
         }
-        // 4. Where a serial frame's time goes, one person and three: a face search on every
-        // frame, on every third (`--face-refresh 3`), that with people followed on crops
-        // (`--follow 15`), and that with the front-camera face detector, interleaved.
+        // 4. Where a serial frame's time goes, one person and three: every network on every
+        // frame, then each of the default's savings added in turn (faces every third frame,
+        // people followed on crops, the front-camera face detector: the default).
         for (script, name) in [
             ("library/direct-approach.toml", "stages_1_person"),
             ("corridor/passers-and-approacher.toml", "stages_3_people"),
         ] {
             let case = hri_scenarios::load(&suite.join(script))?.case(0);
-            let faces_every_3 = PerceptionSettings {
-                face_refresh: FAST.face_refresh,
-                ..PerceptionSettings::default()
+            let faces_less_often = PerceptionSettings {
+                face_refresh: default.face_refresh,
+                ..FULL
             };
-            for settings in [PerceptionSettings::default(), faces_every_3, FAST, FASTEST] {
+            let followed = PerceptionSettings {
+                follow: default.follow,
+                ..faces_less_often
+            };
+            for settings in [FULL, faces_less_often, followed, default] {
                 let key = format!("{name}{}", settings_suffix(&settings));
                 let shares = stage_shares(&case, &assets, &args.model, &settings, progress)?;
                 out.insert(key, shares);
@@ -368,17 +349,36 @@ mod tests {
     use super::*;
 
     #[test]
-    fn each_timed_setting_gets_its_own_key() {
-        let keys: Vec<String> = [PerceptionSettings::default(), FAST, FASTEST]
-            .iter()
-            .map(settings_suffix)
-            .collect();
+    fn each_timed_setting_gets_its_own_key_named_by_its_departures_from_the_default() {
+        let faces_less_often = PerceptionSettings {
+            face_refresh: 3,
+            ..FULL
+        };
+        let followed = PerceptionSettings {
+            follow: Some(15),
+            ..faces_less_often
+        };
+        let keys: Vec<String> = [
+            PerceptionSettings::default(),
+            FULL,
+            faces_less_often,
+            followed,
+            PerceptionSettings {
+                follow: Some(5),
+                ..PerceptionSettings::default()
+            },
+        ]
+        .iter()
+        .map(settings_suffix)
+        .collect();
         assert_eq!(
             keys,
             [
                 "",
-                "_face_refresh_3_follow_15",
-                "_face_refresh_3_follow_15_front_face"
+                "_face_refresh_1_no_follow_back_face",
+                "_no_follow_back_face",
+                "_back_face",
+                "_follow_5",
             ]
         );
     }

@@ -35,17 +35,20 @@ pub struct PerceptionArgs {
     #[arg(long, default_value = "fp32", value_parser = parse_precision)]
     precision: Precision,
     /// Search a track's face (and read its emotion) every N frames; in between it keeps its
-    /// last ones (default 1: every frame).
-    #[arg(long, default_value_t = 1)]
+    /// last ones (1: every frame).
+    #[arg(long, default_value_t = PerceptionSettings::default().face_refresh)]
     face_refresh: u32,
     /// Follow each person with MoveNet Lightning on a crop around its last box, and run the
-    /// multi-person network only every N frames, when someone is lost, or while nobody is
-    /// followed (default: the multi-person network on every frame).
-    #[arg(long, value_name = "N")]
-    follow: Option<u32>,
-    /// Which BlazeFace searches the head regions: back (256 × 256, the default) or front
-    /// (128 × 128, a sixth of the work).
-    #[arg(long, default_value = "back", value_parser = parse_setting::<hri_perception::FaceModel>)]
+    /// multi-person network only every N frames, when someone is lost, when two people
+    /// overlap, or while nobody is followed; `off`: the multi-person network on every frame.
+    #[arg(long, value_name = "N|off",
+        default_value_t = FollowArg(PerceptionSettings::default().follow),
+        value_parser = parse_follow)]
+    follow: FollowArg,
+    /// Which BlazeFace searches the head regions: front (128 × 128) or back (256 × 256, six
+    /// times the work; finds smaller faces).
+    #[arg(long, default_value_t = PerceptionSettings::default().face_model,
+        value_parser = parse_setting::<hri_perception::FaceModel>)]
     face_model: hri_perception::FaceModel,
 }
 
@@ -57,7 +60,7 @@ impl PerceptionArgs {
             precision: self.precision,
             threads: self.threads,
             face_refresh: self.face_refresh,
-            follow: self.follow,
+            follow: self.follow.0,
             face_model: self.face_model,
         };
         settings.validate()?;
@@ -159,7 +162,6 @@ pub struct DemoArgs {
     report: PathBuf,
 }
 
-/// Parses `--precision`.
 /// Parses a perception setting (precision, face model) for clap, with the library's message.
 fn parse_setting<T>(s: &str) -> Result<T, String>
 where
@@ -169,8 +171,33 @@ where
         .map_err(|e: hri_perception::PerceptionError| e.to_string())
 }
 
+/// Parses `--precision`.
 pub fn parse_precision(s: &str) -> Result<Precision, String> {
     parse_setting(s)
+}
+
+/// `--follow`: the frames between multi-person detections, or `None` for `off`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+struct FollowArg(Option<u32>);
+
+impl std::fmt::Display for FollowArg {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self.0 {
+            Some(frames) => write!(f, "{frames}"),
+            None => f.write_str("off"),
+        }
+    }
+}
+
+/// Parses `--follow`: `off` or a number of frames (0 is refused later, by
+/// [`PerceptionSettings::validate`], with the other settings' zeroes).
+fn parse_follow(s: &str) -> Result<FollowArg, String> {
+    if s == "off" {
+        return Ok(FollowArg(None));
+    }
+    s.parse()
+        .map(|frames| FollowArg(Some(frames)))
+        .map_err(|_| format!("{s:?}: expected off or a number of frames"))
 }
 
 impl RunOptions {
