@@ -434,7 +434,7 @@ impl Perception {
                 let single = SinglePose::load(&config.runtime, &follow.model)?;
                 let mut net = FollowPose::new(detector, single, follow.detect_every)?;
                 net.min_score = config.min_person_score;
-                net.search_after_loss = config.tracker.max_missed;
+                net.search_when_hidden = config.tracker.max_missed;
                 Box::new(net)
             }
         };

@@ -235,11 +235,11 @@ pub const FOLLOW_CROP_SCALE: f32 = 1.25;
 /// keypoint confidence under `min_score`, or fewer than two keypoints confident in this frame
 /// and the last: they walked out of view or turned away), on every frame after someone was
 /// hidden (two crops settled on one person, or a detection found fewer people than were
-/// followed) until it finds as many people as before or `search_after_loss` frames have
+/// followed) until it finds as many people as before or `search_when_hidden` frames have
 /// passed, on every frame where two followed boxes overlap (a crop would hold both people),
 /// and on every frame while nobody is followed. So a newcomer waits at most `detect_every` − 1
 /// frames while others are in view, and a person who comes back from behind another within
-/// `search_after_loss` frames is found again at once. A followed person's box moves and
+/// `search_when_hidden` frames is found again at once. A followed person's box moves and
 /// scales with its keypoints, so that its box-normalised features keep the detector's
 /// framing. Deterministic: the state is the last frame's poses and frame counters.
 pub struct FollowPose {
@@ -248,10 +248,11 @@ pub struct FollowPose {
     detect_every: u32,
     /// Followed people below this mean keypoint confidence are lost.
     pub min_score: f32,
-    /// Frames the detector runs on after someone was hidden (default 0: only the next one).
+    /// Frames the detector runs on after someone was hidden (default 0: no search beyond the
+    /// other rules).
     /// The pipeline sets the tracker's `max_missed`, so the detector searches for as long as
     /// the hidden person's track coasts and can take them back under their id.
-    pub search_after_loss: u32,
+    pub search_when_hidden: u32,
     followed: Vec<Followed>,
     frames_to_detect: u32,
     /// Frames of search left after someone was hidden, and how many people were followed
@@ -367,7 +368,7 @@ impl FollowPose {
             single,
             detect_every,
             min_score: 0.2,
-            search_after_loss: 0,
+            search_when_hidden: 0,
             followed: Vec::new(),
             frames_to_detect: 0,
             searching: 0,
@@ -377,14 +378,14 @@ impl FollowPose {
     }
 
     /// Searches with the detector until it finds `followed` people again, for at most
-    /// `search_after_loss` frames.
+    /// `search_when_hidden` frames.
     fn start_search(&mut self, followed: usize) {
         self.expected = if self.searching > 0 {
             self.expected.max(followed)
         } else {
             followed
         };
-        self.searching = self.search_after_loss;
+        self.searching = self.search_when_hidden;
     }
 
     fn detect(&mut self, frame: &Frame) -> Result<Vec<PoseDetection>> {
