@@ -212,7 +212,9 @@ impl std::str::FromStr for Precision {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum FaceModel {
-    /// The back-camera model, 256 × 256 (0.38 GFLOP a search): the default.
+    /// The back-camera model, 256 × 256 (0.38 GFLOP a search): the library's default
+    /// ([`PerceptionConfig::default`] runs every network on every frame; the bench's default
+    /// perception uses the front one).
     #[default]
     Back,
     /// The front-camera model, 128 × 128 (0.06 GFLOP a search), trained on faces that fill
