@@ -46,6 +46,7 @@ pub mod score;
 pub mod snapshot;
 pub mod stats;
 pub mod suite;
+pub mod timeline;
 pub mod topics;
 pub mod trace;
 pub mod training;

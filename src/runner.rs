@@ -15,6 +15,8 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
+use crate::timeline::{Point, Timeline};
+
 use hri_scenarios::Case;
 use hri_sim::human::HumanAssets;
 use hri_sim::{Observation, World};
@@ -85,6 +87,8 @@ pub struct Runner {
     /// The renderer of the previous case, reused by the next.
     renderer: std::sync::Mutex<Option<hri_sim::Renderer>>,
     subscriber: Subscriber,
+    /// Where the sim marks each frame's start, render, publication and collection.
+    timeline: Option<Arc<Timeline>>,
 }
 
 /// Result of one case.
@@ -128,13 +132,15 @@ impl Answers {
 
 impl Runner {
     /// Subscribes to the answers of run `run`. `timeout`: how long to wait for a node's
-    /// answer to one frame; `latency_frames`: the pipeline latency L of the lockstep.
+    /// answer to one frame; `latency_frames`: the pipeline latency L of the lockstep;
+    /// `timeline`: where to mark each frame's way round the loop (none by default).
     pub fn new(
         session: zenoh::Session,
         run: &str,
         mode: Mode,
         timeout: Duration,
         latency_frames: u64,
+        timeline: Option<Arc<Timeline>>,
     ) -> Result<Self> {
         let subscriber = session
             .declare_subscriber(format!("hri/{run}/**"))
@@ -149,7 +155,14 @@ impl Runner {
             cases_started: std::sync::atomic::AtomicU64::new(0),
             renderer: std::sync::Mutex::new(None),
             subscriber,
+            timeline,
         })
+    }
+
+    fn mark(&self, point: Point, frame: u64) {
+        if let Some(timeline) = &self.timeline {
+            timeline.mark(point, frame);
+        }
     }
 
     fn put(&self, topic: &str, payload: Vec<u8>) -> Result<()> {
@@ -282,7 +295,9 @@ impl Runner {
                 failure = Some(format!("interrupted at frame {k}"));
                 break;
             }
+            self.mark(Point::SimStart, k);
             let observation = world.observe()?;
+            self.mark(Point::Rendered, k);
             let time_ns = (observation.time * 1e9).round() as u64;
             if let Some(trace) = trace.as_deref_mut() {
                 let truth = TruthMessage {
@@ -296,6 +311,7 @@ impl Runner {
                 trace.record(TRUTH_PEOPLE, &bytes, time_ns)?;
             }
             self.publish_observation(k, &observation, &world, trace.as_deref_mut())?;
+            self.mark(Point::ImagePublished, k);
             answers.published_at.insert(k, Instant::now());
             answers.frame_ns.insert(k, time_ns);
             let mut record = FrameRecord {
@@ -326,6 +342,9 @@ impl Runner {
             if !nothing_due {
                 failure =
                     self.collect(&mut answers, until, deadline, time_ns, trace.as_deref_mut())?;
+            }
+            if let Some(collected) = until {
+                self.mark(Point::Collected, collected);
             }
             if failure.is_some() {
                 records.push(record);

@@ -21,6 +21,7 @@ use crate::nodes::{
 use crate::quantized::PerceptionSettings;
 use crate::report::{Report, RunSettings};
 use crate::runner::{INTERRUPTED, Mode, Runner, run_id, stop_flag};
+use crate::timeline::Timeline;
 use crate::trace::Trace;
 
 /// How to run a suite. [`SuiteOptions::new`] gives the embedded defaults for a model.
@@ -62,6 +63,9 @@ pub struct SuiteOptions {
     /// Cases run at once, each on its own runner, bus session and nodes (default 1). More than
     /// one needs lockstep, no suite-wide trace and no external nodes; see [`run_suite`].
     pub jobs: usize,
+    /// Where the runner and the in-process nodes mark each frame's way round the loop
+    /// (default none; read with one job, so that one case's frames are marked at a time).
+    pub timeline: Option<Arc<Timeline>>,
 }
 
 impl SuiteOptions {
@@ -84,6 +88,7 @@ impl SuiteOptions {
             cases_done: None,
             perception: PerceptionSettings::default(),
             jobs: 1,
+            timeline: None,
         }
     }
 
@@ -398,6 +403,7 @@ fn run_shard_cases(
         session: session.clone(),
         run: run.to_owned(),
         stop: stop.clone(),
+        timeline: options.timeline.clone(),
     };
     let runner = Runner::new(
         session.clone(),
@@ -405,6 +411,7 @@ fn run_shard_cases(
         options.mode,
         options.timeout,
         options.latency_frames,
+        options.timeline.clone(),
     )?;
     let mut handles = Vec::new();
     let mut started = Ok(());

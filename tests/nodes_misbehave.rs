@@ -74,6 +74,7 @@ fn run_with(fault: Fault, tag: &str) -> Vec<String> {
                 session,
                 run,
                 stop: done.clone(),
+                timeline: None,
             },
             dir.join("no-such-model"),
             hri_intent::DetectorConfig::default(),

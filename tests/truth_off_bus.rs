@@ -85,6 +85,7 @@ fn an_outside_session_sees_no_label_or_onset() {
             session: outside.clone(),
             run: run_id.clone(),
             stop: hri_bench::runner::stop_flag(),
+            timeline: None,
         },
         ArmConfig::default(),
     )

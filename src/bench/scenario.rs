@@ -1,8 +1,10 @@
 //! `hri-bench bench scenario`: the closed loop's real-time factors (full perception in serial
 //! and pipelined lockstep, the oracle), Zenoh frame latency on loopback, memory over a long
 //! oracle run, and each stage's share of a serial frame for one and for three people beside
-//! its distance to the floor ([`stage_shares`]).
+//! its distance to the floor ([`stage_shares`]); for the serial lockstep runs, where a
+//! frame's wall time went on its way round the loop (`*_legs_ms`, [`crate::timeline`]).
 
+use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use hri_sim::World;
@@ -15,6 +17,7 @@ use super::median;
 use crate::error::{Error, Result};
 use crate::quantized::PerceptionSettings;
 use crate::suite::{SuiteOptions, run_suite};
+use crate::timeline::Timeline;
 
 /// Every network on every frame (the default up to the default model's recipe v9), timed
 /// beside the default.
@@ -180,6 +183,9 @@ pub fn measure(
             options.timeout = Duration::from_secs(30);
             options.latency_frames = latency;
             options.perception = perception;
+            // Serial runs also say where a frame's wall time went, leg by leg.
+            let timeline = (latency == 0).then(|| Arc::new(Timeline::new()));
+            options.timeline = timeline.clone();
             let run = run_suite(
                 "bench",
                 std::slice::from_ref(case),
@@ -200,6 +206,23 @@ pub fn measure(
             out.insert(format!("{name}_setup_s"), json!(wall_s - loop_s));
             out.insert(format!("{name}_passed"), json!(passed));
             out.insert(format!("{name}_perception"), json!(perception.label()));
+            if let Some(timeline) = timeline {
+                let (legs, frames) = timeline.legs();
+                let total: f64 = legs.iter().map(|(_, ms)| ms).sum();
+                let bus: f64 = legs
+                    .iter()
+                    .filter(|(leg, _)| leg.starts_with("bus_"))
+                    .map(|(_, ms)| ms)
+                    .sum();
+                let mut by_leg: Map<String, Value> = legs
+                    .into_iter()
+                    .map(|(leg, ms)| (leg.to_owned(), json!(ms)))
+                    .collect();
+                by_leg.insert("frames".into(), json!(frames));
+                by_leg.insert("total".into(), json!(total));
+                by_leg.insert("bus".into(), json!(bus));
+                out.insert(format!("{name}_legs_ms"), Value::Object(by_leg));
+            }
         }
         // 4. Where a serial frame's time goes, one person and three: every network on every
         // frame, then each of the default's savings added in turn (faces every third frame,

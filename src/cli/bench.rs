@@ -419,10 +419,30 @@ fn scenario(args: &ScenarioBenchArgs) -> anyhow::Result<()> {
             println!("{key:<28} {value}");
         }
         for (key, value) in out.iter().filter(|(_, v)| v.is_object()) {
-            print_stage_shares(key, value);
+            if key.ends_with("_legs_ms") {
+                print_legs(key, value);
+            } else {
+                print_stage_shares(key, value);
+            }
         }
     }
     Ok(())
+}
+
+/// One `*_legs_ms` entry of `bench scenario`: a serial lockstep frame's way round the loop.
+fn print_legs(key: &str, value: &serde_json::Value) {
+    let number = |v: &serde_json::Value| v.as_f64().unwrap_or(f64::NAN);
+    println!(
+        "\n{key}: {:.1} ms a frame over {} frames, of which the bus {:.2} ms",
+        number(&value["total"]),
+        value["frames"],
+        number(&value["bus"]),
+    );
+    let total = number(&value["total"]);
+    for leg in hri_bench::timeline::LEG_NAMES {
+        let ms = number(&value[leg]);
+        println!("  {leg:<26} {ms:>7.2} ms {:>5.1} %", 100.0 * ms / total);
+    }
 }
 
 /// One `stages_*` entry of `bench scenario` as a table.

@@ -56,6 +56,8 @@ pub fn run(args: &NodeArgs) -> anyhow::Result<()> {
         session: bus.open()?,
         run: args.run_id.clone(),
         stop: stop_flag(),
+        // Its clock is not the runner's: a timeline is for nodes in the runner's process.
+        timeline: None,
     };
     let handle = match args.name.as_str() {
         "perception" => {

@@ -13,6 +13,7 @@ use nalgebra::{Point3, Quaternion, UnitQuaternion, Vector3};
 
 use super::{Link, NodeContext, Participant, decode, serve, serve_failed, spawn_named};
 use crate::error::{Error, Result};
+use crate::timeline::Point;
 use crate::topics::{
     ARM_COMMAND, ARM_STATE, ArmCommand, ArmState, Behaviour, CAMERA_INFO, CameraInfo, INTENT_STATE,
     IntentMessage, NODE_READY, NODE_STATUS, RUN_CONTROL, TrackIntent, WIRE_VERSION,
@@ -287,6 +288,7 @@ pub fn spawn_arm(context: NodeContext, config: ArmConfig) -> Result<JoinHandle<R
                     arm = None;
                 }
                 let intent: IntentMessage = decode(INTENT_STATE, bytes)?;
+                link.mark(Point::ArmStart, intent.frame);
                 // Lockstep determinism: act on this frame's camera and arm state, not on
                 // whichever arrived last (the sim sends both before the frame's image).
                 let deadline = Instant::now() + Duration::from_secs(5);
@@ -307,7 +309,9 @@ pub fn spawn_arm(context: NodeContext, config: ArmConfig) -> Result<JoinHandle<R
                 let command = controller
                     .borrow_mut()
                     .step(&intent, camera.as_ref(), arm.as_ref());
-                link.put_json(ARM_COMMAND, &command)
+                link.put_json(ARM_COMMAND, &command)?;
+                link.mark(Point::ArmPublished, intent.frame);
+                Ok(())
             },
         )
     })

@@ -11,6 +11,7 @@ use hri_intent::{DetectorConfig, IntentStream, OnlineDetector, TrainedModel, war
 use super::{Link, NodeContext, Participant, decode, serve, serve_failed, spawn_named};
 use crate::error::{Context, Error, Result};
 use crate::onnx_intent::{OnnxIntent, OnnxStream};
+use crate::timeline::Point;
 use crate::topics::{
     INTENT_STATE, IntentMessage, NODE_READY, NODE_STATUS, PERCEPTION_PEOPLE, PeopleMessage,
     RUN_CONTROL, TrackIntent, WIRE_VERSION,
@@ -158,8 +159,11 @@ pub fn spawn_intent(
             || task.borrow_mut().reset(),
             |bytes| {
                 let people: PeopleMessage = decode(PERCEPTION_PEOPLE, bytes)?;
+                link.mark(Point::IntentStart, people.frame);
                 let intent = task.borrow_mut().step(&people)?;
-                link.put_json(INTENT_STATE, &intent)
+                link.put_json(INTENT_STATE, &intent)?;
+                link.mark(Point::IntentPublished, people.frame);
+                Ok(())
             },
         )
     })

@@ -26,6 +26,7 @@ pub use intent::{IntentTask, spawn_intent};
 pub use perception::{PerceptionTask, spawn_perception};
 
 use crate::error::{Error, Result};
+use crate::timeline::{Point, Timeline};
 use crate::topics::{self, Control, NODE_READY, NODE_STATUS, NodeReady, NodeStatus, RUN_CONTROL};
 
 /// Who takes part in a run, with the topics it reads and writes.
@@ -100,6 +101,9 @@ pub struct NodeContext {
     pub run: String,
     /// Set to end the node.
     pub stop: Arc<AtomicBool>,
+    /// Where the node marks each frame's way through it (default none; `bench scenario`'s
+    /// lockstep runs, in one process).
+    pub timeline: Option<Arc<Timeline>>,
 }
 
 /// A subscriber with its default FIFO handler.
@@ -123,6 +127,13 @@ impl Link {
 
     pub(crate) fn name(&self) -> &'static str {
         self.participant.name
+    }
+
+    /// Frame `frame` reaches `point` in this node (a no-op without a timeline).
+    pub(crate) fn mark(&self, point: Point, frame: u64) {
+        if let Some(timeline) = &self.context.timeline {
+            timeline.mark(point, frame);
+        }
     }
 
     pub(crate) fn stopped(&self) -> bool {

@@ -14,6 +14,7 @@ use hri_perception::{
 
 use super::{Link, NodeContext, Participant, serve, serve_failed, spawn_named};
 use crate::error::{Error, Result};
+use crate::timeline::Point;
 use crate::topics::{
     self, CAMERA_IMAGE, FrameHeader, NODE_READY, NODE_STATUS, PERCEPTION_PEOPLE, PeopleMessage,
     RUN_CONTROL, WIRE_VERSION,
@@ -104,8 +105,10 @@ pub fn spawn_perception(
             },
             |bytes| {
                 let (header, rgb) = topics::decode_frame(bytes)?;
+                link.mark(Point::PoseStart, header.frame);
                 let frame = Frame::from_rgb(header.width, header.height, rgb.to_vec())?;
                 let poses = pose_stage.borrow_mut().estimate(&frame)?;
+                link.mark(Point::PoseDone, header.frame);
                 work.send(PersonWork::Frame {
                     header,
                     frame,
@@ -140,6 +143,7 @@ fn spawn_person_stage(
                     poses,
                 } => (header, frame, poses),
             };
+            link.mark(Point::PeopleStart, header.frame);
             let published =
                 stage
                     .process(&frame, poses)
@@ -147,6 +151,7 @@ fn spawn_person_stage(
                     .and_then(|(people, timings)| {
                         link.put_json(PERCEPTION_PEOPLE, &people_message(&header, people, timings))
                     });
+            link.mark(Point::PeoplePublished, header.frame);
             if let Err(error) = published {
                 link.report(&error);
                 return Err(error);
