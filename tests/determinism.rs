@@ -19,18 +19,7 @@ use hri_bench::digest::Digest;
 use hri_bench::progress::ProgressBar;
 use hri_bench::suite::{SuiteOptions, run_suite};
 
-/// One person walks toward the robot for 3 s, intending to interact.
-const SHORT: &str = r#"name = "determinism-walk"
-seed = 5
-duration = 3.0
-[[person]]
-start = { x = 4.0, y = 0.3, heading = 180 }
-intent_from = 1
-[[person.action]]
-look = { at = "robot" }
-[[person.action]]
-walk = { to = [[2.0, 0.0]], speed = 1.0 }
-"#;
+mod common;
 
 fn out_dir() -> PathBuf {
     let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("determinism");
@@ -68,7 +57,8 @@ fn channel_digests(path: &Path) -> BTreeMap<String, (usize, u64)> {
 fn two_recordings_and_a_replay_carry_the_same_messages() {
     let dir = out_dir();
     let file = dir.join("walk.toml");
-    std::fs::write(&file, SHORT).unwrap();
+    // One person walks toward the robot for 3 s, intending to interact.
+    std::fs::write(&file, common::walk_up("determinism-walk", 5, 4.0, 0.3)).unwrap();
     let cases = hri_bench::suite::load_cases(&file, Some(1), 0).unwrap();
     let model = hri_bench::default_model::ensure(&ProgressBar::hidden()).unwrap();
     let record = |name: &str| {

@@ -9,24 +9,14 @@ use hri_bench::progress::ProgressBar;
 use hri_bench::suite::{SuiteOptions, load_cases, run_suite};
 use hri_bench::timeline::{LEG_NAMES, Timeline};
 
-const SHORT: &str = r#"name = "timeline"
-seed = 4
-duration = 3.0
-[[person]]
-start = { x = 3.5, y = 0.2, heading = 180 }
-intent_from = 1
-[[person.action]]
-look = { at = "robot" }
-[[person.action]]
-walk = { to = [[2.0, 0.0]], speed = 1.0 }
-"#;
+mod common;
 
 #[test]
 fn every_frame_of_a_serial_case_passes_every_point_and_the_score_is_unchanged() {
     let dir = std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("timeline");
     std::fs::create_dir_all(&dir).unwrap();
     let file = dir.join("short.toml");
-    std::fs::write(&file, SHORT).unwrap();
+    std::fs::write(&file, common::walk_up("timeline", 4, 3.5, 0.2)).unwrap();
     let cases = load_cases(&file, Some(1), 0).unwrap();
     let model = hri_bench::default_model::ensure(&ProgressBar::hidden()).unwrap();
 

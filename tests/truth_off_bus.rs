@@ -15,18 +15,6 @@ use hri_bench::progress::ProgressBar;
 use hri_bench::suite::{SuiteOptions, load_cases, run_suite};
 use zenoh::Wait;
 
-const SHORT: &str = r#"name = "truth-off-bus"
-seed = 9
-duration = 3.0
-[[person]]
-start = { x = 3.5, y = 0.2, heading = 180 }
-intent_from = 1
-[[person.action]]
-look = { at = "robot" }
-[[person.action]]
-walk = { to = [[2.0, 0.0]], speed = 1.0 }
-"#;
-
 /// JSON keys that would give the answers away.
 const TRUTH_KEYS: [&str; 5] = ["label", "onset", "intends", "arrival", "intent_from"];
 
@@ -48,7 +36,7 @@ fn an_outside_session_sees_no_label_or_onset() {
     let dir = std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("truth-off-bus");
     std::fs::create_dir_all(&dir).unwrap();
     let file = dir.join("short.toml");
-    std::fs::write(&file, SHORT).unwrap();
+    std::fs::write(&file, common::walk_up("truth-off-bus", 9, 3.5, 0.2)).unwrap();
     let cases = load_cases(&file, Some(1), 0).unwrap();
     let model = hri_bench::default_model::ensure(&ProgressBar::hidden()).unwrap();
     // A free loopback port for the run's listener.

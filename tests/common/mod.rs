@@ -7,6 +7,24 @@ use std::time::Duration;
 
 use hri_bench::bus::BusConfig;
 
+/// A 3 s scenario: one person starts `x` m in front of the robot, `y` m to its side, looks at
+/// it and walks up to 2 m from it, intending to interact.
+pub fn walk_up(name: &str, seed: u64, x: f64, y: f64) -> String {
+    format!(
+        r#"name = "{name}"
+seed = {seed}
+duration = 3.0
+[[person]]
+start = {{ x = {x:?}, y = {y:?}, heading = 180 }}
+intent_from = 1
+[[person.action]]
+look = {{ at = "robot" }}
+[[person.action]]
+walk = {{ to = [[2.0, 0.0]], speed = 1.0 }}
+"#
+    )
+}
+
 /// A loopback TCP endpoint on a port that is free now.
 pub fn free_endpoint() -> String {
     let port = std::net::TcpListener::bind("127.0.0.1:0")
