@@ -99,8 +99,9 @@ impl Timeline {
         self.record(point, frame, at_us);
     }
 
-    /// Frame `frame` reached `point` at `at_us` microseconds after the timeline began.
-    pub fn record(&self, point: Point, frame: u64, at_us: u64) {
+    /// Frame `frame` reached `point` at `at_us` microseconds after the timeline began (the
+    /// unit tests give the times themselves).
+    fn record(&self, point: Point, frame: u64, at_us: u64) {
         // A poisoned lock only means a marking thread panicked; its marks are still sound.
         let mut marks = self
             .marks
