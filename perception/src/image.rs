@@ -90,21 +90,6 @@ impl Frame {
         writer.finish().map_err(|e| io(e.to_string()))
     }
 
-    /// Bilinear sample of channel `c` at continuous pixel coordinates (pixel centres at +0.5),
-    /// clamped at the border.
-    fn sample(&self, x: f32, y: f32, c: usize) -> f32 {
-        let (w, h) = (self.width as i64, self.height as i64);
-        let fx = (x - 0.5).clamp(0.0, (w - 1) as f32);
-        let fy = (y - 0.5).clamp(0.0, (h - 1) as f32);
-        let (x0, y0) = (fx.floor() as i64, fy.floor() as i64);
-        let (x1, y1) = ((x0 + 1).min(w - 1), (y0 + 1).min(h - 1));
-        let (tx, ty) = (fx - x0 as f32, fy - y0 as f32);
-        let at = |xx: i64, yy: i64| f32::from(self.rgb[((yy * w + xx) * 3) as usize + c]);
-        let top = at(x0, y0) * (1.0 - tx) + at(x1, y0) * tx;
-        let bottom = at(x0, y1) * (1.0 - tx) + at(x1, y1) * tx;
-        top * (1.0 - ty) + bottom * ty
-    }
-
     /// Resamples the square region `[x, x + side) × [y, y + side)` (pixels, may extend past the
     /// border, which reads as black) to `size × size` RGB values in 0..255.
     #[must_use]
@@ -114,22 +99,90 @@ impl Frame {
 
     /// Resamples `width × height` output pixels of `step` frame pixels each, from `(x, y)` on
     /// (the region may extend past the border, which reads as black), to RGB values in 0..255.
+    ///
+    /// Each output value is the bilinear sample at the output pixel's centre (frame pixel
+    /// centres at +0.5, clamped at the border). The taps and weights of a column or a row are
+    /// the same for every pixel in it, so they are worked out once per axis; the arithmetic of
+    /// each value is the per-pixel formula's, operation for operation.
     #[must_use]
     pub fn crop(&self, x: f32, y: f32, step: f32, width: usize, height: usize) -> Vec<f32> {
         let mut out = vec![0.0; width * height * 3];
-        for row in 0..height {
-            let sy = y + (row as f32 + 0.5) * step;
-            for col in 0..width {
-                let sx = x + (col as f32 + 0.5) * step;
-                if sx < 0.0 || sy < 0.0 || sx >= self.width as f32 || sy >= self.height as f32 {
+        let columns = axis_taps(x, step, width, self.width);
+        let rows = axis_taps(y, step, height, self.height);
+        let stride = self.width as usize * 3;
+        for (row, row_tap) in rows.iter().enumerate() {
+            let Some(row_tap) = row_tap else { continue };
+            let near_row = &self.rgb[row_tap.near * stride..][..stride];
+            let far_row = &self.rgb[row_tap.far * stride..][..stride];
+            let out_row = &mut out[row * width * 3..][..width * 3];
+            for (pixel, column_tap) in out_row.chunks_exact_mut(3).zip(&columns) {
+                let Some(column_tap) = column_tap else {
                     continue;
-                }
-                for c in 0..3 {
-                    out[(row * width + col) * 3 + c] = self.sample(sx, sy, c);
+                };
+                let (near, far) = (column_tap.near * 3, column_tap.far * 3);
+                for (c, value) in pixel.iter_mut().enumerate() {
+                    let top = f32::from(near_row[near + c]) * column_tap.near_weight
+                        + f32::from(near_row[far + c]) * column_tap.far_weight;
+                    let bottom = f32::from(far_row[near + c]) * column_tap.near_weight
+                        + f32::from(far_row[far + c]) * column_tap.far_weight;
+                    *value = top * row_tap.near_weight + bottom * row_tap.far_weight;
                 }
             }
         }
         out
+    }
+}
+
+/// The two frame pixels one output column (or row) interpolates between, and their weights.
+#[derive(Debug, Clone, Copy)]
+struct Tap {
+    near: usize,
+    far: usize,
+    /// 1 − t.
+    near_weight: f32,
+    /// t, the distance from `near`'s centre.
+    far_weight: f32,
+}
+
+/// The taps of `count` output pixels of `step` frame pixels each from `start` on, along an
+/// axis of `limit` frame pixels; `None` where the pixel centre falls outside the frame.
+fn axis_taps(start: f32, step: f32, count: usize, limit: u32) -> Vec<Option<Tap>> {
+    let last = limit.saturating_sub(1) as usize;
+    (0..count)
+        .map(|i| {
+            let centre = start + (i as f32 + 0.5) * step;
+            if centre < 0.0 || centre >= limit as f32 {
+                return None;
+            }
+            let position = (centre - 0.5).clamp(0.0, last as f32);
+            // Non-negative after the clamp, so truncation is the floor (and NaN gives 0, as
+            // floor then cast would).
+            let near = position as usize;
+            let t = position - near as f32;
+            Some(Tap {
+                near,
+                far: (near + 1).min(last),
+                near_weight: 1.0 - t,
+                far_weight: t,
+            })
+        })
+        .collect()
+}
+
+/// `value.round() as i32` (halves away from zero), without the call to libm's `roundf` that
+/// x86-64's baseline instruction set needs: the crops feed the int32 networks by the
+/// hundred thousand values.
+#[must_use]
+pub fn round_to_i32(value: f32) -> i32 {
+    let truncated = value as i32;
+    // Exact: |value| < 2²³ here whenever it has a fraction at all.
+    let fraction = value - truncated as f32;
+    if fraction >= 0.5 {
+        truncated.saturating_add(1)
+    } else if fraction <= -0.5 {
+        truncated.saturating_sub(1)
+    } else {
+        truncated
     }
 }
 
@@ -266,6 +319,102 @@ mod tests {
             [5.0, 5.0, 1.0, 1.0],
         ];
         assert_eq!(nms(&boxes, &[0.5, 0.9, 0.7], 0.5), vec![1, 2]);
+    }
+
+    /// The per-pixel bilinear sample `crop` used to call for every value: the definition the
+    /// per-axis taps must reproduce bit for bit.
+    fn reference_sample(frame: &Frame, x: f32, y: f32, c: usize) -> f32 {
+        let (w, h) = (i64::from(frame.width), i64::from(frame.height));
+        let fx = (x - 0.5).clamp(0.0, (w - 1) as f32);
+        let fy = (y - 0.5).clamp(0.0, (h - 1) as f32);
+        let (x0, y0) = (fx.floor() as i64, fy.floor() as i64);
+        let (x1, y1) = ((x0 + 1).min(w - 1), (y0 + 1).min(h - 1));
+        let (tx, ty) = (fx - x0 as f32, fy - y0 as f32);
+        let at = |xx: i64, yy: i64| f32::from(frame.rgb[((yy * w + xx) * 3) as usize + c]);
+        let top = at(x0, y0) * (1.0 - tx) + at(x1, y0) * tx;
+        let bottom = at(x0, y1) * (1.0 - tx) + at(x1, y1) * tx;
+        top * (1.0 - ty) + bottom * ty
+    }
+
+    fn reference_crop(
+        frame: &Frame,
+        x: f32,
+        y: f32,
+        step: f32,
+        width: usize,
+        height: usize,
+    ) -> Vec<f32> {
+        let mut out = vec![0.0; width * height * 3];
+        for row in 0..height {
+            let sy = y + (row as f32 + 0.5) * step;
+            for col in 0..width {
+                let sx = x + (col as f32 + 0.5) * step;
+                if sx < 0.0 || sy < 0.0 || sx >= frame.width as f32 || sy >= frame.height as f32 {
+                    continue;
+                }
+                for c in 0..3 {
+                    out[(row * width + col) * 3 + c] = reference_sample(frame, sx, sy, c);
+                }
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn crops_are_the_per_pixel_bilinear_sample_bit_for_bit() {
+        // A frame of pseudo-random bytes (a fixed LCG), odd-sized so that no axis is special.
+        let (width, height) = (37_u32, 23_u32);
+        let mut state = 12345_u32;
+        let rgb = (0..width * height * 3)
+            .map(|_| {
+                state = state.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+                (state >> 24) as u8
+            })
+            .collect();
+        let frame = Frame::from_rgb(width, height, rgb).unwrap();
+        // Inside, across every border, upscaled, downscaled, fractional origins, one pixel.
+        let regions: [(f32, f32, f32, usize, usize); 7] = [
+            (0.0, 0.0, 1.0, 37, 23),
+            (-4.3, -2.7, 0.61, 41, 29),
+            (20.2, 10.9, 0.37, 64, 64),
+            (-30.0, -30.0, 2.9, 40, 40),
+            (5.5, 3.25, 1.75, 9, 17),
+            (36.6, 22.6, 0.1, 8, 8),
+            (12.0, 7.0, 13.0, 1, 1),
+        ];
+        for (x, y, step, w, h) in regions {
+            let fast = frame.crop(x, y, step, w, h);
+            let reference = reference_crop(&frame, x, y, step, w, h);
+            let fast_bits: Vec<u32> = fast.iter().map(|v| v.to_bits()).collect();
+            let reference_bits: Vec<u32> = reference.iter().map(|v| v.to_bits()).collect();
+            assert_eq!(fast_bits, reference_bits, "crop at ({x}, {y}) step {step}");
+        }
+    }
+
+    #[test]
+    fn rounding_matches_round_then_cast() {
+        let mut values = vec![
+            0.0_f32, -0.0, 0.5, -0.5, 1.5, 2.5, -2.5, 254.5, 255.0, 0.49999997,
+        ];
+        values.extend([
+            f32::NAN,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+            3e9,
+            -3e9,
+            8_388_607.5,
+        ]);
+        values.extend([
+            2_147_483_520.0,
+            -2_147_483_648.0,
+            f32::MAX,
+            f32::MIN_POSITIVE,
+        ]);
+        values.extend((0..20_000).map(|i| i as f32 * 0.0137 - 10.0));
+        values.extend((0..=510).map(|i| i as f32 * 0.5));
+        for value in values {
+            assert_eq!(round_to_i32(value), value.round() as i32, "{value}");
+        }
     }
 
     #[test]

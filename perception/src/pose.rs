@@ -112,7 +112,7 @@ impl PoseEstimator for MoveNet {
         let pixels: Vec<i32> = letterbox
             .apply(frame)
             .into_iter()
-            .map(|v| v.round() as i32)
+            .map(crate::image::round_to_i32)
             .collect();
         let shape = vec![1, letterbox.height as i64, letterbox.width as i64, 3];
         let outputs = self
@@ -188,7 +188,7 @@ impl SinglePose {
         let pixels: Vec<i32> = frame
             .crop_square(x, y, side, SINGLE_POSE_INPUT)
             .into_iter()
-            .map(|v| v.round() as i32)
+            .map(crate::image::round_to_i32)
             .collect();
         let n = SINGLE_POSE_INPUT as i64;
         let outputs = self.network.run(

@@ -102,17 +102,7 @@ pub fn person_truth(
             None => [0.0, 0.0, f64::from(OUTSIDE)],
         })
         .collect();
-    let mut bounds: Option<[usize; 4]> = None;
-    for (i, &pixel_id) in ids.iter().enumerate() {
-        if Some(pixel_id) == instance {
-            let (x, y) = (i % w, i / w);
-            let b = bounds.get_or_insert([x, y, x, y]);
-            b[0] = b[0].min(x);
-            b[1] = b[1].min(y);
-            b[2] = b[2].max(x);
-            b[3] = b[3].max(y);
-        }
-    }
+    let bounds = instance.and_then(|instance| instance_bounds(ids, w, instance));
     let bbox = bounds.map(|[x0, y0, x1, y1]| {
         [
             x0 as f64,
@@ -123,6 +113,29 @@ pub fn person_truth(
     });
     let face_box = face_box(person, camera, w as f64, h as f64);
     assemble(id, person, bbox, face_box, keypoints, expression)
+}
+
+/// The smallest `[x0, y0, x1, y1]` (inclusive) holding every pixel of `ids` (rows of `width`)
+/// that is `instance`, if any is. Row by row: a row without it is skipped by `contains`
+/// (memchr), and in a row with it only the stretches before its first and after its last
+/// pixel are read, so three people cost less than one pass over the frame pixel by pixel.
+fn instance_bounds(ids: &[u8], width: usize, instance: u8) -> Option<[usize; 4]> {
+    if width == 0 {
+        return None;
+    }
+    let mut bounds: Option<[usize; 4]> = None;
+    for (y, row) in ids.chunks(width).enumerate() {
+        if !row.contains(&instance) {
+            continue;
+        }
+        let first = row.iter().position(|&id| id == instance).unwrap_or(0);
+        let last = row.iter().rposition(|&id| id == instance).unwrap_or(first);
+        let b = bounds.get_or_insert([first, y, last, y]);
+        b[0] = b[0].min(first);
+        b[2] = b[2].max(last);
+        b[3] = y;
+    }
+    bounds
 }
 
 /// The parts of a truth record that do not depend on how it was seen: 3-D keypoints and the
@@ -219,4 +232,60 @@ pub fn person_truth_unrendered(
     let bbox = (x1 > x0 + 1.0 && y1 > y0 + 1.0).then_some([x0, y0, x1 - x0, y1 - y0]);
     let face_box = face_box(person, camera, w, h);
     assemble(id, person, bbox, face_box, keypoints, expression)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::instance_bounds;
+
+    /// The definition, pixel by pixel.
+    fn brute_force(ids: &[u8], width: usize, instance: u8) -> Option<[usize; 4]> {
+        let mut bounds: Option<[usize; 4]> = None;
+        for (i, &id) in ids.iter().enumerate() {
+            if id == instance {
+                let (x, y) = (i % width, i / width);
+                let b = bounds.get_or_insert([x, y, x, y]);
+                b[0] = b[0].min(x);
+                b[1] = b[1].min(y);
+                b[2] = b[2].max(x);
+                b[3] = b[3].max(y);
+            }
+        }
+        bounds
+    }
+
+    #[test]
+    fn instance_bounds_are_the_extent_of_the_instances_pixels() {
+        let (width, height) = (29, 17);
+        // Sparse ids from a fixed LCG: most pixels background (0), a few of instances 1–4.
+        let mut state = 7_u32;
+        let ids: Vec<u8> = (0..width * height)
+            .map(|_| {
+                state = state.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+                let draw = (state >> 24) as u8;
+                if draw < 16 { draw % 4 + 1 } else { 0 }
+            })
+            .collect();
+        for instance in 1..=5 {
+            assert_eq!(
+                instance_bounds(&ids, width, instance),
+                brute_force(&ids, width, instance),
+                "instance {instance}"
+            );
+        }
+        assert_eq!(instance_bounds(&ids, width, 5), None);
+        // One pixel in the last column of the last row, and a ragged last row.
+        let mut one = vec![0_u8; width * height];
+        one[width * height - 1] = 9;
+        assert_eq!(
+            instance_bounds(&one, width, 9),
+            Some([width - 1, height - 1, width - 1, height - 1])
+        );
+        assert_eq!(
+            instance_bounds(&one[..width * 2 + 3], width, 0),
+            Some([0, 0, width - 1, 2])
+        );
+        assert_eq!(instance_bounds(&[], width, 1), None);
+        assert_eq!(instance_bounds(&one, 0, 9), None);
+    }
 }
