@@ -490,11 +490,13 @@ impl Runner {
             width: image.width,
             height: image.height,
         };
-        let encoded = topics::encode_frame(&header, &image.rgb);
+        self.put(CAMERA_IMAGE, topics::encode_frame(&header, &image.rgb))?;
+        // Recorded once the frame is on its way, so that perception works while the trace
+        // encodes it; nothing else is recorded in between, so the trace's order is the same.
         if let Some(trace) = trace {
-            trace.record(CAMERA_IMAGE, &encoded, time_ns)?;
+            trace.record_image(image.width, image.height, &image.rgb, time_ns)?;
         }
-        self.put(CAMERA_IMAGE, encoded)
+        Ok(())
     }
 
     /// Receives answers until frame `until` has its intent and arm command (lockstep) or until

@@ -61,6 +61,26 @@ fn stamp(ns: u64) -> Value {
     json!({"sec": ns / 1_000_000_000, "nsec": ns % 1_000_000_000})
 }
 
+/// The `foxglove.RawImage` JSON of an RGB8 frame, written out directly: its base64 pixels are
+/// most of a trace's bytes, and a `serde_json::Value` copied them twice and scanned every
+/// character for escaping, which base64 never needs (the escaping alone was 178 of the
+/// runner's 2,133 samples of a recorded corridor run, ARCHITECTURE "What is left outside the
+/// networks"). The bytes are those `serde_json` writes for the same object, keys in its sorted
+/// order (a unit test compares).
+fn raw_image_json(width: u32, height: u32, rgb: &[u8], time_ns: u64) -> Vec<u8> {
+    let mut out = String::with_capacity(rgb.len().div_ceil(3) * 4 + 160);
+    out.push_str("{\"data\":\"");
+    base64::engine::general_purpose::STANDARD.encode_string(rgb, &mut out);
+    out.push_str(&format!(
+        "\",\"encoding\":\"rgb8\",\"frame_id\":\"camera\",\"height\":{height},\"step\":{step},\
+         \"timestamp\":{{\"nsec\":{nsec},\"sec\":{sec}}},\"width\":{width}}}",
+        step = u64::from(width) * 3,
+        nsec = time_ns % 1_000_000_000,
+        sec = time_ns / 1_000_000_000,
+    ));
+    out.into_bytes()
+}
+
 impl Trace {
     /// Creates `path`.
     pub fn create(path: &Path) -> Result<Self> {
@@ -139,28 +159,33 @@ impl Trace {
             .map_err(|e| mcap_error(&path, &format!("writing {topic}"), e))
     }
 
+    /// Records a camera frame (RGB8 rows of `width × height`) at sim time `time_ns`, as
+    /// recording its `camera/image` message would, without the wire header: the runner records
+    /// its own frames so, after they are on the bus.
+    pub fn record_image(
+        &mut self,
+        width: u32,
+        height: u32,
+        rgb: &[u8],
+        time_ns: u64,
+    ) -> Result<()> {
+        let message = raw_image_json(width, height, rgb, time_ns);
+        self.write(
+            "/camera/image",
+            "foxglove.RawImage",
+            RAW_IMAGE_SCHEMA,
+            time_ns,
+            &message,
+        )
+    }
+
     /// Records one bus message (`topic` without the run prefix) at sim time `time_ns`, plus the
     /// Foxglove views derived from it.
     pub fn record(&mut self, topic: &str, payload: &[u8], time_ns: u64) -> Result<()> {
         match topic {
             crate::topics::CAMERA_IMAGE => {
                 let (header, rgb) = crate::topics::decode_frame(payload)?;
-                let message = json!({
-                    "timestamp": stamp(time_ns),
-                    "frame_id": "camera",
-                    "width": header.width,
-                    "height": header.height,
-                    "encoding": "rgb8",
-                    "step": header.width * 3,
-                    "data": base64::engine::general_purpose::STANDARD.encode(rgb),
-                });
-                self.write(
-                    "/camera/image",
-                    "foxglove.RawImage",
-                    RAW_IMAGE_SCHEMA,
-                    time_ns,
-                    &bytes_of(&message),
-                )
+                self.record_image(header.width, header.height, rgb, time_ns)
             }
             crate::topics::CAMERA_INFO => {
                 self.write(
@@ -642,4 +667,45 @@ fn wrong_format(format: Option<u32>) -> String {
 /// [`read_trace_recovering`] without the check.
 pub fn read_trace(path: &Path) -> Result<Vec<RecordedCase>> {
     Ok(read_trace_recovering(path)?.0)
+}
+
+#[cfg(test)]
+mod tests {
+    use base64::Engine;
+    use serde_json::json;
+
+    use super::{bytes_of, raw_image_json, stamp};
+
+    /// The message as it was built before, through a `serde_json::Value`.
+    fn through_a_value(width: u32, height: u32, rgb: &[u8], time_ns: u64) -> Vec<u8> {
+        bytes_of(&json!({
+            "timestamp": stamp(time_ns),
+            "frame_id": "camera",
+            "width": width,
+            "height": height,
+            "encoding": "rgb8",
+            "step": width * 3,
+            "data": base64::engine::general_purpose::STANDARD.encode(rgb),
+        }))
+    }
+
+    #[test]
+    fn the_raw_image_json_is_what_serde_json_writes() {
+        let pixels: Vec<u8> = (0..=255).cycle().take(3 * 7 * 5 + 2).collect();
+        // Every base64 padding (0, 1 and 2 bytes over), an empty frame, times around a second.
+        for (width, height, len, time_ns) in [
+            (7, 5, 105, 1_066_666_666),
+            (7, 5, 106, 0),
+            (7, 5, 107, 999_999_999),
+            (0, 0, 0, 1_000_000_000),
+            (640, 480, 104, u64::MAX),
+        ] {
+            let rgb = &pixels[..len];
+            assert_eq!(
+                String::from_utf8(raw_image_json(width, height, rgb, time_ns)).unwrap(),
+                String::from_utf8(through_a_value(width, height, rgb, time_ns)).unwrap(),
+                "{width} × {height}, {len} bytes, {time_ns} ns"
+            );
+        }
+    }
 }
