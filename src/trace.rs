@@ -63,10 +63,10 @@ fn stamp(ns: u64) -> Value {
 
 /// The `foxglove.RawImage` JSON of an RGB8 frame, written out directly: its base64 pixels are
 /// most of a trace's bytes, and a `serde_json::Value` copied them twice and scanned every
-/// character for escaping, which base64 never needs (the escaping alone was 178 of the
-/// runner's 2,133 samples of a recorded corridor run, ARCHITECTURE "What is left outside the
-/// networks"). The bytes are those `serde_json` writes for the same object, keys in its sorted
-/// order (a unit test compares).
+/// character for escaping, which base64 never needs (ARCHITECTURE, "What is left outside the
+/// networks", has the perf samples of a recorded corridor run before and after). The bytes are
+/// those `serde_json` writes for the same object, keys in its sorted order (a unit test
+/// compares).
 fn raw_image_json(width: u32, height: u32, rgb: &[u8], time_ns: u64) -> Vec<u8> {
     let mut out = String::with_capacity(rgb.len().div_ceil(3) * 4 + 160);
     out.push_str("{\"data\":\"");
