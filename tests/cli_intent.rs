@@ -300,3 +300,102 @@ fn paper_protocol_writes_both_tables() {
     assert!(!output.status.success());
     assert!(String::from_utf8_lossy(&output.stderr).contains("--out"));
 }
+
+#[test]
+fn paper_protocol_resumes_its_checkpoint_and_does_not_depend_on_jobs() {
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("cli_protocol_resume");
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let data = dir.join("rows.jsonl");
+    write_jsonl(&data, &environment_rows()).unwrap();
+    let protocol = |out: &std::path::Path, extra: &[&str]| {
+        let mut command = Command::new(env!("CARGO_BIN_EXE_hri-bench"));
+        command.args([
+            "intent",
+            "eval",
+            "--protocol",
+            "paper",
+            "--arch",
+            "gru",
+            "--epochs",
+            "2",
+            "--rvae-epochs",
+            "3",
+        ]);
+        command
+            .args(extra)
+            .arg("--data")
+            .arg(&data)
+            .arg("--out")
+            .arg(out);
+        command.output().unwrap()
+    };
+    let results = |out: &std::path::Path| std::fs::read(out.join("results.json")).unwrap();
+    let (one, two) = (dir.join("one-job"), dir.join("two-jobs"));
+    common::assert_succeeded(&protocol(&one, &["--jobs", "1"]));
+    common::assert_succeeded(&protocol(&two, &["--jobs", "2"]));
+    assert_eq!(
+        results(&one),
+        results(&two),
+        "the tables do not depend on --jobs"
+    );
+    let checkpoint = two.join("checkpoint");
+    // 5 folds and 2 halves: 7 MINT-RVAEs, 4 variants × 7 splits backbone runs.
+    let runs: Vec<PathBuf> = std::fs::read_dir(checkpoint.join("runs"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    assert_eq!(runs.len(), 28, "{runs:?}");
+    assert_eq!(
+        std::fs::read_dir(checkpoint.join("rvae")).unwrap().count(),
+        7
+    );
+
+    // An interrupted run: one MINT-RVAE and two backbone runs never finished.
+    std::fs::remove_dir_all(checkpoint.join("rvae/fold-2")).unwrap();
+    std::fs::remove_file(checkpoint.join("runs/gru-multimodal-rvae-fold-2-seed-0.json")).unwrap();
+    std::fs::remove_file(checkpoint.join("runs/gru-pose-only-half-1-seed-0.json")).unwrap();
+    std::fs::remove_file(two.join("results.json")).unwrap();
+    let output = protocol(&two, &["--jobs", "2"]);
+    common::assert_succeeded(&output);
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(
+        stderr.contains("resuming from")
+            && stderr.contains("6 MINT-RVAE(s) and 26 backbone run(s)"),
+        "{stderr}"
+    );
+    assert_eq!(results(&one), results(&two), "resumed = uninterrupted");
+
+    // The finished runs are read, not trained again: a record changed by hand shows.
+    let record = checkpoint.join("runs/gru-emotion-only-fold-3-seed-0.json");
+    let mut value: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&record).unwrap()).unwrap();
+    value["frame"][0] = serde_json::json!(0.123_456);
+    std::fs::write(&record, value.to_string()).unwrap();
+    common::assert_succeeded(&protocol(&two, &[]));
+    let resumed: serde_json::Value = serde_json::from_slice(&results(&two)).unwrap();
+    assert_eq!(
+        resumed["cross_validation"][1]["runs"][2]["frame"]["auroc"].as_f64(),
+        Some(0.123_456),
+        "{}",
+        resumed["cross_validation"][1]
+    );
+
+    // Other options into the same folder are refused, naming the checkpoint.
+    let output = protocol(&two, &["--seed", "7"]);
+    assert!(!output.status.success());
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(
+        stderr.contains("protocol.json") && stderr.contains("other options"),
+        "{stderr}"
+    );
+    std::fs::write(&record, "{\"frame\": 1}").unwrap();
+    let output = protocol(&two, &[]);
+    assert!(!output.status.success());
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(
+        stderr.contains("gru-emotion-only-fold-3-seed-0.json")
+            && stderr.contains("not a protocol run record"),
+        "{stderr}"
+    );
+}

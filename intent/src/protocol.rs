@@ -17,6 +17,8 @@
 //! MINT-RVAE on the training split and rebalances it before the backbone trains.
 
 use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
 use rand::SeedableRng;
 use rand::seq::SliceRandom;
@@ -31,7 +33,7 @@ use crate::model::{Architecture, ModelConfig};
 use crate::normalize::Normalizer;
 use crate::rvae::{AugmentReport, RvaeConfig, RvaeTrainOptions, TrainedRvae, train_rvae};
 use crate::train::{TrainOptions, TrainedModel, train};
-use crate::windows::windows;
+use crate::windows::{Window, windows};
 
 /// One row of the paper's tables.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Serialize, Deserialize)]
@@ -337,15 +339,7 @@ pub fn train_variant(
     options: &ProtocolOptions,
     rvae: &mut Option<TrainedRvae>,
 ) -> Result<(TrainedModel, Option<AugmentReport>)> {
-    let normalizer = Normalizer::fit(training)?;
-    let tracks = group_tracks(training);
-    let mut train_windows = windows(&tracks, options.rule.window, &normalizer);
-    if train_windows.is_empty() {
-        return Err(IntentError::InvalidArgument {
-            what: "training split",
-            reason: format!("no track has {} frames", options.rule.window),
-        });
-    }
+    let (normalizer, mut train_windows) = split_windows(training, options.rule.window)?;
     let mut report = None;
     if variant == Variant::MultimodalRvae {
         if rvae.is_none() {
@@ -419,11 +413,40 @@ fn seeded_options(options: &ProtocolOptions) -> Vec<ProtocolOptions> {
         .collect()
 }
 
+/// How a protocol run is carried out. Nothing here changes its results: a run with any number
+/// of jobs, resumed or not, gives the same tables bit for bit.
+#[derive(Debug, Clone, Default)]
+pub struct Execution {
+    /// MINT-RVAEs trained at once, each on a thread of its own (0 and 1: one after the other).
+    /// Each one's training is single-threaded and seeded, so its weights do not depend on
+    /// what runs beside it; the backbones still train one at a time (burn's generator is
+    /// global).
+    pub jobs: usize,
+    /// A folder that keeps every finished MINT-RVAE and backbone run ([`checkpoint_progress`]
+    /// counts them): rerunning the same rows with the same options resumes there, and other
+    /// rows or options are refused rather than mixed in.
+    pub checkpoint: Option<PathBuf>,
+}
+
+/// One training split: a fold's complement (tested on the fold) or a half (tested on the
+/// held-out environments).
+struct Split {
+    /// "fold 1", "half 2": the progress messages' name.
+    name: String,
+    /// "fold-1", "half-2": the checkpoint's name.
+    key: String,
+    training: Vec<FrameRow>,
+    /// The fold's tracks; `None` for a half, which is tested on the held-out environments.
+    test: Option<Vec<Track>>,
+}
+
 /// Runs both protocols on `rows`. `progress(done, total, what)` is called before each
-/// training run.
+/// training run and after each MINT-RVAE epoch; `done` counts finished MINT-RVAEs and
+/// backbone runs, those read from the checkpoint included.
 pub fn run_protocol(
     rows: &[FrameRow],
     options: &ProtocolOptions,
+    execution: &Execution,
     mut progress: impl FnMut(usize, usize, &str),
 ) -> Result<ProtocolResults> {
     if options.folds < 2 {
@@ -449,6 +472,7 @@ pub fn run_protocol(
             ),
         });
     }
+    check_every_fold_has_an_onset(&single_tracks, &folds, options.folds)?;
     let cv_positive_sequences = {
         let mut with_onset: BTreeMap<&str, bool> = BTreeMap::new();
         for t in &single_tracks {
@@ -462,69 +486,136 @@ pub fn run_protocol(
         .map(|t| t.sequence.as_str())
         .collect::<std::collections::BTreeSet<_>>()
         .len();
-    let halves = stratified_folds(&single_tracks, 2, options.seed.wrapping_add(1));
+    if !held_out_tracks.is_empty() {
+        let labels: std::collections::BTreeSet<u8> = held_out_tracks
+            .iter()
+            .flat_map(|t| t.rows.iter().map(|r| r.label))
+            .collect();
+        if labels.len() < 2 {
+            return Err(IntentError::InvalidArgument {
+                what: "protocol data",
+                reason: format!(
+                    "the held-out environments ({}) hold frames of one class only: scoring them needs frames with and without intent",
+                    options.held_out.join(", ")
+                ),
+            });
+        }
+    }
+    let checkpoint = execution
+        .checkpoint
+        .as_deref()
+        .map(|dir| Checkpoint::open(dir, rows, options))
+        .transpose()?;
+    // The training splits: the folds' complements, then the two halves.
+    let mut splits: Vec<Split> = (0..options.folds)
+        .map(|fold| {
+            let (training, test): (Vec<FrameRow>, Vec<FrameRow>) = single
+                .iter()
+                .cloned()
+                .partition(|r| folds.get(&r.sequence) != Some(&fold));
+            Split {
+                name: format!("fold {}", fold + 1),
+                key: format!("fold-{}", fold + 1),
+                training,
+                test: Some(group_tracks(&test)),
+            }
+        })
+        .collect();
+    if !held_out_tracks.is_empty() {
+        let halves = stratified_folds(&single_tracks, 2, options.seed.wrapping_add(1));
+        splits.extend((0..2).map(|half| {
+            Split {
+                name: format!("half {}", half + 1),
+                key: format!("half-{}", half + 1),
+                training: single
+                    .iter()
+                    .filter(|r| halves.get(&r.sequence) == Some(&half))
+                    .cloned()
+                    .collect(),
+                test: None,
+            }
+        }));
+    }
+    let wants_rvae = options.variants.contains(&Variant::MultimodalRvae);
     let cells = options.architectures.len() * options.variants.len();
-    let total = cells * (options.folds + if held_out_tracks.is_empty() { 0 } else { 2 });
+    let total = cells * splits.len() + if wants_rvae { splits.len() } else { 0 };
     let mut done = 0usize;
-    // One MINT-RVAE per training split (the folds' complements, then the two halves).
-    let mut fold_rvaes: Vec<Option<TrainedRvae>> = (0..options.folds).map(|_| None).collect();
-    let mut half_rvaes: [Option<TrainedRvae>; 2] = [None, None];
+    // One MINT-RVAE per training split, shared by every architecture of the split: all of
+    // them first, `execution.jobs` at a time.
+    let mut rvaes: Vec<Option<TrainedRvae>> = splits.iter().map(|_| None).collect();
+    if wants_rvae {
+        done += train_split_rvaes(
+            &splits,
+            options,
+            execution.jobs,
+            checkpoint.as_ref(),
+            &mut rvaes,
+            |finished, what| progress(finished, total, what),
+        )?;
+    }
     let mut cross_validation = Vec::with_capacity(cells);
     let mut held_out_results = Vec::with_capacity(cells);
     for &architecture in &options.architectures {
         for &variant in &options.variants {
-            let mut runs = Vec::with_capacity(options.folds);
-            let mut augmentation = Vec::new();
-            for (fold, fold_rvae) in fold_rvaes.iter_mut().enumerate() {
+            let (mut fold_runs, mut fold_augmentation) = (Vec::new(), Vec::new());
+            let (mut half_runs, mut half_augmentation) = (Vec::new(), Vec::new());
+            for (split, rvae) in splits.iter().zip(rvaes.iter_mut()) {
                 progress(
                     done,
                     total,
-                    &format!("{architecture:?} {} fold {}", variant.label(), fold + 1),
+                    &format!("{architecture:?} {} {}", variant.label(), split.name),
                 );
-                let (training, test): (Vec<FrameRow>, Vec<FrameRow>) = single
-                    .iter()
-                    .cloned()
-                    .partition(|r| folds.get(&r.sequence) != Some(&fold));
-                let test = group_tracks(&test);
-                for seeded in seeded_options(options) {
-                    let (model, report) =
-                        train_variant(architecture, variant, &training, &seeded, fold_rvae)?;
+                let test = split.test.as_ref().unwrap_or(&held_out_tracks);
+                let (runs, augmentation) = if split.test.is_some() {
+                    (&mut fold_runs, &mut fold_augmentation)
+                } else {
+                    (&mut half_runs, &mut half_augmentation)
+                };
+                for (seed_index, seeded) in seeded_options(options).iter().enumerate() {
+                    let key = format!(
+                        "{}-{}-{}-seed-{seed_index}",
+                        architecture_key(architecture),
+                        variant_key(variant),
+                        split.key
+                    );
+                    let record = match checkpoint.as_ref().map(|c| c.run(&key)).transpose()? {
+                        Some(Some(record)) => record,
+                        _ => {
+                            let (model, report) = train_variant(
+                                architecture,
+                                variant,
+                                &split.training,
+                                seeded,
+                                rvae,
+                            )?;
+                            let metrics = evaluate_model(&model, test, options.tau, &options.rule)?;
+                            let record = RunRecord::new(&metrics, report);
+                            if let Some(c) = checkpoint.as_ref() {
+                                c.save_run(&key, &record)?;
+                            }
+                            record
+                        }
+                    };
+                    let (metrics, report) = record.into_parts();
                     augmentation.extend(report);
-                    runs.push(evaluate_model(&model, &test, options.tau, &options.rule)?);
+                    runs.push(metrics);
                 }
                 done += 1;
             }
-            cross_validation.push(summarise(architecture, variant, runs, augmentation));
-            if held_out_tracks.is_empty() {
-                continue;
+            cross_validation.push(summarise(
+                architecture,
+                variant,
+                fold_runs,
+                fold_augmentation,
+            ));
+            if !held_out_tracks.is_empty() {
+                held_out_results.push(summarise(
+                    architecture,
+                    variant,
+                    half_runs,
+                    half_augmentation,
+                ));
             }
-            let mut runs = Vec::with_capacity(2);
-            let mut augmentation = Vec::new();
-            for (half, half_rvae) in half_rvaes.iter_mut().enumerate() {
-                progress(
-                    done,
-                    total,
-                    &format!("{architecture:?} {} half {}", variant.label(), half + 1),
-                );
-                let training: Vec<FrameRow> = single
-                    .iter()
-                    .filter(|r| halves.get(&r.sequence) == Some(&half))
-                    .cloned()
-                    .collect();
-                for seeded in seeded_options(options) {
-                    let (model, report) =
-                        train_variant(architecture, variant, &training, &seeded, half_rvae)?;
-                    augmentation.extend(report);
-                    runs.push(evaluate_model(
-                        &model,
-                        &held_out_tracks,
-                        options.tau,
-                        &options.rule,
-                    )?);
-                }
-                done += 1;
-            }
-            held_out_results.push(summarise(architecture, variant, runs, augmentation));
         }
     }
     progress(done, total, "done");
@@ -536,6 +627,454 @@ pub fn run_protocol(
         cross_validation,
         held_out_results,
     })
+}
+
+/// Refuses folds that cannot be scored before anything trains: each fold's test set needs
+/// frames with intent (AUROC needs both classes; the frames before an onset are the other),
+/// and since folds are made of whole scripts, that takes a script with an onset per fold.
+fn check_every_fold_has_an_onset(
+    tracks: &[Track],
+    folds: &BTreeMap<String, usize>,
+    fold_count: usize,
+) -> Result<()> {
+    let mut script_has_onset: BTreeMap<&str, bool> = BTreeMap::new();
+    for track in tracks {
+        *script_has_onset
+            .entry(script_of(&track.sequence))
+            .or_insert(false) |= track.onset().is_some();
+    }
+    let mut fold_has_onset = vec![false; fold_count];
+    for (sequence, &fold) in folds {
+        if let (Some(true), Some(seen)) = (
+            script_has_onset.get(script_of(sequence)),
+            fold_has_onset.get_mut(fold),
+        ) {
+            *seen = true;
+        }
+    }
+    if fold_has_onset.iter().all(|seen| *seen) {
+        return Ok(());
+    }
+    let with_onset = script_has_onset.values().filter(|o| **o).count();
+    Err(IntentError::InvalidArgument {
+        what: "protocol data",
+        reason: format!(
+            "{with_onset} of the {} single-person scripts hold an intent onset, but each of {fold_count} folds needs one to be scored (every variant of a script stays in one fold): use --folds {} or fewer, or rows of more scripts",
+            script_has_onset.len(),
+            with_onset.max(2)
+        ),
+    })
+}
+
+/// The normalisation statistics and windows a split's models train on.
+fn split_windows(training: &[FrameRow], window: usize) -> Result<(Normalizer, Vec<Window>)> {
+    let normalizer = Normalizer::fit(training)?;
+    let train_windows = windows(&group_tracks(training), window, &normalizer);
+    if train_windows.is_empty() {
+        return Err(IntentError::InvalidArgument {
+            what: "training split",
+            reason: format!("no track has {window} frames"),
+        });
+    }
+    Ok((normalizer, train_windows))
+}
+
+/// Fills `rvaes` with every split's MINT-RVAE: from the checkpoint where it has one, the
+/// rest trained `jobs` at a time. Returns how many there are; `progress(finished, what)`
+/// reports epochs.
+fn train_split_rvaes(
+    splits: &[Split],
+    options: &ProtocolOptions,
+    jobs: usize,
+    checkpoint: Option<&Checkpoint>,
+    rvaes: &mut [Option<TrainedRvae>],
+    mut progress: impl FnMut(usize, &str),
+) -> Result<usize> {
+    // Every load before any training starts: loading builds a network, and building draws
+    // from burn's global generator, which a training's seeded initialisation must have alone.
+    let mut queue = Vec::new();
+    for (index, split) in splits.iter().enumerate() {
+        match checkpoint.map(|c| c.rvae(&split.key)).transpose()? {
+            Some(Some(rvae)) => rvaes[index] = Some(rvae),
+            _ => queue.push(index),
+        }
+    }
+    let mut finished = splits.len() - queue.len();
+    if queue.is_empty() {
+        return Ok(finished);
+    }
+    let next = AtomicUsize::new(0);
+    let failed = AtomicBool::new(false);
+    let (sender, receiver) = std::sync::mpsc::channel::<(usize, Option<usize>)>();
+    let (results, spawn_error) = std::thread::scope(|scope| {
+        let mut spawn_error = None;
+        let mut workers = Vec::new();
+        for worker in 0..jobs.clamp(1, queue.len()) {
+            let sender = sender.clone();
+            let (queue, next, failed) = (&queue, &next, &failed);
+            let spawned = std::thread::Builder::new()
+                .name(format!("mint-rvae-{worker}"))
+                .spawn_scoped(scope, move || {
+                    let mut out = Vec::new();
+                    while !failed.load(Ordering::Relaxed) {
+                        let Some(&index) = queue.get(next.fetch_add(1, Ordering::Relaxed)) else {
+                            break;
+                        };
+                        let trained = train_split_rvae(&splits[index], options, checkpoint, |e| {
+                            let _ = sender.send((index, Some(e)));
+                        });
+                        failed.fetch_or(trained.is_err(), Ordering::Relaxed);
+                        let _ = sender.send((index, None));
+                        out.push((index, trained));
+                    }
+                    out
+                });
+            match spawned {
+                Ok(handle) => workers.push(handle),
+                Err(e) => spawn_error = Some(e),
+            }
+        }
+        drop(sender);
+        // Progress on this thread: the caller's callback need not be `Send`.
+        let mut epochs: BTreeMap<usize, usize> = BTreeMap::new();
+        for (index, epoch) in receiver {
+            match epoch {
+                Some(epoch) => {
+                    epochs.insert(index, epoch + 1);
+                }
+                None => {
+                    epochs.remove(&index);
+                    finished += 1;
+                }
+            }
+            let active: Vec<String> = epochs
+                .iter()
+                .map(|(&i, &e)| {
+                    format!("{} epoch {e}/{}", splits[i].name, options.rvae_train.epochs)
+                })
+                .collect();
+            progress(finished, &format!("MINT-RVAE {}", active.join(", ")));
+        }
+        let results: Vec<(usize, Result<TrainedRvae>)> = workers
+            .into_iter()
+            .flat_map(|worker| worker.join().unwrap_or_default())
+            .collect();
+        (results, spawn_error)
+    });
+    if results.len() < queue.len() && !failed.load(Ordering::Relaxed) {
+        return Err(IntentError::InvalidArgument {
+            what: "protocol",
+            reason: match spawn_error {
+                Some(e) => format!("no thread for MINT-RVAE training: {e}"),
+                None => "a MINT-RVAE training thread stopped without a result".to_owned(),
+            },
+        });
+    }
+    for (index, trained) in results {
+        rvaes[index] = Some(trained?);
+    }
+    Ok(finished)
+}
+
+/// Trains one split's MINT-RVAE and keeps it in the checkpoint.
+fn train_split_rvae(
+    split: &Split,
+    options: &ProtocolOptions,
+    checkpoint: Option<&Checkpoint>,
+    mut on_epoch: impl FnMut(usize),
+) -> Result<TrainedRvae> {
+    let (normalizer, train_windows) = split_windows(&split.training, options.rule.window)?;
+    let rvae = train_rvae(
+        &options.rvae,
+        normalizer,
+        &train_windows,
+        &options.rvae_train,
+        |epoch, _| on_epoch(epoch),
+    )?;
+    if let Some(c) = checkpoint {
+        c.save_rvae(&split.key, &rvae)?;
+    }
+    Ok(rvae)
+}
+
+fn architecture_key(architecture: Architecture) -> &'static str {
+    match architecture {
+        Architecture::Gru => "gru",
+        Architecture::Lstm => "lstm",
+        Architecture::Transformer => "transformer",
+    }
+}
+
+fn variant_key(variant: Variant) -> &'static str {
+    match variant {
+        Variant::PoseOnly => "pose-only",
+        Variant::EmotionOnly => "emotion-only",
+        Variant::Multimodal => "multimodal",
+        Variant::MultimodalRvae => "multimodal-rvae",
+    }
+}
+
+/// Header of a protocol checkpoint's `protocol.json`.
+const CHECKPOINT_FORMAT: &str = "hri-bench-protocol-checkpoint";
+/// Version written by this crate.
+const CHECKPOINT_VERSION: u32 = 1;
+
+/// What a checkpoint was written for.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+struct CheckpointHeader {
+    format: String,
+    version: u32,
+    options: ProtocolOptions,
+    /// Rows read.
+    rows: usize,
+    /// FNV-1a (64 bits) of every row's fields in order, hex.
+    rows_fingerprint: String,
+}
+
+/// A backbone run as kept in the checkpoint; an undefined metric (NaN: one class only) is
+/// `null`.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RunRecord {
+    /// AUROC, macro-F1, balanced accuracy per frame.
+    frame: [Option<f64>; 3],
+    /// The same per window.
+    sequence: [Option<f64>; 3],
+    frames: usize,
+    windows: usize,
+    augmentation: Option<AugmentReport>,
+}
+
+impl RunRecord {
+    fn new(metrics: &RunMetrics, augmentation: Option<AugmentReport>) -> Self {
+        let level = |m: &LevelMetrics| {
+            [m.auroc, m.macro_f1, m.balanced_accuracy].map(|v| (!v.is_nan()).then_some(v))
+        };
+        Self {
+            frame: level(&metrics.frame),
+            sequence: level(&metrics.sequence),
+            frames: metrics.frames,
+            windows: metrics.windows,
+            augmentation,
+        }
+    }
+
+    fn into_parts(self) -> (RunMetrics, Option<AugmentReport>) {
+        let level = |values: [Option<f64>; 3]| {
+            let [auroc, macro_f1, balanced_accuracy] = values.map(|v| v.unwrap_or(f64::NAN));
+            LevelMetrics {
+                auroc,
+                macro_f1,
+                balanced_accuracy,
+            }
+        };
+        (
+            RunMetrics {
+                frame: level(self.frame),
+                sequence: level(self.sequence),
+                frames: self.frames,
+                windows: self.windows,
+            },
+            self.augmentation,
+        )
+    }
+}
+
+/// A protocol run's checkpoint folder: `protocol.json` (the options and a fingerprint of the
+/// rows), `rvae/<split>/` (each split's MINT-RVAE folder) and `runs/<run>.json` (each
+/// backbone run's metrics). Everything is written to a temporary name and renamed, so an
+/// interrupted write leaves nothing half-written behind.
+struct Checkpoint {
+    dir: PathBuf,
+}
+
+impl Checkpoint {
+    /// Opens `dir` for these rows and options, creating it if missing; refuses one written
+    /// for other rows or options.
+    fn open(dir: &Path, rows: &[FrameRow], options: &ProtocolOptions) -> Result<Self> {
+        let header = CheckpointHeader {
+            format: CHECKPOINT_FORMAT.to_owned(),
+            version: CHECKPOINT_VERSION,
+            options: options.clone(),
+            rows: rows.len(),
+            rows_fingerprint: format!("{:016x}", rows_fingerprint(rows)),
+        };
+        let path = dir.join("protocol.json");
+        if path.is_file() {
+            let text = std::fs::read_to_string(&path).map_err(|source| IntentError::Io {
+                path: path.clone(),
+                source,
+            })?;
+            let found: CheckpointHeader =
+                serde_json::from_str(&text).map_err(|e| IntentError::Data {
+                    path: path.clone(),
+                    line: e.line(),
+                    message: format!("not a protocol checkpoint header: {e}"),
+                })?;
+            let differs = if found.format != header.format || found.version != header.version {
+                Some(format!(
+                    "format {} version {}, expected {} version {}",
+                    found.format, found.version, header.format, header.version
+                ))
+            } else if found.rows != header.rows || found.rows_fingerprint != header.rows_fingerprint
+            {
+                Some(format!(
+                    "written for other rows ({} rows, fingerprint {}; these are {} rows, {})",
+                    found.rows, found.rows_fingerprint, header.rows, header.rows_fingerprint
+                ))
+            } else if found.options != header.options {
+                Some(
+                    "written with other options (folds, epochs, seeds, sizes or the sequence rule)"
+                        .to_owned(),
+                )
+            } else {
+                None
+            };
+            if let Some(differs) = differs {
+                return Err(IntentError::Data {
+                    path,
+                    line: 0,
+                    message: format!(
+                        "{differs}; resume with the same rows and options, or give another output folder"
+                    ),
+                });
+            }
+        } else {
+            let text = serde_json::to_string_pretty(&header).map_err(|e| {
+                IntentError::InvalidArgument {
+                    what: "protocol checkpoint",
+                    reason: e.to_string(),
+                }
+            })?;
+            write_atomically(&path, text.as_bytes())?;
+        }
+        Ok(Self {
+            dir: dir.to_owned(),
+        })
+    }
+
+    fn rvae_dir(&self, key: &str) -> PathBuf {
+        self.dir.join("rvae").join(key)
+    }
+
+    /// The split's MINT-RVAE, if it was finished.
+    fn rvae(&self, key: &str) -> Result<Option<TrainedRvae>> {
+        let dir = self.rvae_dir(key);
+        if dir.is_dir() {
+            TrainedRvae::load(&dir).map(Some)
+        } else {
+            Ok(None)
+        }
+    }
+
+    fn save_rvae(&self, key: &str, rvae: &TrainedRvae) -> Result<()> {
+        let dir = self.rvae_dir(key);
+        let partial = self.dir.join("rvae").join(format!("{key}.partial"));
+        if partial.exists() {
+            std::fs::remove_dir_all(&partial).map_err(|source| IntentError::Io {
+                path: partial.clone(),
+                source,
+            })?;
+        }
+        rvae.save(&partial)?;
+        std::fs::rename(&partial, &dir).map_err(|source| IntentError::Io { path: dir, source })
+    }
+
+    fn run_path(&self, key: &str) -> PathBuf {
+        self.dir.join("runs").join(format!("{key}.json"))
+    }
+
+    /// The backbone run's record, if it was finished.
+    fn run(&self, key: &str) -> Result<Option<RunRecord>> {
+        let path = self.run_path(key);
+        if !path.is_file() {
+            return Ok(None);
+        }
+        let text = std::fs::read_to_string(&path).map_err(|source| IntentError::Io {
+            path: path.clone(),
+            source,
+        })?;
+        serde_json::from_str(&text)
+            .map(Some)
+            .map_err(|e| IntentError::Data {
+                path,
+                line: e.line(),
+                message: format!("not a protocol run record: {e}"),
+            })
+    }
+
+    fn save_run(&self, key: &str, record: &RunRecord) -> Result<()> {
+        let text =
+            serde_json::to_string_pretty(record).map_err(|e| IntentError::InvalidArgument {
+                what: "protocol run record",
+                reason: e.to_string(),
+            })?;
+        write_atomically(&self.run_path(key), text.as_bytes())
+    }
+}
+
+/// How much of a protocol run a checkpoint folder holds: (finished MINT-RVAEs, finished
+/// backbone runs); zeros for a folder that does not exist yet.
+pub fn checkpoint_progress(dir: &Path) -> Result<(usize, usize)> {
+    let count = |sub: &str, keep: fn(&Path) -> bool| -> Result<usize> {
+        let path = dir.join(sub);
+        if !path.is_dir() {
+            return Ok(0);
+        }
+        let entries = std::fs::read_dir(&path).map_err(|source| IntentError::Io {
+            path: path.clone(),
+            source,
+        })?;
+        Ok(entries
+            .filter_map(std::result::Result::ok)
+            .filter(|e| keep(&e.path()))
+            .count())
+    };
+    let rvaes = count("rvae", |p| {
+        p.is_dir() && p.extension().is_none_or(|e| e != "partial")
+    })?;
+    let runs = count("runs", |p| p.extension().is_some_and(|e| e == "json"))?;
+    Ok((rvaes, runs))
+}
+
+/// Writes `bytes` to `path` through a temporary file beside it, creating the folder.
+fn write_atomically(path: &Path, bytes: &[u8]) -> Result<()> {
+    let io = |path: &Path| {
+        let path = path.to_owned();
+        move |source| IntentError::Io { path, source }
+    };
+    if let Some(parent) = path.parent() {
+        std::fs::create_dir_all(parent).map_err(io(parent))?;
+    }
+    let temporary = path.with_extension("partial");
+    std::fs::write(&temporary, bytes).map_err(io(&temporary))?;
+    std::fs::rename(&temporary, path).map_err(io(path))
+}
+
+/// FNV-1a over every row's fields in order: a checkpoint's check that it is resumed on the
+/// same rows (not a defence against anyone forging it).
+fn rows_fingerprint(rows: &[FrameRow]) -> u64 {
+    const PRIME: u64 = 0x0000_0100_0000_01b3;
+    let mut hash: u64 = 0xcbf2_9ce4_8422_2325;
+    let mut eat = |bytes: &[u8]| {
+        for &b in bytes {
+            hash = (hash ^ u64::from(b)).wrapping_mul(PRIME);
+        }
+    };
+    for row in rows {
+        eat(row.sequence.as_bytes());
+        eat(&[0xff]);
+        eat(row.environment.as_bytes());
+        eat(&[0xff]);
+        eat(&row.track.to_le_bytes());
+        eat(&row.frame.to_le_bytes());
+        eat(&row.time.to_bits().to_le_bytes());
+        for v in &row.features {
+            eat(&v.to_bits().to_le_bytes());
+        }
+        eat(&[row.label]);
+    }
+    hash
 }
 
 /// Both tables in the paper's layout (architecture × variant × six metrics, mean ± s.d. over
@@ -710,6 +1249,52 @@ mod tests {
             assert_eq!(negatives, 3, "fold {fold}");
         }
         assert_eq!(folds, stratified_folds(&tracks, 5, 1), "seeded");
+    }
+
+    #[test]
+    fn folds_without_an_onset_are_refused_before_anything_trains() {
+        // Four of eight scripts with an onset: four folds can each have one, five cannot.
+        // 40 frames: after the warm-up, windows of both classes are left to score.
+        let rows: Vec<FrameRow> = (0..8)
+            .flat_map(|s| {
+                let onset = (s % 2 == 0).then_some(24);
+                (0..40).map(move |f| {
+                    let label = u8::from(onset.is_some_and(|o| f >= o));
+                    let mut features = [0.3; FEATURE_DIM];
+                    features[0] = f32::from(label);
+                    FrameRow {
+                        sequence: format!("s{s}#0"),
+                        environment: "e".to_owned(),
+                        track: 0,
+                        frame: f,
+                        time: f64::from(f) / 15.0,
+                        features,
+                        label,
+                    }
+                })
+            })
+            .collect();
+        let options = |folds| ProtocolOptions {
+            folds,
+            architectures: vec![Architecture::Gru],
+            variants: vec![Variant::PoseOnly],
+            ..ProtocolOptions::default()
+        };
+        let refused = run_protocol(&rows, &options(5), &Execution::default(), |_, _, _| {});
+        let message = refused.err().map(|e| e.to_string()).unwrap_or_default();
+        assert!(
+            message.contains("4 of the 8 single-person scripts") && message.contains("--folds 4"),
+            "{message}"
+        );
+        let mut folds_seen = Vec::new();
+        let mut four = options(4);
+        four.train.epochs = 1;
+        let results = run_protocol(&rows, &four, &Execution::default(), |done, _, _| {
+            folds_seen.push(done);
+        })
+        .unwrap();
+        assert_eq!(results.cross_validation[0].runs.len(), 4);
+        assert!(folds_seen.contains(&4), "{folds_seen:?}");
     }
 
     #[test]

@@ -1166,7 +1166,12 @@ impl TrainedRvae {
                 message: format!("seed frames must have {FRAME_DIM} values"),
             });
         }
-        let mut net = file.config.init(&Device::flex())?;
+        // Building the network draws its throwaway weights from burn's global generator:
+        // not while a training thread's seeded initialisation runs.
+        let mut net = {
+            let _serialised = training_lock();
+            file.config.init(&Device::flex())?
+        };
         crate::folder::load_weights(dir, &mut net)?;
         Ok(Self {
             config: file.config,

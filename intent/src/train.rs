@@ -307,7 +307,14 @@ impl TrainedModel {
     pub fn load(dir: &Path) -> Result<Self> {
         let file: ModelFile =
             crate::folder::read_header(dir, "intent-model.json", MODEL_FORMAT, MODEL_VERSION)?;
-        let mut net = file.config.init(&Device::flex())?;
+        // Building the network draws its throwaway weights from burn's global generator:
+        // not while a training's seeded initialisation runs.
+        let mut net = {
+            let _serialised = TRAINING_LOCK
+                .lock()
+                .unwrap_or_else(std::sync::PoisonError::into_inner);
+            file.config.init(&Device::flex())?
+        };
         crate::folder::load_weights(dir, &mut net)?;
         Ok(Self {
             config: file.config,

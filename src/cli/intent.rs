@@ -10,7 +10,8 @@ use hri_intent::data::{FrameRow, group_tracks, read_rows, write_csv, write_jsonl
 use hri_intent::features::{InputVariant, WINDOW};
 use hri_intent::metrics::SequenceRule;
 use hri_intent::protocol::{
-    MeanSd, ProtocolOptions, Variant, evaluate_model, run_protocol, tables_markdown,
+    Execution, MeanSd, ProtocolOptions, Variant, checkpoint_progress, evaluate_model, run_protocol,
+    tables_markdown,
 };
 use hri_intent::realism::{DiscriminatorOptions, discriminative_score, pca_embedding};
 use hri_intent::rvae::{
@@ -127,7 +128,8 @@ pub struct EvalArgs {
     /// Run a whole protocol instead: trains every architecture × variant itself.
     #[arg(long, value_enum, requires = "out")]
     protocol: Option<Protocol>,
-    /// Folder for `tables.md`, `results.json` (protocol only).
+    /// Folder for `tables.md`, `results.json` and `checkpoint/`, which the same command
+    /// resumes from after an interruption (protocol only).
     #[arg(long)]
     out: Option<PathBuf>,
     /// Decision threshold τ.
@@ -168,6 +170,11 @@ pub struct EvalArgs {
     #[arg(long, default_value_t = 1,
         value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..=100))]
     seeds: usize,
+    /// Protocol: MINT-RVAEs trained at once, one per thread (default: one per CPU). The
+    /// tables do not depend on it.
+    #[arg(long,
+        value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..=256))]
+    jobs: Option<usize>,
     /// Print JSON instead of text.
     #[arg(long)]
     json: bool,
@@ -681,8 +688,24 @@ fn protocol_command(args: &EvalArgs) -> anyhow::Result<()> {
     options.rvae_train.epochs = args.rvae_epochs;
     options.rvae_train.stride = args.rvae_stride;
     options.rvae_train.seed = args.seed;
+    // Every finished MINT-RVAE and backbone run is kept here, so that the same command
+    // resumes an interrupted run (the paper's defaults take many hours).
+    let checkpoint = out.join("checkpoint");
+    let (rvaes, runs) = checkpoint_progress(&checkpoint)?;
+    if rvaes + runs > 0 {
+        eprintln!(
+            "resuming from {}: {rvaes} MINT-RVAE(s) and {runs} backbone run(s) already finished",
+            checkpoint.display()
+        );
+    }
+    let execution = Execution {
+        jobs: args
+            .jobs
+            .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, usize::from)),
+        checkpoint: Some(checkpoint),
+    };
     let bar = progress::bar(1, "paper protocol");
-    let results = run_protocol(&rows, &options, |done, total, what| {
+    let results = run_protocol(&rows, &options, &execution, |done, total, what| {
         bar.set_length(total as u64);
         bar.set_position(done as u64);
         bar.set_message(what.to_owned());
