@@ -222,6 +222,25 @@ fn mint_rvae_train_sample_score_and_augmented_training() {
     assert!(augmented.join("intent-model.json").is_file());
 }
 
+/// `intent eval --protocol paper` on `data` into `out`, GRU only, backbones trained 2 epochs,
+/// with `extra` flags.
+fn small_protocol(
+    data: &std::path::Path,
+    out: &std::path::Path,
+    extra: &[&str],
+) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_hri-bench"))
+        .args(["intent", "eval", "--protocol", "paper", "--arch", "gru"])
+        .args(["--epochs", "2"])
+        .args(extra)
+        .arg("--data")
+        .arg(data)
+        .arg("--out")
+        .arg(out)
+        .output()
+        .unwrap()
+}
+
 #[test]
 fn paper_protocol_writes_both_tables() {
     let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("cli_protocol");
@@ -235,22 +254,7 @@ fn paper_protocol_writes_both_tables() {
     write_jsonl(&data_dir.join("a.jsonl"), first).unwrap();
     write_jsonl(&data_dir.join("b.jsonl"), second).unwrap();
     let out = dir.join("out");
-    run(
-        &[
-            "intent",
-            "eval",
-            "--protocol",
-            "paper",
-            "--arch",
-            "gru",
-            "--epochs",
-            "2",
-            "--rvae-epochs",
-            "1",
-            "--data",
-        ],
-        &[&data_dir, std::path::Path::new("--out"), &out],
-    );
+    common::assert_succeeded(&small_protocol(&data_dir, &out, &["--rvae-epochs", "1"]));
     let tables = std::fs::read_to_string(out.join("tables.md")).unwrap();
     assert!(
         tables.contains("Table II") && tables.contains("Table III"),
@@ -309,26 +313,7 @@ fn paper_protocol_resumes_its_checkpoint_and_does_not_depend_on_jobs() {
     let data = dir.join("rows.jsonl");
     write_jsonl(&data, &environment_rows()).unwrap();
     let protocol = |out: &std::path::Path, extra: &[&str]| {
-        let mut command = Command::new(env!("CARGO_BIN_EXE_hri-bench"));
-        command.args([
-            "intent",
-            "eval",
-            "--protocol",
-            "paper",
-            "--arch",
-            "gru",
-            "--epochs",
-            "2",
-            "--rvae-epochs",
-            "3",
-        ]);
-        command
-            .args(extra)
-            .arg("--data")
-            .arg(&data)
-            .arg("--out")
-            .arg(out);
-        command.output().unwrap()
+        small_protocol(&data, out, &[&["--rvae-epochs", "3"], extra].concat())
     };
     let results = |out: &std::path::Path| std::fs::read(out.join("results.json")).unwrap();
     let (one, two) = (dir.join("one-job"), dir.join("two-jobs"));
