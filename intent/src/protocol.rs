@@ -656,12 +656,17 @@ fn check_every_fold_has_an_onset(
         return Ok(());
     }
     let with_onset = script_has_onset.values().filter(|o| **o).count();
+    // Two folds are the fewest, so fewer than two onset scripts need more rows, not fewer folds.
+    let remedy = if with_onset >= 2 {
+        format!("use --folds {with_onset} or fewer, or rows of more scripts")
+    } else {
+        "the protocol needs rows of at least 2 scripts with an onset".to_owned()
+    };
     Err(IntentError::InvalidArgument {
         what: "protocol data",
         reason: format!(
-            "{with_onset} of the {} single-person scripts hold an intent onset, but each of {fold_count} folds needs one to be scored (every variant of a script stays in one fold): use --folds {} or fewer, or rows of more scripts",
+            "{with_onset} of the {} single-person scripts hold an intent onset, but each of {fold_count} folds needs one to be scored (every variant of a script stays in one fold): {remedy}",
             script_has_onset.len(),
-            with_onset.max(2)
         ),
     })
 }
@@ -1284,6 +1289,18 @@ mod tests {
         let message = refused.err().map(|e| e.to_string()).unwrap_or_default();
         assert!(
             message.contains("4 of the 8 single-person scripts") && message.contains("--folds 4"),
+            "{message}"
+        );
+        // One onset script: no number of folds will do.
+        let one: Vec<FrameRow> = rows
+            .iter()
+            .filter(|r| r.sequence != "s2#0" && r.sequence != "s4#0" && r.sequence != "s6#0")
+            .cloned()
+            .collect();
+        let refused = run_protocol(&one, &options(2), &Execution::default(), |_, _, _| {});
+        let message = refused.err().map(|e| e.to_string()).unwrap_or_default();
+        assert!(
+            message.contains("1 of the 5") && message.contains("at least 2 scripts"),
             "{message}"
         );
         let mut folds_seen = Vec::new();
