@@ -6,9 +6,9 @@
 
 use std::path::{Path, PathBuf};
 
-use hri_intent::Architecture;
 use hri_intent::data::write_jsonl;
 use hri_intent::features::InputVariant;
+use hri_intent::{Architecture, GruEngine};
 use indicatif::ProgressBar;
 
 use crate::dataset::{DEFAULT_ORACLE_NOISE, oracle_rows, perception_rows};
@@ -20,8 +20,22 @@ use crate::training::{TrainRequest, train_on_rows};
 /// The recipe's name; bump it when the recipe changes. v10: the perception rows are made with
 /// the bench's default perception since it became faster (faces every third frame, people
 /// followed on crops, the front-camera face model); v9 made them with every network on every
-/// frame.
+/// frame. Trained on burn ([`GruEngine::Burn`]) where it is built; a build without burn trains
+/// the same recipe on the GRU's hand-written pass, which gives another model, kept apart under
+/// [`RECIPE_BACKPROP`].
 pub const RECIPE: &str = "default-gru-multimodal-v10";
+
+/// The recipe's name when its GRUs train on the hand-written pass ([`GruEngine::Backprop`]).
+pub const RECIPE_BACKPROP: &str = "default-gru-multimodal-v10-backprop";
+
+/// The recipe name of this build's GRU engine.
+#[must_use]
+pub fn recipe() -> &'static str {
+    match GruEngine::DEFAULT {
+        GruEngine::Burn => RECIPE,
+        GruEngine::Backprop => RECIPE_BACKPROP,
+    }
+}
 
 /// Variants per training script in the oracle rows.
 const ORACLE_VARIANTS: u32 = 6;
@@ -93,9 +107,11 @@ pub fn scenarios_digest(root: &Path) -> Result<u64> {
 /// The default model's folder (it may not exist yet).
 pub fn folder() -> Result<PathBuf> {
     let digest = scenarios_digest(&training_scenarios())?;
-    Ok(crate::paths::cache_dir()
-        .join("intent-model")
-        .join(format!("{RECIPE}-{:08x}", digest >> 32)))
+    Ok(crate::paths::cache_dir().join("intent-model").join(format!(
+        "{}-{:08x}",
+        recipe(),
+        digest >> 32
+    )))
 }
 
 /// `model` when given, else the default model (trained first if needed, with `progress`).
@@ -166,6 +182,7 @@ pub fn ensure(progress: &ProgressBar) -> Result<PathBuf> {
         hidden: None,
         epochs: EPOCHS,
         seed: SEED,
+        gru_engine: GruEngine::DEFAULT,
         augment: None,
     };
     progress.set_prefix("1/3 bootstrap model");

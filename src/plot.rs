@@ -181,6 +181,7 @@ pub fn escape(s: &str) -> String {
 }
 
 /// The MINT-RVAE training loss per epoch (total and each weighted term) as `path` (PNG).
+#[cfg(feature = "burn")]
 pub fn write_rvae_loss(
     training: &hri_intent::rvae::RvaeRecord,
     path: &std::path::Path,

@@ -5,9 +5,11 @@ use std::path::PathBuf;
 
 use hri_intent::data::{FrameRow, group_tracks};
 use hri_intent::features::{InputVariant, WINDOW};
+#[cfg(feature = "burn")]
 use hri_intent::rvae::{RvaeConfig, RvaeTrainOptions, TrainedRvae, train_rvae};
 use hri_intent::{
-    Architecture, ModelConfig, Normalizer, TrainOptions, TrainedModel, Window, train, windows,
+    Architecture, GruEngine, ModelConfig, Normalizer, TrainOptions, TrainedModel, Window, train,
+    windows,
 };
 use indicatif::ProgressBar;
 
@@ -39,6 +41,8 @@ pub struct TrainRequest {
     pub epochs: usize,
     /// Seed of initialisation, shuffling and augmentation.
     pub seed: u64,
+    /// Which pass trains a GRU (the LSTM and the Transformer train on burn).
+    pub gru_engine: GruEngine,
     /// MINT-RVAE rebalancing, if any.
     pub augment: Option<Augmentation>,
 }
@@ -75,6 +79,7 @@ pub struct Trained {
 }
 
 /// Trains MINT-RVAE on windows, with `progress` advanced once per epoch.
+#[cfg(feature = "burn")]
 pub fn fit_rvae(
     normalizer: &Normalizer,
     training: &[Window],
@@ -123,35 +128,20 @@ pub fn train_on_rows(
     }
     let mut augmentation = None;
     if let Some(augment) = &request.augment {
-        let rvae = match &augment.rvae_model {
-            Some(dir) => TrainedRvae::load(dir)?,
-            None => fit_rvae(
-                &normalizer,
-                &training_windows,
-                &RvaeTrainOptions {
-                    epochs: augment.rvae_epochs,
-                    seed: request.seed,
-                    stride: augment.rvae_stride,
-                    ..RvaeTrainOptions::default()
-                },
-                progress,
-            )?,
-        };
-        let (augmented, report) =
-            rvae.augment(&training_windows, &normalizer, augment.ratio, request.seed)?;
-        augmentation = Some(AugmentationSummary {
-            real_positive: report.real_positive,
-            real_negative: report.real_negative,
-            added: report.added,
-            minority_positive: report.minority_positive,
-            generated: report.generated,
-            ratio_after: report.ratio_after,
-        });
+        let (augmented, summary) = augment_windows(
+            &training_windows,
+            &normalizer,
+            augment,
+            request.seed,
+            progress,
+        )?;
+        augmentation = Some(summary);
         training_windows = augmented;
     }
     let options = TrainOptions {
         epochs: request.epochs,
         seed: request.seed,
+        gru_engine: request.gru_engine,
         ..TrainOptions::default()
     };
     progress.set_position(0);
@@ -173,4 +163,63 @@ pub fn train_on_rows(
         tracks: tracks.len(),
         augmentation,
     })
+}
+
+/// The training windows rebalanced with MINT-RVAE windows (trained on them first unless
+/// `augment` names a trained one).
+#[cfg(feature = "burn")]
+fn augment_windows(
+    training: &[Window],
+    normalizer: &Normalizer,
+    augment: &Augmentation,
+    seed: u64,
+    progress: &ProgressBar,
+) -> Result<(Vec<Window>, AugmentationSummary)> {
+    let rvae = match &augment.rvae_model {
+        Some(dir) => TrainedRvae::load(dir)?,
+        None => fit_rvae(
+            normalizer,
+            training,
+            &RvaeTrainOptions {
+                epochs: augment.rvae_epochs,
+                seed,
+                stride: augment.rvae_stride,
+                ..RvaeTrainOptions::default()
+            },
+            progress,
+        )?,
+    };
+    let (augmented, report) = rvae.augment(training, normalizer, augment.ratio, seed)?;
+    let summary = AugmentationSummary {
+        real_positive: report.real_positive,
+        real_negative: report.real_negative,
+        added: report.added,
+        minority_positive: report.minority_positive,
+        generated: report.generated,
+        ratio_after: report.ratio_after,
+    };
+    Ok((augmented, summary))
+}
+
+/// MINT-RVAE runs on burn: a build without the `burn` feature refuses augmentation.
+#[cfg(not(feature = "burn"))]
+fn augment_windows(
+    _training: &[Window],
+    _normalizer: &Normalizer,
+    _augment: &Augmentation,
+    _seed: u64,
+    _progress: &ProgressBar,
+) -> Result<(Vec<Window>, AugmentationSummary)> {
+    Err(without_burn("MINT-RVAE augmentation"))
+}
+
+/// The error of a build without the `burn` feature asked for what runs on burn (the LSTM,
+/// the Transformer, MINT-RVAE, the paper's protocol, `bench intent`).
+#[cfg(not(feature = "burn"))]
+#[must_use]
+pub fn without_burn(what: &str) -> Error {
+    Error::invalid(
+        what,
+        "it runs on burn, and this binary was built without hri-bench's `burn` feature (as scripts/demo builds it); build with the default features: cargo build --release",
+    )
 }

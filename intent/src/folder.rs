@@ -1,8 +1,10 @@
 //! Model folders shared by the backbones and MINT-RVAE: a JSON header with a format name and
-//! version beside `weights.safetensors` (burn's tensor names).
+//! version beside `weights.safetensors` (burn's tensor names; the GRU writes the same names
+//! without burn, `gru_backbone`).
 
 use std::path::Path;
 
+#[cfg(feature = "burn")]
 use burn::store::{ModuleSnapshot, SafetensorsStore};
 use serde::Serialize;
 use serde::de::DeserializeOwned;
@@ -12,24 +14,50 @@ use crate::error::{IntentError, Result};
 /// The weights file in every model folder.
 const WEIGHTS: &str = "weights.safetensors";
 
-/// Writes `header` as `dir/json_name` and the net's weights (the folder is created; an existing
-/// model there is replaced).
-pub(crate) fn save<T: Serialize, M: ModuleSnapshot>(
-    dir: &Path,
-    json_name: &str,
-    header: &T,
-    net: &M,
-) -> Result<()> {
+/// Writes `header` as `dir/json_name` (the folder is created).
+pub(crate) fn save_header<T: Serialize>(dir: &Path, json_name: &str, header: &T) -> Result<()> {
     let io = |source| IntentError::Io {
         path: dir.to_path_buf(),
         source,
     };
     std::fs::create_dir_all(dir).map_err(io)?;
     let text = serde_json::to_string_pretty(header).map_err(|e| io(std::io::Error::other(e)))?;
-    std::fs::write(dir.join(json_name), text).map_err(io)?;
-    let mut store = SafetensorsStore::from_file(dir.join(WEIGHTS)).overwrite(true);
-    net.save_into(&mut store)
-        .map_err(|e| io(std::io::Error::other(format!("{e:?}"))))
+    std::fs::write(dir.join(json_name), text).map_err(io)
+}
+
+/// The weights file of a model folder.
+pub(crate) fn weights_path(dir: &Path) -> std::path::PathBuf {
+    dir.join(WEIGHTS)
+}
+
+/// The weights file of a model folder, refused with a clear error when it is not there.
+pub(crate) fn existing_weights(dir: &Path) -> Result<std::path::PathBuf> {
+    let weights = weights_path(dir);
+    if weights.is_file() {
+        Ok(weights)
+    } else {
+        Err(IntentError::Io {
+            path: weights,
+            source: std::io::Error::new(std::io::ErrorKind::NotFound, "model weights missing"),
+        })
+    }
+}
+
+/// Writes `header` as `dir/json_name` and the net's weights (the folder is created; an existing
+/// model there is replaced).
+#[cfg(feature = "burn")]
+pub(crate) fn save<T: Serialize, M: ModuleSnapshot>(
+    dir: &Path,
+    json_name: &str,
+    header: &T,
+    net: &M,
+) -> Result<()> {
+    save_header(dir, json_name, header)?;
+    let mut store = SafetensorsStore::from_file(weights_path(dir)).overwrite(true);
+    net.save_into(&mut store).map_err(|e| IntentError::Io {
+        path: dir.to_path_buf(),
+        source: std::io::Error::other(format!("{e:?}")),
+    })
 }
 
 /// Reads `dir/json_name`, checking its `format` and `version` before the rest of the header.
@@ -82,14 +110,9 @@ pub(crate) fn read_header<T: DeserializeOwned>(
 }
 
 /// Loads `dir/weights.safetensors` into `net`, refusing a file that lacks some of its tensors.
+#[cfg(feature = "burn")]
 pub(crate) fn load_weights<M: ModuleSnapshot>(dir: &Path, net: &mut M) -> Result<()> {
-    let weights = dir.join(WEIGHTS);
-    if !weights.is_file() {
-        return Err(IntentError::Io {
-            path: weights,
-            source: std::io::Error::new(std::io::ErrorKind::NotFound, "model weights missing"),
-        });
-    }
+    let weights = existing_weights(dir)?;
     let mut store = SafetensorsStore::from_file(weights.clone());
     let applied = net.load_from(&mut store).map_err(|e| IntentError::Data {
         path: weights.clone(),

@@ -19,23 +19,33 @@ mod detector;
 mod error;
 pub mod features;
 mod folder;
+#[cfg(feature = "burn")]
 mod fused_gru;
+mod gru_backbone;
 pub mod metrics;
 mod model;
 mod normalize;
+#[cfg(feature = "burn")]
 pub mod protocol;
 pub mod realism;
+mod recurrent;
+#[cfg(feature = "burn")]
 pub mod rvae;
+#[cfg(feature = "burn")]
 mod rvae_backprop;
+mod safetensors;
 mod train;
 pub mod warm_up;
 mod windows;
 
 pub use detector::{DetectorConfig, DetectorState, OnlineDetector};
 pub use error::{IntentError, Result};
-pub use model::{Architecture, IntentNet, ModelConfig};
+#[cfg(feature = "burn")]
+pub use model::IntentNet;
+pub use model::{Architecture, ModelConfig};
 pub use normalize::{MIN_STD, Normalizer};
 pub use train::{
-    IntentStream, MODEL_FORMAT, MODEL_VERSION, TrainOptions, TrainedModel, TrainingRecord, train,
+    GruEngine, IntentStream, MODEL_FORMAT, MODEL_VERSION, TrainOptions, TrainedModel,
+    TrainingRecord, train,
 };
 pub use windows::{Window, windows};

@@ -1,17 +1,23 @@
-//! The paper's intent backbones (§IV-A) on burn's pure-Rust CPU backend: single-layer GRU and
-//! LSTM with a linear head, and a compact Transformer encoder (learnable positional embedding,
+//! The paper's intent backbones (§IV-A): single-layer GRU (trained and run by hand,
+//! `gru_backbone`) and, on burn's pure-Rust CPU backend (the `burn` feature), LSTM with a
+//! linear head and a compact Transformer encoder (learnable positional embedding,
 //! one block, 4 heads, LayerNorm + linear head). Each maps a window `[batch, T, inputs]` to a
 //! per-frame logit `[batch, T]`; the Transformer attends causally so that frame t sees frames
 //! ≤ t only, like the recurrent models — the last frame's output is what a live detector uses.
 
+#[cfg(feature = "burn")]
 use burn::module::{Module, Param};
+#[cfg(feature = "burn")]
 use burn::nn::attention::generate_autoregressive_mask;
+#[cfg(feature = "burn")]
 use burn::nn::transformer::{
     TransformerEncoder, TransformerEncoderConfig, TransformerEncoderInput,
 };
+#[cfg(feature = "burn")]
 use burn::nn::{
     Gru, GruConfig, LayerNorm, LayerNormConfig, Linear, LinearConfig, Lstm, LstmConfig,
 };
+#[cfg(feature = "burn")]
 use burn::tensor::{Device, Distribution, Tensor};
 use serde::{Deserialize, Serialize};
 
@@ -92,7 +98,9 @@ impl ModelConfig {
         Ok(())
     }
 
-    /// Builds the network with fresh weights on `device`.
+    /// Builds the network with fresh weights on `device` (burn's; the GRU trains on its
+    /// hand-written pass, and this builds burn's `Gru`, the reference its tests compare with).
+    #[cfg(feature = "burn")]
     pub fn init(&self, device: &Device) -> Result<IntentNet> {
         self.validate()?;
         let inputs = self.input.dim();
@@ -139,6 +147,7 @@ impl ModelConfig {
 }
 
 /// The Transformer's parts.
+#[cfg(feature = "burn")]
 #[derive(Module, Debug)]
 pub struct TransformerBackbone {
     project: Linear,
@@ -147,7 +156,8 @@ pub struct TransformerBackbone {
     norm: LayerNorm,
 }
 
-/// One of the three backbones with its per-frame linear head.
+/// One of the three backbones with its per-frame linear head, on burn.
+#[cfg(feature = "burn")]
 #[derive(Module, Debug)]
 pub struct IntentNet {
     gru: Option<Gru>,
@@ -156,6 +166,7 @@ pub struct IntentNet {
     head: Linear,
 }
 
+#[cfg(feature = "burn")]
 impl IntentNet {
     /// Per-frame logits `[batch, T]` of windows `[batch, T, inputs]` (T ≤ the configured
     /// window for the Transformer).

@@ -27,8 +27,9 @@ use serde::{Deserialize, Serialize};
 
 use crate::data::{FrameRow, Track, group_tracks};
 use crate::error::{IntentError, Result};
-use crate::features::{FEATURE_DIM, InputVariant};
-use crate::metrics::{LevelMetrics, SequenceRule, frame_metrics, sequence_windows};
+use crate::features::InputVariant;
+use crate::metrics::{LevelMetrics, SequenceRule};
+pub use crate::metrics::{MeanSd, RunMetrics, evaluate_model, t_975};
 use crate::model::{Architecture, ModelConfig};
 use crate::normalize::Normalizer;
 use crate::rvae::{AugmentReport, RvaeConfig, RvaeTrainOptions, TrainedRvae, train_rvae};
@@ -138,91 +139,6 @@ impl Default for ProtocolOptions {
     }
 }
 
-/// Frame- and sequence-level metrics of one trained model on one test set.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct RunMetrics {
-    /// Per frame.
-    pub frame: LevelMetrics,
-    /// Per 15-frame window.
-    pub sequence: LevelMetrics,
-    /// Frames scored (every track's frames after its warm-up, [`crate::warm_up`]).
-    #[serde(default)]
-    pub frames: usize,
-    /// Windows scored.
-    #[serde(default)]
-    pub windows: usize,
-}
-
-/// Mean, sample standard deviation and the 95 % Student-t interval of the mean.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct MeanSd {
-    /// Mean.
-    pub mean: f64,
-    /// Sample standard deviation (0 for one value).
-    pub sd: f64,
-    /// 95 % interval of the mean, `mean ± t(0.975, n − 1) · sd / √n` (the mean itself for one
-    /// value).
-    #[serde(default)]
-    pub ci95: [f64; 2],
-    /// Runs summarised.
-    #[serde(default)]
-    pub n: usize,
-}
-
-/// The 0.975 quantile of Student's t with `df` degrees of freedom (a table to 30, then the
-/// Cornish–Fisher expansion around the normal quantile, within 1e-3 of it).
-#[must_use]
-pub fn t_975(df: usize) -> f64 {
-    const TABLE: [f64; 30] = [
-        12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179, 2.160,
-        2.145, 2.131, 2.120, 2.110, 2.101, 2.093, 2.086, 2.080, 2.074, 2.069, 2.064, 2.060, 2.056,
-        2.052, 2.048, 2.045, 2.042,
-    ];
-    match df {
-        0 => f64::NAN,
-        1..=30 => TABLE[df - 1],
-        _ => {
-            let (z, v): (f64, f64) = (1.959_964, df as f64);
-            z + (z.powi(3) + z) / (4.0 * v)
-                + (5.0 * z.powi(5) + 16.0 * z.powi(3) + 3.0 * z) / (96.0 * v * v)
-        }
-    }
-}
-
-impl MeanSd {
-    /// The summary of `values` (non-finite ones left out).
-    #[must_use]
-    pub fn of(values: &[f64]) -> Self {
-        let finite: Vec<f64> = values.iter().copied().filter(|v| v.is_finite()).collect();
-        let n = finite.len() as f64;
-        if finite.is_empty() {
-            return Self {
-                mean: f64::NAN,
-                sd: f64::NAN,
-                ci95: [f64::NAN; 2],
-                n: 0,
-            };
-        }
-        let mean = finite.iter().sum::<f64>() / n;
-        let sd = if finite.len() > 1 {
-            (finite.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt()
-        } else {
-            0.0
-        };
-        let half = if finite.len() > 1 {
-            t_975(finite.len() - 1) * sd / n.sqrt()
-        } else {
-            0.0
-        };
-        Self {
-            mean,
-            sd,
-            ci95: [mean - half, mean + half],
-            n: finite.len(),
-        }
-    }
-}
-
 /// One table cell group: an architecture × variant over its runs.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct TableRow {
@@ -298,35 +214,6 @@ pub fn stratified_folds(tracks: &[Track], folds: usize, seed: u64) -> BTreeMap<S
                 .map(|&f| (t.sequence.clone(), f))
         })
         .collect()
-}
-
-/// Frame- and sequence-level metrics of `model` on `tracks`, over the frames each track has a
-/// probability for (its frames after the warm-up, [`crate::warm_up`]); the sequence windows are
-/// windows of those frames.
-pub fn evaluate_model(
-    model: &TrainedModel,
-    tracks: &[Track],
-    tau: f64,
-    rule: &SequenceRule,
-) -> Result<RunMetrics> {
-    let (mut labels, mut probabilities) = (Vec::new(), Vec::new());
-    let (mut truth, mut scores) = (Vec::new(), Vec::new());
-    for track in tracks {
-        let features: Vec<[f32; FEATURE_DIM]> = track.rows.iter().map(|r| r.features).collect();
-        let windowed = model.windowed_probabilities(&features)?;
-        let (l, p) = crate::warm_up::scored(&track.labels(), &windowed);
-        let (t, s) = sequence_windows(&l, &p, rule)?;
-        labels.extend(l);
-        probabilities.extend(p);
-        truth.extend(t);
-        scores.extend(s);
-    }
-    Ok(RunMetrics {
-        frame: frame_metrics(&labels, &probabilities, tau)?,
-        sequence: frame_metrics(&truth, &scores, tau)?,
-        frames: labels.len(),
-        windows: truth.len(),
-    })
 }
 
 /// Trains one backbone (with MINT-RVAE augmentation for that variant) on `training` rows.
@@ -1163,6 +1050,7 @@ fn table(rows: &[TableRow]) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::features::FEATURE_DIM;
 
     fn track(sequence: &str, onset: Option<usize>) -> Track {
         Track {

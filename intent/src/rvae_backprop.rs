@@ -21,6 +21,7 @@ use rand_chacha::ChaCha8Rng;
 
 use crate::dense::{Mat, add_bias, add_column_sums, gemm};
 use crate::features::{EMOTION_DIM, FEATURE_DIM, KEYPOINTS, POSE_DIM};
+use crate::recurrent::{Adam, GruTape, back_through_time, gru_step, sigmoid, tanh};
 use crate::rvae::{FRAME_DIM, RvaeConfig, RvaeLoss};
 
 /// Where a linear layer's weight `[inputs, outputs]` and bias sit in the flat buffer.
@@ -159,10 +160,6 @@ impl Layout {
 /// Batch-norm constants (burn's `BatchNormConfig` defaults, which `RvaeConfig::init` uses).
 const NORM_EPSILON: f32 = 1e-5;
 const NORM_MOMENTUM: f32 = 0.1;
-/// Adam's constants (burn's `AdamConfig` defaults).
-const ADAM_BETA_1: f32 = 0.9;
-const ADAM_BETA_2: f32 = 0.999;
-const ADAM_EPSILON: f32 = 1e-5;
 
 /// What changes from epoch to epoch: the teacher-forcing probability and β_e.
 #[derive(Debug, Clone, Copy)]
@@ -223,175 +220,6 @@ struct Tape {
     d_log_variance: Vec<f32>,
     d_mlp: Vec<f32>,
     d_mlp_next: Vec<f32>,
-}
-
-/// One GRU's saved values over S steps of B rows.
-#[derive(Debug, Default)]
-struct GruTape {
-    /// States h_0..h_S `[(S + 1) · B, H]`.
-    states: Vec<f32>,
-    /// r, z, n and the candidate's hidden product W_hn h + b_hn `[S · B, H]` each.
-    reset: Vec<f32>,
-    update: Vec<f32>,
-    candidate: Vec<f32>,
-    hidden_candidate: Vec<f32>,
-}
-
-impl GruTape {
-    fn resize(&mut self, steps: usize, batch: usize, width: usize) {
-        self.states.resize((steps + 1) * batch * width, 0.0);
-        for v in [
-            &mut self.reset,
-            &mut self.update,
-            &mut self.candidate,
-            &mut self.hidden_candidate,
-        ] {
-            v.resize(steps * batch * width, 0.0);
-        }
-    }
-}
-
-fn sigmoid(x: f32) -> f32 {
-    1.0 / (1.0 + (-x).exp())
-}
-
-/// tanh through one `exp` (libm's `tanhf` goes through `expm1f` and was 15 % of an epoch):
-/// sign(x)·(1 − e)/(1 + e) with e = exp(−2|x|) ∈ (0, 1], so nothing overflows; its absolute
-/// error is a few units of f32's epsilon, under what training can tell.
-fn tanh(x: f32) -> f32 {
-    let e = (-2.0 * x.abs()).exp();
-    ((1.0 - e) / (1.0 + e)).copysign(x)
-}
-
-/// Rows `[B, 3H]` of input gates (everything but the hidden product) and hidden gates
-/// `W_h h + b_h`, the state h `[B, H]` → the next state, keeping r, z, n and W_hn h + b_hn.
-#[allow(clippy::too_many_arguments)]
-fn gru_step(
-    input_gates: &[f32],
-    hidden_gates: &[f32],
-    state: &[f32],
-    width: usize,
-    reset: &mut [f32],
-    update: &mut [f32],
-    candidate: &mut [f32],
-    hidden_candidate: &mut [f32],
-    next: &mut [f32],
-) {
-    let rows = input_gates
-        .chunks_exact(3 * width)
-        .zip(hidden_gates.chunks_exact(3 * width))
-        .zip(state.chunks_exact(width))
-        .zip(reset.chunks_exact_mut(width))
-        .zip(update.chunks_exact_mut(width))
-        .zip(candidate.chunks_exact_mut(width))
-        .zip(hidden_candidate.chunks_exact_mut(width))
-        .zip(next.chunks_exact_mut(width));
-    for (((((((gi, gh), h), r), z), n), ghn), out) in rows {
-        for j in 0..width {
-            let rr = sigmoid(gi[j] + gh[j]);
-            let zz = sigmoid(gi[width + j] + gh[width + j]);
-            let hn = gh[2 * width + j];
-            let nn = tanh(gi[2 * width + j] + rr * hn);
-            r[j] = rr;
-            z[j] = zz;
-            n[j] = nn;
-            ghn[j] = hn;
-            out[j] = nn + zz * (h[j] - nn);
-        }
-    }
-}
-
-/// The backward of [`gru_step`]: from dL/dh' `[B, H]` to dL/d(input gates) and
-/// dL/d(hidden gates) `[B, 3H]`, and the direct part z ⊙ dh' of dL/dh (the part through the
-/// hidden product is added by the caller).
-#[allow(clippy::too_many_arguments)]
-fn gru_step_backward(
-    d_next: &[f32],
-    state: &[f32],
-    reset: &[f32],
-    update: &[f32],
-    candidate: &[f32],
-    hidden_candidate: &[f32],
-    width: usize,
-    d_input_gates: &mut [f32],
-    d_hidden_gates: &mut [f32],
-    d_state: &mut [f32],
-) {
-    let rows = d_next
-        .chunks_exact(width)
-        .zip(state.chunks_exact(width))
-        .zip(reset.chunks_exact(width))
-        .zip(update.chunks_exact(width))
-        .zip(candidate.chunks_exact(width))
-        .zip(hidden_candidate.chunks_exact(width))
-        .zip(d_input_gates.chunks_exact_mut(3 * width))
-        .zip(d_hidden_gates.chunks_exact_mut(3 * width))
-        .zip(d_state.chunks_exact_mut(width));
-    for ((((((((dh, h), r), z), n), ghn), dgi), dgh), dprev) in rows {
-        for j in 0..width {
-            let d_candidate = dh[j] * (1.0 - z[j]);
-            let d_update = dh[j] * (h[j] - n[j]);
-            dprev[j] = dh[j] * z[j];
-            let d_candidate_in = d_candidate * (1.0 - n[j] * n[j]);
-            let d_reset = d_candidate_in * ghn[j];
-            let d_reset_in = d_reset * r[j] * (1.0 - r[j]);
-            let d_update_in = d_update * z[j] * (1.0 - z[j]);
-            dgi[j] = d_reset_in;
-            dgi[width + j] = d_update_in;
-            dgi[2 * width + j] = d_candidate_in;
-            dgh[j] = d_reset_in;
-            dgh[width + j] = d_update_in;
-            dgh[2 * width + j] = d_candidate_in * r[j];
-        }
-    }
-}
-
-/// A GRU's backward pass through its `steps` steps of `batch` rows of `width`: from dL/dh_S in
-/// `carry` (plus, where the states fed outputs, their gradients `d_outputs` `[S · B, H]`, row
-/// block k for h_{k+1}) to the gate gradients of every step and dL/dh_0 in `carry`.
-#[allow(clippy::too_many_arguments)]
-fn back_through_time(
-    gru: &GruTape,
-    hidden: &LinearSlot,
-    transposed: &[f32],
-    (steps, batch, width): (usize, usize, usize),
-    d_outputs: Option<&[f32]>,
-    d_input_gates: &mut [f32],
-    d_hidden_gates: &mut [f32],
-    carry: &mut [f32],
-    d_next: &mut [f32],
-) {
-    let d_next = &mut d_next[..batch * width];
-    for k in (0..steps).rev() {
-        let cells = k * batch * width..(k + 1) * batch * width;
-        let gate_cells = k * batch * 3 * width..(k + 1) * batch * 3 * width;
-        d_next.copy_from_slice(&carry[..batch * width]);
-        if let Some(d_outputs) = d_outputs {
-            for (d, &out) in d_next.iter_mut().zip(&d_outputs[cells.clone()]) {
-                *d += out;
-            }
-        }
-        gru_step_backward(
-            d_next,
-            &gru.states[cells.clone()],
-            &gru.reset[cells.clone()],
-            &gru.update[cells.clone()],
-            &gru.candidate[cells.clone()],
-            &gru.hidden_candidate[cells],
-            width,
-            &mut d_input_gates[gate_cells.clone()],
-            &mut d_hidden_gates[gate_cells.clone()],
-            &mut carry[..batch * width],
-        );
-        linear_input_gradient(
-            transposed,
-            hidden,
-            &d_hidden_gates[gate_cells],
-            batch,
-            carry,
-            1.0,
-        );
-    }
 }
 
 /// `out = x · W + b` for `rows` rows.
@@ -492,9 +320,7 @@ pub(crate) struct Backprop {
     /// Each weight of `params` transposed, for the input gradients; refreshed after each step.
     transposed: Vec<f32>,
     grads: Vec<f32>,
-    moment_1: Vec<f32>,
-    moment_2: Vec<f32>,
-    adam_steps: i32,
+    adam: Adam,
     /// Running mean and (biased) variance of each batch norm.
     pub(crate) running_mean: Vec<Vec<f32>>,
     pub(crate) running_var: Vec<Vec<f32>>,
@@ -519,9 +345,7 @@ impl Backprop {
             params,
             transposed,
             grads: vec![0.0; size],
-            moment_1: vec![0.0; size],
-            moment_2: vec![0.0; size],
-            adam_steps: 0,
+            adam: Adam::new(size),
             running_mean,
             running_var,
             tape: Tape::default(),
@@ -633,33 +457,18 @@ impl Backprop {
         let gates = &mut tape.step_gates;
         gates.resize(rows * 3 * he.max(hd), 0.0);
         linear(params, &layout.encoder_input, encoder_in, rows, gates);
-        tape.encoder.resize(steps, batch, he);
-        tape.encoder.states[..batch * he].fill(0.0);
+        // Sized for the decoder's steps too, which reuse it.
         tape.hidden_gates.resize(batch * 3 * he.max(hd), 0.0);
-        for k in 0..steps {
-            let enc = &mut tape.encoder;
-            let (done, ahead) = enc.states.split_at_mut((k + 1) * batch * he);
-            let state = &done[k * batch * he..];
-            linear(
-                params,
-                &layout.encoder_hidden,
-                state,
-                batch,
-                &mut tape.hidden_gates,
-            );
-            let block = k * batch * he..(k + 1) * batch * he;
-            gru_step(
-                &gates[k * batch * 3 * he..(k + 1) * batch * 3 * he],
-                &tape.hidden_gates[..batch * 3 * he],
-                state,
-                he,
-                &mut enc.reset[block.clone()],
-                &mut enc.update[block.clone()],
-                &mut enc.candidate[block.clone()],
-                &mut enc.hidden_candidate[block],
-                &mut ahead[..batch * he],
-            );
-        }
+        let hidden = &layout.encoder_hidden;
+        tape.encoder.run_from_zero(
+            &gates[..rows * 3 * he],
+            (
+                &params[hidden.weight.clone()],
+                hidden.bias.as_ref().map(|b| &params[b.clone()]),
+            ),
+            (steps, batch, he),
+            &mut tape.hidden_gates,
+        );
         let last_state = &tape.encoder.states[steps * batch * he..];
         for v in [
             &mut tape.mean,
@@ -844,8 +653,7 @@ impl Backprop {
         let mut d_next = vec![0.0f32; batch * hd.max(he)];
         back_through_time(
             &tape.decoder,
-            &layout.decoder_hidden,
-            transposed,
+            &transposed[layout.decoder_hidden.weight.clone()],
             (steps, batch, hd),
             Some(&tape.d_states),
             &mut tape.d_input_gates,
@@ -966,8 +774,7 @@ impl Backprop {
         // Encoder GRU, back through time.
         back_through_time(
             &tape.encoder,
-            &layout.encoder_hidden,
-            transposed,
+            &transposed[layout.encoder_hidden.weight.clone()],
             (steps, batch, he),
             None,
             &mut tape.d_input_gates,
@@ -1044,24 +851,8 @@ impl Backprop {
     /// One Adam step with L2 weight decay over the last gradient, as burn's `Adam` with
     /// `WeightDecay` does it: g + λ·p into the moments, bias-corrected.
     pub(crate) fn adam(&mut self, learning_rate: f64, weight_decay: f64) {
-        self.adam_steps += 1;
-        let time = self.adam_steps;
-        let correction_2 = (1.0 - ADAM_BETA_2.powi(time)).sqrt();
-        let factor = correction_2 / (1.0 - ADAM_BETA_1.powi(time));
-        let epsilon = ADAM_EPSILON * correction_2;
-        let (lr, decay) = (learning_rate as f32, weight_decay as f32);
-        for (((p, &g), m), v) in self
-            .params
-            .iter_mut()
-            .zip(&self.grads)
-            .zip(&mut self.moment_1)
-            .zip(&mut self.moment_2)
-        {
-            let g = g + decay * *p;
-            *m = ADAM_BETA_1 * *m + (1.0 - ADAM_BETA_1) * g;
-            *v = ADAM_BETA_2 * *v + (1.0 - ADAM_BETA_2) * g * g;
-            *p -= lr * (*m * factor) / (v.sqrt() + epsilon);
-        }
+        self.adam
+            .step(&mut self.params, &self.grads, learning_rate, weight_decay);
         transpose_weights(&self.layout, &self.params, &mut self.transposed);
     }
 }

@@ -1,6 +1,10 @@
 //! Training a backbone on windows (binary cross-entropy on every frame, Adam with L2 weight
 //! decay), the trained model's file, per-window prediction and the streaming API.
 //!
+//! The LSTM and the Transformer train and run on burn (the `burn` feature). The GRU trains on
+//! burn or on its hand-written pass (`gru_backbone`, [`GruEngine`]); a loaded GRU runs on burn
+//! where it is built, else on the hand-written pass.
+//!
 //! ## Model files
 //! A model is a folder: `intent-model.json` (`{"format": "hri-bench-intent-model", "version": 1,
 //! "config": …, "normalizer": …, "training": …}`) and `weights.safetensors` (burn's tensor names).
@@ -8,9 +12,13 @@
 use std::collections::VecDeque;
 use std::path::Path;
 
+#[cfg(feature = "burn")]
 use burn::module::Module;
+#[cfg(feature = "burn")]
 use burn::optim::decay::WeightDecayConfig;
+#[cfg(feature = "burn")]
 use burn::optim::{AdamConfig, GradientsParams};
+#[cfg(feature = "burn")]
 use burn::tensor::{Device, Tensor, TensorData, activation::sigmoid};
 use rand::SeedableRng;
 use rand::seq::SliceRandom;
@@ -19,7 +27,10 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::{IntentError, Result};
 use crate::features::FEATURE_DIM;
-use crate::model::{IntentNet, ModelConfig};
+use crate::gru_backbone::{GruBackbone, GruTrainer};
+#[cfg(feature = "burn")]
+use crate::model::IntentNet;
+use crate::model::{Architecture, ModelConfig};
 use crate::normalize::Normalizer;
 use crate::windows::Window;
 
@@ -28,7 +39,8 @@ pub const MODEL_FORMAT: &str = "hri-bench-intent-model";
 /// Version written by this crate.
 pub const MODEL_VERSION: u32 = 1;
 
-/// Serialises training runs in one process (see [`train`]).
+/// Serialises training runs on burn in one process (see [`train`]).
+#[cfg(feature = "burn")]
 pub(crate) static TRAINING_LOCK: std::sync::Mutex<()> = std::sync::Mutex::new(());
 
 /// Optimisation settings.
@@ -44,6 +56,35 @@ pub struct TrainOptions {
     pub weight_decay: f64,
     /// Seed of weight initialisation and shuffling (default 42).
     pub seed: u64,
+    /// Which pass trains a GRU (default [`GruEngine::DEFAULT`]; files written before the
+    /// option were trained on burn).
+    #[serde(default = "trained_on_burn")]
+    pub gru_engine: GruEngine,
+}
+
+/// Which pass trains a GRU backbone; the LSTM and the Transformer train on burn.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum GruEngine {
+    /// The hand-written pass (`gru_backbone`): a few times faster, and the only one in a
+    /// build without the `burn` feature.
+    Backprop,
+    /// burn's `Gru` through its autodiff: what the default intent model and every gate
+    /// measured with it were trained on.
+    Burn,
+}
+
+impl GruEngine {
+    /// burn where it is built (the default model's engine), else the hand-written pass.
+    pub const DEFAULT: Self = if cfg!(feature = "burn") {
+        Self::Burn
+    } else {
+        Self::Backprop
+    };
+}
+
+fn trained_on_burn() -> GruEngine {
+    GruEngine::Burn
 }
 
 impl Default for TrainOptions {
@@ -54,6 +95,7 @@ impl Default for TrainOptions {
             learning_rate: 1e-3,
             weight_decay: 1e-5,
             seed: 42,
+            gru_engine: GruEngine::DEFAULT,
         }
     }
 }
@@ -67,7 +109,17 @@ pub struct TrainedModel {
     pub normalizer: Normalizer,
     /// How it was trained, and the mean loss of each epoch.
     pub training: TrainingRecord,
-    net: IntentNet,
+    net: Network,
+}
+
+/// The network behind a [`TrainedModel`].
+#[derive(Debug)]
+enum Network {
+    /// The GRU on its hand-written pass.
+    Gru(GruBackbone),
+    /// The LSTM or the Transformer on burn.
+    #[cfg(feature = "burn")]
+    Burn(Box<IntentNet>),
 }
 
 /// What is stored about the training run.
@@ -90,6 +142,7 @@ struct ModelFile {
     training: TrainingRecord,
 }
 
+#[cfg(feature = "burn")]
 fn batch_tensor(
     config: &ModelConfig,
     windows: &[&[[f32; FEATURE_DIM]]],
@@ -111,6 +164,7 @@ fn batch_tensor(
 
 /// Mean binary cross-entropy of logits against 0/1 targets, in the stable form
 /// max(x, 0) − x·y + log(1 + e^(−|x|)).
+#[cfg(feature = "burn")]
 pub(crate) fn bce_with_logits(logits: Tensor<2>, targets: Tensor<2>) -> Tensor<1> {
     let loss =
         logits.clone().clamp_min(0.0) - logits.clone() * targets + logits.abs().neg().exp().log1p();
@@ -150,14 +204,16 @@ pub(crate) fn check_training_inputs(
 /// Trains `config` on `windows` (already normalised with `normalizer`, all of one length).
 /// `on_epoch(epoch, mean_loss)` is called after each epoch (for progress bars).
 ///
-/// The same seed gives the same weights, in one process and across processes; concurrent
-/// calls in one process run one after the other, because burn's random generator is global.
+/// The same seed gives the same weights, in one process and across processes. The GRU's runs
+/// are independent of each other; concurrent runs on burn (LSTM, Transformer) in one process
+/// run one after the other, because burn's random generator is global. Without the `burn`
+/// feature only the GRU trains.
 pub fn train(
     config: &ModelConfig,
     normalizer: Normalizer,
     windows: &[Window],
     options: &TrainOptions,
-    mut on_epoch: impl FnMut(usize, f64),
+    on_epoch: impl FnMut(usize, f64),
 ) -> Result<TrainedModel> {
     check_training_inputs(
         windows,
@@ -166,6 +222,99 @@ pub fn train(
         options.epochs,
         ("training windows", "train options"),
     )?;
+    config.validate()?;
+    let (net, epoch_losses) = match (config.architecture, options.gru_engine) {
+        (Architecture::Gru, GruEngine::Backprop) => train_gru(config, windows, options, on_epoch)?,
+        #[cfg(feature = "burn")]
+        _ => {
+            let (net, losses) = train_on_burn(config, windows, options, on_epoch)?;
+            (Network::Burn(Box::new(net)), losses)
+        }
+        #[cfg(not(feature = "burn"))]
+        (architecture, _) => return Err(needs_burn(architecture)),
+    };
+    Ok(TrainedModel {
+        config: config.clone(),
+        normalizer,
+        training: TrainingRecord {
+            options: options.clone(),
+            epoch_losses,
+            windows: windows.len(),
+        },
+        net,
+    })
+}
+
+/// The error of a build without burn asked for a backbone that needs it.
+#[cfg(not(feature = "burn"))]
+fn needs_burn(architecture: Architecture) -> IntentError {
+    IntentError::InvalidArgument {
+        what: "architecture",
+        reason: format!(
+            "the {architecture:?} on burn needs the `burn` feature, which this build lacks (it trains and runs the GRU on its hand-written pass only): build with the default features"
+        ),
+    }
+}
+
+/// Each window's selected inputs `[batch, T, inputs]` and labels `[batch, T]`, window-major.
+fn batch_values(
+    config: &ModelConfig,
+    windows: &[Window],
+    chunk: &[usize],
+    inputs: &mut Vec<f32>,
+    labels: &mut Vec<f32>,
+) {
+    inputs.clear();
+    labels.clear();
+    for &i in chunk {
+        for frame in &windows[i].features {
+            inputs.extend_from_slice(config.input.select(frame));
+        }
+        labels.extend(windows[i].labels.iter().map(|&l| f32::from(l)));
+    }
+}
+
+/// The GRU on its hand-written pass: the same shuffles and batches as the burn backbones.
+fn train_gru(
+    config: &ModelConfig,
+    windows: &[Window],
+    options: &TrainOptions,
+    mut on_epoch: impl FnMut(usize, f64),
+) -> Result<(Network, Vec<f64>)> {
+    let mut trainer = GruTrainer::new(GruBackbone::new(
+        config.input.dim(),
+        config.hidden,
+        options.seed,
+    ));
+    let mut rng = ChaCha8Rng::seed_from_u64(options.seed);
+    let mut order: Vec<usize> = (0..windows.len()).collect();
+    let mut epoch_losses = Vec::with_capacity(options.epochs);
+    let (mut inputs, mut labels) = (Vec::new(), Vec::new());
+    for epoch in 0..options.epochs {
+        order.shuffle(&mut rng);
+        let mut total = 0.0;
+        let mut batches = 0usize;
+        for chunk in order.chunks(options.batch) {
+            batch_values(config, windows, chunk, &mut inputs, &mut labels);
+            total += trainer.gradients(&inputs, &labels, chunk.len(), config.window)?;
+            batches += 1;
+            trainer.adam(options.learning_rate, options.weight_decay);
+        }
+        let mean = total / batches.max(1) as f64;
+        epoch_losses.push(mean);
+        on_epoch(epoch, mean);
+    }
+    Ok((Network::Gru(trainer.into_net()), epoch_losses))
+}
+
+/// The LSTM or the Transformer through burn's autodiff and Adam.
+#[cfg(feature = "burn")]
+fn train_on_burn(
+    config: &ModelConfig,
+    windows: &[Window],
+    options: &TrainOptions,
+    mut on_epoch: impl FnMut(usize, f64),
+) -> Result<(IntentNet, Vec<f64>)> {
     // burn's random generator is one per backend, shared by every thread: hold this lock for
     // the whole run so that initialisation and dropout draw the same numbers every time.
     let _serialised = TRAINING_LOCK
@@ -208,16 +357,7 @@ pub fn train(
         epoch_losses.push(mean);
         on_epoch(epoch, mean);
     }
-    Ok(TrainedModel {
-        config: config.clone(),
-        normalizer,
-        training: TrainingRecord {
-            options: options.clone(),
-            epoch_losses,
-            windows: windows.len(),
-        },
-        net: net.valid(),
-    })
+    Ok((net.valid(), epoch_losses))
 }
 
 impl TrainedModel {
@@ -236,15 +376,32 @@ impl TrainedModel {
                 ),
             });
         }
-        let device = Device::flex();
-        let input = batch_tensor(&self.config, windows, &device);
-        let probabilities = sigmoid(self.net.forward(input));
-        let values: Vec<f32> = probabilities.into_data().try_to_vec::<f32>().map_err(|e| {
-            IntentError::InvalidArgument {
-                what: "model output",
-                reason: format!("{e:?}"),
+        let values: Vec<f32> = match &self.net {
+            Network::Gru(net) => {
+                let mut inputs = Vec::with_capacity(windows.len() * length * net.inputs());
+                for window in windows {
+                    for frame in *window {
+                        inputs.extend_from_slice(self.config.input.select(frame));
+                    }
+                }
+                net.logits(&inputs, windows.len(), length)
+                    .into_iter()
+                    .map(crate::recurrent::sigmoid)
+                    .collect()
             }
-        })?;
+            #[cfg(feature = "burn")]
+            Network::Burn(net) => {
+                let device = Device::flex();
+                let input = batch_tensor(&self.config, windows, &device);
+                let probabilities = sigmoid(net.forward(input));
+                probabilities.into_data().try_to_vec::<f32>().map_err(|e| {
+                    IntentError::InvalidArgument {
+                        what: "model output",
+                        reason: format!("{e:?}"),
+                    }
+                })?
+            }
+        };
         Ok(values.chunks(length).map(<[f32]>::to_vec).collect())
     }
 
@@ -300,22 +457,53 @@ impl TrainedModel {
             normalizer: self.normalizer.clone(),
             training: self.training.clone(),
         };
-        crate::folder::save(dir, "intent-model.json", &file, &self.net)
+        match &self.net {
+            Network::Gru(net) => {
+                crate::folder::save_header(dir, "intent-model.json", &file)?;
+                net.save_weights(&crate::folder::weights_path(dir))
+            }
+            #[cfg(feature = "burn")]
+            Network::Burn(net) => {
+                crate::folder::save(dir, "intent-model.json", &file, net.as_ref())
+            }
+        }
     }
 
     /// Loads a model folder written by [`Self::save`].
     pub fn load(dir: &Path) -> Result<Self> {
         let file: ModelFile =
             crate::folder::read_header(dir, "intent-model.json", MODEL_FORMAT, MODEL_VERSION)?;
-        // Building the network draws its throwaway weights from burn's global generator:
-        // not while a training's seeded initialisation runs.
-        let mut net = {
-            let _serialised = TRAINING_LOCK
-                .lock()
-                .unwrap_or_else(std::sync::PoisonError::into_inner);
-            file.config.init(&Device::flex())?
+        file.config.validate()?;
+        // With burn built, every model runs on burn, as every gate was measured; without it
+        // the GRU runs on the hand-written pass (the same logits to about 1e-6).
+        #[cfg(feature = "burn")]
+        let net = {
+            // Building the network draws its throwaway weights from burn's global generator:
+            // not while a training's seeded initialisation runs.
+            let mut net = {
+                let _serialised = TRAINING_LOCK
+                    .lock()
+                    .unwrap_or_else(std::sync::PoisonError::into_inner);
+                file.config.init(&Device::flex())?
+            };
+            crate::folder::load_weights(dir, &mut net)?;
+            Network::Burn(Box::new(net))
         };
-        crate::folder::load_weights(dir, &mut net)?;
+        #[cfg(not(feature = "burn"))]
+        let net = match file.config.architecture {
+            Architecture::Gru => Network::Gru(GruBackbone::load_weights(
+                &crate::folder::existing_weights(dir)?,
+                file.config.input.dim(),
+                file.config.hidden,
+            )?),
+            other => {
+                return Err(IntentError::Data {
+                    path: dir.join("intent-model.json"),
+                    line: 0,
+                    message: needs_burn(other).to_string(),
+                });
+            }
+        };
         Ok(Self {
             config: file.config,
             normalizer: file.normalizer,

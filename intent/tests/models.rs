@@ -5,8 +5,8 @@
 use hri_intent::data::{FrameRow, group_tracks};
 use hri_intent::features::{FEATURE_DIM, InputVariant};
 use hri_intent::{
-    Architecture, IntentStream, ModelConfig, Normalizer, TrainOptions, TrainedModel, Window, train,
-    windows,
+    Architecture, GruEngine, IntentStream, ModelConfig, Normalizer, TrainOptions, TrainedModel,
+    Window, train, windows,
 };
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -70,16 +70,20 @@ fn options(epochs: usize) -> TrainOptions {
 #[test]
 fn every_backbone_learns_the_rule() {
     let (normalizer, w) = dataset();
-    for architecture in [
-        Architecture::Gru,
-        Architecture::Lstm,
-        Architecture::Transformer,
+    for (architecture, gru_engine) in [
+        (Architecture::Gru, GruEngine::Burn),
+        (Architecture::Gru, GruEngine::Backprop),
+        (Architecture::Lstm, GruEngine::Burn),
+        (Architecture::Transformer, GruEngine::Burn),
     ] {
         let model = train(
             &small(architecture),
             normalizer.clone(),
             &w,
-            &options(8),
+            &TrainOptions {
+                gru_engine,
+                ..options(8)
+            },
             |_, _| {},
         )
         .unwrap();
@@ -103,6 +107,38 @@ fn every_backbone_learns_the_rule() {
             correct as f64 > 0.85 * total as f64,
             "{architecture:?}: {correct}/{total}"
         );
+    }
+}
+
+/// The GRU trained on its hand-written pass: seeded, and its folder (burn's tensor names) loads
+/// into burn's GRU with the same probabilities to rounding.
+#[test]
+fn the_hand_written_gru_is_seeded_and_its_folder_loads_on_burn() {
+    let (normalizer, w) = dataset();
+    let config = small(Architecture::Gru);
+    let hand = TrainOptions {
+        gru_engine: GruEngine::Backprop,
+        ..options(2)
+    };
+    let a = train(&config, normalizer.clone(), &w, &hand, |_, _| {}).unwrap();
+    let b = train(&config, normalizer, &w, &hand, |_, _| {}).unwrap();
+    assert_eq!(a.training.epoch_losses, b.training.epoch_losses);
+    let features: Vec<&[[f32; FEATURE_DIM]]> =
+        w.iter().take(5).map(|x| x.features.as_slice()).collect();
+    let pa = a.predict_normalised(&features).unwrap();
+    assert_eq!(pa, b.predict_normalised(&features).unwrap());
+    let dir = std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("gru-backprop-model");
+    a.save(&dir).unwrap();
+    let loaded = TrainedModel::load(&dir).unwrap();
+    assert_eq!(loaded.training.options.gru_engine, GruEngine::Backprop);
+    for (x, y) in pa.iter().flatten().zip(
+        loaded
+            .predict_normalised(&features)
+            .unwrap()
+            .iter()
+            .flatten(),
+    ) {
+        assert!((x - y).abs() < 1e-5, "{x} vs {y} after loading");
     }
 }
 

@@ -5,6 +5,7 @@
 //! soak ([`soak`]). Ratios come from one
 //! run; nothing here asserts a time.
 
+#[cfg(feature = "burn")]
 pub mod intent;
 pub mod perception;
 pub mod physics;

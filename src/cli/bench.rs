@@ -4,12 +4,14 @@
 use std::path::PathBuf;
 
 use clap::{Args, Subcommand};
+#[cfg(feature = "burn")]
 use hri_bench::bench::intent::IntentBenchOptions;
 use hri_bench::bench::perception::PerceptionBenchOptions;
 use hri_bench::bench::physics::PhysicsOptions;
 use hri_bench::bench::render::RenderBenchOptions;
 use hri_bench::bench::scenario::ScenarioBenchOptions;
 use hri_bench::{default_model, progress};
+#[cfg(feature = "burn")]
 use hri_intent::features::WINDOW;
 use hri_perception::Precision;
 use serde_json::json;
@@ -255,6 +257,7 @@ fn render(args: &RenderBenchArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
+#[cfg(feature = "burn")]
 fn intent(args: &IntentBenchArgs) -> anyhow::Result<()> {
     let options = IntentBenchOptions {
         windows: args.windows,
@@ -269,7 +272,7 @@ fn intent(args: &IntentBenchArgs) -> anyhow::Result<()> {
         return Ok(());
     };
     println!(
-        "intent benchmark: pose+emotion (58 inputs), T = {WINDOW}, batch 64, burn flex CPU backend"
+        "intent benchmark: pose+emotion (58 inputs), T = {WINDOW}, batch 64; the GRU on its hand-written pass, the LSTM and the Transformer on burn's flex CPU backend"
     );
     for row in &report.backbones {
         println!(
@@ -544,4 +547,9 @@ fn soak(args: &SoakArgs) -> anyhow::Result<()> {
     }
     println!("peak RSS {:.0} MiB", report.peak_rss_mib);
     Ok(())
+}
+
+#[cfg(not(feature = "burn"))]
+fn intent(_: &IntentBenchArgs) -> anyhow::Result<()> {
+    Err(hri_bench::training::without_burn("`hri-bench bench intent`").into())
 }

@@ -4,20 +4,32 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, bail};
 use clap::{Args, Subcommand, ValueEnum};
-use hri_bench::training::{Augmentation, TrainRequest, fit_rvae, train_on_rows};
-use hri_bench::{default_model, plot, progress};
-use hri_intent::data::{FrameRow, group_tracks, read_rows, write_csv, write_jsonl};
+#[cfg(feature = "burn")]
+use hri_bench::plot;
+#[cfg(feature = "burn")]
+use hri_bench::training::fit_rvae;
+#[cfg(not(feature = "burn"))]
+use hri_bench::training::without_burn;
+use hri_bench::training::{Augmentation, TrainRequest, train_on_rows};
+use hri_bench::{default_model, progress};
+use hri_intent::data::{FrameRow, group_tracks, read_rows};
+#[cfg(feature = "burn")]
+use hri_intent::data::{write_csv, write_jsonl};
 use hri_intent::features::{InputVariant, WINDOW};
-use hri_intent::metrics::SequenceRule;
+use hri_intent::metrics::{MeanSd, SequenceRule, evaluate_model};
+#[cfg(feature = "burn")]
 use hri_intent::protocol::{
-    Execution, MeanSd, ProtocolOptions, Variant, checkpoint_progress, evaluate_model, run_protocol,
-    tables_markdown,
+    Execution, ProtocolOptions, Variant, checkpoint_progress, run_protocol, tables_markdown,
 };
+#[cfg(feature = "burn")]
 use hri_intent::realism::{DiscriminatorOptions, discriminative_score, pca_embedding};
+#[cfg(feature = "burn")]
 use hri_intent::rvae::{
     RvaeEngine, RvaeTrainOptions, SampleClass, TrainedRvae, window_is_positive,
 };
-use hri_intent::{Architecture, Normalizer, TrainedModel, Window, windows};
+use hri_intent::{Architecture, GruEngine, TrainedModel};
+#[cfg(feature = "burn")]
+use hri_intent::{Normalizer, Window, windows};
 use serde::Serialize;
 
 #[derive(Debug, Subcommand)]
@@ -48,6 +60,15 @@ pub enum Input {
     Multimodal,
 }
 
+/// The pass that trains a GRU.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum GruPass {
+    /// Written out by hand over flat buffers.
+    Backprop,
+    /// burn's `Gru` through its autodiff.
+    Burn,
+}
+
 /// Augmentation of the training windows.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum Augment {
@@ -75,6 +96,10 @@ pub struct TrainArgs {
     /// Seed of initialisation and shuffling.
     #[arg(long, default_value_t = 42)]
     seed: u64,
+    /// Which pass trains a GRU: burn's autodiff (the default where burn is built: the default
+    /// model's) or the hand-written one (a few times faster; the only one without burn).
+    #[arg(long, value_enum)]
+    engine: Option<GruPass>,
     /// Model folder to write.
     #[arg(long)]
     out: PathBuf,
@@ -309,6 +334,11 @@ fn train_one(
         hidden: args.hidden,
         epochs: args.epochs,
         seed,
+        gru_engine: match args.engine {
+            None => GruEngine::DEFAULT,
+            Some(GruPass::Backprop) => GruEngine::Backprop,
+            Some(GruPass::Burn) => GruEngine::Burn,
+        },
         augment: (args.augment == Some(Augment::MintRvae)).then(|| Augmentation {
             rvae_model: args.rvae_model.clone(),
             rvae_epochs: args.rvae_epochs,
@@ -408,7 +438,7 @@ fn train_command(args: &TrainArgs) -> anyhow::Result<()> {
     if args.seeds == 1 && eval_tracks.is_none() {
         return Ok(());
     }
-    let column = |f: fn(&hri_intent::protocol::RunMetrics) -> f64| {
+    let column = |f: fn(&hri_intent::metrics::RunMetrics) -> f64| {
         (!metrics.is_empty()).then(|| MeanSd::of(&metrics.iter().map(f).collect::<Vec<_>>()))
     };
     let report = SeedsReport {
@@ -512,6 +542,7 @@ fn window_stride(text: &str) -> Result<usize, String> {
     }
 }
 
+#[cfg(feature = "burn")]
 fn rows_and_windows(data: &Path) -> anyhow::Result<(Normalizer, Vec<Window>)> {
     let rows = read_rows(data)?;
     if rows.is_empty() {
@@ -525,6 +556,7 @@ fn rows_and_windows(data: &Path) -> anyhow::Result<(Normalizer, Vec<Window>)> {
     Ok((normalizer, w))
 }
 
+#[cfg(feature = "burn")]
 fn rvae_train_command(args: &RvaeTrainArgs) -> anyhow::Result<()> {
     let (normalizer, training) = rows_and_windows(&args.data)?;
     let mut options = RvaeTrainOptions {
@@ -562,6 +594,7 @@ fn rvae_train_command(args: &RvaeTrainArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
+#[cfg(feature = "burn")]
 fn sample_class(class: Class) -> SampleClass {
     match class {
         Class::Intent => SampleClass::Intent,
@@ -570,6 +603,7 @@ fn sample_class(class: Class) -> SampleClass {
     }
 }
 
+#[cfg(feature = "burn")]
 fn rvae_sample_command(args: &RvaeSampleArgs) -> anyhow::Result<()> {
     let model = TrainedRvae::load(&args.model)?;
     let generated = model.sample(args.count, sample_class(args.class), args.seed)?;
@@ -604,6 +638,7 @@ fn rvae_sample_command(args: &RvaeSampleArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
+#[cfg(feature = "burn")]
 fn rvae_score_command(args: &RvaeScoreArgs) -> anyhow::Result<()> {
     let model = TrainedRvae::load(&args.model)?;
     let rows = read_rows(&args.data)?;
@@ -664,6 +699,7 @@ fn rvae_score_command(args: &RvaeScoreArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
+#[cfg(feature = "burn")]
 fn protocol_command(args: &EvalArgs) -> anyhow::Result<()> {
     let Some(out) = &args.out else {
         bail!("--protocol needs --out");
@@ -735,4 +771,24 @@ fn architecture(arch: Arch) -> Architecture {
         Arch::Lstm => Architecture::Lstm,
         Arch::Transformer => Architecture::Transformer,
     }
+}
+
+#[cfg(not(feature = "burn"))]
+fn rvae_train_command(_: &RvaeTrainArgs) -> anyhow::Result<()> {
+    Err(without_burn("`hri-bench intent rvae train`").into())
+}
+
+#[cfg(not(feature = "burn"))]
+fn rvae_sample_command(_: &RvaeSampleArgs) -> anyhow::Result<()> {
+    Err(without_burn("`hri-bench intent rvae sample`").into())
+}
+
+#[cfg(not(feature = "burn"))]
+fn rvae_score_command(_: &RvaeScoreArgs) -> anyhow::Result<()> {
+    Err(without_burn("`hri-bench intent rvae score`").into())
+}
+
+#[cfg(not(feature = "burn"))]
+fn protocol_command(_: &EvalArgs) -> anyhow::Result<()> {
+    Err(without_burn("`hri-bench intent eval --protocol paper`").into())
 }
