@@ -115,9 +115,9 @@ pub struct TrainedModel {
 /// The network behind a [`TrainedModel`].
 #[derive(Debug)]
 enum Network {
-    /// The GRU on its hand-written pass.
+    /// A GRU on its hand-written pass (trained by it, or loaded without burn).
     Gru(GruBackbone),
-    /// The LSTM or the Transformer on burn.
+    /// Any backbone on burn.
     #[cfg(feature = "burn")]
     Burn(Box<IntentNet>),
 }
@@ -204,10 +204,10 @@ pub(crate) fn check_training_inputs(
 /// Trains `config` on `windows` (already normalised with `normalizer`, all of one length).
 /// `on_epoch(epoch, mean_loss)` is called after each epoch (for progress bars).
 ///
-/// The same seed gives the same weights, in one process and across processes. The GRU's runs
-/// are independent of each other; concurrent runs on burn (LSTM, Transformer) in one process
-/// run one after the other, because burn's random generator is global. Without the `burn`
-/// feature only the GRU trains.
+/// The same seed gives the same weights, in one process and across processes. Runs on the
+/// GRU's hand-written pass are independent of each other; concurrent runs on burn in one
+/// process run one after the other, because burn's random generator is global. Without the
+/// `burn` feature only the GRU trains, on the hand-written pass.
 pub fn train(
     config: &ModelConfig,
     normalizer: Normalizer,
