@@ -432,28 +432,30 @@ impl Half {
         );
         // The weight gradients over every step at once: h_k for the hidden product of step k,
         // the inputs for the input product.
-        gemm(
-            Mat::new(&states[..rows * hidden], rows, hidden).t(),
-            Mat::new(&tape.d_hidden_gates, rows, 3 * hidden),
-            &mut grads[layout.hidden_weight.clone()],
-            1.0,
-        );
-        add_column_sums(
-            &tape.d_hidden_gates,
-            3 * hidden,
-            &mut grads[layout.hidden_bias.clone()],
-        );
-        gemm(
-            Mat::new(&tape.inputs, rows, inputs).t(),
-            Mat::new(&tape.d_input_gates, rows, 3 * hidden),
-            &mut grads[layout.input_weight.clone()],
-            1.0,
-        );
-        add_column_sums(
-            &tape.d_input_gates,
-            3 * hidden,
-            &mut grads[layout.input_bias.clone()],
-        );
+        for (x, width, d_gates, weight, bias) in [
+            (
+                &states[..rows * hidden],
+                hidden,
+                &tape.d_hidden_gates,
+                &layout.hidden_weight,
+                &layout.hidden_bias,
+            ),
+            (
+                &tape.inputs[..],
+                inputs,
+                &tape.d_input_gates,
+                &layout.input_weight,
+                &layout.input_bias,
+            ),
+        ] {
+            gemm(
+                Mat::new(x, rows, width).t(),
+                Mat::new(d_gates, rows, 3 * hidden),
+                &mut grads[weight.clone()],
+                1.0,
+            );
+            add_column_sums(d_gates, 3 * hidden, &mut grads[bias.clone()]);
+        }
         total
     }
 }
@@ -520,28 +522,11 @@ impl GruTrainer {
         let (labels_0, labels_1) = labels.split_at(first * steps);
         let (net, transposed) = (&self.net, &self.hidden_transposed);
         let [half_0, half_1] = &mut self.halves;
-        let run_0 = |half: &mut Half| {
-            half.run(
-                net,
-                transposed,
-                windows_0,
-                labels_0,
-                first,
-                steps,
-                scale as f32,
-            )
+        let run = |half: &mut Half, windows: &[f32], labels: &[f32], rows: usize| {
+            half.run(net, transposed, windows, labels, rows, steps, scale as f32)
         };
-        let run_1 = |half: &mut Half| {
-            half.run(
-                net,
-                transposed,
-                windows_1,
-                labels_1,
-                batch - first,
-                steps,
-                scale as f32,
-            )
-        };
+        let run_0 = |half: &mut Half| run(half, windows_0, labels_0, first);
+        let run_1 = |half: &mut Half| run(half, windows_1, labels_1, batch - first);
         let (loss_0, loss_1) = if first == batch {
             (run_0(half_0), run_1(half_1))
         } else {
