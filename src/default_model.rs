@@ -129,7 +129,7 @@ pub fn resolve_with_progress(model: Option<&Path>) -> Result<PathBuf> {
     }
     let bar = crate::progress::bar(
         0,
-        "training the default intent model once (about 6 min on 2 cores in a release build, longer in a debug one)",
+        "training the default intent model once (4 to 5 min on 2 cores; it prints each step's time)",
     );
     let dir = ensure(&bar);
     bar.finish_and_clear();

@@ -44,7 +44,9 @@ enum Command {
     Run(run::RunArgs),
     /// The shipped regression suites (3 variants of every script) as a CI gate.
     Test(run::TestArgs),
-    /// The README's main job: a library scenario end to end; report and trace.
+    /// The README's main job: a library scenario end to end; report and trace. Exits 0 once
+    /// it has run, whatever the detector's verdict, which it prints (`run` exits 1 on a failed
+    /// one).
     Demo(run::DemoArgs),
     /// Run scenarios and write every topic to an MCAP trace (no pass/fail exit).
     Record(run::RecordArgs),

@@ -336,5 +336,17 @@ pub fn demo(args: &DemoArgs) -> anyhow::Result<()> {
         args.report.display(),
         trace.display()
     );
-    finish(&report)
+    // The demo shows the bench working; its verdict is the detector's, printed and in
+    // report.json, and `run` is the command whose exit status is that verdict.
+    if report.passed() {
+        println!("verdict: the default intent model passed this case");
+    } else {
+        println!(
+            "verdict: the default intent model FAILED this case (why: above). The demo ran end to \
+             end, so it exits 0; `hri-bench run {} --variants 1` exits 1 \
+             on a failed verdict",
+            file.display()
+        );
+    }
+    Ok(())
 }
