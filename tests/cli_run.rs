@@ -102,6 +102,39 @@ look = { at = "robot" }
 walk = { to = [[2.0, 0.0]], speed = 1.0 }
 "#;
 
+/// The README's demo exits 0 once it has run, whatever the default model's verdict, states
+/// the verdict its report holds, and leaves the report and a trace that opens.
+#[test]
+fn the_demo_runs_end_to_end_and_states_the_verdict_of_its_report() {
+    let dir = out_dir("demo");
+    let output = bench(&["demo", "--report", dir.to_str().unwrap()]);
+    let stdout = String::from_utf8_lossy(&output.stdout);
+    assert!(
+        output.status.success(),
+        "{stdout}\n{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    let passed = report(&dir)["scenarios"][0]["passed"].as_bool().unwrap();
+    let verdict = stdout
+        .lines()
+        .find(|line| line.starts_with("verdict: "))
+        .unwrap_or_else(|| panic!("no verdict line in {stdout}"));
+    assert_eq!(verdict.contains("passed this case"), passed, "{verdict}");
+    assert_eq!(verdict.contains("FAILED this case"), !passed, "{verdict}");
+    for file in ["report.md", "junit.xml", "demo.mcap"] {
+        assert!(
+            std::fs::metadata(dir.join(file)).unwrap().len() > 50,
+            "{file}"
+        );
+    }
+    let trace = bench(&["trace", "check", dir.join("demo.mcap").to_str().unwrap()]);
+    assert!(
+        trace.status.success(),
+        "{}",
+        String::from_utf8_lossy(&trace.stderr)
+    );
+}
+
 #[test]
 fn direct_approach_is_detected_the_arm_greets_and_the_trace_opens() {
     let dir = out_dir("direct");
