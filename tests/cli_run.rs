@@ -102,23 +102,27 @@ look = { at = "robot" }
 walk = { to = [[2.0, 0.0]], speed = 1.0 }
 "#;
 
-/// The README's demo exits 0 once it has run, whatever the default model's verdict, states
-/// the verdict its report holds, and leaves the report and a trace that opens.
-#[test]
-fn the_demo_runs_end_to_end_and_states_the_verdict_of_its_report() {
-    let dir = out_dir("demo");
-    let output = bench(&["demo", "--report", dir.to_str().unwrap()]);
+/// Runs `hri-bench demo` into `dir` (with `model` if given); asserts it exits 0 once it has
+/// run, leaves the report and a trace that opens, and states the verdict its report holds.
+/// Returns that verdict and the verdict line.
+fn demo_verdict(dir: &Path, model: Option<&Path>) -> (bool, String) {
+    let mut args = vec!["demo", "--report", dir.to_str().unwrap()];
+    if let Some(model) = model {
+        args.extend(["--model", model.to_str().unwrap()]);
+    }
+    let output = bench(&args);
     let stdout = String::from_utf8_lossy(&output.stdout);
     assert!(
         output.status.success(),
         "{stdout}\n{}",
         String::from_utf8_lossy(&output.stderr)
     );
-    let passed = report(&dir)["scenarios"][0]["passed"].as_bool().unwrap();
+    let passed = report(dir)["scenarios"][0]["passed"].as_bool().unwrap();
     let verdict = stdout
         .lines()
         .find(|line| line.starts_with("verdict: "))
-        .unwrap_or_else(|| panic!("no verdict line in {stdout}"));
+        .unwrap_or_else(|| panic!("no verdict line in {stdout}"))
+        .to_owned();
     assert_eq!(verdict.contains("passed this case"), passed, "{verdict}");
     assert_eq!(verdict.contains("FAILED this case"), !passed, "{verdict}");
     for file in ["report.md", "junit.xml", "demo.mcap"] {
@@ -132,6 +136,32 @@ fn the_demo_runs_end_to_end_and_states_the_verdict_of_its_report() {
         trace.status.success(),
         "{}",
         String::from_utf8_lossy(&trace.stderr)
+    );
+    (passed, verdict)
+}
+
+/// The README's demo exits 0 once it has run, whatever the model's verdict, and says which
+/// verdict its report holds: the default model's, and a reference detector's that must fail
+/// (always on: an early false alarm), with the `run` command whose exit status is the verdict.
+#[test]
+fn the_demo_runs_end_to_end_and_states_the_verdict_of_its_report() {
+    let dir = out_dir("demo");
+    let (_, verdict) = demo_verdict(&dir.join("default"), None);
+    assert!(verdict.contains("the default intent model"), "{verdict}");
+
+    let fixtures = dir.join("fixtures");
+    let written = bench(&["fixtures", fixtures.to_str().unwrap()]);
+    assert!(
+        written.status.success(),
+        "{}",
+        String::from_utf8_lossy(&written.stderr)
+    );
+    let always_on = fixtures.join("always-on.onnx");
+    let (passed, verdict) = demo_verdict(&dir.join("always-on"), Some(&always_on));
+    assert!(!passed, "{verdict}");
+    assert!(
+        verdict.contains(&format!("--variants 1 --model {}", always_on.display())),
+        "{verdict}"
     );
 }
 

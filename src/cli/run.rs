@@ -160,6 +160,10 @@ pub struct DemoArgs {
     /// Folder for the report and the trace.
     #[arg(long, default_value = "demo-report")]
     report: PathBuf,
+    /// Intent model to demo: a folder from `intent train`, or an ONNX file (`*.onnx`, input
+    /// [batch, 15, 58] raw features; default: the bench's default model, trained on first use).
+    #[arg(long)]
+    model: Option<PathBuf>,
 }
 
 /// Parses a perception setting (precision, face model) for clap, with the library's message.
@@ -326,7 +330,8 @@ pub fn demo(args: &DemoArgs) -> anyhow::Result<()> {
     let file = hri_bench::paths::suites_dir().join("library/direct-approach.toml");
     let cases = load_cases(&file, Some(1), 0)?;
     let trace = args.report.join("demo.mcap");
-    let mut options = SuiteOptions::new(default_model::resolve_with_progress(None)?);
+    let mut options =
+        SuiteOptions::new(default_model::resolve_with_progress(args.model.as_deref())?);
     options.report = Some(args.report.clone());
     options.record = Some(trace.clone());
     options.timeout = Duration::from_secs(30);
@@ -338,13 +343,19 @@ pub fn demo(args: &DemoArgs) -> anyhow::Result<()> {
     );
     // The demo shows the bench working; its verdict is the detector's, printed and in
     // report.json, and `run` is the command whose exit status is that verdict.
+    let (which, model_flag) = match &args.model {
+        Some(model) => (
+            format!("the intent model {}", model.display()),
+            format!(" --model {}", model.display()),
+        ),
+        None => ("the default intent model".to_owned(), String::new()),
+    };
     if report.passed() {
-        println!("verdict: the default intent model passed this case");
+        println!("verdict: {which} passed this case");
     } else {
         println!(
-            "verdict: the default intent model FAILED this case (why: above). The demo ran end to \
-             end, so it exits 0; `hri-bench run {} --variants 1` exits 1 \
-             on a failed verdict",
+            "verdict: {which} FAILED this case (why: above). The demo ran end to end, so it \
+             exits 0; `hri-bench run {} --variants 1{model_flag}` exits 1 on a failed verdict",
             file.display()
         );
     }
