@@ -324,6 +324,48 @@ fn paper_protocol_resumes_its_checkpoint_and_does_not_depend_on_jobs() {
         results(&two),
         "the tables do not depend on --jobs"
     );
+
+    // The same protocol shared by two commands at once, each taking some of the tables'
+    // rows into one folder; a last command with every row only reads their runs.
+    let shared = dir.join("shared");
+    let spawn = |rows: &str| {
+        Command::new(env!("CARGO_BIN_EXE_hri-bench"))
+            .args(["intent", "eval", "--protocol", "paper", "--arch", "gru"])
+            .args(["--epochs", "2", "--rvae-epochs", "3", "--variants", rows])
+            .arg("--data")
+            .arg(&data)
+            .arg("--out")
+            .arg(&shared)
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap()
+    };
+    let first = spawn("pose-only,emotion-only");
+    let second = spawn("multimodal-rvae,multimodal");
+    for part in [first, second] {
+        common::assert_succeeded(&part.wait_with_output().unwrap());
+    }
+    let output = protocol(&shared, &[]);
+    common::assert_succeeded(&output);
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(
+        stderr.contains("7 MINT-RVAE(s) and 28 backbone run(s)"),
+        "{stderr}"
+    );
+    assert_eq!(
+        results(&one),
+        results(&shared),
+        "shared by two commands = one"
+    );
+    // A command with only some rows writes only those.
+    let output = protocol(&shared, &["--variants", "multimodal-rvae"]);
+    common::assert_succeeded(&output);
+    let tables = std::fs::read_to_string(shared.join("tables.md")).unwrap();
+    assert!(
+        tables.contains("Multimodal (+VAE)") && !tables.contains("Pose-only"),
+        "{tables}"
+    );
     let checkpoint = two.join("checkpoint");
     // 5 folds and 2 halves: 7 MINT-RVAEs, 4 variants × 7 splits backbone runs.
     let runs: Vec<PathBuf> = std::fs::read_dir(checkpoint.join("runs"))

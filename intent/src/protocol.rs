@@ -90,7 +90,7 @@ pub struct ProtocolOptions {
     pub held_out: Vec<String>,
     /// Backbones.
     pub architectures: Vec<Architecture>,
-    /// Rows.
+    /// The tables' rows: which inputs, with or without MINT-RVAE.
     pub variants: Vec<Variant>,
     /// Backbone training.
     pub train: TrainOptions,
@@ -814,7 +814,7 @@ impl Checkpoint {
                     "written for other rows ({} rows, fingerprint {}; these are {} rows, {})",
                     found.rows, found.rows_fingerprint, header.rows, header.rows_fingerprint
                 ))
-            } else if found.options != header.options {
+            } else if !same_runs(&found.options, &header.options) {
                 Some(
                     "written with other options (folds, epochs, seeds, sizes or the sequence rule)"
                         .to_owned(),
@@ -861,15 +861,28 @@ impl Checkpoint {
 
     fn save_rvae(&self, key: &str, rvae: &TrainedRvae) -> Result<()> {
         let dir = self.rvae_dir(key);
-        let partial = self.dir.join("rvae").join(format!("{key}.partial"));
-        if partial.exists() {
-            std::fs::remove_dir_all(&partial).map_err(|source| IntentError::Io {
-                path: partial.clone(),
+        // Named by process: commands that share the folder never write into one another's.
+        let partial = self
+            .dir
+            .join("rvae")
+            .join(format!("{key}.partial-{}", std::process::id()));
+        let remove = |path: &Path| {
+            std::fs::remove_dir_all(path).map_err(|source| IntentError::Io {
+                path: path.to_owned(),
                 source,
-            })?;
+            })
+        };
+        if partial.exists() {
+            remove(&partial)?;
         }
         rvae.save(&partial)?;
-        std::fs::rename(&partial, &dir).map_err(|source| IntentError::Io { path: dir, source })
+        match std::fs::rename(&partial, &dir) {
+            Ok(()) => Ok(()),
+            // Another command sharing the folder finished the same split first; its model is
+            // this one (same rows, options and seed), and runs already read from it stay valid.
+            Err(_) if dir.join("mint-rvae.json").is_file() => remove(&partial),
+            Err(source) => Err(IntentError::Io { path: dir, source }),
+        }
     }
 
     fn run_path(&self, key: &str) -> PathBuf {
@@ -905,6 +918,20 @@ impl Checkpoint {
     }
 }
 
+/// Whether a checkpoint written with `found` holds runs that `wanted` would train the same:
+/// every option but which architectures and variants are run. A run's record is named by its
+/// architecture, variant, split and seed and does not depend on the other cells, so commands
+/// that take different `--arch` or `--variants` can share one folder (several processes, one
+/// per core), and a last one with all of them writes the whole tables from their records.
+fn same_runs(found: &ProtocolOptions, wanted: &ProtocolOptions) -> bool {
+    let cells_aside = |options: &ProtocolOptions| ProtocolOptions {
+        architectures: Vec::new(),
+        variants: Vec::new(),
+        ..options.clone()
+    };
+    cells_aside(found) == cells_aside(wanted)
+}
+
 /// How much of a protocol run a checkpoint folder holds: (finished MINT-RVAEs, finished
 /// backbone runs); zeros for a folder that does not exist yet.
 pub fn checkpoint_progress(dir: &Path) -> Result<(usize, usize)> {
@@ -923,7 +950,9 @@ pub fn checkpoint_progress(dir: &Path) -> Result<(usize, usize)> {
             .count())
     };
     let rvaes = count("rvae", |p| {
-        p.is_dir() && p.extension().is_none_or(|e| e != "partial")
+        p.is_dir()
+            && p.extension()
+                .is_none_or(|e| !e.to_string_lossy().starts_with("partial"))
     })?;
     let runs = count("runs", |p| p.extension().is_some_and(|e| e == "json"))?;
     Ok((rvaes, runs))
@@ -938,7 +967,8 @@ fn write_atomically(path: &Path, bytes: &[u8]) -> Result<()> {
     if let Some(parent) = path.parent() {
         std::fs::create_dir_all(parent).map_err(io(parent))?;
     }
-    let temporary = path.with_extension("partial");
+    // Named by process: commands that share a checkpoint may write the same record at once.
+    let temporary = path.with_extension(format!("partial-{}", std::process::id()));
     std::fs::write(&temporary, bytes).map_err(io(&temporary))?;
     std::fs::rename(&temporary, path).map_err(io(path))
 }

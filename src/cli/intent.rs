@@ -53,6 +53,19 @@ pub enum Arch {
     Transformer,
 }
 
+/// A row of the protocol's tables.
+#[derive(Debug, Clone, Copy, ValueEnum)]
+pub enum TableRow {
+    /// The 51 pose values.
+    PoseOnly,
+    /// The 7 emotion probabilities.
+    EmotionOnly,
+    /// All 58, no augmentation.
+    Multimodal,
+    /// All 58, the training split rebalanced with MINT-RVAE.
+    MultimodalRvae,
+}
+
 #[derive(Debug, Clone, Copy, ValueEnum)]
 pub enum Input {
     Pose,
@@ -187,6 +200,16 @@ pub struct EvalArgs {
         default_value = "gru,lstm,transformer"
     )]
     arch: Vec<Arch>,
+    /// Protocol: the tables' rows, in this order. Commands with other `--arch` or
+    /// `--variants` may share one `--out` (one per core); a last one with all of them reads
+    /// their runs and writes the whole tables.
+    #[arg(
+        long,
+        value_enum,
+        value_delimiter = ',',
+        default_value = "pose-only,emotion-only,multimodal,multimodal-rvae"
+    )]
+    variants: Vec<TableRow>,
     /// Protocol: seed of folds and training.
     #[arg(long, default_value_t = 42)]
     seed: u64,
@@ -712,7 +735,7 @@ fn protocol_command(args: &EvalArgs) -> anyhow::Result<()> {
         folds: args.folds,
         held_out: args.held_out.clone(),
         architectures: args.arch.iter().map(|a| architecture(*a)).collect(),
-        variants: Variant::ALL.to_vec(),
+        variants: args.variants.iter().map(|v| table_row(*v)).collect(),
         tau: args.tau,
         seed: args.seed,
         seeds: args.seeds,
@@ -763,6 +786,16 @@ fn protocol_command(args: &EvalArgs) -> anyhow::Result<()> {
         println!("wrote {} (tables.md, results.json)", out.display());
     }
     Ok(())
+}
+
+#[cfg(feature = "burn")]
+fn table_row(row: TableRow) -> Variant {
+    match row {
+        TableRow::PoseOnly => Variant::PoseOnly,
+        TableRow::EmotionOnly => Variant::EmotionOnly,
+        TableRow::Multimodal => Variant::Multimodal,
+        TableRow::MultimodalRvae => Variant::MultimodalRvae,
+    }
 }
 
 fn architecture(arch: Arch) -> Architecture {
