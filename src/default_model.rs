@@ -159,7 +159,9 @@ pub fn ensure(progress: &ProgressBar) -> Result<PathBuf> {
     if dir.join("intent-model.json").is_file() {
         return Ok(dir);
     }
-    let work = dir.with_extension(format!("partial-{}", std::process::id()));
+    // Locked while this process lives; a killed first use's folder goes at the next one.
+    let partial = hri_intent::partial::Partial::folder(&dir)?;
+    let work = partial.path();
     let rows_dir = work.join("rows");
     crate::error::create_dir(&rows_dir)?;
     let (oracle_cases, perception_cases) = training_cases()?;
@@ -235,6 +237,7 @@ pub fn ensure(progress: &ProgressBar) -> Result<PathBuf> {
             "cannot move the trained default model into place",
         ));
     }
-    let _ = std::fs::remove_dir_all(&work);
+    // Dropping `partial` removes the rows and the bootstrap model.
+    drop(partial);
     Ok(dir)
 }

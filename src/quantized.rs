@@ -173,7 +173,9 @@ pub fn ensure(progress: &ProgressBar) -> Result<PathBuf> {
     if dir.join(COMPLETE).is_file() {
         return Ok(dir);
     }
-    let work = dir.with_extension(format!("partial-{}", std::process::id()));
+    // Locked while this process lives; a killed first use's folder goes at the next one.
+    let partial = hri_intent::partial::Partial::folder(&dir)?;
+    let work = partial.path();
     let frames_dir = work.join("calibration");
     crate::error::create_dir(&frames_dir)?;
     let frames = write_calibration_frames(&frames_dir, progress)?;
@@ -193,7 +195,8 @@ pub fn ensure(progress: &ProgressBar) -> Result<PathBuf> {
             "cannot move the quantised networks into place",
         ));
     }
-    let _ = std::fs::remove_dir_all(&work);
+    // Dropping `partial` removes the calibration frames.
+    drop(partial);
     Ok(dir)
 }
 

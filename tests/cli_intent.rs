@@ -378,11 +378,17 @@ fn paper_protocol_resumes_its_checkpoint_and_does_not_depend_on_jobs() {
         7
     );
 
-    // An interrupted run: one MINT-RVAE and two backbone runs never finished.
+    // An interrupted run: one MINT-RVAE and two backbone runs never finished, and the killed
+    // command left its temporaries of both (no lock held on them any more).
     std::fs::remove_dir_all(checkpoint.join("rvae/fold-2")).unwrap();
     std::fs::remove_file(checkpoint.join("runs/gru-multimodal-rvae-fold-2-seed-0.json")).unwrap();
     std::fs::remove_file(checkpoint.join("runs/gru-pose-only-half-1-seed-0.json")).unwrap();
     std::fs::remove_file(two.join("results.json")).unwrap();
+    let killed_rvae = checkpoint.join("rvae/fold-2.partial-999999-1-0");
+    std::fs::create_dir(&killed_rvae).unwrap();
+    std::fs::write(killed_rvae.join("mint-rvae.json"), "{").unwrap();
+    let killed_run = checkpoint.join("runs/gru-pose-only-half-1-seed-0.json.partial-999999-1-1");
+    std::fs::write(&killed_run, "{").unwrap();
     let output = protocol(&two, &["--jobs", "2"]);
     common::assert_succeeded(&output);
     let stderr = String::from_utf8_lossy(&output.stderr);
@@ -392,6 +398,15 @@ fn paper_protocol_resumes_its_checkpoint_and_does_not_depend_on_jobs() {
         "{stderr}"
     );
     assert_eq!(results(&one), results(&two), "resumed = uninterrupted");
+    assert!(!killed_rvae.exists() && !killed_run.exists());
+    assert_eq!(
+        std::fs::read_dir(checkpoint.join("runs")).unwrap().count(),
+        28
+    );
+    assert_eq!(
+        std::fs::read_dir(checkpoint.join("rvae")).unwrap().count(),
+        7
+    );
 
     // The finished runs are read, not trained again: a record changed by hand shows.
     let record = checkpoint.join("runs/gru-emotion-only-fold-3-seed-0.json");

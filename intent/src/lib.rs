@@ -25,6 +25,7 @@ mod gru_backbone;
 pub mod metrics;
 mod model;
 mod normalize;
+pub mod partial;
 #[cfg(feature = "burn")]
 pub mod protocol;
 pub mod realism;

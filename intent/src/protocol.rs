@@ -861,26 +861,15 @@ impl Checkpoint {
 
     fn save_rvae(&self, key: &str, rvae: &TrainedRvae) -> Result<()> {
         let dir = self.rvae_dir(key);
-        // Named by process: commands that share the folder never write into one another's.
-        let partial = self
-            .dir
-            .join("rvae")
-            .join(format!("{key}.partial-{}", std::process::id()));
-        let remove = |path: &Path| {
-            std::fs::remove_dir_all(path).map_err(|source| IntentError::Io {
-                path: path.to_owned(),
-                source,
-            })
-        };
-        if partial.exists() {
-            remove(&partial)?;
-        }
-        rvae.save(&partial)?;
-        match std::fs::rename(&partial, &dir) {
+        // One per writer: commands that share the folder never write into one another's.
+        let partial = crate::partial::Partial::folder(&dir)?;
+        rvae.save(partial.path())?;
+        match std::fs::rename(partial.path(), &dir) {
             Ok(()) => Ok(()),
             // Another command sharing the folder finished the same split first; its model is
             // this one (same rows, options and seed), and runs already read from it stay valid.
-            Err(_) if dir.join("mint-rvae.json").is_file() => remove(&partial),
+            // Dropping `partial` removes this copy.
+            Err(_) if dir.join("mint-rvae.json").is_file() => Ok(()),
             Err(source) => Err(IntentError::Io { path: dir, source }),
         }
     }
@@ -949,10 +938,13 @@ pub fn checkpoint_progress(dir: &Path) -> Result<(usize, usize)> {
             .filter(|e| keep(&e.path()))
             .count())
     };
+    // Temporaries (`crate::partial`) are not finished models.
     let rvaes = count("rvae", |p| {
         p.is_dir()
-            && p.extension()
-                .is_none_or(|e| !e.to_string_lossy().starts_with("partial"))
+            && p.extension().is_none_or(|e| {
+                let e = e.to_string_lossy();
+                !e.starts_with("partial") && !e.starts_with("claiming")
+            })
     })?;
     let runs = count("runs", |p| p.extension().is_some_and(|e| e == "json"))?;
     Ok((rvaes, runs))
@@ -964,13 +956,10 @@ fn write_atomically(path: &Path, bytes: &[u8]) -> Result<()> {
         let path = path.to_owned();
         move |source| IntentError::Io { path, source }
     };
-    if let Some(parent) = path.parent() {
-        std::fs::create_dir_all(parent).map_err(io(parent))?;
-    }
-    // Named by process: commands that share a checkpoint may write the same record at once.
-    let temporary = path.with_extension(format!("partial-{}", std::process::id()));
-    std::fs::write(&temporary, bytes).map_err(io(&temporary))?;
-    std::fs::rename(&temporary, path).map_err(io(path))
+    // One per writer: commands that share a checkpoint may write the same record at once.
+    let temporary = crate::partial::Partial::file(path)?;
+    std::fs::write(temporary.path(), bytes).map_err(io(temporary.path()))?;
+    std::fs::rename(temporary.path(), path).map_err(io(path))
 }
 
 /// FNV-1a over every row's fields in order: a checkpoint's check that it is resumed on the
