@@ -5,7 +5,8 @@
 //! A writer that is killed cannot remove its temporary; so each one holds an advisory lock
 //! (`flock`) on it for as long as it lives, and every new writer first removes the temporaries
 //! beside its target whose lock is free: their writers are gone. Process ids cannot tell that,
-//! since commands in other containers may share a cache and reuse ids.
+//! since commands in other containers may share a cache and reuse ids. On a file system
+//! without locks the temporaries are written unlocked, and no writer removes them.
 
 use std::fs::{File, TryLockError};
 use std::path::{Path, PathBuf};
@@ -67,15 +68,16 @@ impl Partial {
             Kind::File => drop(File::create_new(&claiming).map_err(io(&claiming))?),
         }
         let lock = File::open(&claiming).map_err(io(&claiming))?;
-        if let Err(e) = lock.try_lock() {
-            let source = match e {
-                TryLockError::Error(e) => e,
-                TryLockError::WouldBlock => std::io::Error::other("locked by another process"),
-            };
-            return Err(IntentError::Io {
-                path: claiming,
-                source,
-            });
+        match lock.try_lock() {
+            // A file system without locks: write unlocked. Other writers cannot lock it
+            // either, so they leave it alone, as before locks were taken.
+            Ok(()) | Err(TryLockError::Error(_)) => {}
+            Err(TryLockError::WouldBlock) => {
+                return Err(IntentError::Io {
+                    path: claiming,
+                    source: std::io::Error::other("a new temporary is locked by another process"),
+                });
+            }
         }
         let path = parent.join(format!("{name}{MARK}{writer}"));
         std::fs::rename(&claiming, &path).map_err(io(&path))?;
