@@ -16,6 +16,17 @@ use crate::error::{IntentError, Result};
 
 /// What marks a temporary: `<target name>.partial-<writer>`.
 const MARK: &str = ".partial-";
+/// What marks a temporary being made, before it is locked and renamed to [`MARK`]'s name.
+const CLAIMING: &str = ".claiming-";
+
+/// Whether `path` is a temporary (finished or not, live or abandoned) rather than a result:
+/// what a listing of results skips.
+#[must_use]
+pub fn is_temporary(path: &Path) -> bool {
+    path.file_name()
+        .and_then(|n| n.to_str())
+        .is_some_and(|n| n.contains(MARK) || n.contains(CLAIMING))
+}
 
 /// A temporary folder or file beside a target, locked by this process until dropped. Dropping
 /// it removes whatever is still at its path (nothing, once it has been renamed into place).
@@ -62,7 +73,7 @@ impl Partial {
         let writer = writer_id();
         // Made and locked under another name first, so that no writer ever sees an unlocked
         // temporary of a live one.
-        let claiming = parent.join(format!("{name}.claiming-{writer}"));
+        let claiming = parent.join(format!("{name}{CLAIMING}{writer}"));
         match kind {
             Kind::Folder => std::fs::create_dir(&claiming).map_err(io(&claiming))?,
             Kind::File => drop(File::create_new(&claiming).map_err(io(&claiming))?),
@@ -231,6 +242,8 @@ mod tests {
             .collect();
         names.sort();
         assert_eq!(names, ["model", "model.partial-1.lock", "other.partial-7"]);
+        assert!(!is_temporary(&target) && is_temporary(&dir.join("other.partial-7")));
+        assert!(is_temporary(&dir.join("model.claiming-1-2-3")));
         std::fs::remove_dir_all(&dir).unwrap();
     }
 

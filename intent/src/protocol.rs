@@ -938,14 +938,7 @@ pub fn checkpoint_progress(dir: &Path) -> Result<(usize, usize)> {
             .filter(|e| keep(&e.path()))
             .count())
     };
-    // Temporaries (`crate::partial`) are not finished models.
-    let rvaes = count("rvae", |p| {
-        p.is_dir()
-            && p.extension().is_none_or(|e| {
-                let e = e.to_string_lossy();
-                !e.starts_with("partial") && !e.starts_with("claiming")
-            })
-    })?;
+    let rvaes = count("rvae", |p| p.is_dir() && !crate::partial::is_temporary(p))?;
     let runs = count("runs", |p| p.extension().is_some_and(|e| e == "json"))?;
     Ok((rvaes, runs))
 }
