@@ -2,7 +2,7 @@
 //! products are small (at most a few hundred on a side), where packing both operands for every
 //! call, as `matrixmultiply` does, took more time than the arithmetic (42 % against 33 % of an
 //! epoch's profile). So on a CPU with AVX-512 (or AVX2 and FMA) a product whose right operand
-//! is row-major runs [`avx512_kernel`] ([`avx2_kernel`]): 8 × 32 (4 × 16) blocks of the result
+//! is row-major runs [`avx512_kernel`] ([`avx2_kernel`]): 8 × 32 (6 × 16) blocks of the result
 //! held in registers, the left operand read through its strides (as it is or transposed),
 //! nothing packed, one thread (a thread per product over both cores was slower: the products
 //! are too short for a thread's start). Each value is the same chain of fused multiply-adds
@@ -173,14 +173,20 @@ impl Kernel {
     }
 }
 
-/// Rows of the result per register block, and columns (two 8-lane registers).
-const BLOCK_ROWS: usize = 4;
+/// Columns of a register block of [`avx2_kernel`] (two 8-lane registers a row).
 const BLOCK_COLS: usize = 16;
+/// Rows of its widest register block: 6 × 2 accumulators, the two panel registers and one
+/// broadcast fill fifteen of the sixteen AVX registers, and twelve independent chains keep
+/// both FMA pipes busy through their four-cycle latency (eight, as a 4 × 16 block has, only
+/// just cover it, with no slack for the loads).
+const BLOCK_ROWS: usize = 6;
 
 /// `c = a · b + beta · c`, `a` read at `i · rsa + p · csa`, `b` row-major `k × n`: the blocked
 /// kernel of [`gemm`], compiled for AVX2 and FMA. Column blocks outside, so that a 16-column
-/// panel of `b` stays in L1 while every row block of `a` passes over it; edges that do not fill
-/// a block take the scalar path with the same fused multiply-adds.
+/// panel of `b` stays in L1 while every row block of `a` passes over it; rows in blocks of 6,
+/// then 4, 2 and 1 for what is left, columns short of 16 through masked loads and stores. Every
+/// value is one chain of fused multiply-adds over k from zero, added to `c` at the end, whatever
+/// block computed it.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 #[allow(clippy::too_many_arguments, unsafe_code)]
@@ -194,65 +200,141 @@ fn avx2_kernel(
     c: &mut [f32],
     beta: f32,
 ) {
-    use std::arch::x86_64::{
-        _mm256_add_ps, _mm256_fmadd_ps, _mm256_loadu_ps, _mm256_set1_ps, _mm256_setzero_ps,
-        _mm256_storeu_ps,
-    };
+    // The bounds every block below relies on, checked once: a's last value read, b's and c's.
+    assert!(
+        m == 0 || k == 0 || (m - 1) * rsa + (k - 1) * csa < a.len(),
+        "a {m} × {k} operand at strides ({rsa}, {csa}) in {} values",
+        a.len()
+    );
+    assert!(
+        b.len() >= k * n && c.len() >= m * n,
+        "operands shorter than {m} × {k} × {n}"
+    );
     scale(c, beta);
+    let shape = BlockShape { k, n, rsa, csa };
     for j0 in (0..n).step_by(BLOCK_COLS) {
         let cols = BLOCK_COLS.min(n - j0);
-        for i0 in (0..m).step_by(BLOCK_ROWS) {
-            let rows = BLOCK_ROWS.min(m - i0);
-            if rows < BLOCK_ROWS || cols < BLOCK_COLS {
-                scalar_block(a, (rsa, csa), b, c, (i0, rows), (j0, cols), k, n);
-                continue;
-            }
-            // Eight named accumulators (4 rows × 2 registers) that stay in registers. Plain
-            // loops with running offsets: no closures or iterator adapters, which were not
-            // inlined into this function, and one checked addition per step in debug builds.
-            let zero = _mm256_setzero_ps();
-            let (mut c00, mut c01, mut c10, mut c11) = (zero, zero, zero, zero);
-            let (mut c20, mut c21, mut c30, mut c31) = (zero, zero, zero, zero);
-            // Where a's four values of step p start (they are rsa apart; the next step's start
-            // csa further).
-            let (mut a_at, a_step, a_apart) = (i0 * rsa, csa, rsa);
-            let mut b_at = j0;
-            for _ in 0..k {
-                let panel = &b[b_at..b_at + BLOCK_COLS];
-                let values = &a[a_at..=a_at + 3 * a_apart];
-                // SAFETY: `panel` holds 16 values: two 8-value loads stay inside it.
-                let (low, high) = unsafe {
-                    (
-                        _mm256_loadu_ps(panel.as_ptr()),
-                        _mm256_loadu_ps(panel[8..].as_ptr()),
-                    )
-                };
-                let v0 = _mm256_set1_ps(values[0]);
-                let v1 = _mm256_set1_ps(values[a_apart]);
-                let v2 = _mm256_set1_ps(values[2 * a_apart]);
-                let v3 = _mm256_set1_ps(values[3 * a_apart]);
-                c00 = _mm256_fmadd_ps(v0, low, c00);
-                c01 = _mm256_fmadd_ps(v0, high, c01);
-                c10 = _mm256_fmadd_ps(v1, low, c10);
-                c11 = _mm256_fmadd_ps(v1, high, c11);
-                c20 = _mm256_fmadd_ps(v2, low, c20);
-                c21 = _mm256_fmadd_ps(v2, high, c21);
-                c30 = _mm256_fmadd_ps(v3, low, c30);
-                c31 = _mm256_fmadd_ps(v3, high, c31);
-                a_at += a_step;
-                b_at += n;
-            }
-            let sums = [(c00, c01), (c10, c11), (c20, c21), (c30, c31)];
-            for (r, (low_sum, high_sum)) in sums.into_iter().enumerate() {
-                let out = &mut c[(i0 + r) * n + j0..(i0 + r) * n + j0 + BLOCK_COLS];
-                // SAFETY: `out` holds 16 values: the loads and stores stay inside it.
-                unsafe {
-                    let low = _mm256_add_ps(_mm256_loadu_ps(out.as_ptr()), low_sum);
-                    let high = _mm256_add_ps(_mm256_loadu_ps(out[8..].as_ptr()), high_sum);
-                    _mm256_storeu_ps(out.as_mut_ptr(), low);
-                    _mm256_storeu_ps(out[8..].as_mut_ptr(), high);
+        let mut i0 = 0;
+        // SAFETY (each call): rows i0..i0 + R ≤ m and columns j0..j0 + cols ≤ n, so every read of
+        // a is at most (m − 1)·rsa + (k − 1)·csa, every read of b at most (k − 1)·n + n − 1 and
+        // every write of c at most (m − 1)·n + n − 1: inside the lengths asserted above.
+        while i0 + BLOCK_ROWS <= m {
+            unsafe { avx2_block::<BLOCK_ROWS>(shape, a, b, c, i0, j0, cols) };
+            i0 += BLOCK_ROWS;
+        }
+        if m - i0 >= 4 {
+            unsafe { avx2_block::<4>(shape, a, b, c, i0, j0, cols) };
+            i0 += 4;
+        }
+        if m - i0 >= 2 {
+            unsafe { avx2_block::<2>(shape, a, b, c, i0, j0, cols) };
+            i0 += 2;
+        }
+        if m - i0 >= 1 {
+            unsafe { avx2_block::<1>(shape, a, b, c, i0, j0, cols) };
+        }
+    }
+}
+
+/// The sizes a block of [`avx2_kernel`] reads its operands with.
+#[cfg(target_arch = "x86_64")]
+#[derive(Debug, Clone, Copy)]
+struct BlockShape {
+    k: usize,
+    n: usize,
+    rsa: usize,
+    csa: usize,
+}
+
+/// Rows `i0..i0 + R` × columns `j0..j0 + cols` (`cols ≤ 16`) of `c += a · b`, the `2R`
+/// accumulators in registers (an array of constant size, fully unrolled). A block narrower than
+/// 16 loads and stores through lane masks, its missing lanes reading zero and writing nothing.
+///
+/// # Safety
+/// The CPU has AVX2 and FMA; `i0 + R ≤ m`, `j0 + cols ≤ n`, and `a`, `b`, `c` hold the values
+/// [`avx2_kernel`] asserts.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+#[inline]
+#[allow(unsafe_code)]
+unsafe fn avx2_block<const R: usize>(
+    BlockShape { k, n, rsa, csa }: BlockShape,
+    a: &[f32],
+    b: &[f32],
+    c: &mut [f32],
+    i0: usize,
+    j0: usize,
+    cols: usize,
+) {
+    use std::arch::x86_64::{
+        __m256, __m256i, _mm256_add_ps, _mm256_cmpgt_epi32, _mm256_fmadd_ps, _mm256_loadu_ps,
+        _mm256_maskload_ps, _mm256_maskstore_ps, _mm256_set1_epi32, _mm256_set1_ps,
+        _mm256_setr_epi32, _mm256_setzero_ps, _mm256_storeu_ps,
+    };
+    let mut acc: [[__m256; 2]; R] = [[_mm256_setzero_ps(); 2]; R];
+    let a_ptr = a.as_ptr();
+    let b_ptr = b.as_ptr();
+    let c_ptr = c.as_mut_ptr();
+    if cols == BLOCK_COLS {
+        let (mut a_at, mut b_at) = (i0 * rsa, j0);
+        for _ in 0..k {
+            // SAFETY: within the bounds of the caller's contract (see `avx2_kernel`).
+            unsafe {
+                let low = _mm256_loadu_ps(b_ptr.add(b_at));
+                let high = _mm256_loadu_ps(b_ptr.add(b_at + 8));
+                for (r, row) in acc.iter_mut().enumerate() {
+                    let value = _mm256_set1_ps(*a_ptr.add(a_at + r * rsa));
+                    row[0] = _mm256_fmadd_ps(value, low, row[0]);
+                    row[1] = _mm256_fmadd_ps(value, high, row[1]);
                 }
             }
+            a_at += csa;
+            b_at += n;
+        }
+        for (r, row) in acc.iter().enumerate() {
+            let at = (i0 + r) * n + j0;
+            // SAFETY: as above; c's 16 values of this row are inside it.
+            unsafe {
+                let low = _mm256_add_ps(_mm256_loadu_ps(c_ptr.add(at)), row[0]);
+                let high = _mm256_add_ps(_mm256_loadu_ps(c_ptr.add(at + 8)), row[1]);
+                _mm256_storeu_ps(c_ptr.add(at), low);
+                _mm256_storeu_ps(c_ptr.add(at + 8), high);
+            }
+        }
+        return;
+    }
+    // Lane l of the low (high) register is used if l (8 + l) < cols.
+    let lanes = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+    let width = cols as i32;
+    let low_mask: __m256i = _mm256_cmpgt_epi32(_mm256_set1_epi32(width), lanes);
+    let high_mask: __m256i = _mm256_cmpgt_epi32(_mm256_set1_epi32(width - 8), lanes);
+    let (mut a_at, mut b_at) = (i0 * rsa, j0);
+    for _ in 0..k {
+        // SAFETY: masked lanes are neither read nor written, the others are inside b; the
+        // pointers are formed with `wrapping_add` since a fully masked half may start past b's end.
+        unsafe {
+            let low = _mm256_maskload_ps(b_ptr.wrapping_add(b_at), low_mask);
+            let high = _mm256_maskload_ps(b_ptr.wrapping_add(b_at + 8), high_mask);
+            for (r, row) in acc.iter_mut().enumerate() {
+                let value = _mm256_set1_ps(*a_ptr.add(a_at + r * rsa));
+                row[0] = _mm256_fmadd_ps(value, low, row[0]);
+                row[1] = _mm256_fmadd_ps(value, high, row[1]);
+            }
+        }
+        a_at += csa;
+        b_at += n;
+    }
+    for (r, row) in acc.iter().enumerate() {
+        let at = (i0 + r) * n + j0;
+        // SAFETY: as above.
+        unsafe {
+            let low = _mm256_add_ps(_mm256_maskload_ps(c_ptr.wrapping_add(at), low_mask), row[0]);
+            let high = _mm256_add_ps(
+                _mm256_maskload_ps(c_ptr.wrapping_add(at + 8), high_mask),
+                row[1],
+            );
+            _mm256_maskstore_ps(c_ptr.wrapping_add(at), low_mask, low);
+            _mm256_maskstore_ps(c_ptr.wrapping_add(at + 8), high_mask, high);
         }
     }
 }
@@ -353,7 +435,7 @@ fn scale(c: &mut [f32], beta: f32) {
     }
 }
 
-/// A block of at most 4 × 16 at (i0, j0) added into `c` one value at a time.
+/// A block of at most 6 × 16 at (i0, j0) added into `c` one value at a time.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 #[allow(clippy::too_many_arguments)]
@@ -465,7 +547,8 @@ mod tests {
         {
             return; // matrixmultiply's order is its own.
         }
-        for (m, k, n) in [(21, 37, 75), (75, 150, 100)] {
+        // Rows: blocks of 6, 4, 2 and 1; columns: full, one and a half registers, under one.
+        for (m, k, n) in [(21, 37, 75), (75, 150, 100), (10, 20, 37), (5, 3, 8)] {
             let a: Vec<f32> = (0..m * k)
                 .map(|i| ((i * 7919 % 1000) as f32) / 997.0 - 0.5)
                 .collect();
