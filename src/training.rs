@@ -6,7 +6,7 @@ use std::path::PathBuf;
 use hri_intent::data::{FrameRow, group_tracks};
 use hri_intent::features::{InputVariant, WINDOW};
 #[cfg(feature = "burn")]
-use hri_intent::rvae::{RvaeConfig, RvaeTrainOptions, TrainedRvae, train_rvae};
+use hri_intent::rvae::{RvaeConfig, RvaeTrainOptions, TrainedRvae, train_rvae_on_threads};
 use hri_intent::{
     Architecture, GruEngine, ModelConfig, Normalizer, TrainOptions, TrainedModel, Window, train,
     windows,
@@ -78,20 +78,23 @@ pub struct Trained {
     pub augmentation: Option<AugmentationSummary>,
 }
 
-/// Trains MINT-RVAE on windows, with `progress` advanced once per epoch.
+/// Trains MINT-RVAE on windows on `threads` threads (1, or 2 for a helper thread: the same
+/// weights either way), with `progress` advanced once per epoch.
 #[cfg(feature = "burn")]
 pub fn fit_rvae(
     normalizer: &Normalizer,
     training: &[Window],
     options: &RvaeTrainOptions,
+    threads: usize,
     progress: &ProgressBar,
 ) -> Result<TrainedRvae> {
     progress.set_length(options.epochs as u64);
-    let model = train_rvae(
+    let model = train_rvae_on_threads(
         &RvaeConfig::default(),
         normalizer.clone(),
         training,
         options,
+        threads,
         |_, e| {
             progress.set_message(format!(
                 "loss {:.3} (pose {:.3} emo {:.3} label {:.3} KL {:.2}, β {:.3}, tf {:.2})",
@@ -186,6 +189,8 @@ fn augment_windows(
                 stride: augment.rvae_stride,
                 ..RvaeTrainOptions::default()
             },
+            // Every core there is (at most two are used): the weights do not depend on it.
+            std::thread::available_parallelism().map_or(1, std::num::NonZero::get),
             progress,
         )?,
     };

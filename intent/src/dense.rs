@@ -90,6 +90,18 @@ pub(crate) fn gemm(a: Mat<'_>, b: Mat<'_>, c: &mut [f32], beta: f32) {
     let c = &mut c[..m * n];
     #[cfg(target_arch = "x86_64")]
     if let (false, Some(kernel)) = (b.transposed, fast_kernel()) {
+        #[cfg(feature = "burn")]
+        if split_over_helper(
+            kernel,
+            (m, k, n),
+            a.data,
+            (rsa as usize, csa as usize),
+            b.data,
+            c,
+            beta,
+        ) {
+            return;
+        }
         kernel.run(
             m,
             k,
@@ -124,6 +136,100 @@ pub(crate) fn gemm(a: Mat<'_>, b: Mat<'_>, c: &mut [f32], beta: f32) {
             1,
         );
     }
+}
+
+/// Products smaller than this many multiply-adds stay on one thread: handing half of one to
+/// the helper costs about a microsecond.
+#[cfg(feature = "burn")]
+const SPLIT_FROM_WORK: usize = 1 << 17;
+
+#[cfg(feature = "burn")]
+thread_local! {
+    /// The helper thread this thread's products are split with, inside [`with_helper`].
+    static HELPER: std::cell::RefCell<Option<crate::pair::Helper>> =
+        const { std::cell::RefCell::new(None) };
+}
+
+/// Runs `work` with every large enough product of this thread split by rows between it and a
+/// helper thread (named `name`). Each value of a product is still the one chain of fused
+/// multiply-adds [`gemm`] computes on one thread, so `work` gives the same bits either way.
+///
+/// # Errors
+/// If the helper thread cannot be started.
+#[cfg(feature = "burn")]
+pub(crate) fn with_helper<R>(name: &str, work: impl FnOnce() -> R) -> std::io::Result<R> {
+    /// Puts the previous helper (none, unless nested) back, also on unwinding.
+    struct Restore(Option<crate::pair::Helper>);
+    impl Drop for Restore {
+        fn drop(&mut self) {
+            let previous = self.0.take();
+            // Dropping the helper stops and joins its thread.
+            drop(HELPER.with(|cell| cell.replace(previous)));
+        }
+    }
+    let helper = crate::pair::Helper::start(name)?;
+    let _restore = Restore(HELPER.with(|cell| cell.replace(Some(helper))));
+    Ok(work())
+}
+
+/// Runs `here` and `there`: at once, on this thread and the helper of [`with_helper`], when
+/// this thread has one that is free; otherwise one after the other. Either way each runs once,
+/// so a caller that splits disjoint work in two gets the same result.
+#[cfg(feature = "burn")]
+pub(crate) fn both(here: impl FnOnce(), there: impl FnOnce() + Send) {
+    HELPER.with(|cell| {
+        // Not borrowable: `both` inside `both` (its halves run one after the other).
+        if let Ok(mut slot) = cell.try_borrow_mut()
+            && let Some(helper) = slot.as_mut()
+        {
+            let once = std::sync::Mutex::new(Some(there));
+            helper.join(here, &|| {
+                let taken = once
+                    .lock()
+                    .unwrap_or_else(std::sync::PoisonError::into_inner)
+                    .take();
+                if let Some(there) = taken {
+                    there();
+                }
+            });
+            return;
+        }
+        here();
+        there();
+    });
+}
+
+/// Whether this thread has a helper (inside [`with_helper`]): callers split their work only then.
+#[cfg(feature = "burn")]
+pub(crate) fn has_helper() -> bool {
+    HELPER.with(|cell| cell.try_borrow().is_ok_and(|slot| slot.is_some()))
+}
+
+/// `c = a · b + beta · c` as [`Kernel::run`] would compute it, its top rows on this thread and
+/// the rest on the helper of [`with_helper`]; false (nothing done) without one, or for a
+/// product too small to be worth it.
+#[cfg(all(feature = "burn", target_arch = "x86_64"))]
+fn split_over_helper(
+    kernel: Kernel,
+    (m, k, n): (usize, usize, usize),
+    a: &[f32],
+    (rsa, csa): (usize, usize),
+    b: &[f32],
+    c: &mut [f32],
+    beta: f32,
+) -> bool {
+    if m < 2 * BLOCK_ROWS || m * k * n < SPLIT_FROM_WORK || !has_helper() {
+        return false;
+    }
+    // Whole register blocks on top, so the top half has no edge rows.
+    let top = (m / 2).div_ceil(BLOCK_ROWS) * BLOCK_ROWS;
+    let (c_top, c_bottom) = c.split_at_mut(top * n);
+    let a_bottom = &a[top * rsa..];
+    both(
+        || kernel.run(top, k, n, a, (rsa, csa), b, c_top, beta),
+        || kernel.run(m - top, k, n, a_bottom, (rsa, csa), b, c_bottom, beta),
+    );
+    true
 }
 
 /// The blocked kernels this CPU can run.
@@ -210,8 +316,20 @@ fn avx2_kernel(
         b.len() >= k * n && c.len() >= m * n,
         "operands shorter than {m} × {k} × {n}"
     );
-    scale(c, beta);
-    let shape = BlockShape { k, n, rsa, csa };
+    // With beta = 0 the blocks store their sums instead of adding them to a cleared `c`: the
+    // same bits, since a chain of fused multiply-adds from +0 never ends on −0 (an exact zero
+    // rounds to +0 unless both addends are −0), and 0 + x is x for every other x.
+    let overwrite = beta == 0.0;
+    if !overwrite {
+        scale(c, beta);
+    }
+    let shape = BlockShape {
+        k,
+        n,
+        rsa,
+        csa,
+        overwrite,
+    };
     for j0 in (0..n).step_by(BLOCK_COLS) {
         let cols = BLOCK_COLS.min(n - j0);
         let mut i0 = 0;
@@ -244,6 +362,8 @@ struct BlockShape {
     n: usize,
     rsa: usize,
     csa: usize,
+    /// Store the sums into `c` rather than add them to it.
+    overwrite: bool,
 }
 
 /// Rows `i0..i0 + R` × columns `j0..j0 + cols` (`cols ≤ 16`) of `c += a · b`, the `2R`
@@ -258,7 +378,13 @@ struct BlockShape {
 #[inline]
 #[allow(unsafe_code)]
 unsafe fn avx2_block<const R: usize>(
-    BlockShape { k, n, rsa, csa }: BlockShape,
+    BlockShape {
+        k,
+        n,
+        rsa,
+        csa,
+        overwrite,
+    }: BlockShape,
     a: &[f32],
     b: &[f32],
     c: &mut [f32],
@@ -295,8 +421,11 @@ unsafe fn avx2_block<const R: usize>(
             let at = (i0 + r) * n + j0;
             // SAFETY: as above; c's 16 values of this row are inside it.
             unsafe {
-                let low = _mm256_add_ps(_mm256_loadu_ps(c_ptr.add(at)), row[0]);
-                let high = _mm256_add_ps(_mm256_loadu_ps(c_ptr.add(at + 8)), row[1]);
+                let (mut low, mut high) = (row[0], row[1]);
+                if !overwrite {
+                    low = _mm256_add_ps(_mm256_loadu_ps(c_ptr.add(at)), low);
+                    high = _mm256_add_ps(_mm256_loadu_ps(c_ptr.add(at + 8)), high);
+                }
                 _mm256_storeu_ps(c_ptr.add(at), low);
                 _mm256_storeu_ps(c_ptr.add(at + 8), high);
             }
@@ -328,11 +457,14 @@ unsafe fn avx2_block<const R: usize>(
         let at = (i0 + r) * n + j0;
         // SAFETY: as above.
         unsafe {
-            let low = _mm256_add_ps(_mm256_maskload_ps(c_ptr.wrapping_add(at), low_mask), row[0]);
-            let high = _mm256_add_ps(
-                _mm256_maskload_ps(c_ptr.wrapping_add(at + 8), high_mask),
-                row[1],
-            );
+            let (mut low, mut high) = (row[0], row[1]);
+            if !overwrite {
+                low = _mm256_add_ps(_mm256_maskload_ps(c_ptr.wrapping_add(at), low_mask), low);
+                high = _mm256_add_ps(
+                    _mm256_maskload_ps(c_ptr.wrapping_add(at + 8), high_mask),
+                    high,
+                );
+            }
             _mm256_maskstore_ps(c_ptr.wrapping_add(at), low_mask, low);
             _mm256_maskstore_ps(c_ptr.wrapping_add(at + 8), high_mask, high);
         }

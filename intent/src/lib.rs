@@ -25,6 +25,8 @@ mod gru_backbone;
 pub mod metrics;
 mod model;
 mod normalize;
+#[cfg(feature = "burn")]
+mod pair;
 pub mod partial;
 #[cfg(feature = "burn")]
 pub mod protocol;

@@ -32,7 +32,9 @@ use crate::metrics::{LevelMetrics, SequenceRule};
 pub use crate::metrics::{MeanSd, RunMetrics, evaluate_model, t_975};
 use crate::model::{Architecture, ModelConfig};
 use crate::normalize::Normalizer;
-use crate::rvae::{AugmentReport, RvaeConfig, RvaeTrainOptions, TrainedRvae, train_rvae};
+use crate::rvae::{
+    AugmentReport, RvaeConfig, RvaeTrainOptions, TrainedRvae, train_rvae, train_rvae_on_threads,
+};
 use crate::train::{TrainOptions, TrainedModel, train};
 use crate::windows::{Window, windows};
 
@@ -601,7 +603,11 @@ fn train_split_rvaes(
     let (results, spawn_error) = std::thread::scope(|scope| {
         let mut spawn_error = None;
         let mut workers = Vec::new();
-        for worker in 0..jobs.clamp(1, queue.len()) {
+        let worker_count = jobs.clamp(1, queue.len());
+        // A core left over per MINT-RVAE goes to its helper thread (same weights either way).
+        let cores = std::thread::available_parallelism().map_or(1, std::num::NonZero::get);
+        let threads = (cores / worker_count).clamp(1, 2);
+        for worker in 0..worker_count {
             let sender = sender.clone();
             let (queue, next, failed) = (&queue, &next, &failed);
             let spawned = std::thread::Builder::new()
@@ -612,9 +618,10 @@ fn train_split_rvaes(
                         let Some(&index) = queue.get(next.fetch_add(1, Ordering::Relaxed)) else {
                             break;
                         };
-                        let trained = train_split_rvae(&splits[index], options, checkpoint, |e| {
-                            let _ = sender.send((index, Some(e)));
-                        });
+                        let trained =
+                            train_split_rvae(&splits[index], options, threads, checkpoint, |e| {
+                                let _ = sender.send((index, Some(e)));
+                            });
                         failed.fetch_or(trained.is_err(), Ordering::Relaxed);
                         let _ = sender.send((index, None));
                         out.push((index, trained));
@@ -672,15 +679,17 @@ fn train_split_rvaes(
 fn train_split_rvae(
     split: &Split,
     options: &ProtocolOptions,
+    threads: usize,
     checkpoint: Option<&Checkpoint>,
     mut on_epoch: impl FnMut(usize),
 ) -> Result<TrainedRvae> {
     let (normalizer, train_windows) = split_windows(&split.training, options.rule.window)?;
-    let rvae = train_rvae(
+    let rvae = train_rvae_on_threads(
         &options.rvae,
         normalizer,
         &train_windows,
         &options.rvae_train,
+        threads,
         |epoch, _| on_epoch(epoch),
     )?;
     if let Some(c) = checkpoint {

@@ -48,13 +48,49 @@ impl Adam {
         let correction_2 = (1.0 - ADAM_BETA_2.powi(time)).sqrt();
         let factor = correction_2 / (1.0 - ADAM_BETA_1.powi(time));
         let epsilon = ADAM_EPSILON * correction_2;
-        let (lr, decay) = (learning_rate as f32, weight_decay as f32);
-        for (((p, &g), m), v) in params
-            .iter_mut()
-            .zip(grads)
-            .zip(&mut self.moment_1)
-            .zip(&mut self.moment_2)
-        {
+        let constants = AdamStep {
+            learning_rate: learning_rate as f32,
+            decay: weight_decay as f32,
+            factor,
+            epsilon,
+        };
+        #[cfg(feature = "burn")]
+        if params.len() >= 2 * ADAM_SPLIT_FROM && crate::dense::has_helper() {
+            // Each parameter's update reads only its own values: halves give the same bits.
+            let half = params.len() / 2;
+            let (params_0, params_1) = params.split_at_mut(half);
+            let (grads_0, grads_1) = grads.split_at(half);
+            let (m_0, m_1) = self.moment_1.split_at_mut(half);
+            let (v_0, v_1) = self.moment_2.split_at_mut(half);
+            crate::dense::both(
+                || constants.apply(params_0, grads_0, m_0, v_0),
+                || constants.apply(params_1, grads_1, m_1, v_1),
+            );
+            return;
+        }
+        constants.apply(params, grads, &mut self.moment_1, &mut self.moment_2);
+    }
+}
+
+/// Parameters from which [`Adam::step`] gives half of them to a helper thread.
+#[cfg(feature = "burn")]
+const ADAM_SPLIT_FROM: usize = 1 << 14;
+
+/// One Adam step's constants.
+#[derive(Debug, Clone, Copy)]
+struct AdamStep {
+    learning_rate: f32,
+    decay: f32,
+    factor: f32,
+    epsilon: f32,
+}
+
+impl AdamStep {
+    /// The step over `params` with their gradients and moments.
+    fn apply(self, params: &mut [f32], grads: &[f32], moment_1: &mut [f32], moment_2: &mut [f32]) {
+        let (lr, decay, factor, epsilon) =
+            (self.learning_rate, self.decay, self.factor, self.epsilon);
+        for (((p, &g), m), v) in params.iter_mut().zip(grads).zip(moment_1).zip(moment_2) {
             let g = g + decay * *p;
             *m = ADAM_BETA_1 * *m + (1.0 - ADAM_BETA_1) * g;
             *v = ADAM_BETA_2 * *v + (1.0 - ADAM_BETA_2) * g * g;
@@ -141,6 +177,155 @@ pub(crate) fn gru_step(
     }
 }
 
+/// Rows of a step from which [`gru_step_split`] and the backward pass hand half to a helper.
+#[cfg(feature = "burn")]
+const SPLIT_FROM_ROWS: usize = 16;
+
+/// [`gru_step`], its rows split in two between this thread and its helper when it has one
+/// (`dense::with_helper`): every row is computed as on one thread.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn gru_step_split(
+    input_gates: &[f32],
+    hidden_gates: &[f32],
+    state: &[f32],
+    width: usize,
+    reset: &mut [f32],
+    update: &mut [f32],
+    candidate: &mut [f32],
+    hidden_candidate: &mut [f32],
+    next: &mut [f32],
+) {
+    #[cfg(feature = "burn")]
+    {
+        let rows = state.len() / width.max(1);
+        if rows >= SPLIT_FROM_ROWS && crate::dense::has_helper() {
+            let top = rows / 2;
+            let (cells, gates) = (top * width, top * 3 * width);
+            let (input_0, input_1) = input_gates.split_at(gates);
+            let (hidden_0, hidden_1) = hidden_gates.split_at(gates);
+            let (state_0, state_1) = state.split_at(cells);
+            let (reset_0, reset_1) = reset.split_at_mut(cells);
+            let (update_0, update_1) = update.split_at_mut(cells);
+            let (candidate_0, candidate_1) = candidate.split_at_mut(cells);
+            let (hidden_candidate_0, hidden_candidate_1) = hidden_candidate.split_at_mut(cells);
+            let (next_0, next_1) = next.split_at_mut(cells);
+            crate::dense::both(
+                || {
+                    gru_step(
+                        input_0,
+                        hidden_0,
+                        state_0,
+                        width,
+                        reset_0,
+                        update_0,
+                        candidate_0,
+                        hidden_candidate_0,
+                        next_0,
+                    );
+                },
+                || {
+                    gru_step(
+                        input_1,
+                        hidden_1,
+                        state_1,
+                        width,
+                        reset_1,
+                        update_1,
+                        candidate_1,
+                        hidden_candidate_1,
+                        next_1,
+                    );
+                },
+            );
+            return;
+        }
+    }
+    gru_step(
+        input_gates,
+        hidden_gates,
+        state,
+        width,
+        reset,
+        update,
+        candidate,
+        hidden_candidate,
+        next,
+    );
+}
+
+/// [`gru_step_backward`], its rows split like [`gru_step_split`]'s.
+#[allow(clippy::too_many_arguments)]
+fn gru_step_backward_split(
+    d_next: &[f32],
+    saved: [&[f32]; 5],
+    width: usize,
+    d_input_gates: &mut [f32],
+    d_hidden_gates: &mut [f32],
+    d_state: &mut [f32],
+) {
+    let [state, reset, update, candidate, hidden_candidate] = saved;
+    #[cfg(feature = "burn")]
+    {
+        let rows = d_next.len() / width.max(1);
+        if rows >= SPLIT_FROM_ROWS && crate::dense::has_helper() {
+            let top = rows / 2;
+            let (cells, gates) = (top * width, top * 3 * width);
+            let (d_next_0, d_next_1) = d_next.split_at(cells);
+            let (state_0, state_1) = state.split_at(cells);
+            let (reset_0, reset_1) = reset.split_at(cells);
+            let (update_0, update_1) = update.split_at(cells);
+            let (candidate_0, candidate_1) = candidate.split_at(cells);
+            let (hidden_candidate_0, hidden_candidate_1) = hidden_candidate.split_at(cells);
+            let (d_input_0, d_input_1) = d_input_gates.split_at_mut(gates);
+            let (d_hidden_0, d_hidden_1) = d_hidden_gates.split_at_mut(gates);
+            let (d_state_0, d_state_1) = d_state.split_at_mut(cells);
+            crate::dense::both(
+                || {
+                    gru_step_backward(
+                        d_next_0,
+                        state_0,
+                        reset_0,
+                        update_0,
+                        candidate_0,
+                        hidden_candidate_0,
+                        width,
+                        d_input_0,
+                        d_hidden_0,
+                        d_state_0,
+                    );
+                },
+                || {
+                    gru_step_backward(
+                        d_next_1,
+                        state_1,
+                        reset_1,
+                        update_1,
+                        candidate_1,
+                        hidden_candidate_1,
+                        width,
+                        d_input_1,
+                        d_hidden_1,
+                        d_state_1,
+                    );
+                },
+            );
+            return;
+        }
+    }
+    gru_step_backward(
+        d_next,
+        state,
+        reset,
+        update,
+        candidate,
+        hidden_candidate,
+        width,
+        d_input_gates,
+        d_hidden_gates,
+        d_state,
+    );
+}
+
 /// The backward of [`gru_step`]: from dL/dh' `[B, H]` to dL/d(input gates) and
 /// dL/d(hidden gates) `[B, 3H]`, and the direct part z ⊙ dh' of dL/dh (the part through the
 /// hidden product is added by the caller).
@@ -211,13 +396,15 @@ pub(crate) fn back_through_time(
                 *d += out;
             }
         }
-        gru_step_backward(
+        gru_step_backward_split(
             d_next,
-            &gru.states[cells.clone()],
-            &gru.reset[cells.clone()],
-            &gru.update[cells.clone()],
-            &gru.candidate[cells.clone()],
-            &gru.hidden_candidate[cells],
+            [
+                &gru.states[cells.clone()],
+                &gru.reset[cells.clone()],
+                &gru.update[cells.clone()],
+                &gru.candidate[cells.clone()],
+                &gru.hidden_candidate[cells],
+            ],
             width,
             &mut d_input_gates[gate_cells.clone()],
             &mut d_hidden_gates[gate_cells.clone()],
@@ -263,7 +450,7 @@ impl GruTape {
                 crate::dense::add_bias(hidden_gates, bias);
             }
             let block = k * batch * width..(k + 1) * batch * width;
-            gru_step(
+            gru_step_split(
                 &input_gates[k * batch * 3 * width..(k + 1) * batch * 3 * width],
                 hidden_gates,
                 state,

@@ -745,13 +745,31 @@ struct RvaeFile {
 }
 
 /// Trains MINT-RVAE on normalised windows (all of `config.window` frames) with
-/// `options.engine`. `on_epoch(epoch, losses)` is called after each epoch. Same seed, same
-/// weights.
+/// `options.engine`, on the calling thread. `on_epoch(epoch, losses)` is called after each
+/// epoch. Same seed, same weights.
 pub fn train_rvae(
     config: &RvaeConfig,
     normalizer: Normalizer,
     windows: &[Window],
     options: &RvaeTrainOptions,
+    on_epoch: impl FnMut(usize, &RvaeEpoch),
+) -> Result<TrainedRvae> {
+    train_rvae_on_threads(config, normalizer, windows, options, 1, on_epoch)
+}
+
+/// [`train_rvae`] on `threads` threads: with 2 or more the hand-written pass
+/// ([`RvaeEngine::Backprop`]) splits each large matrix product by rows between the calling
+/// thread and one helper thread (more are not used). Every value is computed as on one thread,
+/// so the weights are the same bits at any count; burn's autodiff ignores `threads`.
+///
+/// # Errors
+/// As [`train_rvae`], and if the helper thread cannot be started.
+pub fn train_rvae_on_threads(
+    config: &RvaeConfig,
+    normalizer: Normalizer,
+    windows: &[Window],
+    options: &RvaeTrainOptions,
+    threads: usize,
     mut on_epoch: impl FnMut(usize, &RvaeEpoch),
 ) -> Result<TrainedRvae> {
     config.validate()?;
@@ -782,6 +800,16 @@ pub fn train_rvae(
     )?;
     let mut rng = ChaCha8Rng::seed_from_u64(options.seed);
     let (net, history) = match options.engine {
+        RvaeEngine::Backprop if threads >= 2 => {
+            let trained = crate::dense::with_helper("mint-rvae-products", || {
+                train_backprop(config, windows, options, &mut rng, &mut on_epoch)
+            })
+            .map_err(|e| IntentError::InvalidArgument {
+                what: "MINT-RVAE training",
+                reason: format!("cannot start its helper thread: {e}"),
+            })?;
+            trained?
+        }
         RvaeEngine::Backprop => train_backprop(config, windows, options, &mut rng, &mut on_epoch)?,
         RvaeEngine::Autodiff => train_autodiff(config, windows, options, &mut rng, &mut on_epoch)?,
     };

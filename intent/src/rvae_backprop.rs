@@ -16,12 +16,12 @@
 
 use std::ops::Range;
 
-use rand::Rng;
+use rand::{Rng, RngCore};
 use rand_chacha::ChaCha8Rng;
 
 use crate::dense::{Mat, add_bias, add_column_sums, gemm};
 use crate::features::{EMOTION_DIM, FEATURE_DIM, KEYPOINTS, POSE_DIM};
-use crate::recurrent::{Adam, GruTape, back_through_time, gru_step, sigmoid, tanh};
+use crate::recurrent::{Adam, GruTape, back_through_time, gru_step_split, sigmoid, tanh};
 use crate::rvae::{FRAME_DIM, RvaeConfig, RvaeLoss};
 
 /// Where a linear layer's weight `[inputs, outputs]` and bias sit in the flat buffer.
@@ -186,6 +186,8 @@ pub(crate) struct BatchLoss {
 struct Tape {
     /// Input of each MLP layer and, last, of the encoder GRU `[R, width]`.
     mlp_inputs: Vec<Vec<f32>>,
+    /// The dropout draws of one layer: the top 24 bits of each `u32`, in row-major order.
+    dropout_draws: Vec<u32>,
     /// x̂ of each batch norm `[R, width]` and its 1/σ `[width]`.
     norm_hat: Vec<Vec<f32>>,
     norm_inv_std: Vec<Vec<f32>>,
@@ -279,15 +281,35 @@ fn linear_input_gradient(
 
 /// Each weight of `params` transposed into the same range of `transposed`.
 fn transpose_weights(layout: &Layout, params: &[f32], transposed: &mut [f32]) {
-    for slot in layout.linears() {
-        let weight = &params[slot.weight.clone()];
-        let out = &mut transposed[slot.weight.clone()];
-        for (i, row) in weight.chunks_exact(slot.outputs).enumerate() {
-            for (j, &v) in row.iter().enumerate() {
-                out[j * slot.inputs + i] = v;
+    let transpose = |slots: &[&LinearSlot], out: &mut [f32], offset: usize| {
+        for slot in slots {
+            let weight = &params[slot.weight.clone()];
+            let out = &mut out[slot.weight.start - offset..slot.weight.end - offset];
+            for (i, row) in weight.chunks_exact(slot.outputs).enumerate() {
+                for (j, &v) in row.iter().enumerate() {
+                    out[j * slot.inputs + i] = v;
+                }
             }
         }
-    }
+    };
+    let mut slots = layout.linears();
+    slots.sort_by_key(|slot| slot.weight.start);
+    // Two groups of layers split where the buffer is, about half the values on either side
+    // (on the helper thread when there is one; a copy is the same either way).
+    let half = layout.size / 2;
+    let first_late = slots
+        .iter()
+        .position(|slot| slot.weight.start >= half)
+        .unwrap_or(slots.len());
+    let boundary = slots
+        .get(first_late)
+        .map_or(transposed.len(), |s| s.weight.start);
+    let (early, late) = slots.split_at(first_late);
+    let (out_early, out_late) = transposed.split_at_mut(boundary);
+    crate::dense::both(
+        || transpose(early, out_early, 0),
+        || transpose(late, out_late, boundary),
+    );
 }
 
 /// A raw output frame in frame space: pose as is, emotion softmax, label sigmoid.
@@ -433,20 +455,29 @@ impl Backprop {
             hat.resize(rows * width, 0.0);
             let gamma = &params[norm.gamma.clone()];
             let shift = &params[norm.beta.clone()];
+            // Normalise and rectify first (a loop the compiler vectorises), then drop out in
+            // a second pass that draws one value per element in the same row-major order.
             for (row, hat_row) in out.chunks_exact_mut(width).zip(hat.chunks_exact_mut(width)) {
-                for c in 0..width {
-                    let h = (row[c] - mean[c]) * inv_std[c];
-                    hat_row[c] = h;
-                    let y = (gamma[c] * h + shift[c]).max(0.0);
-                    row[c] = if config.dropout > 0.0 {
-                        if draws.random::<f32>() < keep {
-                            y * scale
-                        } else {
-                            0.0
-                        }
-                    } else {
-                        y
-                    };
+                for (((v, h), (&m, &s)), (&g, &b)) in row
+                    .iter_mut()
+                    .zip(hat_row.iter_mut())
+                    .zip(mean.iter().zip(&inv_std))
+                    .zip(gamma.iter().zip(shift))
+                {
+                    *h = (*v - m) * s;
+                    *v = (g * *h + b).max(0.0);
+                }
+            }
+            if config.dropout > 0.0 {
+                // `random::<f32>()` is (u >> 8) · 2⁻²⁴ of the next u32 u, exactly, so it is below
+                // `keep` if and only if u >> 8 is below ⌈keep · 2²⁴⌉: the same test on the same
+                // draws, taken in one pass and applied in another that vectorises.
+                let threshold = (f64::from(keep) * f64::from(1u32 << 24)).ceil() as u32;
+                let bits = &mut tape.dropout_draws;
+                bits.clear();
+                bits.extend((0..out.len()).map(|_| draws.next_u32() >> 8));
+                for (v, &u) in out.iter_mut().zip(bits.iter()) {
+                    *v = if u < threshold { *v * scale } else { 0.0 };
                 }
             }
             tape.norm_inv_std[l] = inv_std;
@@ -565,7 +596,7 @@ impl Backprop {
                 &mut tape.hidden_gates,
             );
             let cells = block.start * hd..block.end * hd;
-            gru_step(
+            gru_step_split(
                 step_gates,
                 &tape.hidden_gates[..batch * 3 * hd],
                 state,
@@ -816,20 +847,28 @@ impl Backprop {
             let mut d_gamma = vec![0.0f32; width];
             let mut d_beta = vec![0.0f32; width];
             for (row, hat_row) in d.chunks_exact(width).zip(hat.chunks_exact(width)) {
-                for c in 0..width {
-                    d_gamma[c] += row[c] * hat_row[c];
-                    d_beta[c] += row[c];
+                for (((dg, db), &v), &h) in
+                    d_gamma.iter_mut().zip(&mut d_beta).zip(row).zip(hat_row)
+                {
+                    *dg += v * h;
+                    *db += v;
                 }
             }
             let gamma = &params[norm.gamma.clone()];
             let inverse_rows = 1.0 / rows as f32;
+            // γ·σ⁻¹·(d − mean(d) − x̂·mean(d·x̂)), with the per-column factors that come first
+            // in that order taken out of the loop: the same operations in the same order.
+            let factor: Vec<f32> = gamma.iter().zip(inv_std).map(|(g, s)| g * s).collect();
+            let mean_d: Vec<f32> = d_beta.iter().map(|b| b * inverse_rows).collect();
             for (row, hat_row) in d.chunks_exact_mut(width).zip(hat.chunks_exact(width)) {
-                for c in 0..width {
-                    row[c] = gamma[c]
-                        * inv_std[c]
-                        * (row[c]
-                            - d_beta[c] * inverse_rows
-                            - hat_row[c] * d_gamma[c] * inverse_rows);
+                for ((((v, &h), &f), &md), &dg) in row
+                    .iter_mut()
+                    .zip(hat_row)
+                    .zip(&factor)
+                    .zip(&mean_d)
+                    .zip(&d_gamma)
+                {
+                    *v = f * (*v - md - h * dg * inverse_rows);
                 }
             }
             for (g, v) in grads[norm.gamma.clone()].iter_mut().zip(&d_gamma) {

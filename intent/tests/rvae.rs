@@ -7,7 +7,7 @@ use hri_intent::data::{FrameRow, group_tracks};
 use hri_intent::features::{EMOTION_DIM, FEATURE_DIM, KEYPOINTS, POSE_DIM};
 use hri_intent::rvae::{
     RvaeConfig, RvaeEngine, RvaeTrainOptions, SampleClass, TrainedRvae, train_rvae,
-    window_is_positive,
+    train_rvae_on_threads, window_is_positive,
 };
 use hri_intent::{IntentError, Normalizer, Window, windows};
 use rand::{Rng, SeedableRng};
@@ -190,6 +190,35 @@ fn same_seed_same_model_and_save_load_is_exact() {
     let loaded = TrainedRvae::load(&dir).unwrap();
     assert_eq!(loaded.config, a.config);
     assert_eq!(loaded.sample(5, SampleClass::Any, 11).unwrap(), samples_a);
+}
+
+/// With a helper thread the hand-written pass splits its products and GRU steps by rows; each
+/// value is computed as on one thread, so the losses and the weights are the same bits.
+#[test]
+fn a_helper_thread_changes_no_bit() {
+    let (normalizer, w) = data();
+    let options = RvaeTrainOptions {
+        batch: 64,
+        ..options(2)
+    };
+    let config = RvaeConfig::default();
+    let train = |threads| {
+        train_rvae_on_threads(
+            &config,
+            normalizer.clone(),
+            &w,
+            &options,
+            threads,
+            |_, _| {},
+        )
+        .unwrap()
+    };
+    let (one, two) = (train(1), train(2));
+    assert_eq!(one.training.epochs, two.training.epochs);
+    assert_eq!(
+        one.sample(8, SampleClass::Any, 3).unwrap(),
+        two.sample(8, SampleClass::Any, 3).unwrap()
+    );
 }
 
 #[test]

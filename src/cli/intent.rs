@@ -267,6 +267,16 @@ pub struct RvaeTrainArgs {
     #[arg(long, default_value_t = 1,
         value_parser = window_stride)]
     stride: usize,
+    /// Threads for the hand-written pass: 1, or 2 to split its matrix products with a helper
+    /// thread (the same weights either way) [default: the cores, at most 2].
+    #[arg(long, default_value_t = default_threads(), hide_default_value = true,
+        value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..))]
+    threads: usize,
+}
+
+/// The cores this process may use, at most the two the hand-written pass can use.
+fn default_threads() -> usize {
+    std::thread::available_parallelism().map_or(1, |n| n.get().min(2))
 }
 
 #[derive(Debug, Clone, Copy, ValueEnum)]
@@ -595,7 +605,7 @@ fn rvae_train_command(args: &RvaeTrainArgs) -> anyhow::Result<()> {
     };
     options.loss.warmup_epochs = args.warmup_epochs;
     let bar = progress::bar(options.epochs as u64, "MINT-RVAE");
-    let model = fit_rvae(&normalizer, &training, &options, &bar);
+    let model = fit_rvae(&normalizer, &training, &options, args.threads, &bar);
     bar.finish_and_clear();
     let model = model?;
     model
