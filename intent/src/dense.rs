@@ -4,10 +4,11 @@
 //! epoch's profile). So on a CPU with AVX-512 (or AVX2 and FMA) a product whose right operand
 //! is row-major runs [`avx512_kernel`] ([`avx2_kernel`]): 8 × 32 (6 × 16) blocks of the result
 //! held in registers, the left operand read through its strides (as it is or transposed),
-//! nothing packed, one thread (a thread per product over both cores was slower: the products
-//! are too short for a thread's start). Each value is the same chain of fused multiply-adds
-//! whichever kernel or edge computes it. Any other product, or any CPU without those features,
-//! goes to `matrixmultiply`'s sgemm.
+//! nothing packed. A thread started per product was slower (the products are too short for a
+//! thread's start), so inside [`with_helper`] a large product's bottom rows go to one helper
+//! thread that waits, spinning, for the next (`pair`). Each value is the same chain of fused
+//! multiply-adds whichever kernel, edge or thread computes it. Any other product, or any CPU
+//! without those features, goes to `matrixmultiply`'s sgemm on one thread.
 
 /// A row-major `rows × cols` matrix, element (i, j) at `data[i * cols + j]`, read as it is or
 /// as its transpose.

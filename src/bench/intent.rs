@@ -6,7 +6,9 @@ use std::time::Instant;
 
 use hri_intent::data::{FrameRow, group_tracks};
 use hri_intent::features::{FEATURE_DIM, InputVariant, WINDOW};
-use hri_intent::rvae::{FRAME_DIM, RvaeConfig, RvaeEngine, RvaeTrainOptions, train_rvae};
+use hri_intent::rvae::{
+    FRAME_DIM, RvaeConfig, RvaeEngine, RvaeTrainOptions, train_rvae_on_threads,
+};
 use hri_intent::{
     Architecture, IntentStream, ModelConfig, Normalizer, TrainOptions, train, windows,
 };
@@ -56,6 +58,11 @@ pub struct RvaeRow {
     pub autodiff_train_windows_per_second: f64,
     /// burn's autodiff at teacher forcing 0.5.
     pub autodiff_scheduled_sampling_windows_per_second: f64,
+    /// The hand-written pass with a helper thread (`train_rvae_on_threads`, 2 threads; the same
+    /// weights as on one), windows/s at teacher forcing 1, timed right after the one-thread run.
+    pub two_threads_train_windows_per_second: f64,
+    /// The same at teacher forcing 0.5.
+    pub two_threads_scheduled_sampling_windows_per_second: f64,
     /// Hand-written / autodiff at teacher forcing 1 (> 1: the hand-written pass is faster).
     pub ratio_vs_autodiff: f64,
     /// How the peer ran, or why not.
@@ -68,6 +75,8 @@ pub struct RvaeRow {
     pub ratio_vs_peer_1_thread: Option<f64>,
     /// Ours / PyTorch on all threads.
     pub ratio_vs_peer_all_threads: Option<f64>,
+    /// Ours on two threads / PyTorch on all threads.
+    pub ratio_two_threads_vs_peer_all_threads: Option<f64>,
 }
 
 /// `bench intent`'s figures.
@@ -136,15 +145,17 @@ fn rows(count: usize) -> Vec<FrameRow> {
         .collect()
 }
 
-/// Windows/s of the first (teacher forcing 1) and second (0.5) of three MINT-RVAE epochs.
+/// Windows/s of the first (teacher forcing 1) and second (0.5) of three MINT-RVAE epochs on
+/// `threads` threads.
 fn rvae_epoch_rates(
     training: &[hri_intent::Window],
     normalizer: &Normalizer,
     engine: RvaeEngine,
+    threads: usize,
 ) -> Result<[f64; 2]> {
     let start = Instant::now();
     let mut ends = Vec::with_capacity(3);
-    train_rvae(
+    train_rvae_on_threads(
         &RvaeConfig::default(),
         normalizer.clone(),
         training,
@@ -153,6 +164,7 @@ fn rvae_epoch_rates(
             engine,
             ..RvaeTrainOptions::default()
         },
+        threads,
         |_, _| ends.push(start.elapsed().as_secs_f64()),
     )?;
     let windows = training.len() as f64;
@@ -210,9 +222,11 @@ pub fn measure(options: &IntentBenchOptions, progress: &ProgressBar) -> Result<I
     // epochs cost. burn's autodiff first, then the hand-written pass, in one process.
     progress.set_message("MINT-RVAE: three epochs per engine".to_owned());
     let [autodiff_rate, autodiff_scheduled] =
-        rvae_epoch_rates(&training, &normalizer, RvaeEngine::Autodiff)?;
+        rvae_epoch_rates(&training, &normalizer, RvaeEngine::Autodiff, 1)?;
     let [rvae_rate, scheduled_rate] =
-        rvae_epoch_rates(&training, &normalizer, RvaeEngine::Backprop)?;
+        rvae_epoch_rates(&training, &normalizer, RvaeEngine::Backprop, 1)?;
+    let [two_threads_rate, two_threads_scheduled] =
+        rvae_epoch_rates(&training, &normalizer, RvaeEngine::Backprop, 2)?;
     progress.inc(1);
     progress.set_message("PyTorch: the same epoch".to_owned());
     let python = args.peer_python.clone().unwrap_or_else(default_peer_python);
@@ -255,12 +269,15 @@ pub fn measure(options: &IntentBenchOptions, progress: &ProgressBar) -> Result<I
         scheduled_sampling_windows_per_second: scheduled_rate,
         autodiff_train_windows_per_second: autodiff_rate,
         autodiff_scheduled_sampling_windows_per_second: autodiff_scheduled,
+        two_threads_train_windows_per_second: two_threads_rate,
+        two_threads_scheduled_sampling_windows_per_second: two_threads_scheduled,
         ratio_vs_autodiff: rvae_rate / autodiff_rate,
         peer,
         peer_windows_per_second_1_thread: peer_1,
         peer_windows_per_second_all_threads: peer_all,
         ratio_vs_peer_1_thread: peer_1.map(|p| rvae_rate / p),
         ratio_vs_peer_all_threads: peer_all.map(|p| rvae_rate / p),
+        ratio_two_threads_vs_peer_all_threads: peer_all.map(|p| two_threads_rate / p),
     };
     let report = IntentReport {
         backbones: table,

@@ -290,6 +290,10 @@ fn intent(args: &IntentBenchArgs) -> anyhow::Result<()> {
         r.train_windows_per_second, r.windows, r.scheduled_sampling_windows_per_second
     );
     println!(
+        "  MINT-RVAE on two threads (the same weights): {:.0} windows/s at teacher forcing 1, {:.0} at 0.5",
+        r.two_threads_train_windows_per_second, r.two_threads_scheduled_sampling_windows_per_second
+    );
+    println!(
         "  MINT-RVAE through burn's autodiff, the same run: {:.0} windows/s at teacher forcing 1, {:.0} at 0.5 (hand-written / autodiff {:.2})",
         r.autodiff_train_windows_per_second,
         r.autodiff_scheduled_sampling_windows_per_second,
@@ -300,10 +304,11 @@ fn intent(args: &IntentBenchArgs) -> anyhow::Result<()> {
         r.peer_windows_per_second_all_threads,
     ) {
         (Some(one), Some(all)) => println!(
-            "  peer, the same epoch in {}: {one:.0} windows/s on 1 thread (ours/peer {:.2}), {all:.0} on all threads (ours/peer {:.2})",
+            "  peer, the same epoch in {}: {one:.0} windows/s on 1 thread (ours/peer {:.2}), {all:.0} on all threads (ours/peer {:.2}; ours on two threads/peer {:.2})",
             r.peer,
             r.train_windows_per_second / one,
-            r.train_windows_per_second / all
+            r.train_windows_per_second / all,
+            r.two_threads_train_windows_per_second / all
         ),
         _ => println!("  peer: {}", r.peer),
     }
