@@ -139,8 +139,8 @@ pub(crate) fn gemm(a: Mat<'_>, b: Mat<'_>, c: &mut [f32], beta: f32) {
     }
 }
 
-/// Products smaller than this many multiply-adds stay on one thread: handing half of one to
-/// the helper costs about a microsecond.
+/// Products smaller than this many multiply-adds (a few microseconds of work) stay on one
+/// thread: handing half to the helper and waiting for it has a cost of its own.
 #[cfg(feature = "burn")]
 const SPLIT_FROM_WORK: usize = 1 << 17;
 

@@ -1,11 +1,11 @@
 //! A second thread for one caller's short parallel sections: [`Helper::join`] runs one closure
 //! on the calling thread and another on the helper, and returns when both are done.
 //!
-//! Why not a thread per section or a pool: MINT-RVAE's hand-written pass splits a few hundred
-//! matrix products a batch, each tens of microseconds long. Starting a thread for each cost
-//! more than it saved (`dense`'s module note), and a pool's sleeping workers take about as long
-//! to wake. The helper here spins on an atomic counter for a while after each section (so the
-//! next one, microseconds later, starts at once) and only then parks.
+//! Why not a thread per section or a pool: MINT-RVAE's hand-written pass runs some 150 matrix
+//! products a batch, most of them tens of microseconds long. Starting a thread for each cost more
+//! than it saved (`dense`'s module note), and a pool's idle workers go to sleep and must be woken.
+//! The helper here spins on an atomic counter for a while after each section (so the next one,
+//! microseconds later, starts at once) and only then parks.
 //!
 //! What runs where never depends on timing: a section is always the same two closures, so
 //! what a caller computes through it is the same at any load, and the same as running both
@@ -104,6 +104,8 @@ impl Helper {
         // SAFETY: the helper reads `job` only after seeing a new `posted`, and the last section
         // has finished (every `join` waits), so nothing reads it now.
         unsafe { *shared.job.get() = Some(job) };
+        // A panic left over from a section whose caller unwound is not this section's.
+        shared.panicked.store(false, Ordering::Relaxed);
         let section = shared.posted.fetch_add(1, Ordering::Release) + 1;
         if let Some(thread) = &self.thread {
             thread.thread().unpark();
