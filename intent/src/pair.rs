@@ -213,6 +213,21 @@ mod tests {
         assert!(data[500..].iter().all(|&v| v == 2 * sum));
     }
 
+    /// A section posted after the helper has stopped spinning and parked still runs.
+    #[test]
+    fn a_parked_helper_wakes_for_the_next_section() {
+        let mut helper = Helper::start("pair-test").unwrap();
+        let count = AtomicUsize::new(0);
+        for _ in 0..3 {
+            helper.join(|| {}, &|| {
+                count.fetch_add(1, Ordering::Relaxed);
+            });
+            // Far longer than the spins before parking.
+            thread::sleep(Duration::from_millis(20));
+        }
+        assert_eq!(count.load(Ordering::Relaxed), 3);
+    }
+
     #[test]
     fn a_panic_on_the_helper_reaches_the_caller_and_the_helper_goes_on() {
         let mut helper = Helper::start("pair-test").unwrap();
