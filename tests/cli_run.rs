@@ -873,11 +873,13 @@ fn a_trace_cut_by_kill_9_is_read_up_to_the_cut_and_replayed() {
     let suite = dir.join("suite");
     std::fs::create_dir_all(&suite).unwrap();
     for name in ["a", "b", "c"] {
-        std::fs::write(
-            suite.join(format!("{name}.toml")),
-            SHORT.replace("short-walk", &format!("short-{name}")),
-        )
-        .unwrap();
+        let mut scenario = SHORT.replace("short-walk", &format!("short-{name}"));
+        if name == "b" {
+            // Long enough that the kill below lands inside it on a fast host too: its 4 s
+            // version could end within the poll and the wait (a race seen once).
+            scenario = scenario.replace("duration = 4.0", "duration = 20.0");
+        }
+        std::fs::write(suite.join(format!("{name}.toml")), scenario).unwrap();
     }
     let trace = dir.join("t.mcap");
     let mut recorder = Command::new(env!("CARGO_BIN_EXE_hri-bench"))
