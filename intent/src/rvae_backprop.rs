@@ -78,7 +78,7 @@ pub(crate) struct Layout {
 }
 
 impl Layout {
-    /// Every linear layer.
+    /// Every linear layer, in the order [`Layout::new`] places their weights in the buffer.
     fn linears(&self) -> Vec<&LinearSlot> {
         let mut slots: Vec<&LinearSlot> = self.mlp.iter().map(|(slot, _)| slot).collect();
         slots.extend([
@@ -292,11 +292,11 @@ fn transpose_weights(layout: &Layout, params: &[f32], transposed: &mut [f32]) {
             }
         }
     };
-    let mut slots = layout.linears();
-    slots.sort_by_key(|slot| slot.weight.start);
+    let slots = layout.linears();
     // Two groups of layers split where the buffer is, about half the values on either side
     // (on the helper thread when there is one; a copy is the same either way).
     let half = layout.size / 2;
+    // The slots come in buffer order, so the layers before `first_late` end below `boundary`.
     let first_late = slots
         .iter()
         .position(|slot| slot.weight.start >= half)
@@ -1092,4 +1092,20 @@ fn kl_loss_and_gradient(
         }
     }
     total
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `transpose_weights` splits the layers where the buffer is, which needs them in order.
+    #[test]
+    fn the_linear_layers_come_in_buffer_order() {
+        let layout = Layout::new(&RvaeConfig::default());
+        let starts: Vec<usize> = layout.linears().iter().map(|s| s.weight.start).collect();
+        assert!(
+            starts.windows(2).all(|pair| pair[0] < pair[1]),
+            "{starts:?}"
+        );
+    }
 }

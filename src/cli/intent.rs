@@ -270,7 +270,7 @@ pub struct RvaeTrainArgs {
     /// Threads for the hand-written pass: 1, or 2 to split its matrix products with a helper
     /// thread (the same weights either way) [default: the cores, at most 2].
     #[arg(long, default_value_t = default_threads(), hide_default_value = true,
-        value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..))]
+        value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..=256))]
     threads: usize,
 }
 
