@@ -219,11 +219,12 @@ fn split_over_helper(
     c: &mut [f32],
     beta: f32,
 ) -> bool {
-    if m < 2 * BLOCK_ROWS || m * k * n < SPLIT_FROM_WORK || !has_helper() {
+    let block_rows = kernel.block_rows();
+    if m < 2 * block_rows || m * k * n < SPLIT_FROM_WORK || !has_helper() {
         return false;
     }
     // Whole register blocks on top, so the top half has no edge rows.
-    let top = (m / 2).div_ceil(BLOCK_ROWS) * BLOCK_ROWS;
+    let top = (m / 2).div_ceil(block_rows) * block_rows;
     let (c_top, c_bottom) = c.split_at_mut(top * n);
     let a_bottom = &a[top * rsa..];
     both(
@@ -257,6 +258,15 @@ fn fast_kernel() -> Option<Kernel> {
 
 #[cfg(target_arch = "x86_64")]
 impl Kernel {
+    /// Rows of the kernel's widest register block.
+    #[cfg(feature = "burn")]
+    fn block_rows(self) -> usize {
+        match self {
+            Self::Avx512 => WIDE_ROWS,
+            Self::Avx2 => BLOCK_ROWS,
+        }
+    }
+
     /// `c = a · b + beta · c` for `m` rows (see [`avx2_kernel`]).
     #[allow(clippy::too_many_arguments, unsafe_code)]
     fn run(
@@ -472,13 +482,17 @@ unsafe fn avx2_block<const R: usize>(
     }
 }
 
-/// Rows and columns of a register block of [`avx512_kernel`] (two 16-lane registers a row).
-const WIDE_ROWS: usize = 8;
+/// Columns of a register block of [`avx512_kernel`] (two 16-lane registers a row).
 const WIDE_COLS: usize = 32;
+/// Rows of its widest register block: 8 × 2 accumulators, sixteen independent chains for two
+/// FMA pipes of four cycles' latency, in half of the 32 registers; 8 rows also divide the
+/// batch of 64 and each half of it that [`split_over_helper`] hands out.
+const WIDE_ROWS: usize = 8;
 
-/// [`avx2_kernel`] for AVX-512: 8 × 32 blocks in sixteen registers. Each value of the result is
-/// the same chain of fused multiply-adds over k in the same order as in the AVX2 kernel and
-/// the scalar edges, so the three give the same bits.
+/// [`avx2_kernel`] for AVX-512: 8 × 32 register blocks, then 4, 2 and 1 rows, columns short of
+/// 32 through lane masks (which AVX-512 loads and stores take at full speed). Each value of the
+/// result is the same chain of fused multiply-adds over k in the same order as in the AVX2
+/// kernel, so the two give the same bits.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f")]
 #[allow(clippy::too_many_arguments, unsafe_code)]
@@ -492,66 +506,118 @@ fn avx512_kernel(
     c: &mut [f32],
     beta: f32,
 ) {
-    use std::arch::x86_64::{
-        __m512, _mm512_add_ps, _mm512_fmadd_ps, _mm512_loadu_ps, _mm512_set1_ps, _mm512_setzero_ps,
-        _mm512_storeu_ps,
+    // The bounds every block below relies on, checked once, as in `avx2_kernel`.
+    assert!(
+        m == 0 || k == 0 || (m - 1) * rsa + (k - 1) * csa < a.len(),
+        "a {m} × {k} operand at strides ({rsa}, {csa}) in {} values",
+        a.len()
+    );
+    assert!(
+        b.len() >= k * n && c.len() >= m * n,
+        "operands shorter than {m} × {k} × {n}"
+    );
+    // Stores instead of adds with beta = 0: the same bits (see `avx2_kernel`).
+    let overwrite = beta == 0.0;
+    if !overwrite {
+        scale(c, beta);
+    }
+    let shape = BlockShape {
+        k,
+        n,
+        rsa,
+        csa,
+        overwrite,
     };
-    scale(c, beta);
     for j0 in (0..n).step_by(WIDE_COLS) {
         let cols = WIDE_COLS.min(n - j0);
-        for i0 in (0..m).step_by(WIDE_ROWS) {
-            let rows = WIDE_ROWS.min(m - i0);
-            if rows < WIDE_ROWS || cols < WIDE_COLS {
-                // The edge in blocks the scalar path takes (at most 4 × 16 each).
-                for edge_j in (j0..j0 + cols).step_by(BLOCK_COLS) {
-                    for edge_i in (i0..i0 + rows).step_by(BLOCK_ROWS) {
-                        let block_rows = BLOCK_ROWS.min(i0 + rows - edge_i);
-                        let block_cols = BLOCK_COLS.min(j0 + cols - edge_j);
-                        scalar_block(
-                            a,
-                            (rsa, csa),
-                            b,
-                            c,
-                            (edge_i, block_rows),
-                            (edge_j, block_cols),
-                            k,
-                            n,
-                        );
-                    }
-                }
-                continue;
+        let mut i0 = 0;
+        // SAFETY (each call): the bounds of `avx2_kernel`'s calls, for 32 columns.
+        while i0 + WIDE_ROWS <= m {
+            unsafe { avx512_block::<WIDE_ROWS>(shape, a, b, c, i0, j0, cols) };
+            i0 += WIDE_ROWS;
+        }
+        if m - i0 >= 4 {
+            unsafe { avx512_block::<4>(shape, a, b, c, i0, j0, cols) };
+            i0 += 4;
+        }
+        if m - i0 >= 2 {
+            unsafe { avx512_block::<2>(shape, a, b, c, i0, j0, cols) };
+            i0 += 2;
+        }
+        if m - i0 >= 1 {
+            unsafe { avx512_block::<1>(shape, a, b, c, i0, j0, cols) };
+        }
+    }
+}
+
+/// Rows `i0..i0 + R` × columns `j0..j0 + cols` (`cols ≤ 32`) of `c += a · b` (or `c = a · b`
+/// when overwriting), the `2R` accumulators in registers. Loads and stores go through lane
+/// masks, all lanes set for a full block: masked lanes read zero, write nothing and never fault.
+///
+/// # Safety
+/// The CPU has AVX-512F; `i0 + R ≤ m`, `j0 + cols ≤ n`, and `a`, `b`, `c` hold the values
+/// [`avx512_kernel`] asserts.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+#[inline]
+#[allow(unsafe_code)]
+unsafe fn avx512_block<const R: usize>(
+    BlockShape {
+        k,
+        n,
+        rsa,
+        csa,
+        overwrite,
+    }: BlockShape,
+    a: &[f32],
+    b: &[f32],
+    c: &mut [f32],
+    i0: usize,
+    j0: usize,
+    cols: usize,
+) {
+    use std::arch::x86_64::{
+        __m512, __mmask16, _mm512_add_ps, _mm512_fmadd_ps, _mm512_mask_storeu_ps,
+        _mm512_maskz_loadu_ps, _mm512_set1_ps, _mm512_setzero_ps,
+    };
+    // Lane l of the low (high) register is used if l (16 + l) < cols.
+    let lanes = |used: usize| -> __mmask16 { ((1u32 << used.min(16)) - 1) as __mmask16 };
+    let low_mask = lanes(cols);
+    let high_mask = lanes(cols.saturating_sub(16));
+    let mut acc: [[__m512; 2]; R] = [[_mm512_setzero_ps(); 2]; R];
+    let a_ptr = a.as_ptr();
+    let b_ptr = b.as_ptr();
+    let c_ptr = c.as_mut_ptr();
+    let (mut a_at, mut b_at) = (i0 * rsa, j0);
+    for _ in 0..k {
+        // SAFETY: within the caller's contract; the pointers are formed with `wrapping_add`
+        // since a fully masked half may start past b's end.
+        unsafe {
+            let low = _mm512_maskz_loadu_ps(low_mask, b_ptr.wrapping_add(b_at));
+            let high = _mm512_maskz_loadu_ps(high_mask, b_ptr.wrapping_add(b_at + 16));
+            for (r, row) in acc.iter_mut().enumerate() {
+                let value = _mm512_set1_ps(*a_ptr.add(a_at + r * rsa));
+                row[0] = _mm512_fmadd_ps(value, low, row[0]);
+                row[1] = _mm512_fmadd_ps(value, high, row[1]);
             }
-            let mut acc: [__m512; 2 * WIDE_ROWS] = [_mm512_setzero_ps(); 2 * WIDE_ROWS];
-            let mut a_at = i0 * rsa;
-            let mut b_at = j0;
-            for _ in 0..k {
-                let panel = &b[b_at..b_at + WIDE_COLS];
-                let values = &a[a_at..=a_at + (WIDE_ROWS - 1) * rsa];
-                // SAFETY: `panel` holds 32 values: two 16-value loads stay inside it.
-                let (low, high) = unsafe {
-                    (
-                        _mm512_loadu_ps(panel.as_ptr()),
-                        _mm512_loadu_ps(panel[16..].as_ptr()),
-                    )
-                };
-                for r in 0..WIDE_ROWS {
-                    let value = _mm512_set1_ps(values[r * rsa]);
-                    acc[2 * r] = _mm512_fmadd_ps(value, low, acc[2 * r]);
-                    acc[2 * r + 1] = _mm512_fmadd_ps(value, high, acc[2 * r + 1]);
-                }
-                a_at += csa;
-                b_at += n;
+        }
+        a_at += csa;
+        b_at += n;
+    }
+    for (r, row) in acc.iter().enumerate() {
+        let at = (i0 + r) * n + j0;
+        // SAFETY: as above.
+        unsafe {
+            let (mut low, mut high) = (row[0], row[1]);
+            if !overwrite {
+                low = _mm512_add_ps(_mm512_maskz_loadu_ps(low_mask, c_ptr.wrapping_add(at)), low);
+                high = _mm512_add_ps(
+                    _mm512_maskz_loadu_ps(high_mask, c_ptr.wrapping_add(at + 16)),
+                    high,
+                );
             }
-            for r in 0..WIDE_ROWS {
-                let out = &mut c[(i0 + r) * n + j0..(i0 + r) * n + j0 + WIDE_COLS];
-                // SAFETY: `out` holds 32 values: the loads and stores stay inside it.
-                unsafe {
-                    let low = _mm512_add_ps(_mm512_loadu_ps(out.as_ptr()), acc[2 * r]);
-                    let high = _mm512_add_ps(_mm512_loadu_ps(out[16..].as_ptr()), acc[2 * r + 1]);
-                    _mm512_storeu_ps(out.as_mut_ptr(), low);
-                    _mm512_storeu_ps(out[16..].as_mut_ptr(), high);
-                }
-            }
+            _mm512_mask_storeu_ps(c_ptr.wrapping_add(at), low_mask, low);
+            _mm512_mask_storeu_ps(c_ptr.wrapping_add(at + 16), high_mask, high);
         }
     }
 }
@@ -564,38 +630,6 @@ fn scale(c: &mut [f32], beta: f32) {
     } else if beta != 1.0 {
         for v in c.iter_mut() {
             *v *= beta;
-        }
-    }
-}
-
-/// A block of at most 6 × 16 at (i0, j0) added into `c` one value at a time.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-#[allow(clippy::too_many_arguments)]
-fn scalar_block(
-    a: &[f32],
-    (rsa, csa): (usize, usize),
-    b: &[f32],
-    c: &mut [f32],
-    (i0, rows): (usize, usize),
-    (j0, cols): (usize, usize),
-    k: usize,
-    n: usize,
-) {
-    let mut acc = [[0.0f32; BLOCK_COLS]; BLOCK_ROWS];
-    for p in 0..k {
-        let panel = &b[p * n + j0..p * n + j0 + cols];
-        for (r, acc_row) in acc.iter_mut().enumerate().take(rows) {
-            let value = a[(i0 + r) * rsa + p * csa];
-            for (sum, &bv) in acc_row.iter_mut().zip(panel) {
-                *sum = value.mul_add(bv, *sum);
-            }
-        }
-    }
-    for (r, acc_row) in acc.iter().enumerate().take(rows) {
-        let out = &mut c[(i0 + r) * n + j0..(i0 + r) * n + j0 + cols];
-        for (o, &v) in out.iter_mut().zip(acc_row) {
-            *o += v;
         }
     }
 }
@@ -680,8 +714,14 @@ mod tests {
         {
             return; // matrixmultiply's order is its own.
         }
-        // Rows: blocks of 6, 4, 2 and 1; columns: full, one and a half registers, under one.
-        for (m, k, n) in [(21, 37, 75), (75, 150, 100), (10, 20, 37), (5, 3, 8)] {
+        // Rows: blocks of 8 (6), 4, 2 and 1; columns: full, one and a half registers, under one.
+        for (m, k, n) in [
+            (21, 37, 75),
+            (75, 150, 100),
+            (10, 20, 37),
+            (5, 3, 8),
+            (15, 9, 16),
+        ] {
             let a: Vec<f32> = (0..m * k)
                 .map(|i| ((i * 7919 % 1000) as f32) / 997.0 - 0.5)
                 .collect();
@@ -689,15 +729,60 @@ mod tests {
                 .map(|i| ((i * 104_729 % 1000) as f32) / 991.0 - 0.5)
                 .collect();
             let a_t = transpose(&a, m, k);
-            for a_mat in [Mat::new(&a, m, k), Mat::new(&a_t, k, m).t()] {
-                let mut c = vec![f32::NAN; m * n];
-                gemm(a_mat, Mat::new(&b, k, n), &mut c, 0.0);
-                for i in 0..m {
-                    for j in 0..n {
-                        let chain =
-                            (0..k).fold(0.0f32, |sum, p| a[i * k + p].mul_add(b[p * n + j], sum));
-                        assert_eq!(c[i * n + j].to_bits(), chain.to_bits(), "({i}, {j})");
+            for kernel in kernels() {
+                for (a_data, strides) in [(&a, (k, 1)), (&a_t, (1, m))] {
+                    let mut c = vec![f32::NAN; m * n];
+                    kernel.run(m, k, n, a_data, strides, &b, &mut c, 0.0);
+                    for i in 0..m {
+                        for j in 0..n {
+                            let chain = (0..k)
+                                .fold(0.0f32, |sum, p| a[i * k + p].mul_add(b[p * n + j], sum));
+                            assert_eq!(
+                                c[i * n + j].to_bits(),
+                                chain.to_bits(),
+                                "{kernel:?} at ({i}, {j}) of {m} × {k} × {n}"
+                            );
+                        }
                     }
+                }
+            }
+        }
+    }
+
+    /// The kernels this CPU can run (the AVX-512 one only where it has AVX-512F).
+    fn kernels() -> Vec<Kernel> {
+        let mut kernels = vec![Kernel::Avx2];
+        if std::arch::is_x86_feature_detected!("avx512f") {
+            kernels.push(Kernel::Avx512);
+        }
+        kernels
+    }
+
+    /// With beta ≠ 0 both kernels add the chain to beta · c, in every block shape.
+    #[test]
+    fn both_kernels_accumulate_into_c() {
+        if !(std::arch::is_x86_feature_detected!("avx2")
+            && std::arch::is_x86_feature_detected!("fma"))
+        {
+            return;
+        }
+        let (m, k, n) = (23, 11, 53);
+        let a: Vec<f32> = (0..m * k).map(|i| ((i * 31 % 17) as f32) - 8.0).collect();
+        let b: Vec<f32> = (0..k * n).map(|i| ((i * 13 % 7) as f32) / 4.0).collect();
+        let start: Vec<f32> = (0..m * n).map(|i| (i % 5) as f32).collect();
+        for kernel in kernels() {
+            let mut c = start.clone();
+            kernel.run(m, k, n, &a, (k, 1), &b, &mut c, 0.5);
+            for i in 0..m {
+                for j in 0..n {
+                    let chain =
+                        (0..k).fold(0.0f32, |sum, p| a[i * k + p].mul_add(b[p * n + j], sum));
+                    let expected = 0.5 * start[i * n + j] + chain;
+                    assert_eq!(
+                        c[i * n + j].to_bits(),
+                        expected.to_bits(),
+                        "{kernel:?} ({i}, {j})"
+                    );
                 }
             }
         }
