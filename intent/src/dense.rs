@@ -365,7 +365,7 @@ fn avx2_kernel(
     }
 }
 
-/// The sizes a block of [`avx2_kernel`] reads its operands with.
+/// The sizes a block of [`avx2_kernel`] or [`avx512_kernel`] reads its operands with.
 #[cfg(target_arch = "x86_64")]
 #[derive(Debug, Clone, Copy)]
 struct BlockShape {
@@ -486,7 +486,7 @@ unsafe fn avx2_block<const R: usize>(
 const WIDE_COLS: usize = 32;
 /// Rows of its widest register block: 8 × 2 accumulators, sixteen independent chains for two
 /// FMA pipes of four cycles' latency, in half of the 32 registers; 8 rows also divide the
-/// batch of 64 and each half of it that [`split_over_helper`] hands out.
+/// batch of 64 and each half of it that the helper's split hands out.
 const WIDE_ROWS: usize = 8;
 
 /// [`avx2_kernel`] for AVX-512: 8 × 32 register blocks, then 4, 2 and 1 rows, columns short of

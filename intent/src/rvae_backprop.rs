@@ -16,7 +16,7 @@
 
 use std::ops::Range;
 
-use rand::{Rng, RngCore};
+use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 
 use crate::dense::{Mat, add_bias, add_column_sums, gemm};
@@ -383,8 +383,47 @@ impl Backprop {
     /// Forward and backward over `frames` (`[batch, T, 59]`, window-major): fills the gradient
     /// of the weighted total and returns the loss. `noise` is ε `[batch, latent]`; `draws`
     /// gives the dropout masks and the teacher-forcing choices.
-    #[allow(clippy::too_many_lines)]
+    #[allow(unsafe_code)]
     pub(crate) fn gradients(
+        &mut self,
+        frames: &[f32],
+        batch: usize,
+        schedule: Schedule,
+        loss: &RvaeLoss,
+        noise: &[f32],
+        draws: &mut ChaCha8Rng,
+    ) -> BatchLoss {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx512f") {
+            // SAFETY: the CPU has AVX-512F, the only requirement of the call beyond its
+            // signature.
+            return unsafe { self.gradients_avx512(frames, batch, schedule, loss, noise, draws) };
+        }
+        self.gradients_body(frames, batch, schedule, loss, noise, draws)
+    }
+
+    /// [`Self::gradients`] with the loops of its own body (the batch norms, dropout, the
+    /// rectifiers' masks, the loss) compiled for 16-lane registers. Rust neither reorders nor
+    /// fuses float arithmetic, so each value is computed by the same operations in the same
+    /// order as in the plain build: the same bits, four times as many values an instruction.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f")]
+    fn gradients_avx512(
+        &mut self,
+        frames: &[f32],
+        batch: usize,
+        schedule: Schedule,
+        loss: &RvaeLoss,
+        noise: &[f32],
+        draws: &mut ChaCha8Rng,
+    ) -> BatchLoss {
+        self.gradients_body(frames, batch, schedule, loss, noise, draws)
+    }
+
+    /// The body of [`Self::gradients`], inlined into each of its builds.
+    #[allow(clippy::too_many_lines)]
+    #[inline(always)]
+    fn gradients_body(
         &mut self,
         frames: &[f32],
         batch: usize,
@@ -474,8 +513,13 @@ impl Backprop {
                 // draws, taken in one pass and applied in another that vectorises.
                 let threshold = (f64::from(keep) * f64::from(1u32 << 24)).ceil() as u32;
                 let bits = &mut tape.dropout_draws;
-                bits.clear();
-                bits.extend((0..out.len()).map(|_| draws.next_u32() >> 8));
+                // `fill` takes the next u32s of the stream in order, as `next_u32` one by one
+                // would, without updating the stream's index after every value.
+                bits.resize(out.len(), 0);
+                draws.fill(&mut bits[..]);
+                for u in bits.iter_mut() {
+                    *u >>= 8;
+                }
                 for (v, &u) in out.iter_mut().zip(bits.iter()) {
                     *v = if u < threshold { *v * scale } else { 0.0 };
                 }
