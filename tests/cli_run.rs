@@ -440,7 +440,9 @@ fn the_same_seed_gives_the_same_scores() {
 fn a_killed_perception_node_fails_the_scenario_with_a_reason() {
     let dir = out_dir("kill");
     let file = dir.join("short.toml");
-    std::fs::write(&file, SHORT.replace("duration = 4.0", "duration = 20.0")).unwrap();
+    // Long enough that the runner is still waiting on the node when it is killed, 10 s in,
+    // on any host: 20 s of scenario had ended by then on one running it at 5× real time.
+    std::fs::write(&file, SHORT.replace("duration = 4.0", "duration = 120.0")).unwrap();
     let port = 20000 + (std::process::id() % 20000);
     let endpoint = format!("tcp/127.0.0.1:{port}");
     let started = Instant::now();

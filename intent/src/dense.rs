@@ -317,36 +317,13 @@ fn avx2_kernel(
     c: &mut [f32],
     beta: f32,
 ) {
-    // The bounds every block below relies on, checked once: a's last value read, b's and c's.
-    assert!(
-        m == 0 || k == 0 || (m - 1) * rsa + (k - 1) * csa < a.len(),
-        "a {m} × {k} operand at strides ({rsa}, {csa}) in {} values",
-        a.len()
-    );
-    assert!(
-        b.len() >= k * n && c.len() >= m * n,
-        "operands shorter than {m} × {k} × {n}"
-    );
-    // With beta = 0 the blocks store their sums instead of adding them to a cleared `c`: the
-    // same bits, since a chain of fused multiply-adds from +0 never ends on −0 (an exact zero
-    // rounds to +0 unless both addends are −0), and 0 + x is x for every other x.
-    let overwrite = beta == 0.0;
-    if !overwrite {
-        scale(c, beta);
-    }
-    let shape = BlockShape {
-        k,
-        n,
-        rsa,
-        csa,
-        overwrite,
-    };
+    let shape = BlockShape::prepare((m, k, n), a, (rsa, csa), b, c, beta);
     for j0 in (0..n).step_by(BLOCK_COLS) {
         let cols = BLOCK_COLS.min(n - j0);
         let mut i0 = 0;
         // SAFETY (each call): rows i0..i0 + R ≤ m and columns j0..j0 + cols ≤ n, so every read of
         // a is at most (m − 1)·rsa + (k − 1)·csa, every read of b at most (k − 1)·n + n − 1 and
-        // every write of c at most (m − 1)·n + n − 1: inside the lengths asserted above.
+        // every write of c at most (m − 1)·n + n − 1: inside the lengths `prepare` asserted.
         while i0 + BLOCK_ROWS <= m {
             unsafe { avx2_block::<BLOCK_ROWS>(shape, a, b, c, i0, j0, cols) };
             i0 += BLOCK_ROWS;
@@ -375,6 +352,45 @@ struct BlockShape {
     csa: usize,
     /// Store the sums into `c` rather than add them to it.
     overwrite: bool,
+}
+
+#[cfg(target_arch = "x86_64")]
+impl BlockShape {
+    /// Checks once the bounds every block of a kernel relies on (a's last value read, b's and
+    /// c's), scales `c` by `beta` unless the blocks are to overwrite it, and returns the shape.
+    ///
+    /// With beta = 0 the blocks store their sums instead of adding them to a cleared `c`: the
+    /// same bits, since a chain of fused multiply-adds from +0 never ends on −0 (an exact zero
+    /// rounds to +0 unless both addends are −0), and 0 + x is x for every other x.
+    fn prepare(
+        (m, k, n): (usize, usize, usize),
+        a: &[f32],
+        (rsa, csa): (usize, usize),
+        b: &[f32],
+        c: &mut [f32],
+        beta: f32,
+    ) -> Self {
+        assert!(
+            m == 0 || k == 0 || (m - 1) * rsa + (k - 1) * csa < a.len(),
+            "a {m} × {k} operand at strides ({rsa}, {csa}) in {} values",
+            a.len()
+        );
+        assert!(
+            b.len() >= k * n && c.len() >= m * n,
+            "operands shorter than {m} × {k} × {n}"
+        );
+        let overwrite = beta == 0.0;
+        if !overwrite {
+            scale(c, beta);
+        }
+        Self {
+            k,
+            n,
+            rsa,
+            csa,
+            overwrite,
+        }
+    }
 }
 
 /// Rows `i0..i0 + R` × columns `j0..j0 + cols` (`cols ≤ 16`) of `c += a · b`, the `2R`
@@ -506,32 +522,11 @@ fn avx512_kernel(
     c: &mut [f32],
     beta: f32,
 ) {
-    // The bounds every block below relies on, checked once, as in `avx2_kernel`.
-    assert!(
-        m == 0 || k == 0 || (m - 1) * rsa + (k - 1) * csa < a.len(),
-        "a {m} × {k} operand at strides ({rsa}, {csa}) in {} values",
-        a.len()
-    );
-    assert!(
-        b.len() >= k * n && c.len() >= m * n,
-        "operands shorter than {m} × {k} × {n}"
-    );
-    // Stores instead of adds with beta = 0: the same bits (see `avx2_kernel`).
-    let overwrite = beta == 0.0;
-    if !overwrite {
-        scale(c, beta);
-    }
-    let shape = BlockShape {
-        k,
-        n,
-        rsa,
-        csa,
-        overwrite,
-    };
+    let shape = BlockShape::prepare((m, k, n), a, (rsa, csa), b, c, beta);
     for j0 in (0..n).step_by(WIDE_COLS) {
         let cols = WIDE_COLS.min(n - j0);
         let mut i0 = 0;
-        // SAFETY (each call): the bounds of `avx2_kernel`'s calls, for 32 columns.
+        // SAFETY (each call): as in `avx2_kernel`, for 32 columns.
         while i0 + WIDE_ROWS <= m {
             unsafe { avx512_block::<WIDE_ROWS>(shape, a, b, c, i0, j0, cols) };
             i0 += WIDE_ROWS;
