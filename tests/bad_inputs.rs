@@ -1026,3 +1026,27 @@ fn the_setup_script_refuses_an_unknown_option_or_stage() {
         );
     }
 }
+
+/// A value of `HRI_BENCH_SIMD` other than avx512, avx2 or none is refused before anything
+/// runs (not read as unset in the middle of a training), with the variable and what it takes.
+#[test]
+fn an_unknown_simd_cap_is_refused() {
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("bad_simd");
+    std::fs::create_dir_all(&dir).unwrap();
+    let out = dir.join("never");
+    let output = Command::new(env!("CARGO_BIN_EXE_hri-bench"))
+        .args(["dataset", "--suite"])
+        .arg(package_dir().join("scenarios/training"))
+        .arg("--oracle")
+        .arg("--out")
+        .arg(&out)
+        .env("HRI_BENCH_SIMD", "avx3")
+        .output()
+        .unwrap();
+    assert_eq!(output.status.code(), Some(1));
+    assert_eq!(
+        error_lines(&String::from_utf8_lossy(&output.stderr)),
+        "error: invalid environment: HRI_BENCH_SIMD=avx3: expected avx512, avx2 or none"
+    );
+    assert!(!out.exists(), "wrote its output");
+}

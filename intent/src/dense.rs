@@ -8,7 +8,10 @@
 //! thread's start), so inside [`with_helper`] a large product's bottom rows go to one helper
 //! thread that waits, spinning, for the next (`pair`). Each value is the same chain of fused
 //! multiply-adds whichever kernel, edge or thread computes it. Any other product, or any CPU
-//! without those features, goes to `matrixmultiply`'s sgemm on one thread.
+//! without those features, goes to `matrixmultiply`'s sgemm on one thread. [`SIMD_VARIABLE`]
+//! caps the features used, so one machine can time what another would run.
+
+use crate::error::{IntentError, Result};
 
 /// A row-major `rows × cols` matrix, element (i, j) at `data[i * cols + j]`, read as it is or
 /// as its transpose.
@@ -242,17 +245,95 @@ enum Kernel {
     Avx2,
 }
 
-/// The widest kernel the CPU has, if any.
+/// The environment variable that caps the vector instructions of the hand-written training
+/// passes (MINT-RVAE's and the GRU backbone's): `avx512` (the default: the widest the CPU has), `avx2` or `none`. It lets one machine
+/// time the code a CPU with fewer features runs; `avx512` and `avx2` train the same bits,
+/// `none` (`matrixmultiply`'s order of sums) other bits.
+pub const SIMD_VARIABLE: &str = "HRI_BENCH_SIMD";
+
+/// The vector instructions the hand-written training passes run with: the widest the CPU has,
+/// capped by [`SIMD_VARIABLE`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+pub enum Simd {
+    /// No blocked kernel: products through `matrixmultiply`, loops as the baseline target
+    /// builds them.
+    None,
+    /// AVX2 and FMA.
+    Avx2,
+    /// AVX-512F.
+    Avx512,
+}
+
+impl Simd {
+    /// The name [`SIMD_VARIABLE`] takes for it.
+    #[must_use]
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::None => "none",
+            Self::Avx2 => "avx2",
+            Self::Avx512 => "avx512",
+        }
+    }
+
+    /// The widest level this CPU has.
+    pub(crate) fn widest() -> Self {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx512f") {
+                return Self::Avx512;
+            }
+            if std::arch::is_x86_feature_detected!("avx2")
+                && std::arch::is_x86_feature_detected!("fma")
+            {
+                return Self::Avx2;
+            }
+        }
+        Self::None
+    }
+}
+
+/// The level in use: the widest this CPU has, at most what [`SIMD_VARIABLE`] names. Read once
+/// per process.
+///
+/// # Errors
+/// If the variable is set to anything but `avx512`, `avx2` or `none`.
+pub fn simd() -> Result<Simd> {
+    static LEVEL: std::sync::OnceLock<std::result::Result<Simd, String>> =
+        std::sync::OnceLock::new();
+    LEVEL
+        .get_or_init(|| {
+            let widest = Simd::widest();
+            let Some(value) = std::env::var_os(SIMD_VARIABLE) else {
+                return Ok(widest);
+            };
+            let cap = match value.to_str() {
+                Some("avx512") => Simd::Avx512,
+                Some("avx2") => Simd::Avx2,
+                Some("none") => Simd::None,
+                _ => {
+                    return Err(format!(
+                        "{SIMD_VARIABLE}={}: expected avx512, avx2 or none",
+                        value.to_string_lossy()
+                    ));
+                }
+            };
+            Ok(widest.min(cap))
+        })
+        .clone()
+        .map_err(|reason| IntentError::InvalidArgument {
+            what: "environment",
+            reason,
+        })
+}
+
+/// The blocked kernel of the level in use, if any. A bad [`SIMD_VARIABLE`] counts as unset
+/// here: the command line refuses it before anything trains ([`simd`]).
 #[cfg(target_arch = "x86_64")]
 fn fast_kernel() -> Option<Kernel> {
-    if std::arch::is_x86_feature_detected!("avx512f") {
-        Some(Kernel::Avx512)
-    } else if std::arch::is_x86_feature_detected!("avx2")
-        && std::arch::is_x86_feature_detected!("fma")
-    {
-        Some(Kernel::Avx2)
-    } else {
-        None
+    match simd().unwrap_or_else(|_| Simd::widest()) {
+        Simd::Avx512 => Some(Kernel::Avx512),
+        Simd::Avx2 => Some(Kernel::Avx2),
+        Simd::None => None,
     }
 }
 

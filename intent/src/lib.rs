@@ -41,6 +41,7 @@ mod train;
 pub mod warm_up;
 mod windows;
 
+pub use dense::{SIMD_VARIABLE, Simd, simd};
 pub use detector::{DetectorConfig, DetectorState, OnlineDetector};
 pub use error::{IntentError, Result};
 #[cfg(feature = "burn")]

@@ -1232,6 +1232,7 @@ fn to_vec<const D: usize>(tensor: Tensor<D>) -> Result<Vec<f32>> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::dense::Simd;
 
     fn tensor3(values: Vec<f32>, shape: [usize; 3]) -> Tensor<3> {
         Tensor::from_data(TensorData::new(values, shape), &Device::flex())
@@ -1287,6 +1288,70 @@ mod tests {
             error <= 2e-3 * norm + 1e-6,
             "{what}: |ours − burn| = {error}, |burn| = {norm}"
         );
+    }
+
+    /// The builds of the pass's own loops (plain, AVX2, AVX-512: as many as this CPU has) give
+    /// the same loss and gradient bits, with dropout and teacher forcing drawing from the
+    /// stream and rows wide enough for the vector loops' full registers.
+    #[test]
+    fn every_build_of_the_pass_gives_the_same_bits() {
+        let config = RvaeConfig {
+            window: 6,
+            mlp: vec![48, 37],
+            encoder_hidden: 21,
+            latent: 5,
+            decoder_hidden: 19,
+            projection: 17,
+            output_hidden: 33,
+            dropout: 0.25,
+        };
+        let loss = RvaeLoss::default();
+        let batch = 9;
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        let frames = random_frames(batch, config.window, &mut rng);
+        let noise: Vec<f32> = (0..batch * config.latent)
+            .map(|_| standard_normal(&mut rng))
+            .collect();
+        let layout = Layout::new(&config);
+        let net = {
+            let _serialised = training_lock();
+            initial_net(&config, 7).unwrap()
+        };
+        let (params, means, variances) = net.valid().flat_parameters(&layout).unwrap();
+        let levels: Vec<Simd> = [Simd::None, Simd::Avx2, Simd::Avx512]
+            .into_iter()
+            .filter(|&level| level <= Simd::widest())
+            .collect();
+        let mut runs = Vec::new();
+        for &level in &levels {
+            let mut pass = Backprop::new(&config, params.clone(), means.clone(), variances.clone());
+            let mut draws = ChaCha8Rng::seed_from_u64(3);
+            let value = pass.gradients_built_for(
+                level,
+                &frames,
+                batch,
+                Schedule {
+                    teacher: 0.5,
+                    beta: 0.3,
+                },
+                &loss,
+                &noise,
+                &mut draws,
+            );
+            let bits: Vec<u32> = pass.gradient().iter().map(|g| g.to_bits()).collect();
+            runs.push((level, value.total.to_bits(), bits, draws.random::<u64>()));
+        }
+        let (_, total, bits, next) = &runs[0];
+        assert!(bits.iter().any(|&b| b != 0), "an all-zero gradient");
+        for (level, other_total, other_bits, other_next) in &runs[1..] {
+            assert_eq!(other_total, total, "{level:?}: the loss");
+            assert_eq!(other_next, next, "{level:?}: the draws taken");
+            let first = bits.iter().zip(other_bits).position(|(a, b)| a != b);
+            assert_eq!(
+                first, None,
+                "{level:?}: the gradient's first differing value"
+            );
+        }
     }
 
     /// The hand-written pass against burn's autodiff on the same weights, windows and ε, with

@@ -19,7 +19,7 @@ use std::ops::Range;
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 
-use crate::dense::{Mat, add_bias, add_column_sums, gemm};
+use crate::dense::{Mat, Simd, add_bias, add_column_sums, gemm};
 use crate::features::{EMOTION_DIM, FEATURE_DIM, KEYPOINTS, POSE_DIM};
 use crate::recurrent::{Adam, GruTape, back_through_time, gru_step_split, sigmoid, tanh};
 use crate::rvae::{FRAME_DIM, RvaeConfig, RvaeLoss};
@@ -383,7 +383,6 @@ impl Backprop {
     /// Forward and backward over `frames` (`[batch, T, 59]`, window-major): fills the gradient
     /// of the weighted total and returns the loss. `noise` is ε `[batch, latent]`; `draws`
     /// gives the dropout masks and the teacher-forcing choices.
-    #[allow(unsafe_code)]
     pub(crate) fn gradients(
         &mut self,
         frames: &[f32],
@@ -393,12 +392,55 @@ impl Backprop {
         noise: &[f32],
         draws: &mut ChaCha8Rng,
     ) -> BatchLoss {
+        let level = crate::dense::simd().unwrap_or_else(|_| Simd::widest());
+        self.gradients_built_for(level, frames, batch, schedule, loss, noise, draws)
+    }
+
+    /// [`Self::gradients`] through the build of its body for `level`, or for the widest level
+    /// below it that this CPU has.
+    #[allow(unsafe_code, clippy::too_many_arguments)]
+    pub(crate) fn gradients_built_for(
+        &mut self,
+        level: Simd,
+        frames: &[f32],
+        batch: usize,
+        schedule: Schedule,
+        loss: &RvaeLoss,
+        noise: &[f32],
+        draws: &mut ChaCha8Rng,
+    ) -> BatchLoss {
         #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx512f") {
-            // SAFETY: the CPU has AVX-512F, the only requirement of the call beyond its
-            // signature.
-            return unsafe { self.gradients_avx512(frames, batch, schedule, loss, noise, draws) };
+        match level.min(Simd::widest()) {
+            // SAFETY: `widest` names a level only where the CPU has its features, the only
+            // requirement of the call beyond its signature.
+            Simd::Avx512 => {
+                return unsafe {
+                    self.gradients_avx512(frames, batch, schedule, loss, noise, draws)
+                };
+            }
+            // SAFETY: likewise for AVX2 and FMA.
+            Simd::Avx2 => {
+                return unsafe { self.gradients_avx2(frames, batch, schedule, loss, noise, draws) };
+            }
+            Simd::None => {}
         }
+        self.gradients_body(frames, batch, schedule, loss, noise, draws)
+    }
+
+    /// [`Self::gradients`] with the loops of its own body compiled for AVX2's 8-lane registers:
+    /// the same bits, as for [`Self::gradients_avx512`] (enabling FMA does not let Rust
+    /// contract a multiply and an add into one).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    fn gradients_avx2(
+        &mut self,
+        frames: &[f32],
+        batch: usize,
+        schedule: Schedule,
+        loss: &RvaeLoss,
+        noise: &[f32],
+        draws: &mut ChaCha8Rng,
+    ) -> BatchLoss {
         self.gradients_body(frames, batch, schedule, loss, noise, draws)
     }
 

@@ -47,6 +47,9 @@ impl Default for IntentBenchOptions {
 pub struct RvaeRow {
     /// Windows in the epoch.
     pub windows: usize,
+    /// The vector instructions the hand-written pass ran with (`avx512`, `avx2` or `none`:
+    /// the widest this CPU has, capped by `HRI_BENCH_SIMD`).
+    pub simd: &'static str,
     /// Ours (the default engine, the hand-written pass), windows/s, in the first epoch
     /// (teacher forcing 1, as the peer runs it).
     pub train_windows_per_second: f64,
@@ -265,6 +268,7 @@ pub fn measure(options: &IntentBenchOptions, progress: &ProgressBar) -> Result<I
     progress.inc(1);
     let mint_rvae = RvaeRow {
         windows: training.len(),
+        simd: hri_intent::simd()?.name(),
         train_windows_per_second: rvae_rate,
         scheduled_sampling_windows_per_second: scheduled_rate,
         autodiff_train_windows_per_second: autodiff_rate,

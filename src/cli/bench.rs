@@ -286,8 +286,8 @@ fn intent(args: &IntentBenchArgs) -> anyhow::Result<()> {
     }
     let r = &report.mint_rvae;
     println!(
-        "  MINT-RVAE (MLP 256-128-64, GRU 128, latent 32): training {:.0} windows/s over {} windows at teacher forcing 1, {:.0} at 0.5 (hand-written pass)",
-        r.train_windows_per_second, r.windows, r.scheduled_sampling_windows_per_second
+        "  MINT-RVAE (MLP 256-128-64, GRU 128, latent 32): training {:.0} windows/s over {} windows at teacher forcing 1, {:.0} at 0.5 (hand-written pass, {} kernels)",
+        r.train_windows_per_second, r.windows, r.scheduled_sampling_windows_per_second, r.simd
     );
     println!(
         "  MINT-RVAE on two threads (the same weights): {:.0} windows/s at teacher forcing 1, {:.0} at 0.5",

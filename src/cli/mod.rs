@@ -80,6 +80,8 @@ enum Command {
 
 /// Runs the parsed command line.
 pub fn run(cli: Cli) -> anyhow::Result<()> {
+    // A bad HRI_BENCH_SIMD is refused before anything runs, not read as unset mid-training.
+    hri_intent::simd()?;
     match cli.command {
         Command::Robot(command) => robot::run(command),
         Command::Render(args) => render::run(&args),
