@@ -76,6 +76,10 @@ impl Adam {
 #[cfg(feature = "burn")]
 const ADAM_SPLIT_FROM: usize = 1 << 14;
 
+/// Below this |g|, (1 − β₂)·g² is under f32's smallest normal (1.18e-38): 0.001 · (3.4e-18)² =
+/// 1.16e-38.
+const ADAM_UNDERFLOWING_GRADIENT: f32 = 3.4e-18;
+
 /// One Adam step's constants.
 #[derive(Debug, Clone, Copy)]
 struct AdamStep {
@@ -93,7 +97,16 @@ impl AdamStep {
         for (((p, &g), m), v) in params.iter_mut().zip(grads).zip(moment_1).zip(moment_2) {
             let g = g + decay * *p;
             *m = ADAM_BETA_1 * *m + (1.0 - ADAM_BETA_1) * g;
-            *v = ADAM_BETA_2 * *v + (1.0 - ADAM_BETA_2) * g * g;
+            // A gradient this small adds less than f32's smallest normal to v, which a normal v
+            // does not feel; computing it anyway underflows, which x86 CPUs handle in microcode
+            // at a hundred times an ordinary multiply's cost (late in MINT-RVAE's training that
+            // was a third of an epoch).
+            let square = if g.abs() < ADAM_UNDERFLOWING_GRADIENT {
+                0.0
+            } else {
+                (1.0 - ADAM_BETA_2) * g * g
+            };
+            *v = ADAM_BETA_2 * *v + square;
             *p -= lr * (*m * factor) / (v.sqrt() + epsilon);
         }
     }

@@ -69,7 +69,7 @@ use crate::error::{IntentError, Result};
 use crate::features::{EMOTION_DIM, FEATURE_DIM, K_RUN, KEYPOINTS, POSE_DIM, WINDOW};
 use crate::fused_gru::{FusedGru, gate_linear};
 use crate::normalize::Normalizer;
-use crate::rvae_backprop::{Backprop, Layout, LinearSlot, Schedule};
+use crate::rvae_backprop::{Backprop, Batch, Layout, LinearSlot, Schedule};
 use crate::train::{TRAINING_LOCK, bce_with_logits, check_training_inputs};
 use crate::windows::Window;
 
@@ -939,14 +939,14 @@ fn train_backprop(
         }
         noise.clear();
         noise.extend((0..chunk.len() * config.latent).map(|_| standard_normal(&mut draws)));
-        let terms = trainer.gradients(
-            &frames,
-            chunk.len(),
+        let input = Batch {
+            frames: &frames,
+            windows: chunk.len(),
             schedule,
-            &options.loss,
-            &noise,
-            &mut draws,
-        );
+            loss: &options.loss,
+            noise: &noise,
+        };
+        let terms = trainer.gradients(&input, &mut draws);
         trainer.adam(options.learning_rate, options.weight_decay);
         [
             terms.total,
@@ -1326,18 +1326,17 @@ mod tests {
         for &level in &levels {
             let mut pass = Backprop::new(&config, params.clone(), means.clone(), variances.clone());
             let mut draws = ChaCha8Rng::seed_from_u64(3);
-            let value = pass.gradients_built_for(
-                level,
-                &frames,
-                batch,
-                Schedule {
+            let input = Batch {
+                frames: &frames,
+                windows: batch,
+                schedule: Schedule {
                     teacher: 0.5,
                     beta: 0.3,
                 },
-                &loss,
-                &noise,
-                &mut draws,
-            );
+                loss: &loss,
+                noise: &noise,
+            };
+            let value = pass.gradients_built_for(level, &input, &mut draws);
             let bits: Vec<u32> = pass.gradient().iter().map(|g| g.to_bits()).collect();
             runs.push((level, value.total.to_bits(), bits, draws.random::<u64>()));
         }
@@ -1392,14 +1391,14 @@ mod tests {
                 + terms.kl.mul_scalar(beta);
             let reference = f64::from(total.clone().into_scalar::<f32>());
             let mut draws = ChaCha8Rng::seed_from_u64(0);
-            let value = ours.gradients(
-                &frames,
-                batch,
-                Schedule { teacher, beta },
-                &loss,
-                &noise,
-                &mut draws,
-            );
+            let input = Batch {
+                frames: &frames,
+                windows: batch,
+                schedule: Schedule { teacher, beta },
+                loss: &loss,
+                noise: &noise,
+            };
+            let value = ours.gradients(&input, &mut draws);
             assert!(
                 (value.total - reference).abs() <= 1e-4 * reference.abs(),
                 "teacher {teacher}: loss {} vs burn's {reference}",

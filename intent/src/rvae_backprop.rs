@@ -170,6 +170,21 @@ pub(crate) struct Schedule {
     pub(crate) beta: f64,
 }
 
+/// One batch's inputs to [`Backprop::gradients`].
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Batch<'a> {
+    /// The windows, `[windows, T, 59]`, window-major.
+    pub(crate) frames: &'a [f32],
+    /// How many windows.
+    pub(crate) windows: usize,
+    /// This epoch's teacher forcing and β.
+    pub(crate) schedule: Schedule,
+    /// The loss's weights.
+    pub(crate) loss: &'a RvaeLoss,
+    /// ε, `[windows, latent]`.
+    pub(crate) noise: &'a [f32],
+}
+
 /// The unweighted loss terms of one batch and their weighted total.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub(crate) struct BatchLoss {
@@ -380,51 +395,32 @@ impl Backprop {
         &self.grads
     }
 
-    /// Forward and backward over `frames` (`[batch, T, 59]`, window-major): fills the gradient
-    /// of the weighted total and returns the loss. `noise` is ε `[batch, latent]`; `draws`
-    /// gives the dropout masks and the teacher-forcing choices.
-    pub(crate) fn gradients(
-        &mut self,
-        frames: &[f32],
-        batch: usize,
-        schedule: Schedule,
-        loss: &RvaeLoss,
-        noise: &[f32],
-        draws: &mut ChaCha8Rng,
-    ) -> BatchLoss {
+    /// Forward and backward over one batch: fills the gradient of the weighted total and
+    /// returns the loss. `draws` gives the dropout masks and the teacher-forcing choices.
+    pub(crate) fn gradients(&mut self, input: &Batch<'_>, draws: &mut ChaCha8Rng) -> BatchLoss {
         let level = crate::dense::simd().unwrap_or_else(|_| Simd::widest());
-        self.gradients_built_for(level, frames, batch, schedule, loss, noise, draws)
+        self.gradients_built_for(level, input, draws)
     }
 
     /// [`Self::gradients`] through the build of its body for `level`, or for the widest level
     /// below it that this CPU has.
-    #[allow(unsafe_code, clippy::too_many_arguments)]
+    #[allow(unsafe_code)]
     pub(crate) fn gradients_built_for(
         &mut self,
         level: Simd,
-        frames: &[f32],
-        batch: usize,
-        schedule: Schedule,
-        loss: &RvaeLoss,
-        noise: &[f32],
+        input: &Batch<'_>,
         draws: &mut ChaCha8Rng,
     ) -> BatchLoss {
         #[cfg(target_arch = "x86_64")]
         match level.min(Simd::widest()) {
             // SAFETY: `widest` names a level only where the CPU has its features, the only
             // requirement of the call beyond its signature.
-            Simd::Avx512 => {
-                return unsafe {
-                    self.gradients_avx512(frames, batch, schedule, loss, noise, draws)
-                };
-            }
+            Simd::Avx512 => return unsafe { self.gradients_avx512(input, draws) },
             // SAFETY: likewise for AVX2 and FMA.
-            Simd::Avx2 => {
-                return unsafe { self.gradients_avx2(frames, batch, schedule, loss, noise, draws) };
-            }
+            Simd::Avx2 => return unsafe { self.gradients_avx2(input, draws) },
             Simd::None => {}
         }
-        self.gradients_body(frames, batch, schedule, loss, noise, draws)
+        self.gradients_body(input, draws)
     }
 
     /// [`Self::gradients`] with the loops of its own body compiled for AVX2's 8-lane registers:
@@ -432,16 +428,8 @@ impl Backprop {
     /// contract a multiply and an add into one).
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2,fma")]
-    fn gradients_avx2(
-        &mut self,
-        frames: &[f32],
-        batch: usize,
-        schedule: Schedule,
-        loss: &RvaeLoss,
-        noise: &[f32],
-        draws: &mut ChaCha8Rng,
-    ) -> BatchLoss {
-        self.gradients_body(frames, batch, schedule, loss, noise, draws)
+    fn gradients_avx2(&mut self, input: &Batch<'_>, draws: &mut ChaCha8Rng) -> BatchLoss {
+        self.gradients_body(input, draws)
     }
 
     /// [`Self::gradients`] with the loops of its own body (the batch norms, dropout, the
@@ -450,30 +438,21 @@ impl Backprop {
     /// order as in the plain build: the same bits, four times as many values an instruction.
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx512f")]
-    fn gradients_avx512(
-        &mut self,
-        frames: &[f32],
-        batch: usize,
-        schedule: Schedule,
-        loss: &RvaeLoss,
-        noise: &[f32],
-        draws: &mut ChaCha8Rng,
-    ) -> BatchLoss {
-        self.gradients_body(frames, batch, schedule, loss, noise, draws)
+    fn gradients_avx512(&mut self, input: &Batch<'_>, draws: &mut ChaCha8Rng) -> BatchLoss {
+        self.gradients_body(input, draws)
     }
 
     /// The body of [`Self::gradients`], inlined into each of its builds.
     #[allow(clippy::too_many_lines)]
     #[inline(always)]
-    fn gradients_body(
-        &mut self,
-        frames: &[f32],
-        batch: usize,
-        Schedule { teacher, beta }: Schedule,
-        loss: &RvaeLoss,
-        noise: &[f32],
-        draws: &mut ChaCha8Rng,
-    ) -> BatchLoss {
+    fn gradients_body(&mut self, input: &Batch<'_>, draws: &mut ChaCha8Rng) -> BatchLoss {
+        let Batch {
+            frames,
+            windows: batch,
+            schedule: Schedule { teacher, beta },
+            loss,
+            noise,
+        } = *input;
         let config = &self.config;
         let layout = &self.layout;
         let params = &self.params;
