@@ -97,10 +97,9 @@ impl AdamStep {
         for (((p, &g), m), v) in params.iter_mut().zip(grads).zip(moment_1).zip(moment_2) {
             let g = g + decay * *p;
             *m = ADAM_BETA_1 * *m + (1.0 - ADAM_BETA_1) * g;
-            // A gradient this small adds less than f32's smallest normal to v, which a normal v
-            // does not feel; computing it anyway underflows, which x86 CPUs handle in microcode
-            // at a hundred times an ordinary multiply's cost (late in MINT-RVAE's training that
-            // was a third of an epoch).
+            // A gradient this small adds less than f32's smallest normal to v, which a v of
+            // 2⁻¹⁰² or more does not feel; computing it anyway underflows, a slow path of the
+            // CPU: late in MINT-RVAE's training it made an epoch 1.4× slower.
             let square = if g.abs() < ADAM_UNDERFLOWING_GRADIENT {
                 0.0
             } else {
