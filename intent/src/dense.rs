@@ -246,9 +246,9 @@ enum Kernel {
 }
 
 /// The environment variable that caps the vector instructions of the hand-written training
-/// passes (MINT-RVAE's and the GRU backbone's): `avx512` (the default: the widest the CPU has), `avx2` or `none`. It lets one machine
-/// time the code a CPU with fewer features runs; `avx512` and `avx2` train the same bits,
-/// `none` (`matrixmultiply`'s order of sums) other bits.
+/// passes (MINT-RVAE's and the GRU backbone's): `avx512` (the default: the widest the CPU
+/// has), `avx2` or `none`. It lets one machine time the code a CPU with fewer features runs;
+/// `avx512` and `avx2` train the same bits, `none` (`matrixmultiply`'s order of sums) others.
 pub const SIMD_VARIABLE: &str = "HRI_BENCH_SIMD";
 
 /// The vector instructions the hand-written training passes run with: the widest the CPU has,
