@@ -203,6 +203,97 @@ pub(crate) fn both(here: impl FnOnce(), there: impl FnOnce() + Send) {
     });
 }
 
+/// A build of the hand-written passes' loops: the vector instructions that the work handed to
+/// [`Build::run`] is compiled for. Rust neither reorders nor fuses float arithmetic, so every
+/// build gives the same bits. A closure is compiled as a function of its own, without the
+/// features of the `#[target_feature]` function it is written in, so work that the helper
+/// runs, or that is called from more than one build, goes through one of these; each build
+/// is a type of its own, so the closure has one caller and is inlined into it.
+#[cfg(feature = "burn")]
+pub(crate) trait Build: Copy + Send + Sync {
+    /// Runs `work` inlined into this build.
+    fn run(self, work: impl FnOnce());
+}
+
+/// The baseline target's build.
+#[cfg(feature = "burn")]
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct PlainBuild;
+
+#[cfg(feature = "burn")]
+impl Build for PlainBuild {
+    #[inline(always)]
+    fn run(self, work: impl FnOnce()) {
+        work();
+    }
+}
+
+/// The AVX2 and FMA build; only made where the CPU has both.
+#[cfg(all(feature = "burn", target_arch = "x86_64"))]
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Avx2Build(());
+
+#[cfg(all(feature = "burn", target_arch = "x86_64"))]
+impl Avx2Build {
+    /// The build, if this CPU has AVX2 and FMA.
+    pub(crate) fn new() -> Option<Self> {
+        (Simd::widest() >= Simd::Avx2).then_some(Self(()))
+    }
+}
+
+#[cfg(all(feature = "burn", target_arch = "x86_64"))]
+impl Build for Avx2Build {
+    #[inline(always)]
+    #[allow(unsafe_code)]
+    fn run(self, work: impl FnOnce()) {
+        // SAFETY: a value of this type exists only where the CPU has AVX2 and FMA (`new`).
+        unsafe { run_avx2(work) }
+    }
+}
+
+/// The AVX-512F build; only made where the CPU has it.
+#[cfg(all(feature = "burn", target_arch = "x86_64"))]
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Avx512Build(());
+
+#[cfg(all(feature = "burn", target_arch = "x86_64"))]
+impl Avx512Build {
+    /// The build, if this CPU has AVX-512F.
+    pub(crate) fn new() -> Option<Self> {
+        (Simd::widest() >= Simd::Avx512).then_some(Self(()))
+    }
+}
+
+#[cfg(all(feature = "burn", target_arch = "x86_64"))]
+impl Build for Avx512Build {
+    #[inline(always)]
+    #[allow(unsafe_code)]
+    fn run(self, work: impl FnOnce()) {
+        // SAFETY: a value of this type exists only where the CPU has AVX-512F (`new`).
+        unsafe { run_avx512(work) }
+    }
+}
+
+/// `work` inlined into an AVX-512 build.
+#[cfg(all(feature = "burn", target_arch = "x86_64"))]
+#[target_feature(enable = "avx512f")]
+fn run_avx512(work: impl FnOnce()) {
+    work();
+}
+
+/// `work` inlined into an AVX2 and FMA build.
+#[cfg(all(feature = "burn", target_arch = "x86_64"))]
+#[target_feature(enable = "avx2,fma")]
+fn run_avx2(work: impl FnOnce()) {
+    work();
+}
+
+/// [`both`], each half run in `build`.
+#[cfg(feature = "burn")]
+pub(crate) fn both_in(build: impl Build, here: impl FnOnce(), there: impl FnOnce() + Send) {
+    both(|| build.run(here), || build.run(there));
+}
+
 /// Whether this thread has a helper (inside [`with_helper`]): callers split their work only then.
 #[cfg(feature = "burn")]
 pub(crate) fn has_helper() -> bool {
@@ -711,6 +802,7 @@ fn scale(c: &mut [f32], beta: f32) {
 }
 
 /// Adds each row of `m` (`rows × cols`) into `sums` (`cols`): the bias gradient of a layer.
+#[inline(always)]
 pub(crate) fn add_column_sums(m: &[f32], cols: usize, sums: &mut [f32]) {
     for row in m.chunks_exact(cols) {
         for (s, v) in sums.iter_mut().zip(row) {
@@ -720,12 +812,61 @@ pub(crate) fn add_column_sums(m: &[f32], cols: usize, sums: &mut [f32]) {
 }
 
 /// Adds `bias` (`cols`) to every row of `m`.
+#[inline(always)]
 pub(crate) fn add_bias(m: &mut [f32], bias: &[f32]) {
     for row in m.chunks_exact_mut(bias.len()) {
         for (v, b) in row.iter_mut().zip(bias) {
             *v += b;
         }
     }
+}
+
+/// Values from which the loops below hand half to the helper of [`with_helper`]: some
+/// microseconds of work, against about one for a section.
+#[cfg(feature = "burn")]
+const SPLIT_LOOPS_FROM: usize = 1 << 15;
+
+/// Where a split of `cols` columns puts its second half: whole 16-lane registers before it.
+#[cfg(feature = "burn")]
+pub(crate) fn split_columns(cols: usize) -> usize {
+    ((cols / 2).div_ceil(16) * 16).min(cols)
+}
+
+/// [`add_bias`] in `build`, its rows split over the helper when there are enough: each value
+/// gets the same one addition either way.
+#[cfg(feature = "burn")]
+pub(crate) fn add_bias_in(build: impl Build, m: &mut [f32], bias: &[f32]) {
+    let cols = bias.len().max(1);
+    if m.len() < SPLIT_LOOPS_FROM {
+        build.run(|| add_bias(m, bias));
+        return;
+    }
+    let (top, bottom) = m.split_at_mut(m.len() / cols / 2 * cols);
+    both_in(build, || add_bias(top, bias), || add_bias(bottom, bias));
+}
+
+/// [`add_column_sums`] in `build`, its columns split over the helper when there are enough
+/// values: each column is still summed over the rows in order.
+#[cfg(feature = "burn")]
+pub(crate) fn add_column_sums_in(build: impl Build, m: &[f32], cols: usize, sums: &mut [f32]) {
+    let add_range = |columns: std::ops::Range<usize>, sums: &mut [f32]| {
+        for row in m.chunks_exact(cols) {
+            for (s, v) in sums.iter_mut().zip(&row[columns.clone()]) {
+                *s += v;
+            }
+        }
+    };
+    if m.len() < SPLIT_LOOPS_FROM {
+        build.run(|| add_range(0..cols, sums));
+        return;
+    }
+    let first = split_columns(cols);
+    let (left, right) = sums.split_at_mut(first);
+    both_in(
+        build,
+        || add_range(0..first, left),
+        || add_range(first..cols, right),
+    );
 }
 
 #[cfg(test)]

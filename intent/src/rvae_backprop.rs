@@ -19,7 +19,11 @@ use std::ops::Range;
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 
-use crate::dense::{Mat, Simd, add_bias, add_column_sums, gemm};
+#[cfg(target_arch = "x86_64")]
+use crate::dense::{Avx2Build, Avx512Build};
+use crate::dense::{
+    Build, Mat, PlainBuild, Simd, add_bias_in, add_column_sums_in, both_in, gemm, split_columns,
+};
 use crate::features::{EMOTION_DIM, FEATURE_DIM, KEYPOINTS, POSE_DIM};
 use crate::recurrent::{Adam, GruTape, back_through_time, gru_step_split, sigmoid, tanh};
 use crate::rvae::{FRAME_DIM, RvaeConfig, RvaeLoss};
@@ -240,7 +244,14 @@ struct Tape {
 }
 
 /// `out = x · W + b` for `rows` rows.
-fn linear(params: &[f32], slot: &LinearSlot, x: &[f32], rows: usize, out: &mut [f32]) {
+fn linear(
+    build: impl Build,
+    params: &[f32],
+    slot: &LinearSlot,
+    x: &[f32],
+    rows: usize,
+    out: &mut [f32],
+) {
     let out = &mut out[..rows * slot.outputs];
     gemm(
         Mat::new(x, rows, slot.inputs),
@@ -249,12 +260,13 @@ fn linear(params: &[f32], slot: &LinearSlot, x: &[f32], rows: usize, out: &mut [
         0.0,
     );
     if let Some(bias) = &slot.bias {
-        add_bias(out, &params[bias.clone()]);
+        add_bias_in(build, out, &params[bias.clone()]);
     }
 }
 
 /// The weight and bias gradients of a layer that read `x` and got `dy` back.
 fn linear_weight_gradients(
+    build: impl Build,
     grads: &mut [f32],
     slot: &LinearSlot,
     x: &[f32],
@@ -268,7 +280,8 @@ fn linear_weight_gradients(
         1.0,
     );
     if let Some(bias) = &slot.bias {
-        add_column_sums(
+        add_column_sums_in(
+            build,
             &dy[..rows * slot.outputs],
             slot.outputs,
             &mut grads[bias.clone()],
@@ -412,15 +425,22 @@ impl Backprop {
         draws: &mut ChaCha8Rng,
     ) -> BatchLoss {
         #[cfg(target_arch = "x86_64")]
-        match level.min(Simd::widest()) {
-            // SAFETY: `widest` names a level only where the CPU has its features, the only
-            // requirement of the call beyond its signature.
-            Simd::Avx512 => return unsafe { self.gradients_avx512(input, draws) },
-            // SAFETY: likewise for AVX2 and FMA.
-            Simd::Avx2 => return unsafe { self.gradients_avx2(input, draws) },
-            Simd::None => {}
+        {
+            if level >= Simd::Avx512
+                && let Some(build) = Avx512Build::new()
+            {
+                // SAFETY: `build` exists only where the CPU has AVX-512F, the only requirement
+                // of the call beyond its signature.
+                return unsafe { self.gradients_avx512(input, draws, build) };
+            }
+            if level >= Simd::Avx2
+                && let Some(build) = Avx2Build::new()
+            {
+                // SAFETY: likewise for AVX2 and FMA.
+                return unsafe { self.gradients_avx2(input, draws, build) };
+            }
         }
-        self.gradients_body(input, draws)
+        self.gradients_body(input, draws, PlainBuild)
     }
 
     /// [`Self::gradients`] with the loops of its own body compiled for AVX2's 8-lane registers:
@@ -428,8 +448,13 @@ impl Backprop {
     /// contract a multiply and an add into one).
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2,fma")]
-    fn gradients_avx2(&mut self, input: &Batch<'_>, draws: &mut ChaCha8Rng) -> BatchLoss {
-        self.gradients_body(input, draws)
+    fn gradients_avx2(
+        &mut self,
+        input: &Batch<'_>,
+        draws: &mut ChaCha8Rng,
+        build: Avx2Build,
+    ) -> BatchLoss {
+        self.gradients_body(input, draws, build)
     }
 
     /// [`Self::gradients`] with the loops of its own body (the batch norms, dropout, the
@@ -438,14 +463,24 @@ impl Backprop {
     /// order as in the plain build: the same bits, four times as many values an instruction.
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx512f")]
-    fn gradients_avx512(&mut self, input: &Batch<'_>, draws: &mut ChaCha8Rng) -> BatchLoss {
-        self.gradients_body(input, draws)
+    fn gradients_avx512(
+        &mut self,
+        input: &Batch<'_>,
+        draws: &mut ChaCha8Rng,
+        build: Avx512Build,
+    ) -> BatchLoss {
+        self.gradients_body(input, draws, build)
     }
 
     /// The body of [`Self::gradients`], inlined into each of its builds.
     #[allow(clippy::too_many_lines)]
     #[inline(always)]
-    fn gradients_body(&mut self, input: &Batch<'_>, draws: &mut ChaCha8Rng) -> BatchLoss {
+    fn gradients_body(
+        &mut self,
+        input: &Batch<'_>,
+        draws: &mut ChaCha8Rng,
+        build: impl Build,
+    ) -> BatchLoss {
         let Batch {
             frames,
             windows: batch,
@@ -483,22 +518,22 @@ impl Backprop {
             let x = &before[l];
             let out = &mut after[0];
             out.resize(rows * width, 0.0);
-            linear(params, slot, x, rows, out);
-            // Batch statistics over all rows (biased variance, as burn's batch norm).
-            let mut sums = vec![0.0f64; width];
-            for row in out.chunks_exact(width) {
-                for (s, &v) in sums.iter_mut().zip(row) {
-                    *s += f64::from(v);
-                }
+            linear(build, params, slot, x, rows, out);
+            // Batch statistics over all rows (biased variance, as burn's batch norm), each
+            // column on its own, so the columns split over the helper.
+            let mut mean = vec![0.0f32; width];
+            let mut variance = vec![0.0f32; width];
+            {
+                let first = split_columns(width);
+                let out = &*out;
+                let (mean_left, mean_right) = mean.split_at_mut(first);
+                let (variance_left, variance_right) = variance.split_at_mut(first);
+                both_in(
+                    build,
+                    || column_statistics(out, width, 0..first, mean_left, variance_left),
+                    || column_statistics(out, width, first..width, mean_right, variance_right),
+                );
             }
-            let mean: Vec<f32> = sums.iter().map(|s| (s / rows as f64) as f32).collect();
-            let mut squares = vec![0.0f64; width];
-            for row in out.chunks_exact(width) {
-                for ((s, &v), &m) in squares.iter_mut().zip(row).zip(&mean) {
-                    *s += f64::from(v - m) * f64::from(v - m);
-                }
-            }
-            let variance: Vec<f32> = squares.iter().map(|s| (s / rows as f64) as f32).collect();
             let inv_std: Vec<f32> = variance
                 .iter()
                 .map(|v| 1.0 / (v + NORM_EPSILON).sqrt())
@@ -513,37 +548,50 @@ impl Backprop {
             }
             let hat = &mut tape.norm_hat[l];
             hat.resize(rows * width, 0.0);
-            let gamma = &params[norm.gamma.clone()];
-            let shift = &params[norm.beta.clone()];
-            // Normalise and rectify first (a loop the compiler vectorises), then drop out in
-            // a second pass that draws one value per element in the same row-major order.
-            for (row, hat_row) in out.chunks_exact_mut(width).zip(hat.chunks_exact_mut(width)) {
-                for (((v, h), (&m, &s)), (&g, &b)) in row
-                    .iter_mut()
-                    .zip(hat_row.iter_mut())
-                    .zip(mean.iter().zip(&inv_std))
-                    .zip(gamma.iter().zip(shift))
-                {
-                    *h = (*v - m) * s;
-                    *v = (g * *h + b).max(0.0);
-                }
-            }
+            let normalization = Normalization {
+                mean: &mean,
+                inv_std: &inv_std,
+                gamma: &params[norm.gamma.clone()],
+                shift: &params[norm.beta.clone()],
+            };
+            // Rows split over the helper: the top rows draw their dropout from this stream as it
+            // is, the bottom ones from a copy set to where the top rows' draws end, and this
+            // stream then moves past both, so every value gets the draw one pass would give it.
+            let top = rows / 2 * width;
+            let (out_top, out_bottom) = out.split_at_mut(top);
+            let (hat_top, hat_bottom) = hat.split_at_mut(top);
             if config.dropout > 0.0 {
                 // `random::<f32>()` is (u >> 8) · 2⁻²⁴ of the next u32 u, exactly, so it is below
                 // `keep` if and only if u >> 8 is below ⌈keep · 2²⁴⌉: the same test on the same
                 // draws, taken in one pass and applied in another that vectorises.
-                let threshold = (f64::from(keep) * f64::from(1u32 << 24)).ceil() as u32;
+                let dropout = Dropout {
+                    threshold: (f64::from(keep) * f64::from(1u32 << 24)).ceil() as u32,
+                    scale,
+                };
                 let bits = &mut tape.dropout_draws;
-                // `fill` takes the next u32s of the stream in order, as `next_u32` one by one
-                // would, without updating the stream's index after every value.
-                bits.resize(out.len(), 0);
-                draws.fill(&mut bits[..]);
-                for u in bits.iter_mut() {
-                    *u >>= 8;
-                }
-                for (v, &u) in out.iter_mut().zip(bits.iter()) {
-                    *v = if u < threshold { *v * scale } else { 0.0 };
-                }
+                bits.resize(rows * width, 0);
+                let (bits_top, bits_bottom) = bits.split_at_mut(top);
+                let start = draws.get_word_pos();
+                let mut bottom_draws = draws.clone();
+                bottom_draws.set_word_pos(start + top as u128);
+                both_in(
+                    build,
+                    || {
+                        normalization.apply(out_top, hat_top);
+                        dropout.apply(out_top, bits_top, draws);
+                    },
+                    || {
+                        normalization.apply(out_bottom, hat_bottom);
+                        dropout.apply(out_bottom, bits_bottom, &mut bottom_draws);
+                    },
+                );
+                draws.set_word_pos(start + (rows * width) as u128);
+            } else {
+                both_in(
+                    build,
+                    || normalization.apply(out_top, hat_top),
+                    || normalization.apply(out_bottom, hat_bottom),
+                );
             }
             tape.norm_inv_std[l] = inv_std;
         }
@@ -552,7 +600,14 @@ impl Backprop {
         let encoder_in = &tape.mlp_inputs[config.mlp.len()];
         let gates = &mut tape.step_gates;
         gates.resize(rows * 3 * he.max(hd), 0.0);
-        linear(params, &layout.encoder_input, encoder_in, rows, gates);
+        linear(
+            build,
+            params,
+            &layout.encoder_input,
+            encoder_in,
+            rows,
+            gates,
+        );
         // Sized for the decoder's steps too, which reuse it.
         tape.hidden_gates.resize(batch * 3 * he.max(hd), 0.0);
         let hidden = &layout.encoder_hidden;
@@ -574,8 +629,16 @@ impl Backprop {
         ] {
             v.resize(batch * latent, 0.0);
         }
-        linear(params, &layout.mean, last_state, batch, &mut tape.mean);
         linear(
+            build,
+            params,
+            &layout.mean,
+            last_state,
+            batch,
+            &mut tape.mean,
+        );
+        linear(
+            build,
             params,
             &layout.log_variance,
             last_state,
@@ -599,6 +662,7 @@ impl Backprop {
         {
             let first_state = &mut tape.decoder.states[..batch * hd];
             linear(
+                build,
                 params,
                 &layout.latent_to_state,
                 &tape.latent,
@@ -625,7 +689,7 @@ impl Backprop {
                         .copy_from_slice(frame(b, k));
                 }
             }
-            decoder_inputs(params, layout, tape, 0..rows);
+            decoder_inputs(build, params, layout, tape, 0..rows);
         }
         let mut fed_back = [0.0f32; FRAME_DIM];
         for k in 0..steps {
@@ -642,7 +706,7 @@ impl Backprop {
                         tape.decoder_frames[row..row + FRAME_DIM].copy_from_slice(&fed_back);
                     }
                 }
-                decoder_inputs(params, layout, tape, block.clone());
+                decoder_inputs(build, params, layout, tape, block.clone());
             }
             let step_gates = &mut tape.step_gates[..batch * 3 * hd];
             step_gates
@@ -654,6 +718,7 @@ impl Backprop {
             let (done, ahead) = dec.states.split_at_mut((k + 1) * batch * hd);
             let state = &done[k * batch * hd..];
             linear(
+                build,
                 params,
                 &layout.decoder_hidden,
                 state,
@@ -673,11 +738,11 @@ impl Backprop {
                 &mut ahead[..batch * hd],
             );
             if !all_truth {
-                decoder_outputs(params, layout, tape, block, batch);
+                decoder_outputs(build, params, layout, tape, block, batch);
             }
         }
         if all_truth {
-            decoder_outputs(params, layout, tape, 0..rows, batch);
+            decoder_outputs(build, params, layout, tape, 0..rows, batch);
         }
 
         // ---- Loss and its gradient with respect to the raw outputs.
@@ -704,6 +769,7 @@ impl Backprop {
         grads.fill(0.0);
         // Output MLP over all rows.
         linear_weight_gradients(
+            build,
             grads,
             &layout.output,
             &tape.output_hidden,
@@ -726,6 +792,7 @@ impl Backprop {
         }
         let decoder_outputs_in = &tape.decoder.states[batch * hd..];
         linear_weight_gradients(
+            build,
             grads,
             &layout.output_hidden,
             decoder_outputs_in,
@@ -758,6 +825,7 @@ impl Backprop {
             &mut d_next,
         );
         linear_weight_gradients(
+            build,
             grads,
             &layout.decoder_hidden,
             &tape.decoder.states[..rows * hd],
@@ -767,6 +835,7 @@ impl Backprop {
         // The input gates: the projection's part per row, z's part summed over the steps.
         let d_gates = &tape.d_input_gates[..rows * 3 * hd];
         linear_weight_gradients(
+            build,
             grads,
             &layout.decoder_input,
             &tape.projection,
@@ -788,6 +857,7 @@ impl Backprop {
             }
         }
         linear_weight_gradients(
+            build,
             grads,
             &layout.project,
             &tape.decoder_frames,
@@ -803,6 +873,7 @@ impl Backprop {
         }
         tape.d_latent.resize(batch * latent, 0.0);
         linear_weight_gradients(
+            build,
             grads,
             &layout.latent_gates,
             &tape.latent,
@@ -828,6 +899,7 @@ impl Backprop {
             *d = c * (1.0 - h * h);
         }
         linear_weight_gradients(
+            build,
             grads,
             &layout.latent_to_state,
             &tape.latent,
@@ -849,8 +921,9 @@ impl Backprop {
             tape.d_log_variance[i] += dz * 0.5 * (0.5 * tape.log_variance[i]).exp() * tape.noise[i];
         }
         let last_state = &tape.encoder.states[steps * batch * he..];
-        linear_weight_gradients(grads, &layout.mean, last_state, &tape.d_mean, batch);
+        linear_weight_gradients(build, grads, &layout.mean, last_state, &tape.d_mean, batch);
         linear_weight_gradients(
+            build,
             grads,
             &layout.log_variance,
             last_state,
@@ -879,6 +952,7 @@ impl Backprop {
             &mut d_next,
         );
         linear_weight_gradients(
+            build,
             grads,
             &layout.encoder_hidden,
             &tape.encoder.states[..rows * he],
@@ -887,7 +961,14 @@ impl Backprop {
         );
         let encoder_in = &tape.mlp_inputs[config.mlp.len()];
         let d_gates = &tape.d_input_gates[..rows * 3 * he];
-        linear_weight_gradients(grads, &layout.encoder_input, encoder_in, d_gates, rows);
+        linear_weight_gradients(
+            build,
+            grads,
+            &layout.encoder_input,
+            encoder_in,
+            d_gates,
+            rows,
+        );
         let last_width = layout.encoder_input.inputs;
         tape.d_mlp.resize(rows * last_width, 0.0);
         linear_input_gradient(
@@ -906,35 +987,49 @@ impl Backprop {
             let hat = &tape.norm_hat[l];
             let inv_std = &tape.norm_inv_std[l];
             let d = &mut tape.d_mlp[..rows * width];
-            for (dv, &o) in d.iter_mut().zip(output) {
-                *dv = if o > 0.0 { *dv * scale } else { 0.0 };
-            }
             let mut d_gamma = vec![0.0f32; width];
             let mut d_beta = vec![0.0f32; width];
-            for (row, hat_row) in d.chunks_exact(width).zip(hat.chunks_exact(width)) {
-                for (((dg, db), &v), &h) in
-                    d_gamma.iter_mut().zip(&mut d_beta).zip(row).zip(hat_row)
-                {
-                    *dg += v * h;
-                    *db += v;
-                }
-            }
-            let gamma = &params[norm.gamma.clone()];
-            let inverse_rows = 1.0 / rows as f32;
-            // γ·σ⁻¹·(d − mean(d) − x̂·mean(d·x̂)), with the per-column factors that come first
-            // in that order taken out of the loop: the same operations in the same order.
-            let factor: Vec<f32> = gamma.iter().zip(inv_std).map(|(g, s)| g * s).collect();
-            let mean_d: Vec<f32> = d_beta.iter().map(|b| b * inverse_rows).collect();
-            for (row, hat_row) in d.chunks_exact_mut(width).zip(hat.chunks_exact(width)) {
-                for ((((v, &h), &f), &md), &dg) in row
-                    .iter_mut()
-                    .zip(hat_row)
-                    .zip(&factor)
-                    .zip(&mean_d)
-                    .zip(&d_gamma)
-                {
-                    *v = f * (*v - md - h * dg * inverse_rows);
-                }
+            {
+                // Each column on its own, so the columns split over the helper: the rows'
+                // halves of `d` on either side of `first`.
+                let gamma = &params[norm.gamma.clone()];
+                let first = split_columns(width);
+                let backward = NormBackward {
+                    output,
+                    hat,
+                    width,
+                    scale,
+                    inverse_rows: 1.0 / rows as f32,
+                };
+                let (mut left, mut right): (Vec<&mut [f32]>, Vec<&mut [f32]>) = d
+                    .chunks_exact_mut(width)
+                    .map(|row| row.split_at_mut(first))
+                    .unzip();
+                let (gamma_left, gamma_right) = gamma.split_at(first);
+                let (inv_std_left, inv_std_right) = inv_std.split_at(first);
+                let (d_gamma_left, d_gamma_right) = d_gamma.split_at_mut(first);
+                let (d_beta_left, d_beta_right) = d_beta.split_at_mut(first);
+                both_in(
+                    build,
+                    || {
+                        backward.columns(
+                            &mut left,
+                            0..first,
+                            (gamma_left, inv_std_left),
+                            d_gamma_left,
+                            d_beta_left,
+                        );
+                    },
+                    || {
+                        backward.columns(
+                            &mut right,
+                            first..width,
+                            (gamma_right, inv_std_right),
+                            d_gamma_right,
+                            d_beta_right,
+                        );
+                    },
+                );
             }
             for (g, v) in grads[norm.gamma.clone()].iter_mut().zip(&d_gamma) {
                 *g += v;
@@ -942,7 +1037,7 @@ impl Backprop {
             for (g, v) in grads[norm.beta.clone()].iter_mut().zip(&d_beta) {
                 *g += v;
             }
-            linear_weight_gradients(grads, slot, &tape.mlp_inputs[l], d, rows);
+            linear_weight_gradients(build, grads, slot, &tape.mlp_inputs[l], d, rows);
             if l > 0 {
                 tape.d_mlp_next.resize(rows * slot.inputs, 0.0);
                 linear_input_gradient(transposed, slot, d, rows, &mut tape.d_mlp_next, 0.0);
@@ -961,11 +1056,167 @@ impl Backprop {
     }
 }
 
+/// The batch statistics of columns `columns` of `out` (`[rows, width]`): the mean and the biased
+/// variance, each summed in f64 over the rows in order.
+#[inline(always)]
+fn column_statistics(
+    out: &[f32],
+    width: usize,
+    columns: Range<usize>,
+    mean: &mut [f32],
+    variance: &mut [f32],
+) {
+    let rows = out.len() / width;
+    let mut sums = vec![0.0f64; columns.len()];
+    for row in out.chunks_exact(width) {
+        for (s, &v) in sums.iter_mut().zip(&row[columns.clone()]) {
+            *s += f64::from(v);
+        }
+    }
+    for (m, s) in mean.iter_mut().zip(&sums) {
+        *m = (s / rows as f64) as f32;
+    }
+    let mut squares = vec![0.0f64; columns.len()];
+    for row in out.chunks_exact(width) {
+        for ((s, &v), &m) in squares.iter_mut().zip(&row[columns.clone()]).zip(&*mean) {
+            *s += f64::from(v - m) * f64::from(v - m);
+        }
+    }
+    for (v, s) in variance.iter_mut().zip(&squares) {
+        *v = (s / rows as f64) as f32;
+    }
+}
+
+/// A batch norm's constants, one per column, in the forward pass.
+#[derive(Clone, Copy)]
+struct Normalization<'a> {
+    mean: &'a [f32],
+    inv_std: &'a [f32],
+    gamma: &'a [f32],
+    shift: &'a [f32],
+}
+
+impl Normalization<'_> {
+    /// x̂ = (x − μ)·σ⁻¹ into `hat`, and ReLU(γ·x̂ + β) in place, over whole rows of `out`.
+    #[inline(always)]
+    fn apply(&self, out: &mut [f32], hat: &mut [f32]) {
+        let width = self.mean.len();
+        for (row, hat_row) in out.chunks_exact_mut(width).zip(hat.chunks_exact_mut(width)) {
+            for (((v, h), (&m, &s)), (&g, &b)) in row
+                .iter_mut()
+                .zip(hat_row.iter_mut())
+                .zip(self.mean.iter().zip(self.inv_std))
+                .zip(self.gamma.iter().zip(self.shift))
+            {
+                *h = (*v - m) * s;
+                *v = (g * *h + b).max(0.0);
+            }
+        }
+    }
+}
+
+/// Inverted dropout: a value is kept, times `scale`, where the top 24 bits of its draw are
+/// below `threshold`.
+#[derive(Clone, Copy)]
+struct Dropout {
+    threshold: u32,
+    scale: f32,
+}
+
+impl Dropout {
+    /// Draws one `u32` per value of `out` into `bits`, in order, then drops out.
+    #[inline(always)]
+    fn apply(self, out: &mut [f32], bits: &mut [u32], draws: &mut ChaCha8Rng) {
+        // `fill` takes the next u32s of the stream in order, as `next_u32` one by one would,
+        // without updating the stream's index after every value.
+        draws.fill(&mut *bits);
+        for u in bits.iter_mut() {
+            *u >>= 8;
+        }
+        for (v, &u) in out.iter_mut().zip(bits.iter()) {
+            *v = if u < self.threshold {
+                *v * self.scale
+            } else {
+                0.0
+            };
+        }
+    }
+}
+
+/// What the backward pass through one MLP layer's dropout, rectifier and batch norm reads.
+#[derive(Clone, Copy)]
+struct NormBackward<'a> {
+    /// The layer's output after dropout `[rows, width]`.
+    output: &'a [f32],
+    /// x̂ `[rows, width]`.
+    hat: &'a [f32],
+    width: usize,
+    /// What a kept value was multiplied by (1 without dropout).
+    scale: f32,
+    inverse_rows: f32,
+}
+
+impl NormBackward<'_> {
+    /// Over columns `columns` (`d`'s rows hold just those): the output's gradient becomes the
+    /// normalised input's, γ·σ⁻¹·(d − mean(d) − x̂·mean(d·x̂)), and γ's and β's gradients go
+    /// into `d_gamma` and `d_beta`. `(gamma, inv_std)` are those columns' γ and σ⁻¹.
+    #[inline(always)]
+    fn columns(
+        &self,
+        d: &mut [&mut [f32]],
+        columns: Range<usize>,
+        (gamma, inv_std): (&[f32], &[f32]),
+        d_gamma: &mut [f32],
+        d_beta: &mut [f32],
+    ) {
+        let width = self.width;
+        for (r, row) in d.iter_mut().enumerate() {
+            let output = &self.output[r * width..][columns.clone()];
+            let hat = &self.hat[r * width..][columns.clone()];
+            // A kept positive output passes `scale`; dropped or rectified ones pass nothing.
+            for ((((v, &o), &h), dg), db) in row
+                .iter_mut()
+                .zip(output)
+                .zip(hat)
+                .zip(d_gamma.iter_mut())
+                .zip(d_beta.iter_mut())
+            {
+                *v = if o > 0.0 { *v * self.scale } else { 0.0 };
+                *dg += *v * h;
+                *db += *v;
+            }
+        }
+        // The per-column factors that come first in that order taken out of the loop: the
+        // same operations in the same order.
+        let factor: Vec<f32> = gamma.iter().zip(inv_std).map(|(g, s)| g * s).collect();
+        let mean_d: Vec<f32> = d_beta.iter().map(|b| b * self.inverse_rows).collect();
+        for (r, row) in d.iter_mut().enumerate() {
+            let hat = &self.hat[r * width..][columns.clone()];
+            for ((((v, &h), &f), &md), &dg) in row
+                .iter_mut()
+                .zip(hat)
+                .zip(&factor)
+                .zip(&mean_d)
+                .zip(&*d_gamma)
+            {
+                *v = f * (*v - md - h * dg * self.inverse_rows);
+            }
+        }
+    }
+}
+
 /// The decoder's projection and input gates of rows `rows` of `tape.decoder_frames`.
-fn decoder_inputs(params: &[f32], layout: &Layout, tape: &mut Tape, rows: Range<usize>) {
+fn decoder_inputs(
+    build: impl Build,
+    params: &[f32],
+    layout: &Layout,
+    tape: &mut Tape,
+    rows: Range<usize>,
+) {
     let count = rows.len();
     let projection = &mut tape.projection[rows.start * layout.project.outputs..];
     linear(
+        build,
         params,
         &layout.project,
         &tape.decoder_frames[rows.start * FRAME_DIM..],
@@ -977,6 +1228,7 @@ fn decoder_inputs(params: &[f32], layout: &Layout, tape: &mut Tape, rows: Range<
     }
     let gates_width = layout.decoder_input.outputs;
     linear(
+        build,
         params,
         &layout.decoder_input,
         &tape.projection[rows.start * layout.project.outputs..],
@@ -988,6 +1240,7 @@ fn decoder_inputs(params: &[f32], layout: &Layout, tape: &mut Tape, rows: Range<
 /// The output MLP of rows `rows` (state rows are one block of `batch` ahead: output k reads
 /// h_{k+1}).
 fn decoder_outputs(
+    build: impl Build,
     params: &[f32],
     layout: &Layout,
     tape: &mut Tape,
@@ -1000,6 +1253,7 @@ fn decoder_outputs(
     let batch_offset = batch;
     let hidden = &mut tape.output_hidden[rows.start * width..];
     linear(
+        build,
         params,
         &layout.output_hidden,
         &tape.decoder.states[(rows.start + batch_offset) * hd..],
@@ -1010,6 +1264,7 @@ fn decoder_outputs(
         *v = v.max(0.0);
     }
     linear(
+        build,
         params,
         &layout.output,
         &tape.output_hidden[rows.start * width..],
@@ -1172,5 +1427,142 @@ mod tests {
             starts.windows(2).all(|pair| pair[0] < pair[1]),
             "{starts:?}"
         );
+    }
+
+    /// Values that are not round, with zeros and negatives among them.
+    fn values(count: usize, seed: u32) -> Vec<f32> {
+        (0..count)
+            .map(|i| {
+                let u = (i as u32).wrapping_mul(2_654_435_761).wrapping_add(seed) >> 8;
+                if u.is_multiple_of(7) {
+                    0.0
+                } else {
+                    (u as f32 / (1u32 << 24) as f32) * 4.0 - 1.7
+                }
+            })
+            .collect()
+    }
+
+    fn same_bits(a: &[f32], b: &[f32]) -> bool {
+        a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits())
+    }
+
+    /// The dropout of a layer split in two rows' halves, the bottom half from a copy of the
+    /// stream set past the top half's draws, keeps and scales the values one pass over one
+    /// stream would, and leaves the stream where that pass would.
+    #[test]
+    fn dropout_split_over_two_streams_draws_as_one_stream() {
+        use rand::{RngCore, SeedableRng};
+        let (rows, width) = (37, 24);
+        let original = values(rows * width, 5);
+        let dropout = Dropout {
+            threshold: (0.9f64 * f64::from(1u32 << 24)).ceil() as u32,
+            scale: 1.0 / 0.9,
+        };
+        // A few draws first, so the stream starts inside a block.
+        let mut one = ChaCha8Rng::seed_from_u64(11);
+        for _ in 0..5 {
+            one.next_u32();
+        }
+        let mut two = one.clone();
+        let mut whole = original.clone();
+        let mut bits = vec![0u32; whole.len()];
+        dropout.apply(&mut whole, &mut bits, &mut one);
+
+        let top = rows / 2 * width;
+        let mut split = original.clone();
+        let mut split_bits = vec![0u32; split.len()];
+        let (out_top, out_bottom) = split.split_at_mut(top);
+        let (bits_top, bits_bottom) = split_bits.split_at_mut(top);
+        let start = two.get_word_pos();
+        let mut bottom = two.clone();
+        bottom.set_word_pos(start + top as u128);
+        dropout.apply(out_top, bits_top, &mut two);
+        dropout.apply(out_bottom, bits_bottom, &mut bottom);
+        two.set_word_pos(start + (rows * width) as u128);
+
+        assert!(same_bits(&whole, &split));
+        assert!(
+            whole
+                .iter()
+                .zip(&original)
+                .any(|(d, o)| *d == 0.0 && *o != 0.0)
+        );
+        assert_eq!(one.next_u64(), two.next_u64());
+    }
+
+    /// Column halves of the batch statistics and of the backward pass through the batch norm,
+    /// and the split bias sums, give the bits of one pass over all columns.
+    #[test]
+    fn column_halves_give_the_bits_of_one_pass() {
+        let (rows, width) = (45, 80);
+        let out = values(rows * width, 1);
+        let (mut mean, mut variance) = (vec![0.0; width], vec![0.0; width]);
+        column_statistics(&out, width, 0..width, &mut mean, &mut variance);
+        let first = split_columns(width);
+        let (mut mean_split, mut variance_split) = (vec![0.0; width], vec![0.0; width]);
+        let (mean_left, mean_right) = mean_split.split_at_mut(first);
+        let (variance_left, variance_right) = variance_split.split_at_mut(first);
+        column_statistics(&out, width, 0..first, mean_left, variance_left);
+        column_statistics(&out, width, first..width, mean_right, variance_right);
+        assert!(same_bits(&mean, &mean_split) && same_bits(&variance, &variance_split));
+
+        let hat = values(rows * width, 2);
+        let gamma = values(width, 3);
+        let inv_std = values(width, 4);
+        let backward = NormBackward {
+            output: &out,
+            hat: &hat,
+            width,
+            scale: 1.25,
+            inverse_rows: 1.0 / rows as f32,
+        };
+        let d = values(rows * width, 6);
+        let mut whole = d.clone();
+        let (mut d_gamma, mut d_beta) = (vec![0.0; width], vec![0.0; width]);
+        let mut rows_whole: Vec<&mut [f32]> = whole.chunks_exact_mut(width).collect();
+        backward.columns(
+            &mut rows_whole,
+            0..width,
+            (&gamma, &inv_std),
+            &mut d_gamma,
+            &mut d_beta,
+        );
+        let mut split = d.clone();
+        let (mut d_gamma_split, mut d_beta_split) = (vec![0.0; width], vec![0.0; width]);
+        let (mut left, mut right): (Vec<&mut [f32]>, Vec<&mut [f32]>) = split
+            .chunks_exact_mut(width)
+            .map(|row| row.split_at_mut(first))
+            .unzip();
+        let (d_gamma_left, d_gamma_right) = d_gamma_split.split_at_mut(first);
+        let (d_beta_left, d_beta_right) = d_beta_split.split_at_mut(first);
+        backward.columns(
+            &mut left,
+            0..first,
+            (&gamma[..first], &inv_std[..first]),
+            d_gamma_left,
+            d_beta_left,
+        );
+        backward.columns(
+            &mut right,
+            first..width,
+            (&gamma[first..], &inv_std[first..]),
+            d_gamma_right,
+            d_beta_right,
+        );
+        assert!(same_bits(&whole, &split));
+        assert!(same_bits(&d_gamma, &d_gamma_split) && same_bits(&d_beta, &d_beta_split));
+
+        // Enough values that the sums split; with and without a helper thread.
+        let (rows, cols) = (300, 200);
+        let dy = values(rows * cols, 7);
+        let mut sums = values(cols, 8);
+        let mut sums_split = sums.clone();
+        crate::dense::add_column_sums(&dy, cols, &mut sums);
+        crate::dense::with_helper("sums-test", || {
+            add_column_sums_in(PlainBuild, &dy, cols, &mut sums_split);
+        })
+        .unwrap();
+        assert!(same_bits(&sums, &sums_split));
     }
 }
