@@ -209,7 +209,6 @@ pub(crate) fn both(here: impl FnOnce(), there: impl FnOnce() + Send) {
 /// features of the `#[target_feature]` function it is written in, so work that the helper
 /// runs, or that is called from more than one build, goes through one of these; each build
 /// is a type of its own, so the closure has one caller and is inlined into it.
-#[cfg(feature = "burn")]
 pub(crate) trait Build: Copy + Send + Sync {
     /// Runs `work` inlined into this build.
     fn run(self, work: impl FnOnce());
@@ -229,11 +228,11 @@ impl Build for PlainBuild {
 }
 
 /// The AVX2 and FMA build; only made where the CPU has both.
-#[cfg(all(feature = "burn", target_arch = "x86_64"))]
+#[cfg(target_arch = "x86_64")]
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct Avx2Build(());
 
-#[cfg(all(feature = "burn", target_arch = "x86_64"))]
+#[cfg(target_arch = "x86_64")]
 impl Avx2Build {
     /// The build, if this CPU has AVX2 and FMA.
     pub(crate) fn new() -> Option<Self> {
@@ -241,7 +240,7 @@ impl Avx2Build {
     }
 }
 
-#[cfg(all(feature = "burn", target_arch = "x86_64"))]
+#[cfg(target_arch = "x86_64")]
 impl Build for Avx2Build {
     #[inline(always)]
     #[allow(unsafe_code)]
@@ -252,11 +251,11 @@ impl Build for Avx2Build {
 }
 
 /// The AVX-512F build; only made where the CPU has it.
-#[cfg(all(feature = "burn", target_arch = "x86_64"))]
+#[cfg(target_arch = "x86_64")]
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct Avx512Build(());
 
-#[cfg(all(feature = "burn", target_arch = "x86_64"))]
+#[cfg(target_arch = "x86_64")]
 impl Avx512Build {
     /// The build, if this CPU has AVX-512F.
     pub(crate) fn new() -> Option<Self> {
@@ -264,7 +263,7 @@ impl Avx512Build {
     }
 }
 
-#[cfg(all(feature = "burn", target_arch = "x86_64"))]
+#[cfg(target_arch = "x86_64")]
 impl Build for Avx512Build {
     #[inline(always)]
     #[allow(unsafe_code)]
@@ -275,14 +274,14 @@ impl Build for Avx512Build {
 }
 
 /// `work` inlined into an AVX-512 build.
-#[cfg(all(feature = "burn", target_arch = "x86_64"))]
+#[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f")]
 fn run_avx512(work: impl FnOnce()) {
     work();
 }
 
 /// `work` inlined into an AVX2 and FMA build.
-#[cfg(all(feature = "burn", target_arch = "x86_64"))]
+#[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 fn run_avx2(work: impl FnOnce()) {
     work();

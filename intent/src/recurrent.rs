@@ -9,6 +9,8 @@
 //! which is also burn's `Gru` with `reset_after` (its default). Rows are step-major: row
 //! `k · batch + b` is step k of sequence b.
 
+#[cfg(target_arch = "x86_64")]
+use crate::dense::{Avx2Build, Avx512Build, Build, Simd};
 use crate::dense::{Mat, gemm};
 
 /// Adam's constants (burn's `AdamConfig` defaults).
@@ -153,6 +155,10 @@ pub(crate) fn tanh(x: f32) -> f32 {
 
 /// Rows `[B, 3H]` of input gates (everything but the hidden product) and hidden gates
 /// `W_h h + b_h`, the state h `[B, H]` → the next state, keeping r, z, n and W_hn h + b_hn.
+///
+/// Where the level in use ([`crate::dense::simd`]) has AVX2 and FMA or AVX-512, the gates run
+/// in that build with [`exp_below_88`], libm's `expf` written out so that it vectorises; a row
+/// with an argument it does not cover runs again through libm. The same bits either way.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn gru_step(
     input_gates: &[f32],
@@ -165,6 +171,49 @@ pub(crate) fn gru_step(
     hidden_candidate: &mut [f32],
     next: &mut [f32],
 ) {
+    // One call per build, so that each closure is inlined into its build.
+    macro_rules! rows {
+        ($vector_exp:expr) => {
+            gru_step_rows(
+                $vector_exp,
+                input_gates,
+                hidden_gates,
+                state,
+                width,
+                [reset, update, candidate, hidden_candidate, next],
+            )
+        };
+    }
+    #[cfg(target_arch = "x86_64")]
+    {
+        let level = crate::dense::simd().unwrap_or_else(|_| Simd::widest());
+        if level >= Simd::Avx512
+            && let Some(build) = Avx512Build::new()
+        {
+            build.run(|| rows!(true));
+            return;
+        }
+        if level >= Simd::Avx2
+            && let Some(build) = Avx2Build::new()
+        {
+            build.run(|| rows!(true));
+            return;
+        }
+    }
+    rows!(false);
+}
+
+/// [`gru_step`]'s loops, inlined into each build; `vector_exp` takes [`exp_below_88`] where it
+/// covers every argument of a row (it needs FMA to be fast and `expf`'s bits to be libm's).
+#[inline(always)]
+fn gru_step_rows(
+    vector_exp: bool,
+    input_gates: &[f32],
+    hidden_gates: &[f32],
+    state: &[f32],
+    width: usize,
+    [reset, update, candidate, hidden_candidate, next]: [&mut [f32]; 5],
+) {
     let rows = input_gates
         .chunks_exact(3 * width)
         .zip(hidden_gates.chunks_exact(3 * width))
@@ -175,6 +224,33 @@ pub(crate) fn gru_step(
         .zip(hidden_candidate.chunks_exact_mut(width))
         .zip(next.chunks_exact_mut(width));
     for (((((((gi, gh), h), r), z), n), ghn), out) in rows {
+        if vector_exp {
+            // sigmoid and tanh as below, each exp through `exp_below_88`; `outside` notes an
+            // argument it does not cover, and then the row is done again through libm.
+            let mut outside = false;
+            for j in 0..width {
+                let reset_argument = -(gi[j] + gh[j]);
+                let update_argument = -(gi[width + j] + gh[width + j]);
+                let rr = 1.0 / (1.0 + exp_below_88(reset_argument));
+                let zz = 1.0 / (1.0 + exp_below_88(update_argument));
+                let hn = gh[2 * width + j];
+                let x = gi[2 * width + j] + rr * hn;
+                let candidate_argument = -2.0 * x.abs();
+                let e = exp_below_88(candidate_argument);
+                let nn = ((1.0 - e) / (1.0 + e)).copysign(x);
+                outside |= !exp_covers(reset_argument)
+                    | !exp_covers(update_argument)
+                    | !exp_covers(candidate_argument);
+                r[j] = rr;
+                z[j] = zz;
+                n[j] = nn;
+                ghn[j] = hn;
+                out[j] = nn + zz * (h[j] - nn);
+            }
+            if !outside {
+                continue;
+            }
+        }
         for j in 0..width {
             let rr = sigmoid(gi[j] + gh[j]);
             let zz = sigmoid(gi[width + j] + gh[width + j]);
@@ -187,6 +263,78 @@ pub(crate) fn gru_step(
             out[j] = nn + zz * (h[j] - nn);
         }
     }
+}
+
+/// 2^(i/32) for i in 0..32 as f64 bits, each less i << 47, so that adding k << 47 for
+/// k ≡ i (mod 32) gives 2^(k/32): the table of glibc's `expf` (ARM's optimized-routines
+/// algorithm, glibc 2.28 and later), as this machine's libm holds it.
+const EXP2_TABLE: [u64; 32] = [
+    0x3ff0000000000000,
+    0x3fefd9b0d3158574,
+    0x3fefb5586cf9890f,
+    0x3fef9301d0125b51,
+    0x3fef72b83c7d517b,
+    0x3fef54873168b9aa,
+    0x3fef387a6e756238,
+    0x3fef1e9df51fdee1,
+    0x3fef06fe0a31b715,
+    0x3feef1a7373aa9cb,
+    0x3feedea64c123422,
+    0x3feece086061892d,
+    0x3feebfdad5362a27,
+    0x3feeb42b569d4f82,
+    0x3feeab07dd485429,
+    0x3feea47eb03a5585,
+    0x3feea09e667f3bcd,
+    0x3fee9f75e8ec5f74,
+    0x3feea11473eb0187,
+    0x3feea589994cce13,
+    0x3feeace5422aa0db,
+    0x3feeb737b0cdc5e5,
+    0x3feec49182a3f090,
+    0x3feed503b23e255d,
+    0x3feee89f995ad3ad,
+    0x3feeff76f2fb5e47,
+    0x3fef199bdd85529c,
+    0x3fef3720dcef9069,
+    0x3fef5818dcfba487,
+    0x3fef7c97337b9b5f,
+    0x3fefa4afa2a490da,
+    0x3fefd0765b6e4540,
+];
+
+/// Whether [`exp_below_88`] covers `x`: |x| < 88 (f32's top 12 bits below glibc's cut), which
+/// leaves out infinities and NaN too.
+#[inline(always)]
+pub(crate) fn exp_covers(x: f32) -> bool {
+    (x.to_bits() >> 20) & 0x7ff < 0x42b
+}
+
+/// e^x for |x| < 88 ([`exp_covers`]) with the bits of glibc's `expf` on a CPU with FMA
+/// (`__expf_fma`, which libm picks there): x·32/ln 2 = k + r, e^x = 2^(k/32)·2^(r/32), the
+/// first from a table and the second a cubic, in f64, each step the operation (fused or not)
+/// that `__expf_fma` takes. Plain arithmetic, so it vectorises where libm's call does not;
+/// `mul_add` is one instruction only in a build with FMA. Outside |x| < 88 glibc takes other
+/// paths (overflow, underflow, NaN), so callers check [`exp_covers`] and use libm there.
+#[inline(always)]
+pub(crate) fn exp_below_88(x: f32) -> f32 {
+    const THIRTY_TWO_OVER_LN_2: f64 = f64::from_bits(0x4047_1547_652b_82fe);
+    // 1.5 · 2^52: adding it rounds to an integer, left in the low bits.
+    const ROUNDING_SHIFT: f64 = f64::from_bits(0x4338_0000_0000_0000);
+    const C0: f64 = f64::from_bits(0x3ebc_6af8_4b91_2394);
+    const C1: f64 = f64::from_bits(0x3f2e_bfce_50fa_c4f3);
+    const C2: f64 = f64::from_bits(0x3f96_2e42_ff0c_52d6);
+    let xd = f64::from(x);
+    let shifted = THIRTY_TWO_OVER_LN_2.mul_add(xd, ROUNDING_SHIFT);
+    let k = shifted.to_bits();
+    let kd = shifted - ROUNDING_SHIFT;
+    let r = THIRTY_TWO_OVER_LN_2.mul_add(xd, -kd);
+    let scale = f64::from_bits(EXP2_TABLE[(k & 31) as usize].wrapping_add(k << 47));
+    let z = r.mul_add(C0, C1);
+    let r2 = r * r;
+    let y = r.mul_add(C2, 1.0);
+    let y = z.mul_add(r2, y);
+    (y * scale) as f32
 }
 
 /// Rows of a step from which [`gru_step_split`] and the backward pass hand half to a helper.
@@ -340,7 +488,7 @@ fn gru_step_backward_split(
 
 /// The backward of [`gru_step`]: from dL/dh' `[B, H]` to dL/d(input gates) and
 /// dL/d(hidden gates) `[B, 3H]`, and the direct part z ⊙ dh' of dL/dh (the part through the
-/// hidden product is added by the caller).
+/// hidden product is added by the caller). In the build of the level in use, as [`gru_step`].
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn gru_step_backward(
     d_next: &[f32],
@@ -349,6 +497,48 @@ pub(crate) fn gru_step_backward(
     update: &[f32],
     candidate: &[f32],
     hidden_candidate: &[f32],
+    width: usize,
+    d_input_gates: &mut [f32],
+    d_hidden_gates: &mut [f32],
+    d_state: &mut [f32],
+) {
+    // One call per build, so that each closure is inlined into its build.
+    macro_rules! rows {
+        () => {
+            gru_step_backward_rows(
+                d_next,
+                [state, reset, update, candidate, hidden_candidate],
+                width,
+                d_input_gates,
+                d_hidden_gates,
+                d_state,
+            )
+        };
+    }
+    #[cfg(target_arch = "x86_64")]
+    {
+        let level = crate::dense::simd().unwrap_or_else(|_| Simd::widest());
+        if level >= Simd::Avx512
+            && let Some(build) = Avx512Build::new()
+        {
+            build.run(|| rows!());
+            return;
+        }
+        if level >= Simd::Avx2
+            && let Some(build) = Avx2Build::new()
+        {
+            build.run(|| rows!());
+            return;
+        }
+    }
+    rows!();
+}
+
+/// [`gru_step_backward`]'s loops, inlined into each build.
+#[inline(always)]
+fn gru_step_backward_rows(
+    d_next: &[f32],
+    [state, reset, update, candidate, hidden_candidate]: [&[f32]; 5],
     width: usize,
     d_input_gates: &mut [f32],
     d_hidden_gates: &mut [f32],
@@ -365,22 +555,92 @@ pub(crate) fn gru_step_backward(
         .zip(d_hidden_gates.chunks_exact_mut(3 * width))
         .zip(d_state.chunks_exact_mut(width));
     for ((((((((dh, h), r), z), n), ghn), dgi), dgh), dprev) in rows {
-        for j in 0..width {
-            let d_candidate = dh[j] * (1.0 - z[j]);
-            let d_update = dh[j] * (h[j] - n[j]);
-            dprev[j] = dh[j] * z[j];
-            let d_candidate_in = d_candidate * (1.0 - n[j] * n[j]);
-            let d_reset = d_candidate_in * ghn[j];
-            let d_reset_in = d_reset * r[j] * (1.0 - r[j]);
-            let d_update_in = d_update * z[j] * (1.0 - z[j]);
-            dgi[j] = d_reset_in;
-            dgi[width + j] = d_update_in;
-            dgi[2 * width + j] = d_candidate_in;
-            dgh[j] = d_reset_in;
-            dgh[width + j] = d_update_in;
-            dgh[2 * width + j] = d_candidate_in * r[j];
+        let (dgi_reset, dgi) = dgi.split_at_mut(width);
+        let (dgi_update, dgi_candidate) = dgi.split_at_mut(width);
+        let (dgh_reset, dgh) = dgh.split_at_mut(width);
+        let (dgh_update, dgh_candidate) = dgh.split_at_mut(width);
+        let (dgi_candidate, dgh_candidate) =
+            (&mut dgi_candidate[..width], &mut dgh_candidate[..width]);
+        // Sixteen cells at a time, read into arrays, computed, then stored: with seven slices
+        // written and six read, the compiler does not vectorise a loop over the slices
+        // themselves (too many overlaps to rule out), but it does over arrays it holds.
+        let whole = width / CELL_LANES;
+        {
+            let [dh, h, r, z, n, ghn] =
+                [dh, h, r, z, n, ghn].map(|v| v.as_chunks::<CELL_LANES>().0);
+            let dprev = dprev.as_chunks_mut::<CELL_LANES>().0;
+            let dgi_reset = dgi_reset.as_chunks_mut::<CELL_LANES>().0;
+            let dgi_update = dgi_update.as_chunks_mut::<CELL_LANES>().0;
+            let dgi_candidate = dgi_candidate.as_chunks_mut::<CELL_LANES>().0;
+            let dgh_reset = dgh_reset.as_chunks_mut::<CELL_LANES>().0;
+            let dgh_update = dgh_update.as_chunks_mut::<CELL_LANES>().0;
+            let dgh_candidate = dgh_candidate.as_chunks_mut::<CELL_LANES>().0;
+            for c in 0..whole {
+                let (dh, h, r, z, n, ghn) = (dh[c], h[c], r[c], z[c], n[c], ghn[c]);
+                let mut out = [[0.0f32; CELL_LANES]; 5];
+                for l in 0..CELL_LANES {
+                    let cell = backward_cell(dh[l], h[l], r[l], z[l], n[l], ghn[l]);
+                    for (o, v) in out.iter_mut().zip(cell) {
+                        o[l] = v;
+                    }
+                }
+                let [
+                    d_state,
+                    d_reset_in,
+                    d_update_in,
+                    d_candidate_in,
+                    d_candidate_hidden,
+                ] = out;
+                dprev[c] = d_state;
+                dgi_reset[c] = d_reset_in;
+                dgi_update[c] = d_update_in;
+                dgi_candidate[c] = d_candidate_in;
+                dgh_reset[c] = d_reset_in;
+                dgh_update[c] = d_update_in;
+                dgh_candidate[c] = d_candidate_hidden;
+            }
+        }
+        for j in whole * CELL_LANES..width {
+            let [
+                d_state,
+                d_reset_in,
+                d_update_in,
+                d_candidate_in,
+                d_candidate_hidden,
+            ] = backward_cell(dh[j], h[j], r[j], z[j], n[j], ghn[j]);
+            dprev[j] = d_state;
+            dgi_reset[j] = d_reset_in;
+            dgi_update[j] = d_update_in;
+            dgi_candidate[j] = d_candidate_in;
+            dgh_reset[j] = d_reset_in;
+            dgh_update[j] = d_update_in;
+            dgh_candidate[j] = d_candidate_hidden;
         }
     }
+}
+
+/// Cells of a row that [`gru_step_backward`] computes together: one AVX-512 register of f32.
+const CELL_LANES: usize = 16;
+
+/// One cell of [`gru_step_backward`]: from dL/dh' and the saved h, r, z, n and W_hn h + b_hn to
+/// z ⊙ dh' (h's direct part), the reset, update and candidate gates' input gradients, and the
+/// candidate's hidden-gate gradient (times r).
+#[inline(always)]
+fn backward_cell(dh: f32, h: f32, r: f32, z: f32, n: f32, ghn: f32) -> [f32; 5] {
+    let d_candidate = dh * (1.0 - z);
+    let d_update = dh * (h - n);
+    let d_state = dh * z;
+    let d_candidate_in = d_candidate * (1.0 - n * n);
+    let d_reset = d_candidate_in * ghn;
+    let d_reset_in = d_reset * r * (1.0 - r);
+    let d_update_in = d_update * z * (1.0 - z);
+    [
+        d_state,
+        d_reset_in,
+        d_update_in,
+        d_candidate_in,
+        d_candidate_in * r,
+    ]
 }
 
 /// A GRU's backward pass through its `steps` steps of `batch` rows of `width`: from dL/dh_S in
@@ -474,5 +734,104 @@ impl GruTape {
                 &mut ahead[..batch * width],
             );
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Checks `exp_below_88` against libm on every `step`-th f32 bit pattern it covers, in a
+    /// build with FMA (where libm's `expf` is glibc's `__expf_fma`); false where the CPU has no
+    /// FMA, which the written-out exp is never used without.
+    fn exp_matches_libm_every(step: usize) -> bool {
+        #[cfg(target_arch = "x86_64")]
+        if let Some(build) = Avx2Build::new() {
+            let mut checked = 0u64;
+            build.run(|| {
+                for bits in (0..=u32::MAX).step_by(step) {
+                    let x = f32::from_bits(bits);
+                    if exp_covers(x) {
+                        assert_eq!(
+                            exp_below_88(x).to_bits(),
+                            x.exp().to_bits(),
+                            "e^{x:e}: {} against libm's {}",
+                            exp_below_88(x),
+                            x.exp()
+                        );
+                        checked += 1;
+                    }
+                }
+            });
+            assert!(checked > (1u64 << 31) / step as u64, "{checked} values");
+            return true;
+        }
+        false
+    }
+
+    /// The written-out exp gives libm's bits: every 97th f32 it covers.
+    #[test]
+    fn the_written_out_exp_gives_libm_bits() {
+        if !exp_matches_libm_every(97) {
+            eprintln!("no FMA on this CPU: the written-out exp is not used here");
+        }
+    }
+
+    /// The same over every f32 it covers (about 2.2 billion; some tens of seconds):
+    /// `cargo test -p hri-intent --lib -- --ignored every_f32`.
+    #[test]
+    #[ignore = "some tens of seconds; the sampled test above runs in CI"]
+    fn the_written_out_exp_gives_libm_bits_for_every_f32() {
+        assert!(exp_matches_libm_every(1), "no FMA on this CPU");
+    }
+
+    /// A GRU step's rows through the written-out exp (with arguments past its range in some
+    /// rows, which then go through libm) give the bits of the rows through libm.
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn both_exps_give_a_step_the_same_bits() {
+        if Avx2Build::new().is_none() {
+            return;
+        }
+        let (rows, width) = (9, 40);
+        let value = |i: usize, spread: f32| {
+            let u = (i as u32).wrapping_mul(2_654_435_761) >> 8;
+            (u as f32 / (1u32 << 24) as f32 - 0.5) * spread
+        };
+        let mut input_gates: Vec<f32> = (0..rows * 3 * width).map(|i| value(i, 12.0)).collect();
+        let hidden_gates: Vec<f32> = (0..rows * 3 * width).map(|i| value(i + 7, 6.0)).collect();
+        let state: Vec<f32> = (0..rows * width).map(|i| value(i + 3, 2.0)).collect();
+        // Rows 2 and 5 have an argument past 88, row 7 a NaN.
+        input_gates[2 * 3 * width + 5] = 150.0;
+        input_gates[5 * 3 * width + 2 * width + 1] = -95.0;
+        input_gates[7 * 3 * width + width + 3] = f32::NAN;
+        let run = |vector_exp: bool| {
+            let mut out = vec![vec![0.0f32; rows * width]; 5];
+            let [a, b, c, d, e] = &mut out[..] else {
+                unreachable!()
+            };
+            let written = [
+                a.as_mut_slice(),
+                b.as_mut_slice(),
+                c.as_mut_slice(),
+                d.as_mut_slice(),
+                e.as_mut_slice(),
+            ];
+            let (gates, hidden, state) = (&input_gates[..], &hidden_gates[..], &state[..]);
+            match (vector_exp, Avx512Build::new(), Avx2Build::new()) {
+                (true, Some(build), _) => {
+                    build.run(|| gru_step_rows(true, gates, hidden, state, width, written));
+                }
+                (true, None, Some(build)) => {
+                    build.run(|| gru_step_rows(true, gates, hidden, state, width, written));
+                }
+                _ => gru_step_rows(false, gates, hidden, state, width, written),
+            }
+            out
+        };
+        let bits = |buffers: Vec<Vec<f32>>| -> Vec<u32> {
+            buffers.concat().iter().map(|v| v.to_bits()).collect()
+        };
+        assert_eq!(bits(run(true)), bits(run(false)));
     }
 }
