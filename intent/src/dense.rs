@@ -273,6 +273,40 @@ impl Build for Avx512Build {
     }
 }
 
+/// In the function that invokes it: runs `$vector` inlined into the widest build that the level
+/// in use ([`simd`]) and this CPU allow and returns, or, where neither has a vector build,
+/// goes on. The expression is written out once per build, so that each build's closure has
+/// one caller and is inlined into it (a closure shared by the builds is compiled once, for
+/// the baseline).
+macro_rules! return_from_vector_build {
+    ($vector:expr) => {
+        #[cfg(target_arch = "x86_64")]
+        {
+            use $crate::dense::{Avx2Build, Avx512Build, Build as _, Simd};
+            let level = $crate::dense::simd().unwrap_or_else(|_| Simd::widest());
+            if level >= Simd::Avx512
+                && let Some(build) = Avx512Build::new()
+            {
+                build.run(
+                    #[inline(always)]
+                    || $vector,
+                );
+                return;
+            }
+            if level >= Simd::Avx2
+                && let Some(build) = Avx2Build::new()
+            {
+                build.run(
+                    #[inline(always)]
+                    || $vector,
+                );
+                return;
+            }
+        }
+    };
+}
+pub(crate) use return_from_vector_build;
+
 /// `work` inlined into an AVX-512 build.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f")]
@@ -287,7 +321,9 @@ fn run_avx2(work: impl FnOnce()) {
     work();
 }
 
-/// [`both`], each half run in `build`.
+/// [`both`], each half run in `build`. Give the halves `#[inline(always)]`: a closure with a
+/// long body (a loop over a buffer, a draw from a stream) is otherwise left as a call, compiled
+/// for the baseline.
 #[cfg(feature = "burn")]
 pub(crate) fn both_in(build: impl Build, here: impl FnOnce(), there: impl FnOnce() + Send) {
     both(|| build.run(here), || build.run(there));
@@ -820,6 +856,22 @@ pub(crate) fn add_bias(m: &mut [f32], bias: &[f32]) {
     }
 }
 
+/// [`add_column_sums`] over columns `columns` of `m` only, into their `sums`.
+#[cfg(feature = "burn")]
+#[inline(always)]
+fn add_column_range_sums(
+    m: &[f32],
+    cols: usize,
+    columns: std::ops::Range<usize>,
+    sums: &mut [f32],
+) {
+    for row in m.chunks_exact(cols) {
+        for (s, v) in sums.iter_mut().zip(&row[columns.clone()]) {
+            *s += v;
+        }
+    }
+}
+
 /// Values from which the loops below hand half to the helper of [`with_helper`]: some
 /// microseconds of work, against about one for a section.
 #[cfg(feature = "burn")]
@@ -837,34 +889,41 @@ pub(crate) fn split_columns(cols: usize) -> usize {
 pub(crate) fn add_bias_in(build: impl Build, m: &mut [f32], bias: &[f32]) {
     let cols = bias.len().max(1);
     if m.len() < SPLIT_LOOPS_FROM {
-        build.run(|| add_bias(m, bias));
+        build.run(
+            #[inline(always)]
+            || add_bias(m, bias),
+        );
         return;
     }
     let (top, bottom) = m.split_at_mut(m.len() / cols / 2 * cols);
-    both_in(build, || add_bias(top, bias), || add_bias(bottom, bias));
+    both_in(
+        build,
+        #[inline(always)]
+        || add_bias(top, bias),
+        #[inline(always)]
+        || add_bias(bottom, bias),
+    );
 }
 
 /// [`add_column_sums`] in `build`, its columns split over the helper when there are enough
 /// values: each column is still summed over the rows in order.
 #[cfg(feature = "burn")]
 pub(crate) fn add_column_sums_in(build: impl Build, m: &[f32], cols: usize, sums: &mut [f32]) {
-    let add_range = |columns: std::ops::Range<usize>, sums: &mut [f32]| {
-        for row in m.chunks_exact(cols) {
-            for (s, v) in sums.iter_mut().zip(&row[columns.clone()]) {
-                *s += v;
-            }
-        }
-    };
     if m.len() < SPLIT_LOOPS_FROM {
-        build.run(|| add_range(0..cols, sums));
+        build.run(
+            #[inline(always)]
+            || add_column_range_sums(m, cols, 0..cols, sums),
+        );
         return;
     }
     let first = split_columns(cols);
     let (left, right) = sums.split_at_mut(first);
     both_in(
         build,
-        || add_range(0..first, left),
-        || add_range(first..cols, right),
+        #[inline(always)]
+        || add_column_range_sums(m, cols, 0..first, left),
+        #[inline(always)]
+        || add_column_range_sums(m, cols, first..cols, right),
     );
 }
 

@@ -9,8 +9,8 @@
 //! which is also burn's `Gru` with `reset_after` (its default). Rows are step-major: row
 //! `k · batch + b` is step k of sequence b.
 
-#[cfg(target_arch = "x86_64")]
-use crate::dense::{Avx2Build, Avx512Build, Build, Simd};
+#[cfg(all(test, target_arch = "x86_64"))]
+use crate::dense::{Avx2Build, Avx512Build, Build};
 use crate::dense::{Mat, gemm};
 
 /// Adam's constants (burn's `AdamConfig` defaults).
@@ -171,7 +171,6 @@ pub(crate) fn gru_step(
     hidden_candidate: &mut [f32],
     next: &mut [f32],
 ) {
-    // One call per build, so that each closure is inlined into its build.
     macro_rules! rows {
         ($vector_exp:expr) => {
             gru_step_rows(
@@ -184,22 +183,7 @@ pub(crate) fn gru_step(
             )
         };
     }
-    #[cfg(target_arch = "x86_64")]
-    {
-        let level = crate::dense::simd().unwrap_or_else(|_| Simd::widest());
-        if level >= Simd::Avx512
-            && let Some(build) = Avx512Build::new()
-        {
-            build.run(|| rows!(true));
-            return;
-        }
-        if level >= Simd::Avx2
-            && let Some(build) = Avx2Build::new()
-        {
-            build.run(|| rows!(true));
-            return;
-        }
-    }
+    crate::dense::return_from_vector_build!(rows!(true));
     rows!(false);
 }
 
@@ -502,7 +486,6 @@ pub(crate) fn gru_step_backward(
     d_hidden_gates: &mut [f32],
     d_state: &mut [f32],
 ) {
-    // One call per build, so that each closure is inlined into its build.
     macro_rules! rows {
         () => {
             gru_step_backward_rows(
@@ -515,22 +498,7 @@ pub(crate) fn gru_step_backward(
             )
         };
     }
-    #[cfg(target_arch = "x86_64")]
-    {
-        let level = crate::dense::simd().unwrap_or_else(|_| Simd::widest());
-        if level >= Simd::Avx512
-            && let Some(build) = Avx512Build::new()
-        {
-            build.run(|| rows!());
-            return;
-        }
-        if level >= Simd::Avx2
-            && let Some(build) = Avx2Build::new()
-        {
-            build.run(|| rows!());
-            return;
-        }
-    }
+    crate::dense::return_from_vector_build!(rows!());
     rows!();
 }
 

@@ -530,7 +530,9 @@ impl Backprop {
                 let (variance_left, variance_right) = variance.split_at_mut(first);
                 both_in(
                     build,
+                    #[inline(always)]
                     || column_statistics(out, width, 0..first, mean_left, variance_left),
+                    #[inline(always)]
                     || column_statistics(out, width, first..width, mean_right, variance_right),
                 );
             }
@@ -576,10 +578,12 @@ impl Backprop {
                 bottom_draws.set_word_pos(start + top as u128);
                 both_in(
                     build,
+                    #[inline(always)]
                     || {
                         normalization.apply(out_top, hat_top);
                         dropout.apply(out_top, bits_top, draws);
                     },
+                    #[inline(always)]
                     || {
                         normalization.apply(out_bottom, hat_bottom);
                         dropout.apply(out_bottom, bits_bottom, &mut bottom_draws);
@@ -589,7 +593,9 @@ impl Backprop {
             } else {
                 both_in(
                     build,
+                    #[inline(always)]
                     || normalization.apply(out_top, hat_top),
+                    #[inline(always)]
                     || normalization.apply(out_bottom, hat_bottom),
                 );
             }
@@ -1011,6 +1017,7 @@ impl Backprop {
                 let (d_beta_left, d_beta_right) = d_beta.split_at_mut(first);
                 both_in(
                     build,
+                    #[inline(always)]
                     || {
                         backward.columns(
                             &mut left,
@@ -1020,6 +1027,7 @@ impl Backprop {
                             d_beta_left,
                         );
                     },
+                    #[inline(always)]
                     || {
                         backward.columns(
                             &mut right,
