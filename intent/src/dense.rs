@@ -211,7 +211,7 @@ pub(crate) fn both(here: impl FnOnce(), there: impl FnOnce() + Send) {
 /// is a type of its own, so the closure has one caller and is inlined into it.
 pub(crate) trait Build: Copy + Send + Sync {
     /// Runs `work` inlined into this build.
-    fn run(self, work: impl FnOnce());
+    fn run<R>(self, work: impl FnOnce() -> R) -> R;
 }
 
 /// The baseline target's build.
@@ -222,8 +222,8 @@ pub(crate) struct PlainBuild;
 #[cfg(feature = "burn")]
 impl Build for PlainBuild {
     #[inline(always)]
-    fn run(self, work: impl FnOnce()) {
-        work();
+    fn run<R>(self, work: impl FnOnce() -> R) -> R {
+        work()
     }
 }
 
@@ -244,7 +244,7 @@ impl Avx2Build {
 impl Build for Avx2Build {
     #[inline(always)]
     #[allow(unsafe_code)]
-    fn run(self, work: impl FnOnce()) {
+    fn run<R>(self, work: impl FnOnce() -> R) -> R {
         // SAFETY: a value of this type exists only where the CPU has AVX2 and FMA (`new`).
         unsafe { run_avx2(work) }
     }
@@ -267,42 +267,46 @@ impl Avx512Build {
 impl Build for Avx512Build {
     #[inline(always)]
     #[allow(unsafe_code)]
-    fn run(self, work: impl FnOnce()) {
+    fn run<R>(self, work: impl FnOnce() -> R) -> R {
         // SAFETY: a value of this type exists only where the CPU has AVX-512F (`new`).
         unsafe { run_avx512(work) }
     }
 }
 
-/// In the function that invokes it: runs `$vector` inlined into the widest build that the level
-/// in use ([`simd`]) and this CPU allow and returns, or, where neither has a vector build,
-/// goes on. The expression is written out once per build, so that each build's closure has
-/// one caller and is inlined into it (a closure shared by the builds is compiled once, for
-/// the baseline).
+/// In the function that invokes it: returns `$vector`, evaluated inlined into the widest build
+/// that `$level` and this CPU allow (with `$build` naming that build), or, where neither has a
+/// vector build, goes on. The expression is written out once per build, so that each build's
+/// closure has one caller; `#[inline(always)]` then puts it into that build (a closure is
+/// otherwise compiled once, for the baseline).
 macro_rules! return_from_vector_build {
-    ($vector:expr) => {
+    ($level:expr, |$build:ident| $vector:expr) => {
         #[cfg(target_arch = "x86_64")]
         {
             use $crate::dense::{Avx2Build, Avx512Build, Build as _, Simd};
-            let level = $crate::dense::simd().unwrap_or_else(|_| Simd::widest());
+            let level: Simd = $level;
             if level >= Simd::Avx512
-                && let Some(build) = Avx512Build::new()
+                && let Some($build) = Avx512Build::new()
             {
-                build.run(
+                return $build.run(
                     #[inline(always)]
                     || $vector,
                 );
-                return;
             }
             if level >= Simd::Avx2
-                && let Some(build) = Avx2Build::new()
+                && let Some($build) = Avx2Build::new()
             {
-                build.run(
+                return $build.run(
                     #[inline(always)]
                     || $vector,
                 );
-                return;
             }
         }
+    };
+    ($vector:expr) => {
+        $crate::dense::return_from_vector_build!(
+            $crate::dense::simd().unwrap_or_else(|_| $crate::dense::Simd::widest()),
+            |_build| $vector
+        )
     };
 }
 pub(crate) use return_from_vector_build;
@@ -310,15 +314,15 @@ pub(crate) use return_from_vector_build;
 /// `work` inlined into an AVX-512 build.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f")]
-fn run_avx512(work: impl FnOnce()) {
-    work();
+fn run_avx512<R>(work: impl FnOnce() -> R) -> R {
+    work()
 }
 
 /// `work` inlined into an AVX2 and FMA build.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn run_avx2(work: impl FnOnce()) {
-    work();
+fn run_avx2<R>(work: impl FnOnce() -> R) -> R {
+    work()
 }
 
 /// [`both`], each half run in `build`. Give the halves `#[inline(always)]`: a closure with a

@@ -19,8 +19,6 @@ use std::ops::Range;
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 
-#[cfg(target_arch = "x86_64")]
-use crate::dense::{Avx2Build, Avx512Build};
 use crate::dense::{
     Build, Mat, PlainBuild, Simd, add_bias_in, add_column_sums_in, both_in, gemm, split_columns,
 };
@@ -416,60 +414,17 @@ impl Backprop {
     }
 
     /// [`Self::gradients`] through the build of its body for `level`, or for the widest level
-    /// below it that this CPU has.
-    #[allow(unsafe_code)]
+    /// below it that this CPU has (`dense::Build`: the same bits in each, the batch norms,
+    /// dropout, the masks and the loss more values an instruction in the wider ones).
     pub(crate) fn gradients_built_for(
         &mut self,
         level: Simd,
         input: &Batch<'_>,
         draws: &mut ChaCha8Rng,
     ) -> BatchLoss {
-        #[cfg(target_arch = "x86_64")]
-        {
-            if level >= Simd::Avx512
-                && let Some(build) = Avx512Build::new()
-            {
-                // SAFETY: `build` exists only where the CPU has AVX-512F, the only requirement
-                // of the call beyond its signature.
-                return unsafe { self.gradients_avx512(input, draws, build) };
-            }
-            if level >= Simd::Avx2
-                && let Some(build) = Avx2Build::new()
-            {
-                // SAFETY: likewise for AVX2 and FMA.
-                return unsafe { self.gradients_avx2(input, draws, build) };
-            }
-        }
+        crate::dense::return_from_vector_build!(level, |build| self
+            .gradients_body(input, draws, build));
         self.gradients_body(input, draws, PlainBuild)
-    }
-
-    /// [`Self::gradients`] with the loops of its own body compiled for AVX2's 8-lane registers:
-    /// the same bits, as for [`Self::gradients_avx512`] (enabling FMA does not let Rust
-    /// contract a multiply and an add into one).
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2,fma")]
-    fn gradients_avx2(
-        &mut self,
-        input: &Batch<'_>,
-        draws: &mut ChaCha8Rng,
-        build: Avx2Build,
-    ) -> BatchLoss {
-        self.gradients_body(input, draws, build)
-    }
-
-    /// [`Self::gradients`] with the loops of its own body (the batch norms, dropout, the
-    /// rectifiers' masks, the loss) compiled for 16-lane registers. Rust neither reorders nor
-    /// fuses float arithmetic, so each value is computed by the same operations in the same
-    /// order as in the plain build: the same bits, four times as many values an instruction.
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx512f")]
-    fn gradients_avx512(
-        &mut self,
-        input: &Batch<'_>,
-        draws: &mut ChaCha8Rng,
-        build: Avx512Build,
-    ) -> BatchLoss {
-        self.gradients_body(input, draws, build)
     }
 
     /// The body of [`Self::gradients`], inlined into each of its builds.
