@@ -536,6 +536,7 @@ mod tests {
             greeting_latency_ms: None,
             tracks: vec![1],
             coverage: Coverage::default(),
+            untested: false,
         }
     }
 
@@ -557,8 +558,11 @@ mod tests {
                     track: 2,
                     person: None,
                     kind: DecisionKind::Spurious,
+                    handover: false,
                 })
                 .collect(),
+            identity_switches: Vec::new(),
+            warnings: Vec::new(),
             min_pass_rate: 1.0,
             median_compute_ms: None,
             trace: None,

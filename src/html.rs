@@ -177,7 +177,7 @@ pub fn report(report: &Report) -> String {
     );
     let _ = writeln!(
         body,
-        "<h2>Summary (95 % intervals)</h2>\n<table id=\"summary\"><tr><th>detection rate %</th><td>{}</td></tr><tr><th>false alarms / min</th><td>{} ({} in all, {} on nobody)</td></tr><tr><th>median onset latency ms</th><td>{}</td></tr><tr><th>p90 onset latency ms</th><td>{}</td></tr><tr><th>with measured compute, median ms</th><td>{}</td></tr><tr><th>distance at detection m</th><td>{}</td></tr><tr><th>frame level</th><td>{}</td></tr><tr><th>sequence level</th><td>{}</td></tr><tr><th>scored frames</th><td>{} of {} person-frames (not in view {}, not tracked {}, warming up {})</td></tr></table>",
+        "<h2>Summary (95 % intervals)</h2>\n<table id=\"summary\"><tr><th>detection rate %</th><td>{}</td></tr><tr><th>false alarms / min</th><td>{} ({} in all, {} on nobody)</td></tr><tr><th>median onset latency ms</th><td>{}</td></tr><tr><th>p90 onset latency ms</th><td>{}</td></tr><tr><th>with measured compute, median ms</th><td>{}</td></tr><tr><th>distance at detection m</th><td>{}</td></tr><tr><th>frame level</th><td>{}</td></tr><tr><th>sequence level</th><td>{}</td></tr><tr><th>scored frames</th><td>{} of {} person-frames (not in view {}, not tracked {}, warming up {})</td></tr><tr><th>untested people</th><td>{}</td></tr><tr><th>identity switches</th><td>{} ({} decisions carried to a further person)</td></tr></table>",
         interval(&s.detection_rate_interval, 100.0, 0),
         interval(&s.false_alarms_per_min_interval, 1.0, 2),
         s.false_alarms,
@@ -200,6 +200,9 @@ pub fn report(report: &Report) -> String {
         s.coverage.not_seen,
         s.coverage.not_tracked,
         s.coverage.warming_up,
+        s.untested_people,
+        s.identity_switches,
+        s.handover_decisions,
     );
     body.push_str("<h2>Per script</h2>\n<table id=\"scripts\"><tr><th>script</th><th>cases</th><th>passed</th><th>verdict</th><th>detection %</th><th>false alarms/min</th><th>median latency ms</th><th>p90 ms</th></tr>\n");
     for script in &report.scripts {
@@ -246,6 +249,26 @@ pub fn report(report: &Report) -> String {
             "Onset latency per script (each detection; red: median)",
             &latencies,
         ));
+    }
+    let untested: Vec<_> = report
+        .scenarios
+        .iter()
+        .filter(|s| !s.warnings.is_empty())
+        .collect();
+    if !untested.is_empty() {
+        let _ = writeln!(
+            body,
+            "<h2>Not tested ({})</h2>\n<ul id=\"untested\">{}</ul>",
+            untested.len(),
+            untested
+                .iter()
+                .map(|s| format!(
+                    "<li>{}: {}</li>",
+                    escape(&s.name),
+                    escape(&s.warnings.join("; "))
+                ))
+                .collect::<String>()
+        );
     }
     let failing: Vec<_> = report.scenarios.iter().filter(|s| !s.passed).collect();
     let _ = writeln!(body, "<h2>Failing cases ({})</h2>", failing.len());

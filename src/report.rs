@@ -228,6 +228,15 @@ pub struct Summary {
     pub spurious_decisions: usize,
     /// Decisions after a detection (counted, not false alarms).
     pub repeat_decisions: usize,
+    /// Decisions a track brought, already decided, to a further person (of every kind).
+    #[serde(default)]
+    pub handover_decisions: usize,
+    /// Changes of the person under a track, over every case.
+    #[serde(default)]
+    pub identity_switches: usize,
+    /// People with too few scored frames for any detector to be judged on them.
+    #[serde(default)]
+    pub untested_people: usize,
     /// False alarms per minute of sim time.
     pub false_alarms_per_min: f64,
     /// Frame-level AUROC, macro-F1, balanced accuracy over the scored frames (null when a
@@ -369,6 +378,13 @@ impl Report {
             repeat_decisions: decisions()
                 .filter(|d| d.kind == crate::score::DecisionKind::Repeat)
                 .count(),
+            handover_decisions: decisions().filter(|d| d.handover).count(),
+            identity_switches: scenarios.iter().map(|s| s.identity_switches.len()).sum(),
+            untested_people: scenarios
+                .iter()
+                .flat_map(|s| &s.people)
+                .filter(|p| p.untested)
+                .count(),
             false_alarms_per_min: if minutes > 0.0 {
                 false_alarms as f64 / minutes
             } else {
@@ -488,6 +504,14 @@ impl Report {
         for scenario in self.scenarios.iter().filter(|s| !s.passed) {
             let _ = writeln!(out, "- {}: {}", scenario.name, scenario.reasons.join("; "));
         }
+        for scenario in self.scenarios.iter().filter(|s| !s.warnings.is_empty()) {
+            let _ = writeln!(
+                out,
+                "- {} (not tested): {}",
+                scenario.name,
+                scenario.warnings.join("; ")
+            );
+        }
         let interval = |e: &Option<Estimate>, scale: f64, digits: usize| {
             e.map_or("–".to_owned(), |e| {
                 format!(
@@ -542,7 +566,7 @@ impl Report {
         );
         let _ = writeln!(
             out,
-            "\nDetection rate: {}; median onset latency: {} in sim time, {} with each detection frame's measured processing time (median {} a frame); false alarms: {} ({:.2}/min, {} on nobody); re-decisions: {}",
+            "\nDetection rate: {}; median onset latency: {} in sim time, {} with each detection frame's measured processing time (median {} a frame); false alarms: {} ({:.2}/min, {} on nobody); re-decisions: {}; decisions carried to a further person: {}; identity switches: {}; untested people: {}",
             s.detection_rate
                 .map_or("n/a".to_owned(), |r| format!("{:.0} %", 100.0 * r)),
             ms(s.median_onset_latency_ms),
@@ -552,7 +576,10 @@ impl Report {
             s.false_alarms,
             s.false_alarms_per_min,
             s.spurious_decisions,
-            s.repeat_decisions
+            s.repeat_decisions,
+            s.handover_decisions,
+            s.identity_switches,
+            s.untested_people
         );
         let c = &s.coverage;
         let _ = writeln!(
@@ -595,15 +622,26 @@ impl Report {
                 escape(&s.name),
                 s.wall_s
             );
-            if s.passed {
+            if s.passed && s.warnings.is_empty() {
                 out.push_str("/>\n");
-            } else {
-                let _ = write!(
+                continue;
+            }
+            out.push_str(">\n");
+            if !s.passed {
+                let _ = writeln!(
                     out,
-                    ">\n      <failure message=\"{}\"/>\n    </testcase>\n",
+                    "      <failure message=\"{}\"/>",
                     escape(&s.reasons.join("; "))
                 );
             }
+            if !s.warnings.is_empty() {
+                let _ = writeln!(
+                    out,
+                    "      <system-out>{}</system-out>",
+                    escape(&s.warnings.join("\n"))
+                );
+            }
+            out.push_str("    </testcase>\n");
         }
         out.push_str("  </testsuite>\n</testsuites>\n");
         out

@@ -1,21 +1,29 @@
 //! Scoring one case from the frame records the runner (or a replay) collected.
 //!
-//! **Every decision counts.** Each rising edge of a track's decided state is a decision,
-//! attributed to the person whose truth box matches the track *at that frame* (IoU ≥ 0.3, one
-//! track per person per frame, greedily by overlap). A decision that matches nobody is a
-//! spurious false alarm; one on a person without intent is a false alarm; one on an intending
-//! person before onset + `onset_window.0` is an early false alarm; the first one inside the
-//! window is the detection; later ones are re-decisions; one after the late bound without an
-//! earlier detection is late (a miss). The arm's greeting counts only if the track it serves is
-//! the intending person's at that frame ("wrong person" otherwise).
+//! **Every decision counts, on whoever is under it.** Each rising edge of a track's decided
+//! state is a decision, attributed to the person whose truth box matches the track *at that
+//! frame* (IoU ≥ 0.3, one track per person per frame, greedily by overlap). A track stays
+//! decided while it lives, so when the tracker hands it to another person (passers crossing,
+//! an occlusion) the detector is in effect saying "this person intends" about them too: once
+//! the decided track has covered a further person for [`HANDOVER_FRAMES`] consecutive frames,
+//! that is a decision on them as well, timed at the frame it reached them. A decision that
+//! matches nobody is a spurious false alarm; one on a person without intent is a false alarm;
+//! one on an intending person before onset + `onset_window.0` is an early false alarm; the
+//! first one inside the window is the detection; later ones are re-decisions; one after the
+//! late bound without an earlier detection is late (a miss). The arm's greeting counts only if
+//! the track it serves is the intending person's at that frame ("wrong person" otherwise).
+//! Every change of the person under a track is reported as an identity switch.
 //!
 //! **Metrics of the detector, not of the gating.** Each person's per-frame probability is the
 //! matched track's; frames where the person is not seen, not tracked, or their track is in its
 //! warm-up have none, are left out of the frame and sequence metrics, and are reported as
-//! coverage ([`Coverage`]). The suite's totals are in [`crate::report`].
+//! coverage ([`Coverage`]). A person with fewer than [`MIN_SCORED_FRAMES`] scored frames is
+//! *untested*: no detector could have been judged on them, and the case says so. The suite's
+//! totals are in [`crate::report`].
 
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, BTreeSet};
 
+use hri_intent::features::K_RUN;
 use hri_perception::iou;
 use hri_scenarios::Case;
 use hri_sim::LabelledTruth;
@@ -25,6 +33,17 @@ use crate::topics::{ArmCommand, Behaviour, IntentMessage, TrackIntent};
 
 /// Overlap a track needs with a person's truth box to be theirs in a frame.
 pub const MATCH_IOU: f32 = 0.3;
+
+/// Consecutive frames a decided track must cover a further person before its decision is
+/// theirs too: the paper's k_run (section III-C), fixed by the bench rather than taken from
+/// the detector's own setting, so that no detector can shorten or stretch it, and long enough
+/// that two boxes brushing past each other for a frame or two do not count.
+pub const HANDOVER_FRAMES: usize = K_RUN;
+
+/// Scored frames a person needs before the case has tested a detector on them: a k_run run,
+/// the least a decision on them needs. Scored frames come after the track's warm-up (T − 1
+/// frames without a probability), so a fresh track needs T − 1 + k_run frames on them.
+pub const MIN_SCORED_FRAMES: usize = K_RUN;
 
 /// What the scorer keeps of one frame.
 #[derive(Debug, Clone)]
@@ -93,6 +112,29 @@ pub struct Decision {
     pub person: Option<u32>,
     /// What it was.
     pub kind: DecisionKind,
+    /// The track was already decided when it reached this person: its decision came with
+    /// it from someone (or somewhere) else, and `frame` is the first of the
+    /// [`HANDOVER_FRAMES`] frames it covered them.
+    #[serde(default)]
+    pub handover: bool,
+}
+
+/// The person under a track changed from one frame to a later one (the tracker handed the
+/// track to someone else).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct IdentitySwitch {
+    /// Frame index of the first frame on the new person.
+    pub frame: u64,
+    /// Sim time of that frame, s.
+    pub time_s: f64,
+    /// The track.
+    pub track: u32,
+    /// The person it covered last.
+    pub from: u32,
+    /// The person it covers from this frame.
+    pub to: u32,
+    /// Whether the track was in its decided state: the switch carried a decision.
+    pub decided: bool,
 }
 
 /// Frames of one person, by whether the detector had its chance.
@@ -174,6 +216,9 @@ pub struct PersonScore {
     pub tracks: Vec<u32>,
     /// Whether the detector had its chance, frame by frame.
     pub coverage: Coverage,
+    /// Fewer than [`MIN_SCORED_FRAMES`] scored frames: no detector was tested on them.
+    #[serde(default)]
+    pub untested: bool,
 }
 
 /// One person's per-frame truth and probability, for the suite metrics and `tune`.
@@ -211,6 +256,12 @@ pub struct ScenarioScore {
     pub people: Vec<PersonScore>,
     /// Every decision the detector made, in order.
     pub decisions: Vec<Decision>,
+    /// Every change of the person under a track, in order.
+    #[serde(default)]
+    pub identity_switches: Vec<IdentitySwitch>,
+    /// What the case could not test (untested people), beside the pass/fail reasons.
+    #[serde(default)]
+    pub warnings: Vec<String>,
     /// The share of its script's cases that must pass (the file's `min_pass_rate`).
     #[serde(default = "one")]
     pub min_pass_rate: f64,
@@ -296,54 +347,48 @@ pub fn score_case(
         })
         .collect();
 
-    // Every rising edge of every track, attributed to the person it matches at that frame.
+    // Every decision, attributed to the person under its track where it reached them.
+    let (reached, identity_switches) = decisions_reached(frames, &owners);
     let mut decisions: Vec<Decision> = Vec::new();
-    let mut held: BTreeMap<u32, bool> = BTreeMap::new();
     let mut detected: BTreeMap<u32, usize> = BTreeMap::new();
-    for (record, owner) in frames.iter().zip(&owners) {
-        let Some(intent) = &record.intent else {
-            continue;
+    for reach in reached {
+        let record = &frames[reach.index];
+        let person = reach.person;
+        let intends = person
+            .and_then(|p| case.people.iter().find(|c| c.id == p))
+            .is_some_and(|c| c.intent_from.is_some());
+        let kind = match person {
+            None => DecisionKind::Spurious,
+            Some(_) if !intends => DecisionKind::FalseAlarm,
+            Some(p) if detected.contains_key(&p) => DecisionKind::Repeat,
+            Some(p) => match windows.get(&p) {
+                Some(&(open, _)) if record.time < open - 1e-9 => DecisionKind::EarlyFalseAlarm,
+                Some(&(_, close)) if record.time > close + 1e-9 => DecisionKind::Late,
+                Some(_) => DecisionKind::Detection,
+                // The onset never came within the case: every decision is early.
+                None => DecisionKind::EarlyFalseAlarm,
+            },
         };
-        for track in &intent.tracks {
-            let was = held.insert(track.track_id, track.decided).unwrap_or(false);
-            if !track.decided || was {
-                continue;
-            }
-            let person = owner.get(&track.track_id).copied();
-            let intends = person
-                .and_then(|p| case.people.iter().find(|c| c.id == p))
-                .is_some_and(|c| c.intent_from.is_some());
-            let kind = match person {
-                None => DecisionKind::Spurious,
-                Some(_) if !intends => DecisionKind::FalseAlarm,
-                Some(p) if detected.contains_key(&p) => DecisionKind::Repeat,
-                Some(p) => match windows.get(&p) {
-                    Some(&(open, _)) if record.time < open - 1e-9 => DecisionKind::EarlyFalseAlarm,
-                    Some(&(_, close)) if record.time > close + 1e-9 => DecisionKind::Late,
-                    Some(_) => DecisionKind::Detection,
-                    // The onset never came within the case: every decision is early.
-                    None => DecisionKind::EarlyFalseAlarm,
-                },
-            };
-            if kind == DecisionKind::Detection
-                && let Some(p) = person
-            {
-                detected.insert(p, decisions.len());
-            }
-            decisions.push(Decision {
-                frame: record.frame,
-                time_s: record.time,
-                track: track.track_id,
-                person,
-                kind,
-            });
+        if kind == DecisionKind::Detection
+            && let Some(p) = person
+        {
+            detected.insert(p, decisions.len());
         }
+        decisions.push(Decision {
+            frame: record.frame,
+            time_s: record.time,
+            track: reach.track,
+            person,
+            kind,
+            handover: reach.handover,
+        });
     }
 
     let greeting = greeting_start(frames, &owners);
     let mut people = Vec::new();
     let mut traces = Vec::new();
     let mut reasons = Vec::new();
+    let mut warnings = Vec::new();
     for person in &case.people {
         let id = person.id;
         let intends = person.intent_from.is_some();
@@ -396,6 +441,17 @@ pub fn score_case(
             }
         }
         tracks.sort_unstable();
+        let untested = coverage.scored < MIN_SCORED_FRAMES;
+        if untested {
+            warnings.push(format!(
+                "person {id}: untested: {} of {} frames scored (not in view {}, not tracked {}, warming up {}); a decision needs {MIN_SCORED_FRAMES}",
+                coverage.scored,
+                coverage.frames,
+                coverage.not_seen,
+                coverage.not_tracked,
+                coverage.warming_up
+            ));
+        }
         // A suite keeps every case's traces for its report: no spare capacity held per case.
         trace.labels.shrink_to_fit();
         trace.probabilities.shrink_to_fit();
@@ -492,14 +548,21 @@ pub fn score_case(
         }
         if !criteria.allow_false_alarms {
             for alarm in &false_alarms {
+                // Said of a decision the track brought with it, so the reader looks for the
+                // switch rather than for a rise in this person's probability.
+                let carried = if alarm.handover {
+                    format!("; track {} came to them already decided", alarm.track)
+                } else {
+                    String::new()
+                };
                 reasons.push(match alarm.kind {
                     DecisionKind::EarlyFalseAlarm => format!(
-                        "person {id}: early false alarm at {:.2} s (the onset window opens at {:.2} s)",
+                        "person {id}: early false alarm at {:.2} s (the onset window opens at {:.2} s{carried})",
                         alarm.time_s,
                         windows.get(&id).map_or(f64::NAN, |w| w.0)
                     ),
                     _ => format!(
-                        "person {id}: false alarm at {:.2} s (no intent in the script)",
+                        "person {id}: false alarm at {:.2} s (no intent in the script{carried})",
                         alarm.time_s
                     ),
                 });
@@ -532,6 +595,7 @@ pub fn score_case(
             greeting_latency_ms: greeting_reached,
             tracks,
             coverage,
+            untested,
         });
     }
     if !criteria.allow_false_alarms {
@@ -569,12 +633,109 @@ pub fn score_case(
         loop_wall_s: 0.0,
         people,
         decisions,
+        identity_switches,
+        warnings,
         min_pass_rate: criteria.min_pass_rate,
         median_compute_ms: compute.get(compute.len() / 2).copied(),
         trace: None,
         traces,
         rows,
     }
+}
+
+/// A decision reaching a person (or nobody): in which frame (an index into the records), by
+/// which track, and whether the track rose there or came already decided (a handover).
+struct Reach {
+    index: usize,
+    track: u32,
+    person: Option<u32>,
+    handover: bool,
+}
+
+/// Where every track's decisions reached someone, in frame order, and every identity switch.
+/// A rising edge reaches the person under the track at that frame (or nobody); while the track
+/// stays decided, each further person it covers for [`HANDOVER_FRAMES`] consecutive frames is
+/// reached too, at the first of those frames.
+fn decisions_reached(
+    frames: &[FrameRecord],
+    owners: &[BTreeMap<u32, u32>],
+) -> (Vec<Reach>, Vec<IdentitySwitch>) {
+    let mut reached = Vec::new();
+    let mut switches = Vec::new();
+    // Per track: decided in the last frame it came in; whom its current decision reached;
+    // whom it covered last; the further person it covers now (since which record, how long).
+    let mut decided: BTreeMap<u32, bool> = BTreeMap::new();
+    let mut reached_people: BTreeMap<u32, BTreeSet<u32>> = BTreeMap::new();
+    let mut last_person: BTreeMap<u32, u32> = BTreeMap::new();
+    let mut covering: BTreeMap<u32, (u32, usize, usize)> = BTreeMap::new();
+    for (index, (record, owner)) in frames.iter().zip(owners).enumerate() {
+        let Some(intent) = &record.intent else {
+            continue;
+        };
+        // A track missing from a frame covers nobody in it: its run starts again.
+        covering.retain(|track, _| intent.tracks.iter().any(|t| t.track_id == *track));
+        for track in &intent.tracks {
+            let id = track.track_id;
+            let person = owner.get(&id).copied();
+            if let Some(to) = person
+                && let Some(from) = last_person.insert(id, to)
+                && from != to
+            {
+                switches.push(IdentitySwitch {
+                    frame: record.frame,
+                    time_s: record.time,
+                    track: id,
+                    from,
+                    to,
+                    decided: track.decided,
+                });
+            }
+            let was = decided.insert(id, track.decided).unwrap_or(false);
+            if !track.decided {
+                reached_people.remove(&id);
+                covering.remove(&id);
+                continue;
+            }
+            let people = reached_people.entry(id).or_default();
+            if !was {
+                reached.push(Reach {
+                    index,
+                    track: id,
+                    person,
+                    handover: false,
+                });
+                people.extend(person);
+                covering.remove(&id);
+                continue;
+            }
+            match person {
+                Some(p) if !people.contains(&p) => {
+                    let run = covering.entry(id).or_insert((p, index, 0));
+                    if run.0 != p {
+                        *run = (p, index, 0);
+                    }
+                    run.2 += 1;
+                    if run.2 >= HANDOVER_FRAMES {
+                        reached.push(Reach {
+                            index: run.1,
+                            track: id,
+                            person: Some(p),
+                            handover: true,
+                        });
+                        people.insert(p);
+                        covering.remove(&id);
+                    }
+                }
+                _ => {
+                    covering.remove(&id);
+                }
+            }
+        }
+    }
+    // A handover is found HANDOVER_FRAMES after it began: put it back in frame order, so that
+    // the first decision on a person in the window is the detection.
+    reached.sort_by_key(|r| (r.index, r.track));
+    (reached, switches)
 }
 
 /// The arm's first greeting: when the command said so, whom it served, when the arm moved and
@@ -917,6 +1078,249 @@ idle = {{ duration = 4.0 }}
         assert_eq!(owners.get(&1), None);
     }
 
+    /// The constructed case's frames with nobody intending: two passers.
+    fn without_intent(mut records: Vec<FrameRecord>) -> Vec<FrameRecord> {
+        for record in &mut records {
+            for person in &mut record.truth {
+                (person.label, person.onset, person.arrival) = (0, None, None);
+                person.intends = false;
+            }
+        }
+        records
+    }
+
+    fn passers() -> Case {
+        let mut case = scenario(WINDOW);
+        case.people[0].intent_from = None;
+        case
+    }
+
+    fn kinds(score: &ScenarioScore) -> Vec<(Option<u32>, DecisionKind, bool)> {
+        score
+            .decisions
+            .iter()
+            .map(|d| (d.person, d.kind, d.handover))
+            .collect()
+    }
+
+    #[test]
+    fn a_decided_track_handed_to_another_passer_is_a_false_alarm_on_them_too() {
+        // Track 1 decides on passer 0 at 0.5 s, then the tracker hands it to passer 1 at
+        // 1.5 s, still decided, for the rest of the case.
+        let script = Script {
+            tracks: Box::new(|k| vec![(1, if k < 15 { BOX_A } else { BOX_B }, k >= 5)]),
+            greet: None,
+        };
+        let score = score_case(&passers(), &without_intent(script.frames()), PERIOD, true);
+        assert_eq!(
+            kinds(&score),
+            vec![
+                (Some(0), DecisionKind::FalseAlarm, false),
+                (Some(1), DecisionKind::FalseAlarm, true)
+            ]
+        );
+        // Timed at the frame it reached them, not HANDOVER_FRAMES later.
+        assert_eq!(score.decisions[1].frame, 15);
+        assert_eq!(score.people[1].false_alarms, 1);
+        assert!(
+            score.reasons.iter().any(|r| r
+                == "person 1: false alarm at 1.50 s (no intent in the script; track 1 came to them already decided)"),
+            "{:?}",
+            score.reasons
+        );
+        assert_eq!(
+            score.identity_switches,
+            vec![IdentitySwitch {
+                frame: 15,
+                time_s: 1.5,
+                track: 1,
+                from: 0,
+                to: 1,
+                decided: true
+            }]
+        );
+        // Brushing past the other passer for one frame fewer than HANDOVER_FRAMES is no
+        // decision on them, though both switches are reported.
+        let brush = HANDOVER_FRAMES as u64 - 1;
+        let script = Script {
+            tracks: Box::new(move |k| {
+                let on_b = (15..15 + brush).contains(&k);
+                vec![(1, if on_b { BOX_B } else { BOX_A }, k >= 5)]
+            }),
+            greet: None,
+        };
+        let score = score_case(&passers(), &without_intent(script.frames()), PERIOD, true);
+        assert_eq!(
+            kinds(&score),
+            vec![(Some(0), DecisionKind::FalseAlarm, false)]
+        );
+        assert_eq!(score.people[1].false_alarms, 0);
+        assert_eq!(score.identity_switches.len(), 2);
+        // Back on passer 0 the same decision does not count twice.
+        assert_eq!(score.people[0].false_alarms, 1);
+    }
+
+    #[test]
+    fn a_decision_carried_between_approacher_and_passer_counts_on_each() {
+        let case = scenario(WINDOW);
+        // Detected on the approacher at 1.2 s; the track then goes to the passer at 2.5 s.
+        let script = Script {
+            tracks: Box::new(|k| vec![(1, if k < 25 { BOX_A } else { BOX_B }, k >= 12)]),
+            greet: Some((13, 1)),
+        };
+        let score = score_case(&case, &script.frames(), PERIOD, true);
+        assert_eq!(
+            kinds(&score),
+            vec![
+                (Some(0), DecisionKind::Detection, false),
+                (Some(1), DecisionKind::FalseAlarm, true)
+            ]
+        );
+        assert!((score.people[0].onset_latency_ms.unwrap() - 200.0).abs() < 1e-6);
+        assert!(
+            score
+                .reasons
+                .iter()
+                .any(|r| r.starts_with("person 1: false alarm at 2.50 s")),
+            "{:?}",
+            score.reasons
+        );
+        // The other way: decided on the passer at 0.2 s, handed to the approacher at 1.4 s,
+        // inside the window: the detection, with the latency of the frame it reached them.
+        let script = Script {
+            tracks: Box::new(|k| vec![(1, if k < 14 { BOX_B } else { BOX_A }, k >= 2)]),
+            greet: Some((15, 1)),
+        };
+        let score = score_case(&case, &script.frames(), PERIOD, true);
+        assert_eq!(
+            kinds(&score),
+            vec![
+                (Some(1), DecisionKind::FalseAlarm, false),
+                (Some(0), DecisionKind::Detection, true)
+            ]
+        );
+        assert!((score.people[0].onset_latency_ms.unwrap() - 400.0).abs() < 1e-6);
+        // Handed over at 0.3 s, before the window opens at 0.5 s: an early false alarm.
+        let script = Script {
+            tracks: Box::new(|k| vec![(1, if k < 3 { BOX_B } else { BOX_A }, k >= 2)]),
+            greet: None,
+        };
+        let score = score_case(&case, &script.frames(), PERIOD, true);
+        assert_eq!(score.decisions[1].kind, DecisionKind::EarlyFalseAlarm);
+        assert_eq!(score.decisions[1].frame, 3);
+        assert!(!score.people[0].detected);
+        assert!(
+            score.reasons.iter().any(|r| r.contains(
+                "early false alarm at 0.30 s (the onset window opens at 0.50 s; track 1 came to them already decided)"
+            )),
+            "{:?}",
+            score.reasons
+        );
+    }
+
+    #[test]
+    fn a_switch_during_warm_up_carries_no_decision() {
+        let case = scenario(WINDOW);
+        // Track 1 starts on the approacher and is handed to the passer at frame 6, while it is
+        // still warming up (no probability until frame 14); it decides on the passer at 2.0 s.
+        let script = Script {
+            tracks: Box::new(|k| vec![(1, if k < 6 { BOX_A } else { BOX_B }, k >= 20)]),
+            greet: None,
+        };
+        let mut records = script.frames();
+        for record in &mut records {
+            if record.frame < 14
+                && let Some(intent) = record.intent.as_mut()
+            {
+                intent.tracks[0].probability = None;
+            }
+        }
+        let score = score_case(&case, &records, PERIOD, true);
+        assert_eq!(
+            kinds(&score),
+            vec![(Some(1), DecisionKind::FalseAlarm, false)]
+        );
+        assert_eq!(score.identity_switches.len(), 1);
+        assert!(!score.identity_switches[0].decided);
+        assert_eq!(score.identity_switches[0].frame, 6);
+        // The approacher lost the track in its warm-up: never scored, so untested, and said.
+        let approacher = &score.people[0];
+        assert_eq!(
+            (approacher.coverage.warming_up, approacher.coverage.scored),
+            (6, 0)
+        );
+        assert!(approacher.untested && !score.people[1].untested);
+        assert!(
+            score.warnings.iter().any(|w| w
+                == "person 0: untested: 0 of 40 frames scored (not in view 0, not tracked 34, warming up 6); a decision needs 7"),
+            "{:?}",
+            score.warnings
+        );
+    }
+
+    #[test]
+    fn untested_people_and_carried_decisions_reach_every_report_format() {
+        // The warm-up switch's case: the approacher untested, the passer decided on; then a
+        // handover on top, so the summary counts a carried decision too.
+        let case = scenario(WINDOW);
+        let script = Script {
+            tracks: Box::new(|k| vec![(1, if k < 6 { BOX_A } else { BOX_B }, k >= 20)]),
+            greet: None,
+        };
+        let mut records = script.frames();
+        for record in &mut records {
+            if record.frame < 14
+                && let Some(intent) = record.intent.as_mut()
+            {
+                intent.tracks[0].probability = None;
+            }
+        }
+        let untested = score_case(&case, &records, PERIOD, true);
+        let carried = Script {
+            tracks: Box::new(|k| vec![(1, if k < 15 { BOX_A } else { BOX_B }, k >= 5)]),
+            greet: None,
+        };
+        let carried = score_case(&passers(), &without_intent(carried.frames()), PERIOD, true);
+        let report = crate::report::Report::new(
+            crate::report::RunSettings {
+                suite: "constructed".to_owned(),
+                mode: "lockstep".to_owned(),
+                tau: 0.5,
+                k_run: 7,
+                latency_frames: 0,
+                model: "test double".to_owned(),
+                perception: "fp32".to_owned(),
+            },
+            vec![untested, carried],
+        );
+        let summary = &report.summary;
+        assert_eq!(
+            (
+                summary.untested_people,
+                summary.identity_switches,
+                summary.handover_decisions
+            ),
+            (1, 2, 1)
+        );
+        assert!(
+            report
+                .markdown()
+                .contains("- constructed (not tested): person 0: untested: 0 of 40 frames scored"),
+            "{}",
+            report.markdown()
+        );
+        let junit = report.junit();
+        assert!(
+            junit.contains("<system-out>person 0: untested: 0 of 40 frames scored"),
+            "{junit}"
+        );
+        assert_eq!(junit.matches("<testcase").count(), 2);
+        assert_eq!(junit.matches("</testcase>").count(), 2);
+        let html = crate::html::report(&report);
+        assert!(html.contains("<h2>Not tested (1)</h2>"));
+        assert!(html.contains("<tr><th>untested people</th><td>1</td></tr>"));
+    }
+
     #[test]
     fn the_arm_must_greet_the_intending_person_in_time() {
         let case = scenario(WINDOW);
@@ -1020,6 +1424,25 @@ idle = {{ duration = 4.0 }}
             (40, 10, 5, 5, 20)
         );
         assert_eq!(score.traces[0].probabilities.iter().flatten().count(), 20);
+        assert!(!score.people[0].untested && score.warnings.is_empty());
+        // With the track only from frame 34: 6 scored frames, one fewer than a decision
+        // needs: untested, and the case says so.
+        for record in &mut records {
+            if record.frame < 34
+                && let Some(intent) = record.intent.as_mut()
+            {
+                intent.tracks.retain(|t| t.track_id != 1);
+            }
+        }
+        let score = score_case(&case, &records, PERIOD, true);
+        assert_eq!(score.people[0].coverage.scored, MIN_SCORED_FRAMES - 1);
+        assert!(score.people[0].untested && !score.people[1].untested);
+        assert_eq!(score.warnings.len(), 1);
+        assert!(
+            score.warnings[0].starts_with("person 0: untested: 6 of 40 frames scored"),
+            "{:?}",
+            score.warnings
+        );
         assert!(score.reasons.iter().any(|r| r.contains("never detected")));
         // The passer, never decided, was right from their first frame.
         assert_eq!(score.people[1].time_to_correct_ms, Some(0.0));
