@@ -1218,11 +1218,9 @@ idle = {{ duration = 4.0 }}
         );
     }
 
-    #[test]
-    fn a_switch_during_warm_up_carries_no_decision() {
-        let case = scenario(WINDOW);
-        // Track 1 starts on the approacher and is handed to the passer at frame 6, while it is
-        // still warming up (no probability until frame 14); it decides on the passer at 2.0 s.
+    /// Track 1 starts on the approacher and is handed to the passer at frame 6, while it is
+    /// still warming up (no probability until frame 14); it decides on the passer at 2.0 s.
+    fn switch_in_warm_up() -> Vec<FrameRecord> {
         let script = Script {
             tracks: Box::new(|k| vec![(1, if k < 6 { BOX_A } else { BOX_B }, k >= 20)]),
             greet: None,
@@ -1235,7 +1233,13 @@ idle = {{ duration = 4.0 }}
                 intent.tracks[0].probability = None;
             }
         }
-        let score = score_case(&case, &records, PERIOD, true);
+        records
+    }
+
+    #[test]
+    fn a_switch_during_warm_up_carries_no_decision() {
+        let case = scenario(WINDOW);
+        let score = score_case(&case, &switch_in_warm_up(), PERIOD, true);
         assert_eq!(
             kinds(&score),
             vec![(Some(1), DecisionKind::FalseAlarm, false)]
@@ -1262,20 +1266,7 @@ idle = {{ duration = 4.0 }}
     fn untested_people_and_carried_decisions_reach_every_report_format() {
         // The warm-up switch's case: the approacher untested, the passer decided on; then a
         // handover on top, so the summary counts a carried decision too.
-        let case = scenario(WINDOW);
-        let script = Script {
-            tracks: Box::new(|k| vec![(1, if k < 6 { BOX_A } else { BOX_B }, k >= 20)]),
-            greet: None,
-        };
-        let mut records = script.frames();
-        for record in &mut records {
-            if record.frame < 14
-                && let Some(intent) = record.intent.as_mut()
-            {
-                intent.tracks[0].probability = None;
-            }
-        }
-        let untested = score_case(&case, &records, PERIOD, true);
+        let untested = score_case(&scenario(WINDOW), &switch_in_warm_up(), PERIOD, true);
         let carried = Script {
             tracks: Box::new(|k| vec![(1, if k < 15 { BOX_A } else { BOX_B }, k >= 5)]),
             greet: None,
