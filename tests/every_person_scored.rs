@@ -36,7 +36,7 @@ fn run_suites(detector: &str) -> Value {
             .output()
             .unwrap(),
     );
-    let report = dir.join("report");
+    let report_dir = dir.join("report");
     let output = Command::new(bench)
         .args([
             "run",
@@ -47,19 +47,12 @@ fn run_suites(detector: &str) -> Value {
         .arg("--model")
         .arg(dir.join(format!("{detector}.onnx")))
         .arg("--report")
-        .arg(&report)
+        .arg(&report_dir)
         .current_dir(env!("CARGO_MANIFEST_DIR"))
         .output()
         .unwrap();
-    let text = std::fs::read(report.join("report.json")).unwrap_or_else(|_| {
-        panic!(
-            "no report: {}\n{}",
-            String::from_utf8_lossy(&output.stdout),
-            String::from_utf8_lossy(&output.stderr)
-        )
-    });
+    let report = common::read_report(&report_dir, &output);
     assert!(!output.status.success(), "{detector} passed the suites");
-    let report: Value = serde_json::from_slice(&text).unwrap();
     let cases = report["scenarios"].as_array().unwrap();
     assert!(
         cases.len() >= 19 * VARIANTS as usize,

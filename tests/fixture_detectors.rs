@@ -6,6 +6,8 @@
 
 #![allow(clippy::unwrap_used)] // a panic is how a test reports failure
 
+mod common;
+
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
@@ -31,16 +33,9 @@ fn run(model: &Path, scenario: &str, report: &Path) -> (bool, Value) {
         )
         .output()
         .unwrap();
-    let text = std::fs::read(report.join("report.json")).unwrap_or_else(|_| {
-        panic!(
-            "no report: {}\n{}",
-            String::from_utf8_lossy(&output.stdout),
-            String::from_utf8_lossy(&output.stderr)
-        )
-    });
     (
         output.status.success(),
-        serde_json::from_slice(&text).unwrap(),
+        common::read_report(report, &output),
     )
 }
 

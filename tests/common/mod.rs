@@ -59,3 +59,19 @@ pub fn assert_succeeded(output: &std::process::Output) {
         String::from_utf8_lossy(&output.stderr)
     );
 }
+
+/// The `report.json` a run wrote into `report_dir`, parsed; fails the test with the run's
+/// output when it wrote none.
+pub fn read_report(
+    report_dir: &std::path::Path,
+    output: &std::process::Output,
+) -> serde_json::Value {
+    let text = std::fs::read(report_dir.join("report.json")).unwrap_or_else(|_| {
+        panic!(
+            "no report: {}\n{}",
+            String::from_utf8_lossy(&output.stdout),
+            String::from_utf8_lossy(&output.stderr)
+        )
+    });
+    serde_json::from_slice(&text).unwrap()
+}
