@@ -6,7 +6,8 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::{IntentError, Result};
 
-/// Detector settings.
+/// Detector settings: the one type for τ, k_run and the window, from the command line and
+/// detector files (`[detector]`) to the intent node and the report.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct DetectorConfig {
@@ -15,7 +16,12 @@ pub struct DetectorConfig {
     /// Consecutive frames at or above τ (default 7, the paper's k_run).
     pub k_run: usize,
     /// Window length the model reads, frames (default 15); k_run must not exceed it.
+    #[serde(default = "default_window")]
     pub window: usize,
+}
+
+fn default_window() -> usize {
+    crate::features::WINDOW
 }
 
 impl Default for DetectorConfig {

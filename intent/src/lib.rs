@@ -36,6 +36,8 @@ mod recurrent;
 pub mod rvae;
 #[cfg(feature = "burn")]
 mod rvae_backprop;
+#[cfg(feature = "burn")]
+mod rvae_config;
 mod safetensors;
 mod train;
 pub mod warm_up;
@@ -48,6 +50,7 @@ pub use error::{IntentError, Result};
 pub use model::IntentNet;
 pub use model::{Architecture, ModelConfig};
 pub use normalize::{MIN_STD, Normalizer};
+pub use safetensors::weight_differences;
 pub use train::{
     GruEngine, IntentStream, MODEL_FORMAT, MODEL_VERSION, TrainOptions, TrainedModel,
     TrainingRecord, train,

@@ -737,8 +737,12 @@ mod tests {
         false
     }
 
-    /// The written-out exp gives libm's bits: every 97th f32 it covers.
+    /// The written-out exp gives libm's bits: every 97th f32 it covers. A check of this
+    /// host's libm (glibc's `__expf_fma`), not of our code, so not a test that fails on
+    /// another libm: `cargo test -p hri-intent --lib -- --ignored exp` (ARCHITECTURE.md,
+    /// "Checks of the host").
     #[test]
+    #[ignore = "a check of the host's libm: cargo test -p hri-intent --lib -- --ignored exp"]
     fn the_written_out_exp_gives_libm_bits() {
         if !exp_matches_libm_every(97) {
             eprintln!("no FMA on this CPU: the written-out exp is not used here");
@@ -748,15 +752,17 @@ mod tests {
     /// The same over every f32 it covers (about 2.2 billion; some tens of seconds):
     /// `cargo test -p hri-intent --lib -- --ignored every_f32`.
     #[test]
-    #[ignore = "some tens of seconds; the sampled test above runs in CI"]
+    #[ignore = "a check of the host's libm over every f32, some tens of seconds"]
     fn the_written_out_exp_gives_libm_bits_for_every_f32() {
         assert!(exp_matches_libm_every(1), "no FMA on this CPU");
     }
 
     /// A GRU step's rows through the written-out exp (with arguments past its range in some
-    /// rows, which then go through libm) give the bits of the rows through libm.
+    /// rows, which then go through libm) give the bits of the rows through libm: a check of
+    /// the host's libm, like the one above.
     #[cfg(target_arch = "x86_64")]
     #[test]
+    #[ignore = "a check of the host's libm: cargo test -p hri-intent --lib -- --ignored exp"]
     fn both_exps_give_a_step_the_same_bits() {
         if Avx2Build::new().is_none() {
             return;

@@ -24,7 +24,7 @@ use crate::dense::{
 };
 use crate::features::{EMOTION_DIM, FEATURE_DIM, KEYPOINTS, POSE_DIM};
 use crate::recurrent::{Adam, GruTape, back_through_time, gru_step_split, sigmoid, tanh};
-use crate::rvae::{FRAME_DIM, RvaeConfig, RvaeLoss};
+use crate::rvae_config::{FRAME_DIM, RvaeConfig, RvaeLoss};
 
 /// Where a linear layer's weight `[inputs, outputs]` and bias sit in the flat buffer.
 #[derive(Debug, Clone)]

@@ -54,9 +54,8 @@ pub(crate) fn write_f32_tensors(path: &Path, tensors: &[Tensor]) -> Result<()> {
     })
 }
 
-/// Reads every tensor of a safetensors file; any dtype but F32 is refused. (Used by the build
-/// without burn; with burn, models load through burn's store.)
-#[cfg_attr(feature = "burn", allow(dead_code))]
+/// Reads every tensor of a safetensors file; any dtype but F32 is refused (how a GRU's
+/// weights load in every build; the LSTM and the Transformer load through burn's store).
 pub(crate) fn read_f32_tensors(path: &Path) -> Result<Vec<Tensor>> {
     let bytes = std::fs::read(path).map_err(|source| IntentError::Io {
         path: path.to_path_buf(),
@@ -125,6 +124,49 @@ pub(crate) fn read_f32_tensors(path: &Path) -> Result<Vec<Tensor>> {
         });
     }
     Ok(tensors)
+}
+
+/// Where two f32 safetensors files differ, one line per difference, in the first file's tensor
+/// order: a tensor only one holds, another shape, or the values that differ (how many, the
+/// first index, the largest difference). Empty when every tensor is equal bit for bit.
+pub fn weight_differences(expected: &Path, actual: &Path) -> Result<Vec<String>> {
+    let expected = read_f32_tensors(expected)?;
+    let actual = read_f32_tensors(actual)?;
+    let mut out = Vec::new();
+    for tensor in &expected {
+        let Some(other) = actual.iter().find(|t| t.name == tensor.name) else {
+            out.push(format!("{}: missing from the second file", tensor.name));
+            continue;
+        };
+        if other.shape != tensor.shape {
+            out.push(format!(
+                "{}: shape {:?}, expected {:?}",
+                tensor.name, other.shape, tensor.shape
+            ));
+            continue;
+        }
+        let differing: Vec<usize> = (0..tensor.values.len())
+            .filter(|&i| tensor.values[i].to_bits() != other.values[i].to_bits())
+            .collect();
+        if let Some(&first) = differing.first() {
+            let largest = differing
+                .iter()
+                .map(|&i| (tensor.values[i] - other.values[i]).abs())
+                .fold(0.0f32, f32::max);
+            out.push(format!(
+                "{}: {} of {} values differ, the first at index {first}, by at most {largest:e}",
+                tensor.name,
+                differing.len(),
+                tensor.values.len()
+            ));
+        }
+    }
+    for tensor in &actual {
+        if !expected.iter().any(|t| t.name == tensor.name) {
+            out.push(format!("{}: only in the second file", tensor.name));
+        }
+    }
+    Ok(out)
 }
 
 #[cfg(test)]

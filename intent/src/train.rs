@@ -1,9 +1,10 @@
 //! Training a backbone on windows (binary cross-entropy on every frame, Adam with L2 weight
 //! decay), the trained model's file, per-window prediction and the streaming API.
 //!
-//! The LSTM and the Transformer train and run on burn (the `burn` feature). The GRU trains on
-//! burn or on its hand-written pass (`gru_backbone`, [`GruEngine`]); a loaded GRU runs on burn
-//! where it is built, else on the hand-written pass.
+//! The LSTM and the Transformer train and run on burn (the `burn` feature). The GRU trains and
+//! runs on its hand-written pass (`gru_backbone`) in every build, so that no cargo feature
+//! changes a GRU's weights or probabilities; burn's GRU ([`GruEngine::Burn`]) is kept as the
+//! reference the pass is tested and benchmarked against, and is not reachable from the CLI.
 //!
 //! ## Model files
 //! A model is a folder: `intent-model.json` (`{"format": "hri-bench-intent-model", "version": 1,
@@ -56,7 +57,7 @@ pub struct TrainOptions {
     pub weight_decay: f64,
     /// Seed of weight initialisation and shuffling (default 42).
     pub seed: u64,
-    /// Which pass trains a GRU (default [`GruEngine::DEFAULT`]; files written before the
+    /// Which pass trained a GRU (default [`GruEngine::DEFAULT`]; files written before the
     /// option were trained on burn).
     #[serde(default = "trained_on_burn")]
     pub gru_engine: GruEngine,
@@ -66,21 +67,17 @@ pub struct TrainOptions {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum GruEngine {
-    /// The hand-written pass (`gru_backbone`): a few times faster, and the only one in a
-    /// build without the `burn` feature.
+    /// The hand-written pass (`gru_backbone`): the engine of every build and of the pinned
+    /// default model, a few times faster than burn's.
     Backprop,
-    /// burn's `Gru` through its autodiff: what the default intent model and every gate
-    /// measured with it were trained on.
+    /// burn's `Gru` through its autodiff: the reference the hand-written pass is tested
+    /// against (`tests/models.rs`) and benchmarked beside (`bench intent`).
     Burn,
 }
 
 impl GruEngine {
-    /// burn where it is built (the default model's engine), else the hand-written pass.
-    pub const DEFAULT: Self = if cfg!(feature = "burn") {
-        Self::Burn
-    } else {
-        Self::Backprop
-    };
+    /// The hand-written pass, in every build.
+    pub const DEFAULT: Self = Self::Backprop;
 }
 
 fn trained_on_burn() -> GruEngine {
@@ -474,28 +471,29 @@ impl TrainedModel {
         let file: ModelFile =
             crate::folder::read_header(dir, "intent-model.json", MODEL_FORMAT, MODEL_VERSION)?;
         file.config.validate()?;
-        // With burn built, every model runs on burn, as every gate was measured; without it
-        // the GRU runs on the hand-written pass (the same logits to about 1e-6).
-        #[cfg(feature = "burn")]
-        let net = {
-            // Building the network draws its throwaway weights from burn's global generator:
-            // not while a training's seeded initialisation runs.
-            let mut net = {
-                let _serialised = TRAINING_LOCK
-                    .lock()
-                    .unwrap_or_else(std::sync::PoisonError::into_inner);
-                file.config.init(&Device::flex())?
-            };
-            crate::folder::load_weights(dir, &mut net)?;
-            Network::Burn(Box::new(net))
-        };
-        #[cfg(not(feature = "burn"))]
+        // A GRU runs on the hand-written pass in every build (burn's GRU gives the same logits
+        // to about 1e-6, not bit for bit, so running it would let a feature change results);
+        // the LSTM and the Transformer run on burn.
         let net = match file.config.architecture {
             Architecture::Gru => Network::Gru(GruBackbone::load_weights(
                 &crate::folder::existing_weights(dir)?,
                 file.config.input.dim(),
                 file.config.hidden,
             )?),
+            #[cfg(feature = "burn")]
+            _ => {
+                // Building the network draws its throwaway weights from burn's global
+                // generator: not while a training's seeded initialisation runs.
+                let mut net = {
+                    let _serialised = TRAINING_LOCK
+                        .lock()
+                        .unwrap_or_else(std::sync::PoisonError::into_inner);
+                    file.config.init(&Device::flex())?
+                };
+                crate::folder::load_weights(dir, &mut net)?;
+                Network::Burn(Box::new(net))
+            }
+            #[cfg(not(feature = "burn"))]
             other => {
                 return Err(IntentError::Data {
                     path: dir.join("intent-model.json"),
