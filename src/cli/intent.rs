@@ -42,8 +42,24 @@ pub enum IntentCommand {
     /// MINT-RVAE, the paper's generator of synthetic windows: train, sample, score realism.
     #[command(subcommand)]
     Rvae(RvaeCommand),
-    /// Train the bench's default model if it is not cached yet, and print its folder.
-    DefaultModel,
+    /// Check the pinned default model against this checkout's recipe and training scripts,
+    /// and print its folder; `--retrain` runs the recipe again and says where it differs.
+    DefaultModel(DefaultModelArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct DefaultModelArgs {
+    /// Run the recipe again (about 5 min on 2 cores) and compare the result with the pinned
+    /// model byte for byte: exits 1, naming each difference, if they differ.
+    #[arg(long)]
+    retrain: bool,
+    /// The retrained model's folder [default: <cache>/intent-model/retrained].
+    #[arg(long, requires = "retrain")]
+    out: Option<PathBuf>,
+    /// Replace the pinned model in the repository (models/default-intent) with the retrained
+    /// one, for a change of the recipe or of the training scripts; commit it afterwards.
+    #[arg(long, requires = "retrain")]
+    update: bool,
 }
 
 #[derive(Debug, Clone, Copy, ValueEnum)]
@@ -73,15 +89,6 @@ pub enum Input {
     Multimodal,
 }
 
-/// The pass that trains a GRU.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
-pub enum GruPass {
-    /// Written out by hand over flat buffers.
-    Backprop,
-    /// burn's `Gru` through its autodiff.
-    Burn,
-}
-
 /// Augmentation of the training windows.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum Augment {
@@ -109,10 +116,6 @@ pub struct TrainArgs {
     /// Seed of initialisation and shuffling.
     #[arg(long, default_value_t = 42)]
     seed: u64,
-    /// Which pass trains a GRU: burn's autodiff (the default where burn is built: the default
-    /// model's) or the hand-written one (a few times faster; the only one without burn).
-    #[arg(long, value_enum)]
-    engine: Option<GruPass>,
     /// Model folder to write.
     #[arg(long)]
     out: PathBuf,
@@ -170,12 +173,8 @@ pub struct EvalArgs {
     /// resumes from after an interruption (protocol only).
     #[arg(long)]
     out: Option<PathBuf>,
-    /// Decision threshold τ.
-    #[arg(long, default_value_t = 0.5)]
-    tau: f64,
-    /// Consecutive frames ≥ τ for a positive window (paper: 7).
-    #[arg(long, default_value_t = 7)]
-    k_run: usize,
+    #[command(flatten)]
+    rule: super::DetectorArgs,
     /// Protocol: backbone training epochs.
     #[arg(long, default_value_t = 30)]
     epochs: usize,
@@ -258,10 +257,6 @@ pub struct RvaeTrainArgs {
     /// Seed.
     #[arg(long, default_value_t = 42)]
     seed: u64,
-    /// How gradients are computed: the hand-written pass, or burn's autodiff (the reference,
-    /// several times slower).
-    #[arg(long, value_enum, default_value = "backprop")]
-    engine: Engine,
     /// Train on the windows starting every N frames of a track: 1, every sliding window; 15,
     /// non-overlapping chunks (the paper gives no stride).
     #[arg(long, default_value_t = 1,
@@ -277,12 +272,6 @@ pub struct RvaeTrainArgs {
 /// The cores this process may use, at most the two the hand-written pass can use.
 fn default_threads() -> usize {
     std::thread::available_parallelism().map_or(1, |n| n.get().min(2))
-}
-
-#[derive(Debug, Clone, Copy, ValueEnum)]
-enum Engine {
-    Backprop,
-    Autodiff,
 }
 
 #[derive(Debug, Clone, Copy, ValueEnum)]
@@ -343,11 +332,79 @@ pub fn run(command: IntentCommand) -> anyhow::Result<()> {
         IntentCommand::Rvae(RvaeCommand::Train(args)) => rvae_train_command(&args),
         IntentCommand::Rvae(RvaeCommand::Sample(args)) => rvae_sample_command(&args),
         IntentCommand::Rvae(RvaeCommand::Score(args)) => rvae_score_command(&args),
-        IntentCommand::DefaultModel => {
-            println!("{}", default_model::resolve_with_progress(None)?.display());
-            Ok(())
-        }
+        IntentCommand::DefaultModel(args) => default_model_command(&args),
     }
+}
+
+fn default_model_command(args: &DefaultModelArgs) -> anyhow::Result<()> {
+    if !args.retrain {
+        let recipe = default_model::check_pin()?;
+        eprintln!(
+            "default model: {} pinned in {}, weights sha256 {}",
+            recipe.recipe,
+            default_model::PINNED_DIR,
+            recipe.weights_sha256
+        );
+        println!("{}", default_model::ensure()?.display());
+        return Ok(());
+    }
+    let out = args.out.clone().unwrap_or_else(|| {
+        hri_bench::paths::cache_dir()
+            .join("intent-model")
+            .join("retrained")
+    });
+    let bar = progress::bar(
+        0,
+        "retraining the default intent model (about 5 min on 2 cores)",
+    );
+    let recipe = default_model::train_recipe(&out, &bar);
+    bar.finish_and_clear();
+    let recipe = recipe?;
+    println!("{}", out.display());
+    if args.update {
+        let pinned = hri_bench::paths::repository_file(default_model::PINNED_DIR);
+        for name in [
+            "intent-model.json",
+            "weights.safetensors",
+            default_model::TRAINING_CASES_FILE,
+            default_model::RECIPE_FILE,
+        ] {
+            std::fs::copy(out.join(name), pinned.join(name))
+                .with_context(|| format!("copying {name} into {}", pinned.display()))?;
+        }
+        eprintln!(
+            "default model: {} written into {} (weights sha256 {}); rebuild and commit it",
+            recipe.recipe,
+            pinned.display(),
+            recipe.weights_sha256
+        );
+        return Ok(());
+    }
+    let differences = default_model::differences_from_pin(&out)?;
+    let pinned = default_model::pinned_recipe()?;
+    let code = if pinned.code_sha256 == recipe.code_sha256 {
+        "the same code as the pin's".to_owned()
+    } else {
+        format!(
+            "code that changed since the pin (sources sha256 {}, the pin's {})",
+            recipe.code_sha256, pinned.code_sha256
+        )
+    };
+    if differences.is_empty() {
+        eprintln!(
+            "default model: the recipe reproduced the pinned model byte for byte, with {code}"
+        );
+        return Ok(());
+    }
+    eprintln!("default model: retrained with {code}; it differs from the pin:");
+    for line in &differences {
+        eprintln!("  {line}");
+    }
+    bail!(
+        "the retrained default model in {} differs from the pinned one in {} place(s), listed above",
+        out.display(),
+        differences.len()
+    )
 }
 
 /// Trains one model with `seed` into `out`; returns it.
@@ -367,11 +424,7 @@ fn train_one(
         hidden: args.hidden,
         epochs: args.epochs,
         seed,
-        gru_engine: match args.engine {
-            None => GruEngine::DEFAULT,
-            Some(GruPass::Backprop) => GruEngine::Backprop,
-            Some(GruPass::Burn) => GruEngine::Burn,
-        },
+        gru_engine: GruEngine::DEFAULT,
         augment: (args.augment == Some(Augment::MintRvae)).then(|| Augmentation {
             rvae_model: args.rvae_model.clone(),
             rvae_epochs: args.rvae_epochs,
@@ -529,17 +582,18 @@ fn eval_command(args: &EvalArgs) -> anyhow::Result<()> {
     let model = TrainedModel::load(model_dir)?;
     let rows = read_rows(&args.data)?;
     let tracks = group_tracks(&rows);
+    let detector = args.rule.config()?;
     let rule = SequenceRule {
-        k_run: args.k_run,
+        k_run: detector.k_run,
         ..SequenceRule::default()
     };
     // The protocol's evaluation: every track's frames after its warm-up.
-    let metrics = evaluate_model(&model, &tracks, args.tau, &rule)?;
+    let metrics = evaluate_model(&model, &tracks, detector.tau, &rule)?;
     let report = EvalReport {
         frames: metrics.frames,
         windows: metrics.windows,
-        tau: args.tau,
-        k_run: args.k_run,
+        tau: detector.tau,
+        k_run: detector.k_run,
         frame: metrics.frame,
         sequence: metrics.sequence,
     };
@@ -596,10 +650,7 @@ fn rvae_train_command(args: &RvaeTrainArgs) -> anyhow::Result<()> {
         epochs: args.epochs,
         batch: args.batch,
         seed: args.seed,
-        engine: match args.engine {
-            Engine::Backprop => RvaeEngine::Backprop,
-            Engine::Autodiff => RvaeEngine::Autodiff,
-        },
+        engine: RvaeEngine::Backprop,
         stride: args.stride,
         ..RvaeTrainOptions::default()
     };
@@ -741,17 +792,18 @@ fn protocol_command(args: &EvalArgs) -> anyhow::Result<()> {
     if rows.is_empty() {
         bail!("{}: no rows", args.data.display());
     }
+    let detector = args.rule.config()?;
     let mut options = ProtocolOptions {
         folds: args.folds,
         held_out: args.held_out.clone(),
         architectures: args.arch.iter().map(|a| architecture(*a)).collect(),
         variants: args.variants.iter().map(|v| table_row(*v)).collect(),
-        tau: args.tau,
+        tau: detector.tau,
         seed: args.seed,
         seeds: args.seeds,
         ..ProtocolOptions::default()
     };
-    options.rule.k_run = args.k_run;
+    options.rule.k_run = detector.k_run;
     options.train.epochs = args.epochs;
     options.train.seed = args.seed;
     options.rvae_train.epochs = args.rvae_epochs;
