@@ -270,6 +270,24 @@ pub fn report(report: &Report) -> String {
                 .collect::<String>()
         );
     }
+    let sheets: Vec<_> = report
+        .scenarios
+        .iter()
+        .filter_map(|s| s.contact_sheet.as_ref().map(|sheet| (s, sheet)))
+        .collect();
+    if !sheets.is_empty() {
+        let _ = writeln!(body, "<h2>What happened</h2>");
+        for (scenario, sheet) in sheets {
+            let _ = writeln!(
+                body,
+                "<figure class=\"sheet\"><img src=\"{}\" alt=\"contact sheet of {}\" style=\"max-width:100%\"><figcaption>{} ({}): frames with each track's box, id and probability (red once decided) and the truth's boxes (dashed), then every track's probability over time with τ, the onset window (green) and the decisions (red)</figcaption></figure>",
+                escape(sheet),
+                escape(&scenario.name),
+                escape(&scenario.name),
+                if scenario.passed { "passed" } else { "failed" }
+            );
+        }
+    }
     let failing: Vec<_> = report.scenarios.iter().filter(|s| !s.passed).collect();
     let _ = writeln!(body, "<h2>Failing cases ({})</h2>", failing.len());
     for (index, scenario) in failing.iter().enumerate() {

@@ -144,12 +144,7 @@ pub fn line_chart(
 /// Rasterises an SVG chart to PNG (text in the system's sans-serif font; the setup installs
 /// DejaVu).
 pub fn svg_to_png(svg: &str, path: &std::path::Path) -> Result<()> {
-    let mut options = resvg::usvg::Options::default();
-    options.fontdb_mut().load_system_fonts();
-    options.fontdb_mut().set_sans_serif_family("DejaVu Sans");
-    options.font_family = "DejaVu Sans".to_owned();
-    let tree = resvg::usvg::Tree::from_str(svg, &options)
-        .map_err(|e| Error::bad_file(path, format!("bad SVG: {e}")))?;
+    let tree = svg_tree(svg, path)?;
     let size = tree.size().to_int_size();
     let mut pixmap = resvg::tiny_skia::Pixmap::new(size.width(), size.height())
         .ok_or_else(|| Error::bad_file(path, "empty chart"))?;
@@ -158,6 +153,21 @@ pub fn svg_to_png(svg: &str, path: &std::path::Path) -> Result<()> {
         resvg::tiny_skia::Transform::default(),
         &mut pixmap.as_mut(),
     );
+    write_png(&pixmap, path)
+}
+
+/// Parses an SVG with the bench's fonts; `path` names the picture it is for in errors.
+pub(crate) fn svg_tree(svg: &str, path: &std::path::Path) -> Result<resvg::usvg::Tree> {
+    let mut options = resvg::usvg::Options::default();
+    options.fontdb_mut().load_system_fonts();
+    options.fontdb_mut().set_sans_serif_family("DejaVu Sans");
+    options.font_family = "DejaVu Sans".to_owned();
+    resvg::usvg::Tree::from_str(svg, &options)
+        .map_err(|e| Error::bad_file(path, format!("bad SVG: {e}")))
+}
+
+/// Encodes a pixmap as PNG into `path`.
+pub(crate) fn write_png(pixmap: &resvg::tiny_skia::Pixmap, path: &std::path::Path) -> Result<()> {
     let png = pixmap
         .encode_png()
         .map_err(|e| Error::bad_file(path, format!("cannot encode the PNG: {e}")))?;

@@ -270,6 +270,9 @@ pub struct ScenarioScore {
     /// The MCAP trace that holds this case, relative to the report folder, when one was kept.
     #[serde(default)]
     pub trace: Option<String>,
+    /// The case's contact sheet (PNG), relative to the report folder, when one was drawn.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub contact_sheet: Option<String>,
     /// Per person, their frames for the suite metrics.
     #[serde(skip)]
     pub traces: Vec<PersonFrames>,
@@ -638,6 +641,7 @@ pub fn score_case(
         min_pass_rate: criteria.min_pass_rate,
         median_compute_ms: compute.get(compute.len() / 2).copied(),
         trace: None,
+        contact_sheet: None,
         traces,
         rows,
     }

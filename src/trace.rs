@@ -415,6 +415,8 @@ pub struct RecordedCase {
     pub images: BTreeMap<u64, Frame>,
     /// Truth by sim time.
     pub truth: BTreeMap<u64, TruthMessage>,
+    /// The intent node's answers by frame number.
+    pub intent: BTreeMap<u64, IntentMessage>,
 }
 
 /// What a trace holds, and what of it was lost if the process that wrote it died.
@@ -609,7 +611,16 @@ pub fn read_trace_bytes(path: &Path, bytes: &[u8]) -> Result<(Vec<RecordedCase>,
                 })?,
                 images: BTreeMap::new(),
                 truth: BTreeMap::new(),
+                intent: BTreeMap::new(),
             }),
+            "/intent/state" => {
+                // An intent message before any case is not ours to place; the frames' check
+                // below names a trace without cases.
+                if let Some(current) = cases.last_mut() {
+                    let intent: IntentMessage = json_in(path, topic, data)?;
+                    current.intent.insert(intent.frame, intent);
+                }
+            }
             "/camera/image" | "/truth/people" => {
                 let Some(current) = cases.last_mut() else {
                     return Err(Error::bad_file(

@@ -82,15 +82,9 @@ pub struct RunOptions {
     #[arg(long, value_enum, default_value = "lockstep")]
     mode: ModeArg,
     /// Intent model: a folder from `intent train`, or an ONNX file (`*.onnx`, input
-    /// [batch, 15, 58] raw features; default: the bench's default model, trained on first use).
+    /// [batch, 15, 58] raw features; default: the bench's pinned default model).
     #[arg(long)]
     model: Option<PathBuf>,
-    /// Decision threshold τ.
-    #[arg(long, default_value_t = 0.5)]
-    tau: f64,
-    /// Consecutive frames ≥ τ for a decision (paper: 7).
-    #[arg(long, default_value_t = 7)]
-    k_run: usize,
     /// Run only the first N variants of each file.
     #[arg(long)]
     variants: Option<u32>,
@@ -108,12 +102,11 @@ pub struct RunOptions {
     listen: Option<String>,
     #[command(flatten)]
     perception: PerceptionArgs,
+    #[command(flatten)]
+    rule: super::DetectorArgs,
     /// Run id (key prefix on the bus; default: from the process id). External nodes need it.
     #[arg(long)]
     run_id: Option<String>,
-    /// Detector settings file written by `hri-bench tune` (overrides --tau and --k-run).
-    #[arg(long)]
-    detector: Option<PathBuf>,
     /// Arm controller: only keep the camera on the person, never greet.
     #[arg(long)]
     no_greet: bool,
@@ -161,7 +154,7 @@ pub struct DemoArgs {
     #[arg(long, default_value = "demo-report")]
     report: PathBuf,
     /// Intent model to demo: a folder from `intent train`, or an ONNX file (`*.onnx`, input
-    /// [batch, 15, 58] raw features; default: the bench's default model, trained on first use).
+    /// [batch, 15, 58] raw features; default: the bench's pinned default model).
     #[arg(long)]
     model: Option<PathBuf>,
 }
@@ -206,10 +199,8 @@ fn parse_follow(s: &str) -> Result<FollowArg, String> {
 
 impl RunOptions {
     fn suite_options(&self) -> anyhow::Result<SuiteOptions> {
-        let mut options =
-            SuiteOptions::new(default_model::resolve_with_progress(self.model.as_deref())?);
-        options.detector =
-            hri_bench::tune::detector_config(self.detector.as_deref(), self.tau, self.k_run)?;
+        let mut options = SuiteOptions::new(default_model::resolve(self.model.as_deref())?);
+        options.detector = self.rule.config()?;
         options.report.clone_from(&self.report);
         options.record.clone_from(&self.record);
         options.mode = match self.mode {
@@ -303,7 +294,7 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
 
 pub fn record(args: &RecordArgs) -> anyhow::Result<()> {
     let cases = load_cases(&args.target, args.variants, 0)?;
-    let mut options = SuiteOptions::new(default_model::resolve_with_progress(None)?);
+    let mut options = SuiteOptions::new(default_model::resolve(None)?);
     options.record = Some(args.out.clone());
     run_and_print(&args.target.display().to_string(), &cases, &options)?;
     println!("trace: {}", args.out.display());
@@ -330,14 +321,23 @@ pub fn demo(args: &DemoArgs) -> anyhow::Result<()> {
     let file = hri_bench::paths::suites_dir().join("library/direct-approach.toml");
     let cases = load_cases(&file, Some(1), 0)?;
     let trace = args.report.join("demo.mcap");
-    let mut options =
-        SuiteOptions::new(default_model::resolve_with_progress(args.model.as_deref())?);
+    let mut options = SuiteOptions::new(default_model::resolve(args.model.as_deref())?);
     options.report = Some(args.report.clone());
     options.record = Some(trace.clone());
     options.timeout = Duration::from_secs(30);
-    let report = run_and_print("demo (library direct approach)", &cases, &options)?;
+    let mut report = run_and_print("demo (library direct approach)", &cases, &options)?;
+    // The picture of what happened, from the trace alone, shown in report.html too.
+    let sheet = "contact-sheet.png";
+    if let (Some(recorded), Some(scored)) = (
+        hri_bench::trace::read_trace(&trace)?.first(),
+        report.scenarios.first_mut(),
+    ) {
+        hri_bench::contact_sheet::write(recorded, &args.report.join(sheet))?;
+        scored.contact_sheet = Some(sheet.to_owned());
+        hri_bench::output::write_report(&report, &args.report)?;
+    }
     println!(
-        "\nreport: {} (report.json, report.md, junit.xml); trace: {} (open it in Foxglove Studio)",
+        "\nreport: {} (report.json, report.md, junit.xml, report.html, {sheet}); trace: {} (open it in Foxglove Studio)",
         args.report.display(),
         trace.display()
     );
