@@ -495,17 +495,6 @@ impl Comparison {
         out.push_str("  </testsuite>\n</testsuites>\n");
         out
     }
-
-    /// Writes `compare.json`, `compare.md`, `junit.xml` and `report.html` into `dir`.
-    pub fn write(&self, dir: &Path) -> Result<()> {
-        crate::error::create_dir(dir)?;
-        let json = serde_json::to_string_pretty(self)
-            .map_err(|e| Error::invalid("comparison", e.to_string()))?;
-        crate::error::write(&dir.join("compare.json"), json)?;
-        crate::error::write(&dir.join("compare.md"), self.markdown())?;
-        crate::error::write(&dir.join("junit.xml"), self.junit())?;
-        crate::error::write(&dir.join("report.html"), crate::html::comparison(self))
-    }
 }
 
 #[cfg(test)]
@@ -566,6 +555,7 @@ mod tests {
             min_pass_rate: 1.0,
             median_compute_ms: None,
             trace: None,
+            contact_sheet: None,
             traces: Vec::new(),
             rows: Vec::new(),
         }

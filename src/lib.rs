@@ -16,7 +16,7 @@
 //! # fn main() -> hri_bench::Result<()> {
 //! use hri_bench::suite::{SuiteOptions, load_cases, run_suite};
 //! let cases = load_cases("scenarios/suites/library/direct-approach.toml".as_ref(), Some(1), 0)?;
-//! let model = hri_bench::default_model::ensure(&indicatif::ProgressBar::hidden())?;
+//! let model = hri_bench::default_model::ensure()?;
 //! let run = run_suite("demo", &cases, &SuiteOptions::new(model), &indicatif::ProgressBar::hidden())?;
 //! println!("{}", run.report.markdown());
 //! # Ok(())
@@ -25,7 +25,9 @@
 
 pub mod bench;
 pub mod bus;
+pub mod cases;
 pub mod compare;
+pub mod contact_sheet;
 pub mod dataset;
 pub mod default_model;
 pub mod digest;
@@ -34,6 +36,7 @@ pub mod fixtures;
 pub mod html;
 pub mod nodes;
 pub mod onnx_intent;
+pub mod output;
 pub mod paths;
 pub mod plot;
 pub mod process;

@@ -31,6 +31,13 @@ pub fn scenarios_dir() -> PathBuf {
     in_repository("scenarios")
 }
 
+/// The scripts the bench's own models learn from (`scenarios/training`), never a regression
+/// script: the default intent model's rows and the int8 calibration frames.
+#[must_use]
+pub fn training_scenarios() -> PathBuf {
+    scenarios_dir().join("training")
+}
+
 /// The shipped regression suites (`scenarios/suites`).
 #[must_use]
 pub fn suites_dir() -> PathBuf {

@@ -1,8 +1,8 @@
-//! The int8 pose and face networks, made once into the cache on first use (like the default
-//! intent model): frames of the **training** scripts rendered by the sim (never a regression
-//! script: calibration is training data too), the fp32 pipeline's head regions on them, then
-//! ONNX Runtime's quantisation tools in the setup's runtime venv
-//! (`scripts/quantize_models.py`) write a static QDQ and a dynamic int8 file of each network
+//! The int8 pose and face networks, made once into the cache on first use: frames of the
+//! **training** scripts rendered by the sim (never a regression script: calibration is
+//! training data too), the fp32 pipeline's head regions on them, then ONNX Runtime's
+//! quantisation tools in the setup's runtime venv (`scripts/quantize_models.py`) write a
+//! static QDQ and a dynamic int8 file of each network
 //! into [`hri_perception::quantized_models_dir`].
 
 use std::path::{Path, PathBuf};
@@ -70,7 +70,7 @@ impl Default for PerceptionSettings {
 impl PerceptionSettings {
     /// Every network on every frame: MultiPose for everyone, the back-camera face model over
     /// every track's head regions (`--face-refresh 1 --follow off --face-model back`; the
-    /// bench's default up to [`crate::default_model::RECIPE`] v9, and what `bench perception`
+    /// bench's default up to the default model's recipe v9, and what `bench perception`
     /// times).
     pub const FULL: Self = Self {
         precision: Precision::Fp32,
@@ -205,14 +205,14 @@ pub fn ensure(progress: &ProgressBar) -> Result<PathBuf> {
 /// searches for faces in). Returns the number of frames.
 fn write_calibration_frames(dir: &Path, progress: &ProgressBar) -> Result<usize> {
     let assets = HumanAssets::load(&crate::paths::asset_dir())?;
-    let cases = crate::suite::load_cases(
-        &crate::default_model::training_scenarios(),
+    let cases = crate::cases::load_cases(
+        &crate::paths::training_scenarios(),
         Some(CALIBRATION_VARIANTS),
         0,
     )?;
     let mut perception = Perception::new(&PerceptionConfig::default())?;
     progress.set_prefix("calibration frames (training scripts)");
-    progress.set_length(crate::suite::total_frames(&cases));
+    progress.set_length(crate::cases::total_frames(&cases));
     progress.set_position(0);
     let mut written = 0;
     let mut renderer = Some(hri_sim::Renderer::new()?);

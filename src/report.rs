@@ -2,12 +2,10 @@
 //! metrics, written as JSON, Markdown and JUnit XML.
 
 use std::fmt::Write as _;
-use std::path::Path;
 
 use hri_intent::metrics::{SequenceRule, frame_metrics, sequence_metrics, sequence_windows};
 use serde::{Deserialize, Serialize};
 
-use crate::error::{Error, Result};
 use crate::score::{Coverage, PersonFrames, PersonScore, ScenarioScore};
 use crate::stats::{Estimate, bootstrap, median, poisson_rate, quantile, wilson};
 
@@ -645,21 +643,5 @@ impl Report {
         }
         out.push_str("  </testsuite>\n</testsuites>\n");
         out
-    }
-
-    /// Writes `report.json`, `report.md`, `junit.xml` and `report.html` into `dir`.
-    pub fn write(&self, dir: &Path) -> Result<()> {
-        crate::error::create_dir(dir)?;
-        let json = serde_json::to_string_pretty(self)
-            .map_err(|e| Error::invalid("report", e.to_string()))?;
-        for (name, text) in [
-            ("report.json", json),
-            ("report.md", self.markdown()),
-            ("junit.xml", self.junit()),
-            ("report.html", crate::html::report(self)),
-        ] {
-            crate::error::write(&dir.join(name), text)?;
-        }
-        Ok(())
     }
 }

@@ -25,7 +25,7 @@ use nalgebra::UnitQuaternion;
 use zenoh::Wait;
 
 use crate::error::{Error, Result};
-use crate::nodes::{NODE_NAMES, Participant, Subscriber};
+use crate::nodes::{NODE_NAMES, RUNNER as PARTICIPANT, Subscriber};
 use crate::score::{FrameRecord, ScenarioScore, score_case};
 use crate::topics::{
     self, ARM_COMMAND, ARM_STATE, ArmCommand, ArmState, CAMERA_IMAGE, CAMERA_INFO, CameraInfo,
@@ -34,22 +34,6 @@ use crate::topics::{
     TruthMessage, WIRE_VERSION,
 };
 use crate::trace::Trace;
-
-/// The runner's topics: it plays the sim (image, camera, arm state) and the run's control,
-/// and reads every node's answers. The truth (labels, onsets, intent flags) is not among them:
-/// it never travels on the bus, where a node could read it; the runner hands it to the scorer
-/// and the recorder in-process.
-pub const PARTICIPANT: Participant = Participant {
-    name: "runner",
-    subscribes: &[
-        PERCEPTION_PEOPLE,
-        INTENT_STATE,
-        ARM_COMMAND,
-        NODE_STATUS,
-        NODE_READY,
-    ],
-    publishes: &[CAMERA_IMAGE, CAMERA_INFO, ARM_STATE, RUN_CONTROL],
-};
 
 /// Lockstep or real time.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -192,7 +176,7 @@ impl Runner {
 
     /// Sends `start` until every node has answered `node/ready` for `case`; returns the reason
     /// when one does not answer within the timeout (or reports an error).
-    fn start_nodes(&self, case: &str) -> Result<Option<String>> {
+    fn start_nodes(&self, case: &str) -> Result<Option<CaseFailure>> {
         let deadline = Instant::now() + self.timeout;
         let mut ready: Vec<String> = Vec::new();
         let start = Control::Start {
@@ -207,11 +191,10 @@ impl Runner {
                     .copied()
                     .filter(|n| !ready.iter().any(|r| r == n))
                     .collect();
-                return Ok(Some(format!(
-                    "{} node: not ready within {:.1} s (not running, or not on this bus and run id)",
-                    missing.join(", "),
-                    self.timeout.as_secs_f64()
-                )));
+                return Ok(Some(CaseFailure::NotReady {
+                    nodes: missing.join(", "),
+                    seconds: self.timeout.as_secs_f64(),
+                }));
             }
             if now >= next_send {
                 self.put_json(RUN_CONTROL, &start)?;
@@ -228,13 +211,13 @@ impl Runner {
             if topic == NODE_READY {
                 let message: NodeReady = match crate::nodes::decode(NODE_READY, &payload) {
                     Ok(m) => m,
-                    Err(e) => return Ok(Some(format!("a node answered garbage: {e}"))),
+                    Err(e) => return Ok(Some(CaseFailure::garbage("a", &e))),
                 };
                 if message.version != WIRE_VERSION {
-                    return Ok(Some(format!(
-                        "{} node: speaks wire version {}, expected {WIRE_VERSION} (a node of another hri-bench version)",
-                        message.node, message.version
-                    )));
+                    return Ok(Some(CaseFailure::WireVersion {
+                        node: message.node,
+                        version: message.version,
+                    }));
                 }
                 if message.case == case && !ready.contains(&message.node) {
                     ready.push(message.node);
@@ -242,12 +225,12 @@ impl Runner {
             } else if topic == NODE_STATUS {
                 let status: NodeStatus = match crate::nodes::decode(NODE_STATUS, &payload) {
                     Ok(s) => s,
-                    Err(e) => return Ok(Some(format!("a node answered garbage: {e}"))),
+                    Err(e) => return Ok(Some(CaseFailure::garbage("a", &e))),
                 };
-                return Ok(Some(format!(
-                    "{} node failed: {}",
-                    status.node, status.error
-                )));
+                return Ok(Some(CaseFailure::NodeFailed {
+                    node: status.node,
+                    error: status.error,
+                }));
             }
         }
         Ok(None)
@@ -276,7 +259,7 @@ impl Runner {
             case.name,
             self.cases_started.fetch_add(1, Ordering::Relaxed)
         );
-        let mut failure: Option<String> = self.start_nodes(&label)?;
+        let mut failure: Option<CaseFailure> = self.start_nodes(&label)?;
         // The case itself goes into the trace first, so `replay` can score the trace again.
         if let Some(trace) = trace.as_deref_mut() {
             let bytes = serde_json::to_vec(case).map_err(|e| Error::bad_message(RUN_CASE, e))?;
@@ -292,7 +275,7 @@ impl Runner {
                 break;
             }
             if INTERRUPTED.load(Ordering::Relaxed) {
-                failure = Some(format!("interrupted at frame {k}"));
+                failure = Some(CaseFailure::Interrupted { frame: k });
                 break;
             }
             self.mark(Point::SimStart, k);
@@ -415,7 +398,7 @@ impl Runner {
         score.loop_wall_s = loop_wall_s;
         if let Some(reason) = failure {
             score.passed = false;
-            score.reasons.insert(0, reason);
+            score.reasons.insert(0, reason.to_string());
         }
         Ok(CaseRun {
             score,
@@ -510,7 +493,7 @@ impl Runner {
         deadline: Instant,
         time_ns: u64,
         mut trace: Option<&mut Trace>,
-    ) -> Result<Option<String>> {
+    ) -> Result<Option<CaseFailure>> {
         loop {
             if until.is_some_and(|f| answers.complete(f)) {
                 return Ok(None);
@@ -535,10 +518,11 @@ impl Runner {
                 } else {
                     "arm"
                 };
-                return Ok(Some(format!(
-                    "{node} node: no answer for frame {frame} within {:.1} s",
-                    self.timeout.as_secs_f64()
-                )));
+                return Ok(Some(CaseFailure::NoAnswer {
+                    node,
+                    frame,
+                    seconds: self.timeout.as_secs_f64(),
+                }));
             }
             let sample = match arrived {
                 Some(sample) => sample,
@@ -568,13 +552,14 @@ impl Runner {
                 PERCEPTION_PEOPLE | INTENT_STATE | ARM_COMMAND => {
                     let frame: FrameOf = match crate::nodes::decode(&topic, &payload) {
                         Ok(f) => f,
-                        Err(e) => return Ok(Some(format!("{node} node answered garbage: {e}"))),
+                        Err(e) => return Ok(Some(CaseFailure::garbage(node, &e))),
                     };
                     if frame.version != WIRE_VERSION {
-                        return Ok(Some(format!(
-                            "{node} node: {topic} of wire version {}, expected {WIRE_VERSION}",
-                            frame.version
-                        )));
+                        return Ok(Some(CaseFailure::TopicWireVersion {
+                            node,
+                            topic: topic.clone(),
+                            version: frame.version,
+                        }));
                     }
                     Some(
                         answers
@@ -594,7 +579,7 @@ impl Runner {
                 PERCEPTION_PEOPLE => {
                     let message: PeopleMessage = match crate::nodes::decode(&topic, &payload) {
                         Ok(m) => m,
-                        Err(e) => return Ok(Some(format!("{node} node answered garbage: {e}"))),
+                        Err(e) => return Ok(Some(CaseFailure::garbage(node, &e))),
                     };
                     answers.people.insert(message.frame);
                     answers.features.insert(
@@ -609,7 +594,7 @@ impl Runner {
                 INTENT_STATE => {
                     let message: IntentMessage = match crate::nodes::decode(&topic, &payload) {
                         Ok(m) => m,
-                        Err(e) => return Ok(Some(format!("{node} node answered garbage: {e}"))),
+                        Err(e) => return Ok(Some(CaseFailure::garbage(node, &e))),
                     };
                     if let Some(at) = answers.published_at.get(&message.frame) {
                         answers
@@ -621,7 +606,7 @@ impl Runner {
                 ARM_COMMAND => {
                     let command: ArmCommand = match crate::nodes::decode(&topic, &payload) {
                         Ok(m) => m,
-                        Err(e) => return Ok(Some(format!("{node} node answered garbage: {e}"))),
+                        Err(e) => return Ok(Some(CaseFailure::garbage(node, &e))),
                     };
                     answers.commanded.insert(command.frame);
                     answers.commands.insert(command.frame, command);
@@ -629,15 +614,91 @@ impl Runner {
                 NODE_STATUS => {
                     let status: NodeStatus = match crate::nodes::decode(&topic, &payload) {
                         Ok(s) => s,
-                        Err(e) => return Ok(Some(format!("a node answered garbage: {e}"))),
+                        Err(e) => return Ok(Some(CaseFailure::garbage("a", &e))),
                     };
-                    return Ok(Some(format!(
-                        "{} node failed: {}",
-                        status.node, status.error
-                    )));
+                    return Ok(Some(CaseFailure::NodeFailed {
+                        node: status.node,
+                        error: status.error,
+                    }));
                 }
                 _ => {}
             }
+        }
+    }
+}
+
+/// Why a case stopped before it ran to its end; its text is the first reason in the report.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum CaseFailure {
+    /// Nodes that did not answer the start of the case.
+    #[error(
+        "{nodes} node: not ready within {seconds:.1} s (not running, or not on this bus and run id)"
+    )]
+    NotReady {
+        /// Their names, comma-separated.
+        nodes: String,
+        /// The timeout.
+        seconds: f64,
+    },
+    /// A node's readiness in another wire version.
+    #[error(
+        "{node} node: speaks wire version {version}, expected {WIRE_VERSION} (a node of another hri-bench version)"
+    )]
+    WireVersion {
+        /// The node.
+        node: String,
+        /// Its version.
+        version: u16,
+    },
+    /// An answer in another wire version.
+    #[error("{node} node: {topic} of wire version {version}, expected {WIRE_VERSION}")]
+    TopicWireVersion {
+        /// The node.
+        node: &'static str,
+        /// The topic.
+        topic: String,
+        /// Its version.
+        version: u16,
+    },
+    /// An answer that does not decode (`a` when the topic names no node).
+    #[error("{node} node answered garbage: {error}")]
+    Garbage {
+        /// The node.
+        node: &'static str,
+        /// What was wrong.
+        error: String,
+    },
+    /// A node's own failure report.
+    #[error("{node} node failed: {error}")]
+    NodeFailed {
+        /// The node.
+        node: String,
+        /// Its report.
+        error: String,
+    },
+    /// No answer within the timeout (lockstep), naming the first node that did not answer.
+    #[error("{node} node: no answer for frame {frame} within {seconds:.1} s")]
+    NoAnswer {
+        /// The node.
+        node: &'static str,
+        /// The frame.
+        frame: u64,
+        /// The timeout.
+        seconds: f64,
+    },
+    /// Ctrl-C or SIGTERM.
+    #[error("interrupted at frame {frame}")]
+    Interrupted {
+        /// The frame it stopped at.
+        frame: u64,
+    },
+}
+
+impl CaseFailure {
+    fn garbage(node: &'static str, error: &impl std::fmt::Display) -> Self {
+        Self::Garbage {
+            node,
+            error: error.to_string(),
         }
     }
 }

@@ -3,7 +3,7 @@
 //! `run`, `test`, `demo`, `record`, `dataset` (full perception), `tune` and the benchmarks all
 //! come here, with the intent model given explicitly.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::time::Duration;
@@ -166,60 +166,7 @@ pub struct SuiteRun {
     pub run_id: String,
 }
 
-/// Every case under `target` (a file, a folder of files, or a folder of suite folders), the
-/// first `variants` of each file (all when `None`), without the first `skip` of them.
-pub fn load_cases(target: &Path, variants: Option<u32>, skip: u32) -> Result<Vec<Case>> {
-    if variants == Some(0) {
-        return Err(Error::invalid(
-            "--variants 0",
-            "expected at least 1 variant of each file",
-        ));
-    }
-    let mut files = Vec::new();
-    if target.is_dir() {
-        let mut entries: Vec<PathBuf> = std::fs::read_dir(target)
-            .map_err(|e| Error::io(target, "cannot list", e))?
-            .filter_map(|e| e.ok().map(|e| e.path()))
-            .collect();
-        entries.sort();
-        for entry in entries {
-            if entry.is_dir() {
-                files.extend(hri_scenarios::load_suite(&entry)?);
-            } else if entry.extension().is_some_and(|x| x == "toml") {
-                files.push(hri_scenarios::load(&entry)?);
-            }
-        }
-        if files.is_empty() {
-            return Err(Error::bad_file(
-                target,
-                "no scenario files (*.toml) here or one folder down",
-            ));
-        }
-    } else {
-        files.push(hri_scenarios::load(target)?);
-    }
-    let mut out = Vec::new();
-    for scenario in &files {
-        let mut expanded = scenario.expand();
-        if let Some(n) = variants {
-            expanded.truncate(n as usize);
-        }
-        out.extend(expanded.into_iter().skip(skip as usize));
-    }
-    if out.is_empty() {
-        return Err(Error::bad_file(
-            target,
-            format!("no case left after skipping {skip} variant(s) of each file"),
-        ));
-    }
-    Ok(out)
-}
-
-/// Frames in all of `cases`.
-#[must_use]
-pub fn total_frames(cases: &[Case]) -> u64 {
-    cases.iter().map(Case::frame_count).sum()
-}
+pub use crate::cases::{load_cases, total_frames};
 
 /// Runs `cases` through the nodes and scores them; writes the report when `options.report` is
 /// set (also when a case errors or the run is interrupted: what was scored is kept).
@@ -310,7 +257,7 @@ pub fn run_suite(
         scores,
     );
     if let Some(dir) = &options.report {
-        report.write(dir)?;
+        crate::output::write_report(&report, dir)?;
     }
     match first_error {
         Some((Some(index), error)) => {

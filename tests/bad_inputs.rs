@@ -388,7 +388,7 @@ const BAD_INPUTS: &[BadInput] = &[
             "--model",
             "{dir}/model-cut",
         ],
-        error: "error: {dir}/model-cut/weights.safetensors: cannot load the weights (a file cut short, or not this model's safetensors): SafeTensors error: incomplete metadata, file not fully covered",
+        error: "error: {dir}/model-cut/weights.safetensors: cannot load the weights (a file cut short, or not this model's safetensors): tensor gru.new_gate.hidden_transform.bias: data_offsets missing or past the end",
         code: 1,
     },
     BadInput {

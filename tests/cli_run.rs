@@ -27,8 +27,17 @@ fn out_dir(name: &str) -> PathBuf {
     dir
 }
 
+/// The binary under test: this build's, or the one `HRI_BENCH_BIN` names (CI points it at
+/// the release build without burn that `scripts/demo` ships).
+fn binary() -> PathBuf {
+    std::env::var_os("HRI_BENCH_BIN").map_or_else(
+        || PathBuf::from(env!("CARGO_BIN_EXE_hri-bench")),
+        |bin| std::fs::canonicalize(&bin).unwrap_or_else(|_| PathBuf::from(bin)),
+    )
+}
+
 fn bench(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_hri-bench"))
+    Command::new(binary())
         .args(args)
         .current_dir(package_dir())
         .output()
@@ -37,7 +46,7 @@ fn bench(args: &[&str]) -> Output {
 
 /// Runs the bench with `args`, killing it after `limit`; whether it finished in time.
 fn bench_within(args: &[&str], limit: std::time::Duration) -> bool {
-    let mut child = Command::new(env!("CARGO_BIN_EXE_hri-bench"))
+    let mut child = Command::new(binary())
         .args(args)
         .current_dir(package_dir())
         .stdout(std::process::Stdio::null())
@@ -125,12 +134,25 @@ fn demo_verdict(dir: &Path, model: Option<&Path>) -> (bool, String) {
         .to_owned();
     assert_eq!(verdict.contains("passed this case"), passed, "{verdict}");
     assert_eq!(verdict.contains("FAILED this case"), !passed, "{verdict}");
-    for file in ["report.md", "junit.xml", "demo.mcap"] {
+    for file in ["report.md", "junit.xml", "demo.mcap", "contact-sheet.png"] {
         assert!(
             std::fs::metadata(dir.join(file)).unwrap().len() > 50,
             "{file}"
         );
     }
+    // The contact sheet is a picture of the case, and the HTML report shows it.
+    let sheet = png::Decoder::new(std::io::BufReader::new(
+        std::fs::File::open(dir.join("contact-sheet.png")).unwrap(),
+    ))
+    .read_info()
+    .unwrap();
+    assert!(sheet.info().width >= 1000 && sheet.info().height >= 600);
+    assert_eq!(
+        report(dir)["scenarios"][0]["contact_sheet"],
+        "contact-sheet.png"
+    );
+    let html = std::fs::read_to_string(dir.join("report.html")).unwrap();
+    assert!(html.contains("src=\"contact-sheet.png\""), "{html}");
     let trace = bench(&["trace", "check", dir.join("demo.mcap").to_str().unwrap()]);
     assert!(
         trace.status.success(),
@@ -165,35 +187,57 @@ fn the_demo_runs_end_to_end_and_states_the_verdict_of_its_report() {
     );
 }
 
+/// Writes the reference detectors into `dir` (`hri-bench fixtures`); returns their folder.
+fn fixtures_in(dir: &Path) -> PathBuf {
+    let fixtures = dir.join("fixtures");
+    let written = bench(&["fixtures", fixtures.to_str().unwrap()]);
+    assert!(
+        written.status.success(),
+        "{}",
+        String::from_utf8_lossy(&written.stderr)
+    );
+    fixtures
+}
+
+/// What the bench does with a decision, whatever the detector: the always-on reference
+/// detector (a known behaviour, unlike a trained model's) decides on the approaching person,
+/// the arm greets them, the verdict and the exit status agree, and the trace replays to the
+/// same decisions and opens in the official MCAP reader.
 #[test]
-fn direct_approach_is_detected_the_arm_greets_and_the_trace_opens() {
+fn a_decision_makes_the_arm_greet_and_the_trace_replays_and_opens() {
     let dir = out_dir("direct");
+    let always_on = fixtures_in(&dir).join("always-on.onnx");
+    let always_on = always_on.to_str().unwrap();
     let trace = dir.join("trace.mcap");
     let output = bench(&[
         "run",
         "scenarios/suites/library/direct-approach.toml",
         "--variants",
         "1",
+        "--model",
+        always_on,
         "--report",
         dir.to_str().unwrap(),
         "--record",
         trace.to_str().unwrap(),
     ]);
     let stdout = String::from_utf8_lossy(&output.stdout);
-    assert!(
-        output.status.success(),
-        "{stdout}\n{}",
-        String::from_utf8_lossy(&output.stderr)
-    );
     let live = report(&dir);
     let scenario = &live["scenarios"][0];
-    assert_eq!(scenario["passed"], true, "{scenario}");
-    let person = &scenario["people"][0];
-    assert_eq!(person["detected"], true);
-    assert_eq!(person["false_alarm"], false);
-    let latency = person["onset_latency_ms"].as_f64().unwrap();
-    assert!((-1000.0..=2000.0).contains(&latency), "{latency} ms");
-    assert!(person["response_latency_ms"].as_f64().unwrap() >= latency);
+    // In view 2.5–3.5 s before the onset, always-on decides early: the case must fail, and
+    // `run`'s exit status is that verdict.
+    assert_eq!(scenario["passed"], false, "{scenario}");
+    assert!(!output.status.success(), "{stdout}");
+    assert!(
+        scenario["reasons"]
+            .to_string()
+            .contains("early false alarm"),
+        "{}",
+        scenario["reasons"]
+    );
+    let decisions = scenario["decisions"].as_array().unwrap();
+    assert!(!decisions.is_empty(), "{scenario}");
+    assert_eq!(decisions[0]["person"], 0, "{scenario}");
     for file in ["report.md", "junit.xml"] {
         assert!(
             std::fs::metadata(dir.join(file)).unwrap().len() > 50,
@@ -201,35 +245,33 @@ fn direct_approach_is_detected_the_arm_greets_and_the_trace_opens() {
         );
     }
 
-    // Replaying the trace with the same model reproduces the live decision frame for frame.
+    // Replaying the trace with the same detector reproduces the live decisions frame for frame.
     let replay_dir = dir.join("replay");
     let replay = bench(&[
         "replay",
         trace.to_str().unwrap(),
+        "--model",
+        always_on,
         "--report",
         replay_dir.to_str().unwrap(),
     ]);
     assert!(
-        replay.status.success(),
+        String::from_utf8_lossy(&replay.stderr).contains("error: 1 of 1 scenarios failed"),
         "{}",
         String::from_utf8_lossy(&replay.stderr)
     );
     let replayed = report(&replay_dir);
-    assert_eq!(
-        replayed["scenarios"][0]["people"][0]["onset_latency_ms"],
-        person["onset_latency_ms"]
-    );
+    assert_eq!(replayed["scenarios"][0]["decisions"], scenario["decisions"]);
     assert_eq!(
         replayed["perception"],
         "fp32, faces every 3 frames, followed on crops, detector every 15 frames, front face model"
     );
 
-    // Replay takes the perception flags of `run`, and its report names them. Another
-    // perception may fail the case (the default model was trained on the default's rows), so
-    // only a scored case is asserted here; the determinism replays below must pass.
-    let replay_scored = |name: &str, flags: &[&str]| {
+    // Replay takes the perception flags of `run`, and its report names them; with another
+    // perception the decisions may differ, so only a scored case is asserted here.
+    let replay_with = |name: &str, flags: &[&str]| {
         let out = dir.join(name);
-        let mut args = vec!["replay", trace.to_str().unwrap()];
+        let mut args = vec!["replay", trace.to_str().unwrap(), "--model", always_on];
         args.extend_from_slice(flags);
         args.extend(["--report", out.to_str().unwrap()]);
         let replay = bench(&args);
@@ -238,12 +280,7 @@ fn direct_approach_is_detected_the_arm_greets_and_the_trace_opens() {
             replay.status.success() || stderr.contains("error: 1 of 1 scenarios failed"),
             "{stderr}"
         );
-        (replay.status.success(), report(&out))
-    };
-    let replay_with = |name: &str, flags: &[&str]| {
-        let (passed, report) = replay_scored(name, flags);
-        assert!(passed, "{name}: {}", report["scenarios"][0]["reasons"]);
-        report
+        report(&out)
     };
     let every_network_on_every_frame = [
         "--face-refresh",
@@ -254,7 +291,7 @@ fn direct_approach_is_detected_the_arm_greets_and_the_trace_opens() {
         "back",
     ];
     assert_eq!(
-        replay_scored("replay-full", &every_network_on_every_frame).1["perception"],
+        replay_with("replay-full", &every_network_on_every_frame)["perception"],
         "fp32"
     );
 
@@ -288,12 +325,15 @@ fn direct_approach_is_detected_the_arm_greets_and_the_trace_opens() {
             "from mcap.reader import make_reader\n",
             "r = make_reader(open(sys.argv[1], 'rb'))\n",
             "s = r.get_summary()\n",
-            "counts = {}\n",
+            "counts, behaviours = {}, set()\n",
             "for schema, channel, message in r.iter_messages():\n",
-            "    json.loads(message.data)\n",
+            "    data = json.loads(message.data)\n",
             "    counts[channel.topic] = counts.get(channel.topic, 0) + 1\n",
+            "    if channel.topic == '/arm/command':\n",
+            "        behaviours.add(data.get('behaviour'))\n",
             "print(json.dumps({'channels': sorted(c.topic for c in s.channels.values()),\n",
-            "    'counts': counts, 'schemas': sorted(x.name for x in s.schemas.values())}))\n",
+            "    'counts': counts, 'schemas': sorted(x.name for x in s.schemas.values()),\n",
+            "    'behaviours': sorted(b for b in behaviours if b)}))\n",
         ))
         .arg(&trace)
         .output()
@@ -304,6 +344,11 @@ fn direct_approach_is_detected_the_arm_greets_and_the_trace_opens() {
         String::from_utf8_lossy(&check.stderr)
     );
     let seen: Value = serde_json::from_slice(&check.stdout).unwrap();
+    // The arm answered the decision by greeting.
+    assert!(
+        seen["behaviours"].to_string().contains("\"greet\""),
+        "the arm never greeted: {seen}"
+    );
     for topic in [
         "/camera/image",
         "/camera/annotations",
@@ -371,27 +416,38 @@ fn direct_approach_is_detected_the_arm_greets_and_the_trace_opens() {
     }
 }
 
+/// A pass-by is scored: a detector that always says "intent" raises a false alarm on the
+/// passer, one that never does passes (reference detectors: a known behaviour).
 #[test]
-fn a_pass_by_raises_no_alarm() {
+fn a_pass_by_is_scored_and_an_alarm_on_the_passer_fails_it() {
     let dir = out_dir("pass-by");
-    let output = bench(&[
-        "run",
-        "scenarios/suites/library/pass-by.toml",
-        "--variants",
-        "1",
-        "--report",
-        dir.to_str().unwrap(),
-    ]);
-    let report = report(&dir);
-    let person = &report["scenarios"][0]["people"][0];
+    let fixtures = fixtures_in(&dir);
+    let run_with = |detector: &str| {
+        let out = dir.join(detector);
+        let output = bench(&[
+            "run",
+            "scenarios/suites/library/pass-by.toml",
+            "--variants",
+            "1",
+            "--model",
+            fixtures.join(format!("{detector}.onnx")).to_str().unwrap(),
+            "--report",
+            out.to_str().unwrap(),
+        ]);
+        (output.status.success(), report(&out))
+    };
+    let (passed, never) = run_with("never-on");
+    let person = &never["scenarios"][0]["people"][0];
     assert_eq!(person["intends"], false);
-    assert_eq!(person["false_alarm"], false, "{report}");
+    assert_eq!(person["false_alarm"], false, "{never}");
     assert!(person["onset_latency_ms"].is_null());
-    assert!(
-        output.status.success(),
-        "{}",
-        String::from_utf8_lossy(&output.stdout)
+    assert!(passed, "{never}");
+    let (passed, always) = run_with("always-on");
+    assert_eq!(
+        always["scenarios"][0]["people"][0]["false_alarm"], true,
+        "{always}"
     );
+    assert!(!passed, "{always}");
 }
 
 #[test]
@@ -446,7 +502,7 @@ fn a_killed_perception_node_fails_the_scenario_with_a_reason() {
     let port = 20000 + (std::process::id() % 20000);
     let endpoint = format!("tcp/127.0.0.1:{port}");
     let started = Instant::now();
-    let mut runner = Command::new(env!("CARGO_BIN_EXE_hri-bench"))
+    let mut runner = Command::new(binary())
         .args([
             "run",
             file.to_str().unwrap(),
@@ -469,7 +525,7 @@ fn a_killed_perception_node_fails_the_scenario_with_a_reason() {
         .spawn()
         .unwrap();
     std::thread::sleep(Duration::from_secs(2));
-    let mut node = Command::new(env!("CARGO_BIN_EXE_hri-bench"))
+    let mut node = Command::new(binary())
         .args([
             "node",
             "perception",
@@ -570,7 +626,7 @@ fn ctrl_c_still_writes_the_report_and_a_complete_trace() {
     let file = dir.join("long.toml");
     std::fs::write(&file, SHORT.replace("duration = 4.0", "duration = 120.0")).unwrap();
     let trace = dir.join("t.mcap");
-    let mut child = Command::new(env!("CARGO_BIN_EXE_hri-bench"))
+    let mut child = Command::new(binary())
         .args([
             "run",
             file.to_str().unwrap(),
@@ -884,7 +940,7 @@ fn a_trace_cut_by_kill_9_is_read_up_to_the_cut_and_replayed() {
         std::fs::write(suite.join(format!("{name}.toml")), scenario).unwrap();
     }
     let trace = dir.join("t.mcap");
-    let mut recorder = Command::new(env!("CARGO_BIN_EXE_hri-bench"))
+    let mut recorder = Command::new(binary())
         .args(["record", suite.to_str().unwrap(), "--out"])
         .arg(&trace)
         .current_dir(package_dir())

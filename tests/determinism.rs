@@ -60,7 +60,7 @@ fn two_recordings_and_a_replay_carry_the_same_messages() {
     // One person walks toward the robot for 3 s, intending to interact.
     std::fs::write(&file, common::walk_up("determinism-walk", 5, 4.0, 0.3)).unwrap();
     let cases = hri_bench::suite::load_cases(&file, Some(1), 0).unwrap();
-    let model = hri_bench::default_model::ensure(&ProgressBar::hidden()).unwrap();
+    let model = hri_bench::default_model::ensure().unwrap();
     let record = |name: &str| {
         let path = dir.join(name);
         let mut options = SuiteOptions::new(model.clone());

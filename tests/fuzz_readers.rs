@@ -223,10 +223,11 @@ fn bus_messages() {
     }
 }
 
-/// A small valid trace: one case, three 8×6 frames with truth and people.
-fn small_trace() -> Vec<u8> {
+/// A small valid trace: one case, three 8×6 frames with truth and people. Each test names its
+/// own file: tests run in parallel, and one writing the file another reads made both flaky.
+fn small_trace(name: &str) -> Vec<u8> {
     let dir = scratch("trace");
-    let path = dir.join("seed.mcap");
+    let path = dir.join(format!("{name}.mcap"));
     let case = hri_scenarios::load_str(
         "name = \"tiny\"\nduration = 1.0\n[[person]]\nstart = { x = 3.0, y = 0.0 }\n",
         Path::new("tiny.toml"),
@@ -269,7 +270,7 @@ fn small_trace() -> Vec<u8> {
 
 #[test]
 fn mcap_traces() {
-    let seed = small_trace();
+    let seed = small_trace("fuzzed");
     let (cases, check) = hri_bench::trace::read_trace_bytes(Path::new("seed.mcap"), &seed).unwrap();
     assert_eq!((cases.len(), check.frames, check.finished), (1, 3, true));
     fuzz("MCAP trace", &seed, cases_for_heavy(), |bytes| {
@@ -283,7 +284,7 @@ fn mcap_traces() {
 /// fuzzing; the reader now bounds record lengths by the file's size.
 #[test]
 fn mcap_huge_lengths_do_not_allocate() {
-    let seed = small_trace();
+    let seed = small_trace("huge-lengths");
     let mut damaged_reads = 0;
     for at in 0..seed.len().saturating_sub(8) {
         let mut bytes = seed.clone();
@@ -355,9 +356,10 @@ fn detector_files() {
     });
 }
 
-/// A tiny trained model of each kind, saved once.
-fn model_folders() -> &'static (PathBuf, PathBuf) {
-    static FOLDERS: OnceLock<(PathBuf, PathBuf)> = OnceLock::new();
+/// A tiny trained GRU, saved once, with the normaliser and windows it was trained on.
+fn model_folders() -> &'static (PathBuf, hri_intent::Normalizer, Vec<hri_intent::Window>) {
+    static FOLDERS: OnceLock<(PathBuf, hri_intent::Normalizer, Vec<hri_intent::Window>)> =
+        OnceLock::new();
     FOLDERS.get_or_init(|| {
         let dir = scratch("models");
         let rows = rows();
@@ -380,10 +382,21 @@ fn model_folders() -> &'static (PathBuf, PathBuf) {
             hri_intent::train(&config, normalizer.clone(), &windows, &options, |_, _| {}).unwrap();
         let intent = dir.join("intent");
         model.save(&intent).unwrap();
+        (intent, normalizer, windows)
+    })
+}
+
+/// A MINT-RVAE folder (the `burn` feature's), trained for an epoch on the rows of
+/// [`model_folders`].
+#[cfg(feature = "burn")]
+fn rvae_folder() -> &'static Path {
+    static FOLDER: OnceLock<PathBuf> = OnceLock::new();
+    FOLDER.get_or_init(|| {
+        let (_, normalizer, windows) = model_folders();
         let rvae = hri_intent::rvae::train_rvae(
             &hri_intent::rvae::RvaeConfig::default(),
-            normalizer,
-            &windows,
+            normalizer.clone(),
+            windows,
             &hri_intent::rvae::RvaeTrainOptions {
                 epochs: 1,
                 ..hri_intent::rvae::RvaeTrainOptions::default()
@@ -391,9 +404,9 @@ fn model_folders() -> &'static (PathBuf, PathBuf) {
             |_, _| {},
         )
         .unwrap();
-        let rvae_dir = dir.join("rvae");
+        let rvae_dir = scratch("rvae-model").join("rvae");
         rvae.save(&rvae_dir).unwrap();
-        (intent, rvae_dir)
+        rvae_dir
     })
 }
 
@@ -414,7 +427,7 @@ fn fuzz_folder(name: &str, folder: &Path, file: &str, load: impl Fn(&Path)) {
 
 #[test]
 fn intent_model_folders() {
-    let (intent, _) = model_folders();
+    let (intent, _, _) = model_folders();
     let load = |dir: &Path| {
         let _ = hri_intent::TrainedModel::load(dir);
     };
@@ -423,9 +436,10 @@ fn intent_model_folders() {
     fuzz_folder("intent weights", intent, "weights.safetensors", load);
 }
 
+#[cfg(feature = "burn")]
 #[test]
 fn mint_rvae_folders() {
-    let (_, rvae) = model_folders();
+    let rvae = rvae_folder();
     let load = |dir: &Path| {
         let _ = hri_intent::rvae::TrainedRvae::load(dir);
     };

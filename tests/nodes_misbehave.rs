@@ -52,7 +52,7 @@ fn run_with(fault: Fault, tag: &str) -> Vec<String> {
         .unwrap();
     }
     let cases = load_cases(&suite, Some(1), 0).unwrap();
-    let model = hri_bench::default_model::ensure(&ProgressBar::hidden()).unwrap();
+    let model = hri_bench::default_model::ensure().unwrap();
     let endpoint = common::free_endpoint();
     let run = format!("misbehave-{tag}-{}", std::process::id());
     let mut options = SuiteOptions::new(model);

@@ -18,7 +18,7 @@ fn every_frame_of_a_serial_case_passes_every_point_and_the_score_is_unchanged() 
     let file = dir.join("short.toml");
     std::fs::write(&file, common::walk_up("timeline", 4, 3.5, 0.2)).unwrap();
     let cases = load_cases(&file, Some(1), 0).unwrap();
-    let model = hri_bench::default_model::ensure(&ProgressBar::hidden()).unwrap();
+    let model = hri_bench::default_model::ensure().unwrap();
 
     let plain = SuiteOptions::new(model.clone());
     let without = run_suite("timeline-off", &cases, &plain, &ProgressBar::hidden()).unwrap();

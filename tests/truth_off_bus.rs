@@ -38,7 +38,7 @@ fn an_outside_session_sees_no_label_or_onset() {
     let file = dir.join("short.toml");
     std::fs::write(&file, common::walk_up("truth-off-bus", 9, 3.5, 0.2)).unwrap();
     let cases = load_cases(&file, Some(1), 0).unwrap();
-    let model = hri_bench::default_model::ensure(&ProgressBar::hidden()).unwrap();
+    let model = hri_bench::default_model::ensure().unwrap();
     // A free loopback port for the run's listener.
     let endpoint = common::free_endpoint();
     let run_id = format!("truth-test-{}", std::process::id());

@@ -10,7 +10,7 @@ use hri_intent::rvae::{
     FRAME_DIM, RvaeConfig, RvaeEngine, RvaeTrainOptions, train_rvae_on_threads,
 };
 use hri_intent::{
-    Architecture, IntentStream, ModelConfig, Normalizer, TrainOptions, train, windows,
+    Architecture, GruEngine, IntentStream, ModelConfig, Normalizer, TrainOptions, train, windows,
 };
 use indicatif::ProgressBar;
 use serde::Serialize;
@@ -116,6 +116,8 @@ fn run_peer(python: &Path, windows: &Path, count: usize, threads: usize) -> Resu
 pub struct Row {
     /// Backbone.
     pub architecture: Architecture,
+    /// What trained and ran it: `hand-written pass` or `burn`.
+    pub engine: &'static str,
     /// Hidden size.
     pub hidden: usize,
     /// One training epoch, windows/s.
@@ -182,12 +184,15 @@ pub fn measure(options: &IntentBenchOptions, progress: &ProgressBar) -> Result<I
     let normalizer = Normalizer::fit(&all)?;
     let mut training = windows(&group_tracks(&all), WINDOW, &normalizer);
     training.truncate(args.windows.max(1));
-    progress.set_length(5);
+    progress.set_length(6);
     let mut table = Vec::new();
-    for architecture in [
-        Architecture::Gru,
-        Architecture::Lstm,
-        Architecture::Transformer,
+    // The GRU twice: on its hand-written pass (every build's engine) and on burn, the
+    // reference it replaced, trained and streamed in the same run.
+    for (architecture, gru_engine) in [
+        (Architecture::Gru, GruEngine::Backprop),
+        (Architecture::Gru, GruEngine::Burn),
+        (Architecture::Lstm, GruEngine::Burn),
+        (Architecture::Transformer, GruEngine::Burn),
     ] {
         let config = ModelConfig::paper(architecture, InputVariant::Multimodal);
         progress.set_message(format!(
@@ -196,6 +201,7 @@ pub fn measure(options: &IntentBenchOptions, progress: &ProgressBar) -> Result<I
         ));
         let options = TrainOptions {
             epochs: 1,
+            gru_engine,
             ..TrainOptions::default()
         };
         let start = Instant::now();
@@ -213,6 +219,11 @@ pub fn measure(options: &IntentBenchOptions, progress: &ProgressBar) -> Result<I
         full.sort_by(f64::total_cmp);
         table.push(Row {
             architecture,
+            engine: if architecture == Architecture::Gru && gru_engine == GruEngine::Backprop {
+                "hand-written pass"
+            } else {
+                "burn"
+            },
             hidden: config.hidden,
             train_windows_per_second,
             stream_median_us_per_frame: full[full.len() / 2],

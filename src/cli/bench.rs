@@ -272,12 +272,13 @@ fn intent(args: &IntentBenchArgs) -> anyhow::Result<()> {
         return Ok(());
     };
     println!(
-        "intent benchmark: pose+emotion (58 inputs), T = {WINDOW}, batch 64; the GRU on its hand-written pass, the LSTM and the Transformer on burn's flex CPU backend"
+        "intent benchmark: pose+emotion (58 inputs), T = {WINDOW}, batch 64; the GRU on its hand-written pass (every build's) and on burn (the reference), the LSTM and the Transformer on burn's flex CPU backend"
     );
     for row in &report.backbones {
         println!(
-            "  {:<12} hidden {:>3}: training {:>7.0} windows/s; streaming {:>7.0} µs/frame median, {:>7.0} p90",
+            "  {:<12} {:<18} hidden {:>3}: training {:>7.0} windows/s; streaming {:>7.0} µs/frame median, {:>7.0} p90",
             format!("{:?}", row.architecture),
+            row.engine,
             row.hidden,
             row.train_windows_per_second,
             row.stream_median_us_per_frame,
@@ -413,7 +414,7 @@ fn perception(args: &PerceptionBenchArgs) -> anyhow::Result<()> {
 }
 
 fn scenario(args: &ScenarioBenchArgs) -> anyhow::Result<()> {
-    let model = default_model::resolve_with_progress(args.model.as_deref())?;
+    let model = default_model::resolve(args.model.as_deref())?;
     let options = ScenarioBenchOptions {
         cases: args.cases,
         frames: args.frames,
@@ -496,7 +497,7 @@ fn soak(args: &SoakArgs) -> anyhow::Result<()> {
     let options = hri_bench::bench::soak::SoakOptions {
         oracle_cases: args.oracle_cases,
         perception_cases: args.perception_cases,
-        model: default_model::resolve_with_progress(args.model.as_deref())?,
+        model: default_model::resolve(args.model.as_deref())?,
     };
     if let Some(out) = &args.out {
         hri_bench::error::create_dir(out)?;

@@ -62,7 +62,7 @@ pub fn run(args: &CompareArgs) -> anyhow::Result<()> {
     let baseline = read_report(&args.baseline)?;
     let new = read_report(&args.new)?;
     let comparison = compare(&baseline, &new, thresholds, args.allow_different_settings)?;
-    comparison.write(&args.report)?;
+    hri_bench::output::write_comparison(&comparison, &args.report)?;
     print!("{}", comparison.markdown());
     println!(
         "\nwrote {} (compare.json, compare.md, junit.xml, report.html)",

@@ -47,7 +47,7 @@ pub fn run(args: &DatasetArgs) -> anyhow::Result<()> {
         bar.finish_and_clear();
         rows?
     } else {
-        let model = default_model::resolve_with_progress(args.model.as_deref())?;
+        let model = default_model::resolve(args.model.as_deref())?;
         let bar = progress::bar(total_frames(&cases), "dataset");
         let options = SuiteOptions {
             jobs: args.jobs,

@@ -14,7 +14,9 @@ mod run;
 mod trace;
 mod tune;
 
-use clap::{Parser, Subcommand};
+use std::path::PathBuf;
+
+use clap::{Args, Parser, Subcommand};
 
 /// Test bench for human–robot interaction intent detection: a simulated MyCobot 320 arm with
 /// a camera, scripted people, real perception and intent networks, onset scoring.
@@ -168,4 +170,30 @@ impl log::Log for StderrLogger {
     }
 
     fn flush(&self) {}
+}
+
+/// The decision rule of every command that runs or scores a detector: τ and k_run, or a
+/// detector file from `hri-bench tune`; one [`hri_intent::DetectorConfig`] either way.
+#[derive(Debug, Clone, Args)]
+pub struct DetectorArgs {
+    /// Decision threshold τ.
+    #[arg(long, default_value_t = 0.5)]
+    tau: f64,
+    /// Consecutive frames ≥ τ for a decision (paper: 7).
+    #[arg(long, default_value_t = hri_intent::features::K_RUN)]
+    k_run: usize,
+    /// Detector settings file written by `hri-bench tune` (overrides --tau and --k-run).
+    #[arg(long)]
+    detector: Option<PathBuf>,
+}
+
+impl DetectorArgs {
+    /// The settings, checked.
+    pub fn config(&self) -> anyhow::Result<hri_intent::DetectorConfig> {
+        Ok(hri_bench::tune::detector_config(
+            self.detector.as_deref(),
+            self.tau,
+            self.k_run,
+        )?)
+    }
 }

@@ -5,11 +5,11 @@ use std::path::PathBuf;
 use anyhow::bail;
 use clap::Args;
 use hri_bench::bus::BusConfig;
+use hri_bench::default_model;
 use hri_bench::nodes::{
     ArmConfig, NODE_NAMES, NodeContext, join, spawn_arm, spawn_intent, spawn_perception,
 };
 use hri_bench::runner::stop_flag;
-use hri_bench::{default_model, tune};
 
 use super::run::PerceptionArgs;
 
@@ -26,18 +26,12 @@ pub struct NodeArgs {
     /// Intent model folder (intent node).
     #[arg(long)]
     model: Option<PathBuf>,
-    /// τ (intent node).
-    #[arg(long, default_value_t = 0.5)]
-    tau: f64,
-    /// k_run (intent node).
-    #[arg(long, default_value_t = 7)]
-    k_run: usize,
-    /// Detector settings file written by `hri-bench tune` (intent node; overrides τ, k_run).
-    #[arg(long)]
-    detector: Option<PathBuf>,
     /// Perception node: threads, precision, face refresh.
     #[command(flatten)]
     perception: PerceptionArgs,
+    /// Intent node: the decision rule.
+    #[command(flatten)]
+    rule: super::DetectorArgs,
 }
 
 pub fn run(args: &NodeArgs) -> anyhow::Result<()> {
@@ -68,8 +62,8 @@ pub fn run(args: &NodeArgs) -> anyhow::Result<()> {
             spawn_perception(context, config)?
         }
         "intent" => {
-            let model = default_model::resolve_with_progress(args.model.as_deref())?;
-            let detector = tune::detector_config(args.detector.as_deref(), args.tau, args.k_run)?;
+            let model = default_model::resolve(args.model.as_deref())?;
+            let detector = args.rule.config()?;
             spawn_intent(context, model, detector)?
         }
         _ => spawn_arm(context, ArmConfig::default())?,

@@ -5,7 +5,7 @@ use std::path::PathBuf;
 
 use anyhow::bail;
 use clap::Args;
-use hri_bench::{default_model, progress, tune};
+use hri_bench::{default_model, progress};
 
 use super::run::PerceptionArgs;
 
@@ -16,15 +16,6 @@ pub struct ReplayArgs {
     /// Intent model: a folder or an `*.onnx` file (default: the bench's default model).
     #[arg(long)]
     model: Option<PathBuf>,
-    /// Decision threshold τ.
-    #[arg(long, default_value_t = 0.5)]
-    tau: f64,
-    /// Consecutive frames ≥ τ.
-    #[arg(long, default_value_t = 7)]
-    k_run: usize,
-    /// Detector settings file written by `hri-bench tune` (overrides --tau and --k-run).
-    #[arg(long)]
-    detector: Option<PathBuf>,
     /// Folder for report.json, report.md, junit.xml.
     #[arg(long)]
     report: Option<PathBuf>,
@@ -33,11 +24,13 @@ pub struct ReplayArgs {
     record: Option<PathBuf>,
     #[command(flatten)]
     perception: PerceptionArgs,
+    #[command(flatten)]
+    rule: super::DetectorArgs,
 }
 
 pub fn run(args: &ReplayArgs) -> anyhow::Result<()> {
-    let model = default_model::resolve_with_progress(args.model.as_deref())?;
-    let detector = tune::detector_config(args.detector.as_deref(), args.tau, args.k_run)?;
+    let model = default_model::resolve(args.model.as_deref())?;
+    let detector = args.rule.config()?;
     let perception = args.perception.settings()?;
     let bar = progress::bar(0, "replay");
     let report = hri_bench::replay::replay(
@@ -59,7 +52,7 @@ pub fn run(args: &ReplayArgs) -> anyhow::Result<()> {
         );
     }
     if let Some(dir) = &args.report {
-        report.write(dir)?;
+        hri_bench::output::write_report(&report, dir)?;
     }
     print!("{}", report.markdown());
     if !report.passed() {

@@ -97,7 +97,7 @@ pub fn run(args: &TuneArgs) -> anyhow::Result<()> {
     };
     hri_bench::error::create_dir(&args.out)?;
     let models = if args.model.is_empty() {
-        vec![default_model::resolve_with_progress(None)?]
+        vec![default_model::resolve(None)?]
     } else {
         args.model.clone()
     };

@@ -40,6 +40,27 @@ pub struct Participant {
     pub publishes: &'static [&'static str],
 }
 
+/// The runner's topics: it plays the sim (image, camera, arm state) and the run's control,
+/// and reads every node's answers. The truth (labels, onsets, intent flags) is not among them:
+/// it never travels on the bus, where a node could read it; the runner hands it to the scorer
+/// and the recorder in-process.
+pub const RUNNER: Participant = Participant {
+    name: "runner",
+    subscribes: &[
+        topics::PERCEPTION_PEOPLE,
+        topics::INTENT_STATE,
+        topics::ARM_COMMAND,
+        NODE_STATUS,
+        NODE_READY,
+    ],
+    publishes: &[
+        topics::CAMERA_IMAGE,
+        topics::CAMERA_INFO,
+        topics::ARM_STATE,
+        RUN_CONTROL,
+    ],
+};
+
 /// The three nodes, in the order the runner starts them.
 pub const NODES: [Participant; 3] = [
     perception::PARTICIPANT,
@@ -68,11 +89,7 @@ pub struct TopicFlow {
 /// and case, which it is handed in-process).
 #[must_use]
 pub fn topic_flows() -> Vec<TopicFlow> {
-    let participants: Vec<Participant> = NODES
-        .iter()
-        .copied()
-        .chain([crate::runner::PARTICIPANT])
-        .collect();
+    let participants: Vec<Participant> = NODES.iter().copied().chain([RUNNER]).collect();
     topics::TOPICS
         .iter()
         .map(|(topic, message, _)| TopicFlow {
@@ -291,7 +308,7 @@ mod tests {
     #[test]
     fn every_topic_has_a_publisher_and_every_declared_topic_is_known() {
         let known: Vec<&str> = topics::TOPICS.iter().map(|t| t.0).collect();
-        for participant in NODES.iter().chain([&crate::runner::PARTICIPANT]) {
+        for participant in NODES.iter().chain([&RUNNER]) {
             for topic in participant.subscribes.iter().chain(participant.publishes) {
                 assert!(known.contains(topic), "{}: {topic}", participant.name);
             }

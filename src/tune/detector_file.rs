@@ -20,24 +20,7 @@ pub fn config_snippet(best: &Evaluation, why: &str) -> String {
 #[serde(deny_unknown_fields)]
 pub struct DetectorFile {
     /// Settings.
-    pub detector: DetectorSection,
-}
-
-/// `[detector]`.
-#[derive(Debug, Clone, Copy, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct DetectorSection {
-    /// τ.
-    pub tau: f64,
-    /// k_run.
-    pub k_run: usize,
-    /// Window.
-    #[serde(default = "default_window")]
-    pub window: usize,
-}
-
-fn default_window() -> usize {
-    hri_intent::features::WINDOW
+    pub detector: hri_intent::DetectorConfig,
 }
 
 /// Reads a detector config snippet.
@@ -56,11 +39,7 @@ pub fn read_detector(path: &std::path::Path) -> Result<hri_intent::DetectorConfi
             .unwrap_or((1, 1));
         Error::bad_file(path, format!("{line}:{column}: {}", e.message().trim()))
     })?;
-    let config = hri_intent::DetectorConfig {
-        tau: file.detector.tau,
-        k_run: file.detector.k_run,
-        window: file.detector.window,
-    };
+    let config = file.detector;
     config
         .validate()
         .map_err(|e| Error::bad_file(path, e.to_string()))?;

@@ -8,9 +8,7 @@ mod detector_file;
 mod report;
 mod traces;
 
-pub use detector_file::{
-    DetectorFile, DetectorSection, config_snippet, detector_config, read_detector,
-};
+pub use detector_file::{DetectorFile, config_snippet, detector_config, read_detector};
 pub use report::{TuneOptions, TuneOutcome, write_report};
 pub use traces::{TraceSource, person_traces};
 
@@ -48,22 +46,11 @@ impl PersonTrace {
     }
 }
 
-/// One setting of the decision rule.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct Setting {
-    /// τ.
-    pub tau: f64,
-    /// Consecutive frames ≥ τ.
-    pub k_run: usize,
-    /// Sequence window, frames.
-    pub window: usize,
-}
-
 /// What a setting achieves over the traces.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Evaluation {
     /// The setting.
-    pub setting: Setting,
+    pub setting: DetectorConfig,
     /// Detected / people with intent (`None` without any).
     pub detection_rate: Option<f64>,
     /// Median signed onset latency of detections, s.
@@ -84,7 +71,7 @@ pub struct Evaluation {
 
 /// Every frame at which the intent node's detector ([`OnlineDetector`]) starts deciding on
 /// `probabilities` under `setting` (each rising edge: every decision counts).
-fn decisions(probabilities: &[Option<f64>], setting: Setting) -> Vec<usize> {
+fn decisions(probabilities: &[Option<f64>], setting: DetectorConfig) -> Vec<usize> {
     let config = DetectorConfig {
         tau: setting.tau,
         k_run: setting.k_run,
@@ -105,7 +92,7 @@ pub(crate) fn percentile(sorted: &[f64], q: f64) -> Option<f64> {
 
 /// Scores one setting over every trace.
 #[must_use]
-pub fn evaluate(traces: &[PersonTrace], setting: Setting) -> Evaluation {
+pub fn evaluate(traces: &[PersonTrace], setting: DetectorConfig) -> Evaluation {
     let (mut intending, mut detected, mut false_alarms) = (0usize, 0usize, 0usize);
     let mut latencies = Vec::new();
     let mut minutes = 0.0;
@@ -408,7 +395,7 @@ mod tests {
         // the blip (4 frames) is a false alarm; 12 s of traces in all → 5 per minute.
         let e = evaluate(
             &traces,
-            Setting {
+            DetectorConfig {
                 tau: 0.5,
                 k_run: 3,
                 window: 15,
@@ -432,7 +419,7 @@ mod tests {
         // k_run = 5: the blip no longer alarms; decisions at frame 17.
         let e = evaluate(
             &traces,
-            Setting {
+            DetectorConfig {
                 tau: 0.5,
                 k_run: 5,
                 window: 15,
@@ -443,7 +430,7 @@ mod tests {
         // τ above every probability: nothing detected.
         let e = evaluate(
             &traces,
-            Setting {
+            DetectorConfig {
                 tau: 0.95,
                 k_run: 1,
                 window: 15,
@@ -461,7 +448,7 @@ mod tests {
             for k in 1..=15 {
                 all.push(evaluate(
                     &traces,
-                    Setting {
+                    DetectorConfig {
                         tau,
                         k_run: k,
                         window: 15,
@@ -525,7 +512,7 @@ mod tests {
         traces[0].probabilities[16] = None;
         let e = evaluate(
             &traces[..1],
-            Setting {
+            DetectorConfig {
                 tau: 0.5,
                 k_run: 5,
                 window: 15,

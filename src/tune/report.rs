@@ -10,8 +10,8 @@ use std::time::Instant;
 use indicatif::ProgressBar;
 
 use super::{
-    Constraint, Evaluation, PersonTrace, Setting, aligned_at_onset, config_snippet, evaluate,
-    pareto_front, precision_recall, recommend, roc_points,
+    Constraint, Evaluation, PersonTrace, aligned_at_onset, config_snippet, evaluate, pareto_front,
+    precision_recall, recommend, roc_points,
 };
 use crate::error::{Error, Result};
 use crate::plot::{Series, escape, line_chart, svg_to_png};
@@ -118,7 +118,7 @@ pub fn write_report(
         for &tau in taus.iter() {
             for &k_run in k_runs.iter() {
                 for &window in windows.iter() {
-                    settings.push(Setting { tau, k_run, window });
+                    settings.push(hri_intent::DetectorConfig { tau, k_run, window });
                 }
             }
         }
