@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Quantise MoveNet MultiPose and BlazeFace to int8 with ONNX Runtime's own tools.
 
-Called by `hri-bench` (`hri_bench::quantized`) inside the runtime venv that `scripts/setup`
+Called by `hri-bench` (`hri_bench::running::quantized`) inside the runtime venv that `scripts/setup`
 installs (onnxruntime 1.32 and onnx 1.23), on calibration frames the sim rendered and the head
 regions the fp32 pipeline searched for faces in. Writes, into OUT_DIR:
 

@@ -1,6 +1,9 @@
 //! `hri-bench`: the command line of the bench. It parses arguments, shows progress and prints;
 //! the loop itself is the `hri_bench` library.
 
+// Long functions are split along their steps: one screen a function.
+#![warn(clippy::too_many_lines)]
+
 mod cli;
 
 use std::process::ExitCode;
@@ -13,7 +16,7 @@ fn main() -> ExitCode {
     cli::install_logger(args.verbose);
     // Ctrl-C: stop at the next frame, write the report and finish the trace (indexed, valid).
     let _ = ctrlc::set_handler(|| {
-        hri_bench::runner::INTERRUPTED.store(true, std::sync::atomic::Ordering::Relaxed);
+        hri_bench::running::runner::INTERRUPTED.store(true, std::sync::atomic::Ordering::Relaxed);
     });
     match cli::run(args) {
         Ok(()) => ExitCode::SUCCESS,

@@ -15,9 +15,9 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use hri_bench::digest::Digest;
 use hri_bench::progress::ProgressBar;
-use hri_bench::suite::{SuiteOptions, run_suite};
+use hri_bench::running::suite::{SuiteOptions, run_suite};
+use hri_bench::wire::digest::Digest;
 
 mod common;
 
@@ -59,8 +59,8 @@ fn two_recordings_and_a_replay_carry_the_same_messages() {
     let file = dir.join("walk.toml");
     // One person walks toward the robot for 3 s, intending to interact.
     std::fs::write(&file, common::walk_up("determinism-walk", 5, 4.0, 0.3)).unwrap();
-    let cases = hri_bench::suite::load_cases(&file, Some(1), 0).unwrap();
-    let model = hri_bench::default_model::ensure().unwrap();
+    let cases = hri_bench::running::suite::load_cases(&file, Some(1), 0).unwrap();
+    let model = hri_bench::models::default_model::ensure().unwrap();
     let record = |name: &str| {
         let path = dir.join(name);
         let mut options = SuiteOptions::new(model.clone());
@@ -91,7 +91,7 @@ fn two_recordings_and_a_replay_carry_the_same_messages() {
     );
     // The person's score, without the one wall-clock figure in it (the compute-inclusive
     // latency adds the frame's measured processing time).
-    let person = |r: &hri_bench::report::Report| {
+    let person = |r: &hri_bench::reporting::report::Report| {
         let mut p = r.scenarios[0].people[0].clone();
         p.onset_latency_with_compute_ms = None;
         p
@@ -101,11 +101,11 @@ fn two_recordings_and_a_replay_carry_the_same_messages() {
     // The replay reruns perception and intent on A's frames: every channel it writes again
     // carries the same messages as A's.
     let replayed = dir.join("replay.mcap");
-    let (report_r, _) = hri_bench::replay::replay(
+    let (report_r, _) = hri_bench::running::replay::replay(
         &a,
         &model,
         hri_intent::DetectorConfig::default(),
-        &hri_bench::quantized::PerceptionSettings::default(),
+        &hri_bench::running::quantized::PerceptionSettings::default(),
         Some(&replayed),
         &ProgressBar::hidden(),
     )

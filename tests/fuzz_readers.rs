@@ -166,21 +166,21 @@ fn urdf_files() {
 
 #[test]
 fn frame_headers() {
-    let header = hri_bench::topics::FrameHeader {
+    let header = hri_bench::wire::topics::FrameHeader {
         frame: 7,
         time_ns: 466_666_667,
         width: 4,
         height: 2,
     };
-    let seed = hri_bench::topics::encode_frame(&header, &[9; 24]);
+    let seed = hri_bench::wire::topics::encode_frame(&header, &[9; 24]);
     fuzz("camera/image header", &seed, cases() * 4, |bytes| {
-        let _ = hri_bench::topics::decode_frame(bytes);
+        let _ = hri_bench::wire::topics::decode_frame(bytes);
     });
 }
 
 #[test]
 fn bus_messages() {
-    use hri_bench::topics::*;
+    use hri_bench::wire::topics::*;
     let seeds: Vec<(&str, String)> = vec![
         (
             CAMERA_INFO,
@@ -234,30 +234,30 @@ fn small_trace(name: &str) -> Vec<u8> {
     )
     .unwrap()
     .case(0);
-    let mut trace = hri_bench::trace::Trace::create(&path).unwrap();
+    let mut trace = hri_bench::wire::trace::Trace::create(&path).unwrap();
     trace
         .record(
-            hri_bench::topics::RUN_CASE,
+            hri_bench::wire::topics::RUN_CASE,
             &serde_json::to_vec(&case).unwrap(),
             0,
         )
         .unwrap();
     for frame in 0..3u64 {
         let time_ns = frame * 66_666_667;
-        let header = hri_bench::topics::FrameHeader {
+        let header = hri_bench::wire::topics::FrameHeader {
             frame,
             time_ns,
             width: 8,
             height: 6,
         };
-        let image = hri_bench::topics::encode_frame(&header, &[frame as u8; 8 * 6 * 3]);
+        let image = hri_bench::wire::topics::encode_frame(&header, &[frame as u8; 8 * 6 * 3]);
         trace
-            .record(hri_bench::topics::CAMERA_IMAGE, &image, time_ns)
+            .record(hri_bench::wire::topics::CAMERA_IMAGE, &image, time_ns)
             .unwrap();
         let truth = serde_json::json!({"version": 2, "frame": frame, "time": time_ns as f64 / 1e9, "people": []});
         trace
             .record(
-                hri_bench::topics::TRUTH_PEOPLE,
+                hri_bench::wire::topics::TRUTH_PEOPLE,
                 truth.to_string().as_bytes(),
                 time_ns,
             )
@@ -271,10 +271,11 @@ fn small_trace(name: &str) -> Vec<u8> {
 #[test]
 fn mcap_traces() {
     let seed = small_trace("fuzzed");
-    let (cases, check) = hri_bench::trace::read_trace_bytes(Path::new("seed.mcap"), &seed).unwrap();
+    let (cases, check) =
+        hri_bench::wire::trace::read_trace_bytes(Path::new("seed.mcap"), &seed).unwrap();
     assert_eq!((cases.len(), check.frames, check.finished), (1, 3, true));
     fuzz("MCAP trace", &seed, cases_for_heavy(), |bytes| {
-        let _ = hri_bench::trace::read_trace_bytes(Path::new("fuzz.mcap"), bytes);
+        let _ = hri_bench::wire::trace::read_trace_bytes(Path::new("fuzz.mcap"), bytes);
     });
 }
 
@@ -289,7 +290,7 @@ fn mcap_huge_lengths_do_not_allocate() {
     for at in 0..seed.len().saturating_sub(8) {
         let mut bytes = seed.clone();
         bytes[at..at + 8].copy_from_slice(&0x6161_6161_6161_6161u64.to_le_bytes());
-        match hri_bench::trace::read_trace_bytes(Path::new("huge.mcap"), &bytes) {
+        match hri_bench::wire::trace::read_trace_bytes(Path::new("huge.mcap"), &bytes) {
             Ok((_, check)) if check.lost.is_some() => damaged_reads += 1,
             Ok(_) => {}
             Err(e) => {
@@ -352,7 +353,7 @@ fn detector_files() {
     let target = scratch("detector").join("detector.toml");
     fuzz("detector file", seed, cases(), |bytes| {
         std::fs::write(&target, bytes).unwrap();
-        let _ = hri_bench::tune::read_detector(&target);
+        let _ = hri_bench::tools::tune::read_detector(&target);
     });
 }
 

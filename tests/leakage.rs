@@ -7,8 +7,8 @@
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 
-use hri_bench::default_model::{self, TRAINING_CASES_FILE, TrainingCase};
-use hri_bench::suite::load_cases;
+use hri_bench::models::default_model::{self, TRAINING_CASES_FILE, TrainingCase};
+use hri_bench::running::suite::load_cases;
 
 fn repository(relative: &str) -> PathBuf {
     PathBuf::from(

@@ -13,8 +13,8 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 
 use hri_bench::progress::ProgressBar;
-use hri_bench::suite::{SuiteOptions, load_cases, run_suite};
-use hri_bench::topics::{self, Control, NodeReady};
+use hri_bench::running::suite::{SuiteOptions, load_cases, run_suite};
+use hri_bench::wire::topics::{self, Control, NodeReady};
 use zenoh::Wait;
 
 const SHORT: &str = r#"name = "misbehave"
@@ -52,7 +52,7 @@ fn run_with(fault: Fault, tag: &str) -> Vec<String> {
         .unwrap();
     }
     let cases = load_cases(&suite, Some(1), 0).unwrap();
-    let model = hri_bench::default_model::ensure().unwrap();
+    let model = hri_bench::models::default_model::ensure().unwrap();
     let endpoint = common::free_endpoint();
     let run = format!("misbehave-{tag}-{}", std::process::id());
     let mut options = SuiteOptions::new(model);
@@ -69,8 +69,8 @@ fn run_with(fault: Fault, tag: &str) -> Vec<String> {
     let done = Arc::new(AtomicBool::new(false));
     let stop = done.clone();
     if let Fault::CannotLoad = fault {
-        let node = hri_bench::nodes::spawn_intent(
-            hri_bench::nodes::NodeContext {
+        let node = hri_bench::running::nodes::spawn_intent(
+            hri_bench::running::nodes::NodeContext {
                 session,
                 run,
                 stop: done.clone(),

@@ -6,7 +6,7 @@
 
 #![allow(clippy::unwrap_used)] // a panic is how a test reports failure
 
-use hri_bench::suite::load_cases;
+use hri_bench::running::suite::load_cases;
 use hri_intent::features::{K_RUN, WINDOW};
 use hri_scenarios::Deadline;
 use hri_sim::World;

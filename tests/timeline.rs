@@ -1,4 +1,4 @@
-//! The lockstep timeline (`hri_bench::timeline`): a short case run with every node in this
+//! The lockstep timeline (`hri_bench::running::timeline`): a short case run with every node in this
 //! process marks each frame at every point of the loop, so `bench scenario` can say where a
 //! serial frame's time went; and it changes nothing the case scores.
 #![allow(clippy::unwrap_used)]
@@ -6,8 +6,8 @@
 use std::sync::Arc;
 
 use hri_bench::progress::ProgressBar;
-use hri_bench::suite::{SuiteOptions, load_cases, run_suite};
-use hri_bench::timeline::{LEG_NAMES, Timeline};
+use hri_bench::running::suite::{SuiteOptions, load_cases, run_suite};
+use hri_bench::running::timeline::{LEG_NAMES, Timeline};
 
 mod common;
 
@@ -18,7 +18,7 @@ fn every_frame_of_a_serial_case_passes_every_point_and_the_score_is_unchanged() 
     let file = dir.join("short.toml");
     std::fs::write(&file, common::walk_up("timeline", 4, 3.5, 0.2)).unwrap();
     let cases = load_cases(&file, Some(1), 0).unwrap();
-    let model = hri_bench::default_model::ensure().unwrap();
+    let model = hri_bench::models::default_model::ensure().unwrap();
 
     let plain = SuiteOptions::new(model.clone());
     let without = run_suite("timeline-off", &cases, &plain, &ProgressBar::hidden()).unwrap();
@@ -43,7 +43,7 @@ fn every_frame_of_a_serial_case_passes_every_point_and_the_score_is_unchanged() 
 
     // The marks read the clock only: the same case scores the same with and without them
     // (all but the latency plus each frame's measured compute time, which is the clock's).
-    let score = |run: &hri_bench::suite::SuiteRun| {
+    let score = |run: &hri_bench::running::suite::SuiteRun| {
         let s = &run.report.scenarios[0];
         let mut people = serde_json::to_value(&s.people).unwrap();
         for person in people.as_array_mut().unwrap() {

@@ -10,9 +10,9 @@ mod common;
 
 use std::sync::{Arc, Mutex};
 
-use hri_bench::nodes::{ArmConfig, NodeContext, spawn_arm};
 use hri_bench::progress::ProgressBar;
-use hri_bench::suite::{SuiteOptions, load_cases, run_suite};
+use hri_bench::running::nodes::{ArmConfig, NodeContext, spawn_arm};
+use hri_bench::running::suite::{SuiteOptions, load_cases, run_suite};
 use zenoh::Wait;
 
 /// JSON keys that would give the answers away.
@@ -38,7 +38,7 @@ fn an_outside_session_sees_no_label_or_onset() {
     let file = dir.join("short.toml");
     std::fs::write(&file, common::walk_up("truth-off-bus", 9, 3.5, 0.2)).unwrap();
     let cases = load_cases(&file, Some(1), 0).unwrap();
-    let model = hri_bench::default_model::ensure().unwrap();
+    let model = hri_bench::models::default_model::ensure().unwrap();
     // A free loopback port for the run's listener.
     let endpoint = common::free_endpoint();
     let run_id = format!("truth-test-{}", std::process::id());
@@ -72,14 +72,14 @@ fn an_outside_session_sees_no_label_or_onset() {
         NodeContext {
             session: outside.clone(),
             run: run_id.clone(),
-            stop: hri_bench::runner::stop_flag(),
+            stop: hri_bench::running::runner::stop_flag(),
             timeline: None,
         },
         ArmConfig::default(),
     )
     .unwrap();
     let run = runner.join().unwrap().unwrap();
-    hri_bench::nodes::join("arm", arm).unwrap();
+    hri_bench::running::nodes::join("arm", arm).unwrap();
     assert_eq!(run.report.scenarios.len(), 1);
     assert!(
         run.report.scenarios[0]

@@ -1,16 +1,17 @@
-//! `hri-bench bench …`: rerunnable speed measurements (the library's [`hri_bench::bench`]),
+//! `hri-bench bench …`: rerunnable speed measurements (the library's [`hri_bench::tools::bench`]),
 //! printed as text or as JSON alone on stdout (`--json`).
 
 use std::path::PathBuf;
 
 use clap::{Args, Subcommand};
+use hri_bench::models::default_model;
+use hri_bench::progress;
 #[cfg(feature = "burn")]
-use hri_bench::bench::intent::IntentBenchOptions;
-use hri_bench::bench::perception::PerceptionBenchOptions;
-use hri_bench::bench::physics::PhysicsOptions;
-use hri_bench::bench::render::RenderBenchOptions;
-use hri_bench::bench::scenario::ScenarioBenchOptions;
-use hri_bench::{default_model, progress};
+use hri_bench::tools::bench::intent::IntentBenchOptions;
+use hri_bench::tools::bench::perception::PerceptionBenchOptions;
+use hri_bench::tools::bench::physics::PhysicsOptions;
+use hri_bench::tools::bench::render::RenderBenchOptions;
+use hri_bench::tools::bench::scenario::ScenarioBenchOptions;
 #[cfg(feature = "burn")]
 use hri_intent::features::WINDOW;
 use hri_perception::Precision;
@@ -188,7 +189,7 @@ fn physics(args: &PhysicsArgs) -> anyhow::Result<()> {
         rate: args.rate,
     };
     let Some(report) = measured("physics (ms)", args.json, |bar| {
-        hri_bench::bench::physics::measure_physics(&options, bar)
+        hri_bench::tools::bench::physics::measure_physics(&options, bar)
     })?
     else {
         return Ok(());
@@ -220,7 +221,7 @@ fn render(args: &RenderBenchArgs) -> anyhow::Result<()> {
         no_peer: args.no_peer,
     };
     let Some(report) = measured("render (frames)", args.json, |bar| {
-        hri_bench::bench::render::measure(&options, bar)
+        hri_bench::tools::bench::render::measure(&options, bar)
     })?
     else {
         return Ok(());
@@ -266,7 +267,7 @@ fn intent(args: &IntentBenchArgs) -> anyhow::Result<()> {
         no_peer: args.no_peer,
     };
     let Some(report) = measured("intent", args.json, |bar| {
-        hri_bench::bench::intent::measure(&options, bar)
+        hri_bench::tools::bench::intent::measure(&options, bar)
     })?
     else {
         return Ok(());
@@ -323,12 +324,12 @@ fn perception(args: &PerceptionBenchArgs) -> anyhow::Result<()> {
         precisions: args.precision.clone(),
     };
     let Some(report) = measured("perception", args.json, |bar| {
-        let rows = hri_bench::bench::perception::measure(&options, bar)?;
+        let rows = hri_bench::tools::bench::perception::measure(&options, bar)?;
         let accuracy = if args.no_accuracy {
             Vec::new()
         } else {
             bar.set_prefix("accuracy");
-            hri_bench::bench::perception::accuracy(&options.precisions, bar)?
+            hri_bench::tools::bench::perception::accuracy(&options.precisions, bar)?
                 .into_iter()
                 .map(|(precision, a)| {
                     json!({"precision": precision.name(), "pck_0_2": a.pck(),
@@ -422,7 +423,7 @@ fn scenario(args: &ScenarioBenchArgs) -> anyhow::Result<()> {
         model,
     };
     if let Some(out) = measured("scenario", args.json, |bar| {
-        hri_bench::bench::scenario::measure(&options, bar)
+        hri_bench::tools::bench::scenario::measure(&options, bar)
     })? {
         for (key, value) in out.iter().filter(|(_, v)| !v.is_object()) {
             println!("{key:<28} {value}");
@@ -448,7 +449,7 @@ fn print_legs(key: &str, value: &serde_json::Value) {
         number(&value["bus"]),
     );
     let total = number(&value["total"]);
-    for leg in hri_bench::timeline::LEG_NAMES {
+    for leg in hri_bench::running::timeline::LEG_NAMES {
         let ms = number(&value[leg]);
         println!("  {leg:<26} {ms:>7.2} ms {:>5.1} %", 100.0 * ms / total);
     }
@@ -494,7 +495,7 @@ fn print_stage_shares(key: &str, value: &serde_json::Value) {
 }
 
 fn soak(args: &SoakArgs) -> anyhow::Result<()> {
-    let options = hri_bench::bench::soak::SoakOptions {
+    let options = hri_bench::tools::bench::soak::SoakOptions {
         oracle_cases: args.oracle_cases,
         perception_cases: args.perception_cases,
         model: default_model::resolve(args.model.as_deref())?,
@@ -503,11 +504,11 @@ fn soak(args: &SoakArgs) -> anyhow::Result<()> {
         hri_bench::error::create_dir(out)?;
     }
     let bar = progress::bar(0, "soak");
-    let report = hri_bench::bench::soak::measure(&options, &bar);
+    let report = hri_bench::tools::bench::soak::measure(&options, &bar);
     bar.finish_and_clear();
     let report = report?;
     if let Some(out) = &args.out {
-        hri_bench::bench::soak::write(&report, out)?;
+        hri_bench::tools::bench::soak::write(&report, out)?;
     }
     if args.json {
         println!("{}", serde_json::to_string_pretty(&report)?);
@@ -557,5 +558,5 @@ fn soak(args: &SoakArgs) -> anyhow::Result<()> {
 
 #[cfg(not(feature = "burn"))]
 fn intent(_: &IntentBenchArgs) -> anyhow::Result<()> {
-    Err(hri_bench::training::without_burn("`hri-bench bench intent`").into())
+    Err(hri_bench::models::training::without_burn("`hri-bench bench intent`").into())
 }

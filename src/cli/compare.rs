@@ -5,7 +5,7 @@ use std::path::PathBuf;
 
 use anyhow::bail;
 use clap::Args;
-use hri_bench::compare::{Thresholds, compare, read_report};
+use hri_bench::reporting::compare::{Thresholds, compare, read_report};
 
 #[derive(Debug, Args)]
 pub struct CompareArgs {
@@ -62,7 +62,7 @@ pub fn run(args: &CompareArgs) -> anyhow::Result<()> {
     let baseline = read_report(&args.baseline)?;
     let new = read_report(&args.new)?;
     let comparison = compare(&baseline, &new, thresholds, args.allow_different_settings)?;
-    hri_bench::output::write_comparison(&comparison, &args.report)?;
+    hri_bench::reporting::output::write_comparison(&comparison, &args.report)?;
     print!("{}", comparison.markdown());
     println!(
         "\nwrote {} (compare.json, compare.md, junit.xml, report.html)",

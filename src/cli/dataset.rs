@@ -3,9 +3,10 @@
 use std::path::PathBuf;
 
 use clap::Args;
-use hri_bench::dataset::{oracle_rows, perception_rows};
-use hri_bench::suite::{SuiteOptions, load_cases, total_frames};
-use hri_bench::{default_model, progress};
+use hri_bench::models::dataset::{oracle_rows, perception_rows};
+use hri_bench::models::default_model;
+use hri_bench::progress;
+use hri_bench::running::suite::{SuiteOptions, load_cases, total_frames};
 
 #[derive(Debug, Args)]
 pub struct DatasetArgs {
@@ -20,7 +21,7 @@ pub struct DatasetArgs {
     #[arg(long)]
     oracle: bool,
     /// Keypoint noise, as a fraction of the box height (oracle mode).
-    #[arg(long, default_value_t = hri_bench::dataset::DEFAULT_ORACLE_NOISE)]
+    #[arg(long, default_value_t = hri_bench::models::dataset::DEFAULT_ORACLE_NOISE)]
     noise: f64,
     /// Only the first N variants of each file.
     #[arg(long)]

@@ -4,14 +4,15 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, bail};
 use clap::{Args, Subcommand, ValueEnum};
+use hri_bench::models::default_model;
 #[cfg(feature = "burn")]
-use hri_bench::plot;
-#[cfg(feature = "burn")]
-use hri_bench::training::fit_rvae;
+use hri_bench::models::training::fit_rvae;
 #[cfg(not(feature = "burn"))]
-use hri_bench::training::without_burn;
-use hri_bench::training::{Augmentation, TrainRequest, train_on_rows};
-use hri_bench::{default_model, progress};
+use hri_bench::models::training::without_burn;
+use hri_bench::models::training::{Augmentation, TrainRequest, train_on_rows};
+use hri_bench::progress;
+#[cfg(feature = "burn")]
+use hri_bench::reporting::plot;
 use hri_intent::data::{FrameRow, group_tracks, read_rows};
 #[cfg(feature = "burn")]
 use hri_intent::data::{write_csv, write_jsonl};

@@ -101,10 +101,10 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Node(args) => node::run(&args),
         Command::Topics => {
             println!(
-                "keys are hri/<run-id>/<topic>, wire version {}; see src/topics.rs for the format",
-                hri_bench::topics::WIRE_VERSION
+                "keys are hri/<run-id>/<topic>, wire version {}; see src/wire/topics.rs for the format",
+                hri_bench::wire::topics::WIRE_VERSION
             );
-            for flow in hri_bench::nodes::topic_flows() {
+            for flow in hri_bench::running::nodes::topic_flows() {
                 let publishers = if flow.publishers.is_empty() {
                     "recorder (in-process)".to_owned()
                 } else {
@@ -126,7 +126,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         }
         Command::Bench(command) => bench::run(command),
         Command::Fixtures { out } => {
-            for file in hri_bench::fixtures::write_detectors(&out)? {
+            for file in hri_bench::running::fixtures::write_detectors(&out)? {
                 println!("{}", file.display());
             }
             Ok(())
@@ -190,7 +190,7 @@ pub struct DetectorArgs {
 impl DetectorArgs {
     /// The settings, checked.
     pub fn config(&self) -> anyhow::Result<hri_intent::DetectorConfig> {
-        Ok(hri_bench::tune::detector_config(
+        Ok(hri_bench::tools::tune::detector_config(
             self.detector.as_deref(),
             self.tau,
             self.k_run,

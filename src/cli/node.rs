@@ -4,12 +4,12 @@ use std::path::PathBuf;
 
 use anyhow::bail;
 use clap::Args;
-use hri_bench::bus::BusConfig;
-use hri_bench::default_model;
-use hri_bench::nodes::{
+use hri_bench::models::default_model;
+use hri_bench::running::nodes::{
     ArmConfig, NODE_NAMES, NodeContext, join, spawn_arm, spawn_intent, spawn_perception,
 };
-use hri_bench::runner::stop_flag;
+use hri_bench::running::runner::stop_flag;
+use hri_bench::wire::bus::BusConfig;
 
 use super::run::PerceptionArgs;
 

@@ -58,7 +58,7 @@ pub fn config(
             ..RuntimeConfig::default()
         },
         pose_format,
-        ..hri_bench::quantized::config_with_progress(precision)?
+        ..hri_bench::running::quantized::config_with_progress(precision)?
     };
     if let Some(path) = pose_model {
         config.pose_model = path;
@@ -143,7 +143,7 @@ pub fn run(args: &PerceiveArgs) -> anyhow::Result<()> {
         }
     }
     if let Some(path) = &args.draw {
-        hri_bench::snapshot::draw_people(&frame, &people)
+        hri_bench::running::snapshot::draw_people(&frame, &people)
             .write_png(path)
             .with_context(|| format!("writing --draw {}", path.display()))?;
     }

@@ -6,7 +6,7 @@ use std::time::Instant;
 
 use anyhow::Context;
 use clap::Args;
-use hri_bench::snapshot::{SnapshotOptions, render_people};
+use hri_bench::running::snapshot::{SnapshotOptions, render_people};
 use serde::Serialize;
 
 #[derive(Debug, Args)]

@@ -5,7 +5,8 @@ use std::path::PathBuf;
 
 use anyhow::bail;
 use clap::Args;
-use hri_bench::{default_model, progress};
+use hri_bench::models::default_model;
+use hri_bench::progress;
 
 use super::run::PerceptionArgs;
 
@@ -33,7 +34,7 @@ pub fn run(args: &ReplayArgs) -> anyhow::Result<()> {
     let detector = args.rule.config()?;
     let perception = args.perception.settings()?;
     let bar = progress::bar(0, "replay");
-    let report = hri_bench::replay::replay(
+    let report = hri_bench::running::replay::replay(
         &args.trace,
         &model,
         detector,
@@ -52,7 +53,7 @@ pub fn run(args: &ReplayArgs) -> anyhow::Result<()> {
         );
     }
     if let Some(dir) = &args.report {
-        hri_bench::output::write_report(&report, dir)?;
+        hri_bench::reporting::output::write_report(&report, dir)?;
     }
     print!("{}", report.markdown());
     if !report.passed() {

@@ -203,7 +203,7 @@ fn info(args: &InfoArgs) -> anyhow::Result<()> {
 
 fn demo(args: &DemoArgs) -> anyhow::Result<()> {
     let model = load_model(args.urdf.as_deref(), &args.model)?;
-    let report = hri_bench::bench::robot::run_demo(model, args.rate, args.settle)?;
+    let report = hri_bench::tools::bench::robot::run_demo(model, args.rate, args.settle)?;
     if args.json {
         println!("{}", serde_json::to_string_pretty(&report)?);
         return Ok(());

@@ -5,13 +5,13 @@ use std::time::Duration;
 
 use anyhow::bail;
 use clap::Args;
-use hri_bench::default_model;
-use hri_bench::nodes::ArmConfig;
+use hri_bench::models::default_model;
 use hri_bench::progress;
-use hri_bench::quantized::PerceptionSettings;
-use hri_bench::report::Report;
-use hri_bench::runner::{Mode, run_id};
-use hri_bench::suite::{SuiteOptions, SuiteRun, load_cases, run_suite, total_frames};
+use hri_bench::reporting::report::Report;
+use hri_bench::running::nodes::ArmConfig;
+use hri_bench::running::quantized::PerceptionSettings;
+use hri_bench::running::runner::{Mode, run_id};
+use hri_bench::running::suite::{SuiteOptions, SuiteRun, load_cases, run_suite, total_frames};
 use hri_perception::Precision;
 
 /// Lockstep or real time.
@@ -64,7 +64,7 @@ impl PerceptionArgs {
             face_model: self.face_model,
         };
         settings.validate()?;
-        hri_bench::quantized::config_with_progress(self.precision)?;
+        hri_bench::running::quantized::config_with_progress(self.precision)?;
         Ok(settings)
     }
 }
@@ -329,12 +329,12 @@ pub fn demo(args: &DemoArgs) -> anyhow::Result<()> {
     // The picture of what happened, from the trace alone, shown in report.html too.
     let sheet = "contact-sheet.png";
     if let (Some(recorded), Some(scored)) = (
-        hri_bench::trace::read_trace(&trace)?.first(),
+        hri_bench::wire::trace::read_trace(&trace)?.first(),
         report.scenarios.first_mut(),
     ) {
-        hri_bench::contact_sheet::write(recorded, &args.report.join(sheet))?;
+        hri_bench::reporting::contact_sheet::write(recorded, &args.report.join(sheet))?;
         scored.contact_sheet = Some(sheet.to_owned());
-        hri_bench::output::write_report(&report, &args.report)?;
+        hri_bench::reporting::output::write_report(&report, &args.report)?;
     }
     println!(
         "\nreport: {} (report.json, report.md, junit.xml, report.html, {sheet}); trace: {} (open it in Foxglove Studio)",

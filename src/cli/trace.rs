@@ -36,7 +36,7 @@ pub fn run(command: &TraceCommand) -> anyhow::Result<()> {
         TraceCommand::Check { file, json } => (file, json),
         TraceCommand::Sheet { file, out, case } => return sheet(file, out, case.as_deref()),
     };
-    let check = hri_bench::trace::check_trace(file)?;
+    let check = hri_bench::wire::trace::check_trace(file)?;
     if *json {
         println!("{}", serde_json::to_string_pretty(&check)?);
     } else {
@@ -70,7 +70,7 @@ pub fn run(command: &TraceCommand) -> anyhow::Result<()> {
 }
 
 fn sheet(file: &std::path::Path, out: &std::path::Path, only: Option<&str>) -> anyhow::Result<()> {
-    let cases = hri_bench::trace::read_trace(file)?;
+    let cases = hri_bench::wire::trace::read_trace(file)?;
     hri_bench::error::create_dir(out)?;
     let mut drawn = 0;
     for case in cases
@@ -79,9 +79,9 @@ fn sheet(file: &std::path::Path, out: &std::path::Path, only: Option<&str>) -> a
     {
         let name = format!(
             "contact-sheet-{}.png",
-            hri_bench::contact_sheet::file_stem(&case.case.name)
+            hri_bench::reporting::contact_sheet::file_stem(&case.case.name)
         );
-        hri_bench::contact_sheet::write(case, &out.join(&name))?;
+        hri_bench::reporting::contact_sheet::write(case, &out.join(&name))?;
         println!("{}", out.join(&name).display());
         drawn += 1;
     }

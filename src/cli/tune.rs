@@ -6,11 +6,12 @@ use std::path::PathBuf;
 
 use anyhow::bail;
 use clap::Args;
-use hri_bench::suite::{SuiteOptions, load_cases, total_frames};
-use hri_bench::tune::{
+use hri_bench::models::default_model;
+use hri_bench::progress;
+use hri_bench::running::suite::{SuiteOptions, load_cases, total_frames};
+use hri_bench::tools::tune::{
     Constraint, TraceSource, TuneOptions, parse_range, person_traces, write_report,
 };
-use hri_bench::{default_model, progress};
 
 #[derive(Debug, Args)]
 pub struct TuneArgs {
@@ -70,7 +71,11 @@ fn name_of(model: &std::path::Path) -> String {
         .map_or_else(|| "model".to_owned(), |n| n.to_string_lossy().into_owned())
 }
 
-pub fn run(args: &TuneArgs) -> anyhow::Result<()> {
+/// The τ, k_run and window values to sweep, and the constraint a recommendation must meet.
+type SweepGrid = (Vec<f64>, Vec<usize>, Vec<usize>, Constraint);
+
+/// The grid to sweep and the constraint, checked.
+fn sweep_grid(args: &TuneArgs) -> anyhow::Result<SweepGrid> {
     let taus = parse_range(&args.tau, "tau")?;
     let k_runs: Vec<usize> = parse_range(&args.k_run, "k-run")?
         .into_iter()
@@ -95,62 +100,11 @@ pub fn run(args: &TuneArgs) -> anyhow::Result<()> {
         (None, Some(l)) => Constraint::MaxLatency(seconds(l)?),
         (None, None) => Constraint::MaxFalseAlarmsPerMin(0.1),
     };
-    hri_bench::error::create_dir(&args.out)?;
-    let models = if args.model.is_empty() {
-        vec![default_model::resolve(None)?]
-    } else {
-        args.model.clone()
-    };
-    let cases = load_cases(&args.suite, args.variants, 0)?;
-    let validation_cases = match &args.validate {
-        Some(path) => Some(load_cases(path, args.variants, 0)?),
-        None => None,
-    };
-    let mut traces = Vec::new();
-    let mut validation = Vec::new();
-    for model in &models {
-        let name = name_of(model);
-        let source = if args.oracle {
-            TraceSource::Oracle {
-                model: model.clone(),
-                noise: hri_bench::dataset::DEFAULT_ORACLE_NOISE,
-            }
-        } else {
-            TraceSource::Suite(Box::new(SuiteOptions::new(model.clone())))
-        };
-        let bar = progress::bar(total_frames(&cases), &format!("traces of {name}"));
-        let cache = args.out.join(format!("traces-{name}.json"));
-        let recorded = person_traces(&cases, &source, Some(&cache), &bar);
-        bar.finish_and_clear();
-        let (recorded, reused) = recorded?;
-        if reused {
-            eprintln!("traces: reusing {}", cache.display());
-        }
-        traces.push((name.clone(), recorded));
-        if let Some(held) = &validation_cases {
-            let bar = progress::bar(total_frames(held), &format!("validation traces of {name}"));
-            let cache = args.out.join(format!("traces-{name}-validation.json"));
-            let recorded = person_traces(held, &source, Some(&cache), &bar);
-            bar.finish_and_clear();
-            validation.push(recorded?.0);
-        }
-    }
-    let options = TuneOptions {
-        suite: args.suite.display().to_string(),
-        taus,
-        k_runs,
-        windows,
-        constraint,
-        out: args.out.clone(),
-        validation: args
-            .validate
-            .as_ref()
-            .map(|p| (p.display().to_string(), validation)),
-    };
-    let bar = progress::bar(0, "sweep");
-    let outcome = write_report(&options, &traces, &bar);
-    bar.finish_and_clear();
-    let outcome = outcome?;
+    Ok((taus, k_runs, windows, constraint))
+}
+
+/// One line per model with its recommendation, then how it did out of sample.
+fn print_outcome(args: &TuneArgs, outcome: &hri_bench::tools::tune::TuneOutcome) {
     for model in &outcome.models {
         println!(
             "{}: {} traces, {} settings swept in {:.3} s; Pareto front {} settings; recommended ({}): {}",
@@ -192,6 +146,67 @@ pub fn run(args: &TuneArgs) -> anyhow::Result<()> {
             _ => {}
         }
     }
+}
+
+pub fn run(args: &TuneArgs) -> anyhow::Result<()> {
+    let (taus, k_runs, windows, constraint) = sweep_grid(args)?;
+    hri_bench::error::create_dir(&args.out)?;
+    let models = if args.model.is_empty() {
+        vec![default_model::resolve(None)?]
+    } else {
+        args.model.clone()
+    };
+    let cases = load_cases(&args.suite, args.variants, 0)?;
+    let validation_cases = match &args.validate {
+        Some(path) => Some(load_cases(path, args.variants, 0)?),
+        None => None,
+    };
+    let mut traces = Vec::new();
+    let mut validation = Vec::new();
+    for model in &models {
+        let name = name_of(model);
+        let source = if args.oracle {
+            TraceSource::Oracle {
+                model: model.clone(),
+                noise: hri_bench::models::dataset::DEFAULT_ORACLE_NOISE,
+            }
+        } else {
+            TraceSource::Suite(Box::new(SuiteOptions::new(model.clone())))
+        };
+        let bar = progress::bar(total_frames(&cases), &format!("traces of {name}"));
+        let cache = args.out.join(format!("traces-{name}.json"));
+        let recorded = person_traces(&cases, &source, Some(&cache), &bar);
+        bar.finish_and_clear();
+        let (recorded, reused) = recorded?;
+        if reused {
+            eprintln!("traces: reusing {}", cache.display());
+        }
+        traces.push((name.clone(), recorded));
+        if let Some(held) = &validation_cases {
+            let bar = progress::bar(total_frames(held), &format!("validation traces of {name}"));
+            let cache = args.out.join(format!("traces-{name}-validation.json"));
+            let recorded = person_traces(held, &source, Some(&cache), &bar);
+            bar.finish_and_clear();
+            validation.push(recorded?.0);
+        }
+    }
+    let options = TuneOptions {
+        suite: args.suite.display().to_string(),
+        taus,
+        k_runs,
+        windows,
+        constraint,
+        out: args.out.clone(),
+        validation: args
+            .validate
+            .as_ref()
+            .map(|p| (p.display().to_string(), validation)),
+    };
+    let bar = progress::bar(0, "sweep");
+    let outcome = write_report(&options, &traces, &bar);
+    bar.finish_and_clear();
+    let outcome = outcome?;
+    print_outcome(args, &outcome);
     println!("report: {}", outcome.report.display());
     Ok(())
 }

@@ -5,7 +5,7 @@
 
 use std::time::Duration;
 
-use hri_bench::bus::BusConfig;
+use hri_bench::wire::bus::BusConfig;
 
 /// A 3 s scenario: one person starts `x` m in front of the robot, `y` m to its side, looks at
 /// it and walks up to 2 m from it, intending to interact.

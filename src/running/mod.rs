@@ -1,0 +1,14 @@
+//! Running cases: scenario files as cases, the frame loop and its nodes, suites of cases,
+//! replays of traces, the fixture detectors, ONNX intent models and int8 perception networks
+//! the nodes run, and where a frame's time goes.
+
+pub mod cases;
+pub mod fixtures;
+pub mod nodes;
+pub mod onnx_intent;
+pub mod quantized;
+pub mod replay;
+pub mod runner;
+pub mod snapshot;
+pub mod suite;
+pub mod timeline;

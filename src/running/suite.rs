@@ -1,0 +1,516 @@
+//! Running a list of cases through the nodes: open the bus, start the nodes the run does not
+//! leave to external processes, run every case with a [`Runner`], trace and report.
+//! `run`, `test`, `demo`, `record`, `dataset` (full perception), `tune` and the benchmarks all
+//! come here, with the intent model given explicitly.
+
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::time::Duration;
+
+use hri_intent::DetectorConfig;
+use hri_scenarios::Case;
+use hri_sim::human::HumanAssets;
+use indicatif::ProgressBar;
+
+use crate::error::{Context, Error, Result};
+use crate::reporting::report::{Report, RunSettings};
+use crate::running::nodes::{
+    ArmConfig, NODE_NAMES, NodeContext, join, spawn_arm, spawn_intent, spawn_perception,
+};
+use crate::running::quantized::PerceptionSettings;
+use crate::running::runner::{INTERRUPTED, Mode, Runner, run_id, stop_flag};
+use crate::running::timeline::Timeline;
+use crate::wire::bus::BusConfig;
+use crate::wire::trace::Trace;
+
+/// How to run a suite. [`SuiteOptions::new`] gives the embedded defaults for a model.
+#[derive(Debug, Clone)]
+pub struct SuiteOptions {
+    /// Intent model: a folder from `intent train`, or an ONNX file (`*.onnx`).
+    pub model: PathBuf,
+    /// The decision rule (default τ = 0.5, k_run = 7, window 15).
+    pub detector: DetectorConfig,
+    /// Folder for report.json, report.md and junit.xml (default none).
+    pub report: Option<PathBuf>,
+    /// One MCAP trace of every case (default none: failed cases get
+    /// `<report>/failed-trace-<name>.mcap` when there is a report folder).
+    pub record: Option<PathBuf>,
+    /// Lockstep (default) or real time.
+    pub mode: Mode,
+    /// How long to wait for a node's answer to one frame (default 20 s).
+    pub timeout: Duration,
+    /// Pipeline latency in frames of sim time (default 0).
+    pub latency_frames: u64,
+    /// Nodes not started in this process (run with `hri-bench node NAME`; default none).
+    pub external: Vec<String>,
+    /// Zenoh endpoint to listen on for external nodes (default none: in-process only).
+    pub listen: Option<String>,
+    /// Run id (key prefix on the bus; default from the process id).
+    pub run_id: Option<String>,
+    /// The arm controller's behaviour.
+    pub arm: ArmConfig,
+    /// Keep each case's perception rows in its score (for datasets; default false: a long
+    /// suite should not hold every frame).
+    pub keep_rows: bool,
+    /// Incremented after each case ends (default none): for a caller that watches the run,
+    /// e.g. `bench soak` sampling memory between cases.
+    pub cases_done: Option<Arc<AtomicUsize>>,
+    /// The perception networks' precision, threads, face-search interval, following and face
+    /// model (default [`PerceptionSettings::default`]; int8 files are made into the cache on
+    /// first use, [`crate::running::quantized`]).
+    pub perception: PerceptionSettings,
+    /// Cases run at once, each on its own runner, bus session and nodes (default 1). More than
+    /// one needs lockstep, no suite-wide trace and no external nodes; see [`run_suite`].
+    pub jobs: usize,
+    /// Where the runner and the in-process nodes mark each frame's way round the loop
+    /// (default none; read with one job, so that one case's frames are marked at a time).
+    pub timeline: Option<Arc<Timeline>>,
+}
+
+impl SuiteOptions {
+    /// The embedded defaults with `model`.
+    #[must_use]
+    pub fn new(model: PathBuf) -> Self {
+        Self {
+            model,
+            detector: DetectorConfig::default(),
+            report: None,
+            record: None,
+            mode: Mode::Lockstep,
+            timeout: Duration::from_secs(20),
+            latency_frames: 0,
+            external: Vec::new(),
+            listen: None,
+            run_id: None,
+            arm: ArmConfig::default(),
+            keep_rows: false,
+            cases_done: None,
+            perception: PerceptionSettings::default(),
+            jobs: 1,
+            timeline: None,
+        }
+    }
+
+    /// Checks the options before anything starts.
+    pub fn validate(&self) -> Result<()> {
+        for name in &self.external {
+            if !NODE_NAMES.contains(&name.as_str()) {
+                return Err(Error::invalid(
+                    format!("--external {name}"),
+                    format!("expected one of {}", NODE_NAMES.join(", ")),
+                ));
+            }
+        }
+        self.perception.validate()?;
+        self.validate_jobs()?;
+        if self.timeout.is_zero() {
+            return Err(Error::invalid("--timeout", "expected a positive duration"));
+        }
+        self.detector.validate()?;
+        self.arm.validate()?;
+        // A model that cannot load fails here, naming its file, before a frame is rendered.
+        if self.runs_here("intent") {
+            crate::running::nodes::IntentTask::load(&self.model, self.detector)?;
+        }
+        Ok(())
+    }
+
+    /// Parallel cases only where each case's outcome cannot depend on the others: lockstep
+    /// (real time would measure runners competing for the cores), one trace per runner at most,
+    /// and nodes this process starts for each runner.
+    fn validate_jobs(&self) -> Result<()> {
+        let conflict = if self.jobs == 0 {
+            Some("expected at least 1")
+        } else if self.jobs == 1 {
+            None
+        } else if self.mode != Mode::Lockstep {
+            Some(
+                "more than one needs --mode lockstep (real-time runners would compete for the cores)",
+            )
+        } else if self.record.is_some() {
+            Some(
+                "more than one cannot write one --record trace; use --report for failed cases' traces",
+            )
+        } else if !self.external.is_empty() || self.listen.is_some() {
+            Some("more than one cannot share external nodes (--external, --listen)")
+        } else {
+            None
+        };
+        match conflict {
+            Some(reason) => Err(Error::invalid("--jobs", format!("{}; {reason}", self.jobs))),
+            None => Ok(()),
+        }
+    }
+
+    /// The perception settings as reports name them: the precision, and the face-search
+    /// interval when it is not every frame.
+    #[must_use]
+    pub fn perception_label(&self) -> String {
+        self.perception.label()
+    }
+
+    fn runs_here(&self, node: &str) -> bool {
+        !self.external.iter().any(|n| n == node)
+    }
+}
+
+/// A suite's outcome: the report (also written to `report` when asked) and, in real time,
+/// every frame's image → intent latency.
+pub struct SuiteRun {
+    /// Scores and totals.
+    pub report: Report,
+    /// Real-time mode: image → intent state latencies, ms.
+    pub latencies_ms: Vec<f64>,
+    /// The run id the nodes used.
+    pub run_id: String,
+}
+
+pub use crate::running::cases::{load_cases, total_frames};
+
+/// Runs `cases` through the nodes and scores them; writes the report when `options.report` is
+/// set (also when a case errors or the run is interrupted: what was scored is kept).
+///
+/// With `options.jobs` > 1 the cases run on that many runners at once, each with its own bus
+/// session, nodes and renderer, taking the next case as it finishes one; each case's score is
+/// what a single runner would give (every node starts afresh on each case), and the report
+/// lists the cases in their given order.
+pub fn run_suite(
+    label: &str,
+    cases: &[Case],
+    options: &SuiteOptions,
+    progress: &ProgressBar,
+) -> Result<SuiteRun> {
+    if cases.is_empty() {
+        return Err(Error::invalid(label, "no scenario to run"));
+    }
+    options.validate()?;
+    // Outputs first: a path that cannot be written fails before any node thread starts (a
+    // process that exits with node threads inside ONNX Runtime can crash on the way out).
+    if let Some(dir) = &options.report {
+        crate::error::create_dir(dir)?;
+    }
+    let mut trace = match &options.record {
+        Some(path) => Some(Trace::create(path)?),
+        None => None,
+    };
+    let assets = HumanAssets::load(&crate::paths::asset_dir())?;
+    let run = options.run_id.clone().unwrap_or_else(run_id);
+    let queue = CaseQueue::new(cases);
+    let jobs = options.jobs.clamp(1, cases.len());
+    let mut shards = if jobs == 1 {
+        vec![run_shard(
+            &run,
+            &queue,
+            &assets,
+            trace.as_mut(),
+            options,
+            progress,
+        )]
+    } else {
+        std::thread::scope(|scope| {
+            let handles: Vec<_> = (0..jobs)
+                .map(|shard| {
+                    let (run, queue, assets) = (format!("{run}-{shard}"), &queue, &assets);
+                    scope.spawn(move || run_shard(&run, queue, assets, None, options, progress))
+                })
+                .collect();
+            handles
+                .into_iter()
+                .map(|handle| {
+                    handle.join().unwrap_or_else(|_| Shard {
+                        error: Some((None, Error::invalid(label, "a runner thread panicked"))),
+                        ..Shard::default()
+                    })
+                })
+                .collect()
+        })
+    };
+    let mut scored: Vec<(usize, crate::reporting::score::ScenarioScore)> = Vec::new();
+    let mut latencies = Vec::new();
+    // A runner that could not start (no case of its own) ranks before any case's error.
+    let mut first_error: Option<(Option<usize>, Error)> = None;
+    for shard in &mut shards {
+        scored.append(&mut shard.scored);
+        latencies.append(&mut shard.latencies_ms);
+        if let Some((index, error)) = shard.error.take()
+            && first_error.as_ref().is_none_or(|(first, _)| index < *first)
+        {
+            first_error = Some((index, error));
+        }
+    }
+    scored.sort_by_key(|(index, _)| *index);
+    let scores = scored.into_iter().map(|(_, score)| score).collect();
+    if let Some(t) = trace.as_mut() {
+        t.finish()?;
+    }
+    let report = Report::new(
+        RunSettings {
+            suite: label.to_owned(),
+            mode: options.mode.as_str().to_owned(),
+            rule: options.detector,
+            latency_frames: options.latency_frames,
+            model: options.model.display().to_string(),
+            perception: options.perception_label(),
+        },
+        scores,
+    );
+    if let Some(dir) = &options.report {
+        crate::reporting::output::write_report(&report, dir)?;
+    }
+    match first_error {
+        Some((Some(index), error)) => {
+            return Err(error).with_context(|| format!("scenario {}", cases[index].name));
+        }
+        Some((None, error)) => return Err(error),
+        None => {}
+    }
+    Ok(SuiteRun {
+        report,
+        latencies_ms: latencies,
+        run_id: run,
+    })
+}
+
+/// The cases of a suite, handed out in order to whichever runner asks next; after a failure
+/// no more are handed out.
+struct CaseQueue<'a> {
+    cases: &'a [Case],
+    next: AtomicUsize,
+    failed: AtomicBool,
+}
+
+impl<'a> CaseQueue<'a> {
+    fn new(cases: &'a [Case]) -> Self {
+        Self {
+            cases,
+            next: AtomicUsize::new(0),
+            failed: AtomicBool::new(false),
+        }
+    }
+
+    /// The next case and its index, or `None` when all are taken, one failed or the run was
+    /// interrupted.
+    fn take(&self) -> Option<(usize, &'a Case)> {
+        if self.failed.load(Ordering::Relaxed) || INTERRUPTED.load(Ordering::Relaxed) {
+            return None;
+        }
+        let index = self.next.fetch_add(1, Ordering::Relaxed);
+        self.cases.get(index).map(|case| (index, case))
+    }
+}
+
+/// What one runner scored (each case with its index in the suite) and the first error it met,
+/// with its case's index (none when the runner itself did not start).
+#[derive(Default)]
+struct Shard {
+    scored: Vec<(usize, crate::reporting::score::ScenarioScore)>,
+    latencies_ms: Vec<f64>,
+    error: Option<(Option<usize>, Error)>,
+}
+
+/// One runner: opens a bus session, starts the nodes this process runs, and runs cases from
+/// `queue` until it is empty.
+fn run_shard(
+    run: &str,
+    queue: &CaseQueue<'_>,
+    assets: &HumanAssets,
+    mut trace: Option<&mut Trace>,
+    options: &SuiteOptions,
+    progress: &ProgressBar,
+) -> Shard {
+    let mut shard = Shard::default();
+    if let Err(error) = run_shard_cases(
+        run, queue, assets, &mut trace, options, progress, &mut shard,
+    ) {
+        // The bus or a node did not start: no case to name.
+        queue.failed.store(true, Ordering::Relaxed);
+        shard.error.get_or_insert((None, error));
+    }
+    shard
+}
+
+fn run_shard_cases(
+    run: &str,
+    queue: &CaseQueue<'_>,
+    assets: &HumanAssets,
+    trace: &mut Option<&mut Trace>,
+    options: &SuiteOptions,
+    progress: &ProgressBar,
+    shard: &mut Shard,
+) -> Result<()> {
+    let bus = BusConfig {
+        listen: options.listen.iter().cloned().collect(),
+        connect: Vec::new(),
+    };
+    let session = bus.open()?;
+    let stop = stop_flag();
+    let context = NodeContext {
+        session: session.clone(),
+        run: run.to_owned(),
+        stop: stop.clone(),
+        timeline: options.timeline.clone(),
+    };
+    let runner = Runner::new(
+        session.clone(),
+        run,
+        options.mode,
+        options.timeout,
+        options.latency_frames,
+        options.timeline.clone(),
+    )?;
+    let mut handles = Vec::new();
+    let mut started = Ok(());
+    if options.runs_here("perception") {
+        match options
+            .perception
+            .config(&ProgressBar::hidden())
+            .and_then(|config| spawn_perception(context.clone(), config))
+        {
+            Ok(handle) => handles.push(("perception", handle)),
+            Err(e) => started = Err(e),
+        }
+    }
+    if started.is_ok() && options.runs_here("intent") {
+        match spawn_intent(context.clone(), options.model.clone(), options.detector) {
+            Ok(handle) => handles.push(("intent", handle)),
+            Err(e) => started = Err(e),
+        }
+    }
+    if started.is_ok() && options.runs_here("arm") {
+        match spawn_arm(context.clone(), options.arm) {
+            Ok(handle) => handles.push(("arm", handle)),
+            Err(e) => started = Err(e),
+        }
+    }
+    if started.is_ok() {
+        while let Some((index, case)) = queue.take() {
+            progress.set_message(case.name.clone());
+            match run_one(
+                &runner,
+                case,
+                assets,
+                trace.as_deref_mut(),
+                options,
+                progress,
+            ) {
+                Ok((mut score, case_latencies)) => {
+                    shard.latencies_ms.extend(case_latencies);
+                    if !options.keep_rows {
+                        score.rows = Vec::new();
+                    }
+                    shard.scored.push((index, score));
+                    crate::process::release_free_memory();
+                    if let Some(done) = &options.cases_done {
+                        done.fetch_add(1, Ordering::Relaxed);
+                    }
+                }
+                Err(e) => {
+                    queue.failed.store(true, Ordering::Relaxed);
+                    shard.error = Some((Some(index), e));
+                    break;
+                }
+            }
+        }
+    }
+    stop.store(true, Ordering::Relaxed);
+    let _ = runner.stop_nodes();
+    for (name, handle) in handles {
+        if let Err(e) = join(name, handle) {
+            log::debug!("{e}");
+        }
+    }
+    started
+}
+
+/// One case, with its own trace kept only if it fails (when there is a report folder and no
+/// suite-wide trace).
+fn run_one(
+    runner: &Runner,
+    case: &Case,
+    assets: &HumanAssets,
+    suite_trace: Option<&mut Trace>,
+    options: &SuiteOptions,
+    progress: &ProgressBar,
+) -> Result<(crate::reporting::score::ScenarioScore, Vec<f64>)> {
+    let own = match (&suite_trace, &options.report) {
+        (None, Some(dir)) => {
+            let path = dir.join(format!("trace-{}.mcap", case.name.replace(['#', '/'], "-")));
+            Some((Trace::create(&path)?, path))
+        }
+        _ => None,
+    };
+    let (outcome, own) = match own {
+        Some((mut trace, path)) => {
+            let outcome = runner.run_case(case, assets, Some(&mut trace), progress)?;
+            trace.finish()?;
+            (outcome, Some(path))
+        }
+        None => (runner.run_case(case, assets, suite_trace, progress)?, None),
+    };
+    let mut score = outcome.score;
+    if let Some(path) = own {
+        if score.passed {
+            let _ = std::fs::remove_file(&path);
+        } else {
+            let name = path
+                .file_name()
+                .map(|n| n.to_string_lossy().into_owned())
+                .unwrap_or_default();
+            let failed = path.with_file_name(format!("failed-{name}"));
+            std::fs::rename(&path, &failed).map_err(|e| Error::io(&failed, "cannot rename", e))?;
+            score.trace = Some(format!("failed-{name}"));
+        }
+    } else if let Some(record) = &options.record {
+        score.trace = Some(record.display().to_string());
+    }
+    Ok((score, outcome.latencies_ms))
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used)] // a panic is how a test reports failure
+
+    use super::*;
+
+    fn with_jobs(jobs: usize) -> SuiteOptions {
+        SuiteOptions {
+            jobs,
+            ..SuiteOptions::new(PathBuf::from("model"))
+        }
+    }
+
+    #[test]
+    fn parallel_cases_need_lockstep_one_runner_per_trace_and_local_nodes() {
+        assert!(with_jobs(1).validate_jobs().is_ok());
+        assert!(with_jobs(2).validate_jobs().is_ok());
+        let refused = [
+            with_jobs(0),
+            SuiteOptions {
+                mode: Mode::Realtime,
+                ..with_jobs(2)
+            },
+            SuiteOptions {
+                record: Some(PathBuf::from("all.mcap")),
+                ..with_jobs(2)
+            },
+            SuiteOptions {
+                external: vec!["perception".to_owned()],
+                ..with_jobs(2)
+            },
+        ];
+        for options in refused {
+            let message = options.validate_jobs().unwrap_err().to_string();
+            assert!(
+                message.starts_with(&format!("--jobs: {};", options.jobs)),
+                "{message}"
+            );
+        }
+        // Real time on one runner is still fine.
+        let realtime = SuiteOptions {
+            mode: Mode::Realtime,
+            ..with_jobs(1)
+        };
+        assert!(realtime.validate_jobs().is_ok());
+    }
+}

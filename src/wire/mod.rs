@@ -1,0 +1,7 @@
+//! What travels between the nodes and what is kept of it: every topic and message, the
+//! loopback Zenoh session, the MCAP traces, and the digest that compares them.
+
+pub mod bus;
+pub mod digest;
+pub mod topics;
+pub mod trace;

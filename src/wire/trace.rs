@@ -1,0 +1,742 @@
+//! MCAP traces that Foxglove Studio opens: every bus message as recorded (JSON, or the camera
+//! frame as `foxglove.RawImage`), plus Foxglove views built from them — keypoints and boxes
+//! over the image (`foxglove.ImageAnnotations`), arm links and camera (`foxglove.FrameTransforms`)
+//! and people in 3-D (`foxglove.SceneUpdate`). Chunked and indexed; `finish` writes the summary.
+//! [`read_trace`] reads one back: each case with its frames and truth, for `replay`.
+
+use std::collections::BTreeMap;
+use std::fs::File;
+use std::io::BufWriter;
+use std::path::{Path, PathBuf};
+
+use base64::Engine;
+use hri_perception::Frame;
+use hri_scenarios::Case;
+use serde_json::{Value, json};
+
+use crate::error::{Error, Result};
+use crate::wire::topics::{CameraInfo, IntentMessage, PeopleMessage, TruthMessage};
+
+/// Turns an MCAP error into ours, naming the file.
+fn mcap_error(path: &Path, what: &str, error: impl std::fmt::Display) -> Error {
+    Error::bad_file(path, format!("{what}: {error}"))
+}
+
+/// Decodes a recorded JSON message.
+fn json_of<T: serde::de::DeserializeOwned>(topic: &str, payload: &[u8]) -> Result<T> {
+    serde_json::from_slice(payload).map_err(|e| Error::bad_message(topic, format!("bad JSON: {e}")))
+}
+
+/// Decodes a JSON message read back from the trace at `path`, naming the file if it is bad.
+fn json_in<T: serde::de::DeserializeOwned>(path: &Path, topic: &str, payload: &[u8]) -> Result<T> {
+    serde_json::from_slice(payload)
+        .map_err(|e| Error::bad_file(path, format!("a {topic} message is not valid JSON: {e}")))
+}
+
+/// Encodes a JSON value.
+fn bytes_of(value: &Value) -> Vec<u8> {
+    // A `Value` always serialises.
+    value.to_string().into_bytes()
+}
+
+const RAW_IMAGE_SCHEMA: &str = r#"{"title":"foxglove.RawImage","type":"object","properties":{"timestamp":{"type":"object","properties":{"sec":{"type":"integer"},"nsec":{"type":"integer"}}},"frame_id":{"type":"string"},"width":{"type":"integer"},"height":{"type":"integer"},"encoding":{"type":"string"},"step":{"type":"integer"},"data":{"type":"string","contentEncoding":"base64"}}}"#;
+
+/// The trace layout this version writes and reads (topics, payloads, the case record). A
+/// reader refuses another, which it would misread; bump it when any of those change.
+pub const TRACE_FORMAT: u32 = 1;
+/// The MCAP metadata record that carries [`TRACE_FORMAT`], written first.
+const FORMAT_RECORD: &str = "hri-bench";
+const FORMAT_KEY: &str = "trace_format";
+
+/// An MCAP writer with one channel per topic.
+pub struct Trace {
+    path: PathBuf,
+    writer: Option<mcap::Writer<BufWriter<File>>>,
+    channels: BTreeMap<String, u16>,
+    schemas: BTreeMap<String, u16>,
+    sequence: u32,
+}
+
+fn stamp(ns: u64) -> Value {
+    json!({"sec": ns / 1_000_000_000, "nsec": ns % 1_000_000_000})
+}
+
+/// The `foxglove.RawImage` JSON of an RGB8 frame, written out directly: its base64 pixels are
+/// most of a trace's bytes, and a `serde_json::Value` copied them twice and scanned every
+/// character for escaping, which base64 never needs (ARCHITECTURE, "What is left outside the
+/// networks", has the perf samples of a recorded corridor run before and after). The bytes are
+/// those `serde_json` writes for the same object, keys in its sorted order (a unit test
+/// compares).
+fn raw_image_json(width: u32, height: u32, rgb: &[u8], time_ns: u64) -> Vec<u8> {
+    let mut out = String::with_capacity(rgb.len().div_ceil(3) * 4 + 160);
+    out.push_str("{\"data\":\"");
+    base64::engine::general_purpose::STANDARD.encode_string(rgb, &mut out);
+    out.push_str(&format!(
+        "\",\"encoding\":\"rgb8\",\"frame_id\":\"camera\",\"height\":{height},\"step\":{step},\
+         \"timestamp\":{{\"nsec\":{nsec},\"sec\":{sec}}},\"width\":{width}}}",
+        step = u64::from(width) * 3,
+        nsec = time_ns % 1_000_000_000,
+        sec = time_ns / 1_000_000_000,
+    ));
+    out.into_bytes()
+}
+
+impl Trace {
+    /// Creates `path`.
+    pub fn create(path: &Path) -> Result<Self> {
+        if let Some(parent) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
+            crate::error::create_dir(parent)?;
+        }
+        let file = File::create(path).map_err(|e| Error::io(path, "cannot create", e))?;
+        let mut writer = mcap::Writer::new(BufWriter::new(file))
+            .map_err(|e| mcap_error(path, "cannot start the MCAP file", e))?;
+        writer
+            .write_metadata(&mcap::records::Metadata {
+                name: FORMAT_RECORD.to_owned(),
+                metadata: BTreeMap::from([
+                    (FORMAT_KEY.to_owned(), TRACE_FORMAT.to_string()),
+                    ("hri_bench".to_owned(), env!("CARGO_PKG_VERSION").to_owned()),
+                ]),
+            })
+            .map_err(|e| mcap_error(path, "writing the format record", e))?;
+        Ok(Self {
+            path: path.to_path_buf(),
+            writer: Some(writer),
+            channels: BTreeMap::new(),
+            schemas: BTreeMap::new(),
+            sequence: 0,
+        })
+    }
+
+    fn writer(&mut self) -> Result<&mut mcap::Writer<BufWriter<File>>> {
+        let path = self.path.clone();
+        self.writer
+            .as_mut()
+            .ok_or_else(|| Error::bad_file(&path, "the trace is already finished"))
+    }
+
+    fn channel(&mut self, topic: &str, schema: &str, schema_text: &str) -> Result<u16> {
+        if let Some(id) = self.channels.get(topic) {
+            return Ok(*id);
+        }
+        let path = self.path.clone();
+        let known = self.schemas.get(schema).copied();
+        let writer = self.writer()?;
+        let schema_id = match known {
+            Some(id) => id,
+            None => writer
+                .add_schema(schema, "jsonschema", schema_text.as_bytes())
+                .map_err(|e| mcap_error(&path, "adding a schema", e))?,
+        };
+        self.schemas.insert(schema.to_owned(), schema_id);
+        let id = self
+            .writer()?
+            .add_channel(schema_id, topic, "json", &BTreeMap::new())
+            .map_err(|e| mcap_error(&path, "adding a channel", e))?;
+        self.channels.insert(topic.to_owned(), id);
+        Ok(id)
+    }
+
+    fn write(
+        &mut self,
+        topic: &str,
+        schema: &str,
+        schema_text: &str,
+        time_ns: u64,
+        data: &[u8],
+    ) -> Result<()> {
+        let channel_id = self.channel(topic, schema, schema_text)?;
+        self.sequence += 1;
+        let header = mcap::records::MessageHeader {
+            channel_id,
+            sequence: self.sequence,
+            log_time: time_ns,
+            publish_time: time_ns,
+        };
+        let path = self.path.clone();
+        self.writer()?
+            .write_to_known_channel(&header, data)
+            .map_err(|e| mcap_error(&path, &format!("writing {topic}"), e))
+    }
+
+    /// Records a camera frame (RGB8 rows of `width × height`) at sim time `time_ns`, as
+    /// recording its `camera/image` message would, without the wire header: the runner records
+    /// its own frames so, after they are on the bus.
+    pub fn record_image(
+        &mut self,
+        width: u32,
+        height: u32,
+        rgb: &[u8],
+        time_ns: u64,
+    ) -> Result<()> {
+        let message = raw_image_json(width, height, rgb, time_ns);
+        self.write(
+            "/camera/image",
+            "foxglove.RawImage",
+            RAW_IMAGE_SCHEMA,
+            time_ns,
+            &message,
+        )
+    }
+
+    /// Records one bus message (`topic` without the run prefix) at sim time `time_ns`, plus the
+    /// Foxglove views derived from it.
+    pub fn record(&mut self, topic: &str, payload: &[u8], time_ns: u64) -> Result<()> {
+        match topic {
+            crate::wire::topics::CAMERA_IMAGE => {
+                let (header, rgb) = crate::wire::topics::decode_frame(payload)?;
+                self.record_image(header.width, header.height, rgb, time_ns)
+            }
+            crate::wire::topics::CAMERA_INFO => self.record_camera_info(topic, payload, time_ns),
+            crate::wire::topics::ARM_STATE => self.record_arm_state(topic, payload, time_ns),
+            crate::wire::topics::TRUTH_PEOPLE => self.record_truth(topic, payload, time_ns),
+            crate::wire::topics::PERCEPTION_PEOPLE => {
+                self.record_perception(topic, payload, time_ns)
+            }
+            crate::wire::topics::INTENT_STATE => self.record_intent(topic, payload, time_ns),
+            other => {
+                let name = format!("hri.{}", other.replace('/', "_"));
+                self.write(&format!("/{other}"), &name, OBJECT_SCHEMA, time_ns, payload)
+            }
+        }
+    }
+
+    /// The camera's info, and its pose as a transform.
+    fn record_camera_info(&mut self, topic: &str, payload: &[u8], time_ns: u64) -> Result<()> {
+        self.write(
+            "/camera/info",
+            "hri.CameraInfo",
+            OBJECT_SCHEMA,
+            time_ns,
+            payload,
+        )?;
+        let info: CameraInfo = json_of(topic, payload)?;
+        let transform = transform_json(time_ns, "world", "camera", info.translation, info.rotation);
+        self.write(
+            "/tf/camera",
+            "foxglove.FrameTransforms",
+            OBJECT_SCHEMA,
+            time_ns,
+            &bytes_of(&json!({"transforms": [transform]})),
+        )
+    }
+
+    /// The arm's state, and its links' poses as transforms.
+    fn record_arm_state(&mut self, topic: &str, payload: &[u8], time_ns: u64) -> Result<()> {
+        self.write(
+            "/arm/state",
+            "hri.ArmState",
+            OBJECT_SCHEMA,
+            time_ns,
+            payload,
+        )?;
+        let state: crate::wire::topics::ArmState = json_of(topic, payload)?;
+        let transforms: Vec<Value> = state
+            .links
+            .iter()
+            .map(|(link, t, q)| transform_json(time_ns, "world", link, *t, *q))
+            .collect();
+        self.write(
+            "/tf",
+            "foxglove.FrameTransforms",
+            OBJECT_SCHEMA,
+            time_ns,
+            &bytes_of(&json!({"transforms": transforms})),
+        )
+    }
+
+    /// The truth, and its views: keypoint spheres, labels, boxes over the image.
+    fn record_truth(&mut self, topic: &str, payload: &[u8], time_ns: u64) -> Result<()> {
+        self.write(
+            "/truth/people",
+            "hri.TruthMessage",
+            OBJECT_SCHEMA,
+            time_ns,
+            payload,
+        )?;
+        let truth: TruthMessage = json_of(topic, payload)?;
+        let entities: Vec<Value> = truth.people.iter().map(|p| {
+            let spheres: Vec<Value> = p.truth.keypoints_3d.iter().map(|k| json!({
+                "pose": {"position": {"x": k[0], "y": k[1], "z": k[2]}, "orientation": {"x": 0, "y": 0, "z": 0, "w": 1}},
+                "size": {"x": 0.06, "y": 0.06, "z": 0.06},
+                "color": if p.label == 1 { json!({"r": 1.0, "g": 0.3, "b": 0.1, "a": 1.0}) } else { json!({"r": 0.2, "g": 0.6, "b": 1.0, "a": 1.0}) },
+            })).collect();
+            json!({
+                "timestamp": stamp(time_ns), "frame_id": "world", "id": format!("person-{}", p.id),
+                "lifetime": {"sec": 0, "nsec": 200_000_000}, "frame_locked": false, "metadata": [],
+                "arrows": [], "cubes": [], "spheres": spheres, "cylinders": [], "lines": [],
+                "triangles": [], "texts": [], "models": [],
+            })
+        }).collect();
+        self.write(
+            "/people",
+            "foxglove.SceneUpdate",
+            OBJECT_SCHEMA,
+            time_ns,
+            &bytes_of(&json!({"deletions": [], "entities": entities})),
+        )?;
+        let labels: Vec<Value> = truth
+            .people
+            .iter()
+            .map(|p| json!({"id": p.id, "label": p.label}))
+            .collect();
+        self.write(
+            "/truth/labels",
+            "hri.TruthLabels",
+            OBJECT_SCHEMA,
+            time_ns,
+            &bytes_of(&json!({"frame": truth.frame, "people": labels})),
+        )?;
+        // The truth boxes over the image, magenta (perception's are green), with the
+        // label: what the detector should have seen.
+        let mut boxes = Vec::new();
+        let mut texts = Vec::new();
+        for person in &truth.people {
+            let Some([x, y, w, h]) = person.truth.bbox else {
+                continue;
+            };
+            boxes.push(json!({
+                "timestamp": stamp(time_ns), "type": 2,
+                "points": [{"x": x, "y": y}, {"x": x + w, "y": y}, {"x": x + w, "y": y + h}, {"x": x, "y": y + h}],
+                "outline_color": {"r": 1.0, "g": 0.1, "b": 0.9, "a": 1.0}, "outline_colors": [],
+                "fill_color": {"r": 0, "g": 0, "b": 0, "a": 0}, "thickness": 1,
+            }));
+            texts.push(json!({
+                "timestamp": stamp(time_ns), "position": {"x": x, "y": y + h + 14.0},
+                "text": format!("truth {} · {}", person.id, if person.label == 1 { "intent" } else { "no intent" }),
+                "font_size": 12,
+                "text_color": {"r": 1.0, "g": 0.1, "b": 0.9, "a": 1.0}, "background_color": {"r": 0, "g": 0, "b": 0, "a": 0.6},
+            }));
+        }
+        self.write(
+            "/truth/annotations",
+            "foxglove.ImageAnnotations",
+            OBJECT_SCHEMA,
+            time_ns,
+            &bytes_of(&json!({"circles": [], "points": boxes, "texts": texts})),
+        )
+    }
+
+    /// Perception's people, and their boxes, keypoints and track ids over the image.
+    fn record_perception(&mut self, topic: &str, payload: &[u8], time_ns: u64) -> Result<()> {
+        self.write(
+            "/perception/people",
+            "hri.PeopleMessage",
+            OBJECT_SCHEMA,
+            time_ns,
+            payload,
+        )?;
+        let people: PeopleMessage = json_of(topic, payload)?;
+        let mut points = Vec::new();
+        let mut texts = Vec::new();
+        for person in &people.people {
+            let [x, y, w, h] = person.bbox;
+            points.push(json!({
+                "timestamp": stamp(time_ns), "type": 2,
+                "points": [{"x": x, "y": y}, {"x": x + w, "y": y}, {"x": x + w, "y": y + h}, {"x": x, "y": y + h}],
+                "outline_color": {"r": 0.1, "g": 1.0, "b": 0.2, "a": 1.0}, "outline_colors": [],
+                "fill_color": {"r": 0, "g": 0, "b": 0, "a": 0}, "thickness": 2,
+            }));
+            let keypoints: Vec<Value> = person
+                .keypoints
+                .iter()
+                .filter(|k| k[2] >= 0.3)
+                .map(|k| json!({"x": k[0], "y": k[1]}))
+                .collect();
+            points.push(json!({
+                "timestamp": stamp(time_ns), "type": 1, "points": keypoints,
+                "outline_color": {"r": 1.0, "g": 0.3, "b": 0.0, "a": 1.0}, "outline_colors": [],
+                "fill_color": {"r": 1.0, "g": 0.3, "b": 0.0, "a": 1.0}, "thickness": 5,
+            }));
+            texts.push(json!({
+                "timestamp": stamp(time_ns), "position": {"x": x, "y": y - 4.0},
+                "text": format!("#{}", person.track_id), "font_size": 14,
+                "text_color": {"r": 1, "g": 1, "b": 1, "a": 1}, "background_color": {"r": 0, "g": 0, "b": 0, "a": 0.6},
+            }));
+        }
+        self.write(
+            "/camera/annotations",
+            "foxglove.ImageAnnotations",
+            OBJECT_SCHEMA,
+            time_ns,
+            &bytes_of(&json!({"circles": [], "points": points, "texts": texts})),
+        )
+    }
+
+    /// The intent node's answer, and a flat view of it to plot.
+    fn record_intent(&mut self, topic: &str, payload: &[u8], time_ns: u64) -> Result<()> {
+        self.write(
+            "/intent/state",
+            "hri.IntentMessage",
+            OBJECT_SCHEMA,
+            time_ns,
+            payload,
+        )?;
+        // A flat, plottable view: /intent/probability.tracks[:]{track_id==1}.probability
+        let intent: IntentMessage = json_of(topic, payload)?;
+        let max = intent
+            .tracks
+            .iter()
+            .filter_map(|t| t.probability)
+            .fold(0.0, f64::max);
+        let decided = intent.tracks.iter().any(|t| t.decided);
+        self.write("/intent/probability", "hri.IntentProbability", OBJECT_SCHEMA, time_ns, &bytes_of(&json!({"frame": intent.frame, "tau": intent.tau, "max_probability": max, "decided": u8::from(decided), "tracks": intent.tracks})))
+    }
+
+    /// Flushes what is buffered (the file stays readable up to here if the process dies).
+    pub fn flush(&mut self) -> Result<()> {
+        let path = self.path.clone();
+        if let Some(writer) = self.writer.as_mut() {
+            writer
+                .flush()
+                .map_err(|e| mcap_error(&path, "flushing", e))?;
+        }
+        Ok(())
+    }
+
+    /// Writes the summary and index; the file is complete after this.
+    pub fn finish(&mut self) -> Result<()> {
+        if let Some(mut writer) = self.writer.take() {
+            writer
+                .finish()
+                .map_err(|e| mcap_error(&self.path, "finishing the MCAP file", e))?;
+        }
+        Ok(())
+    }
+}
+
+impl Drop for Trace {
+    fn drop(&mut self) {
+        if let Err(e) = self.finish() {
+            log::error!("{e}");
+        }
+    }
+}
+
+const OBJECT_SCHEMA: &str = r#"{"type":"object"}"#;
+
+fn transform_json(time_ns: u64, parent: &str, child: &str, t: [f64; 3], q: [f64; 4]) -> Value {
+    json!({
+        "timestamp": stamp(time_ns), "parent_frame_id": parent, "child_frame_id": child,
+        "translation": {"x": t[0], "y": t[1], "z": t[2]},
+        "rotation": {"x": q[0], "y": q[1], "z": q[2], "w": q[3]},
+    })
+}
+
+/// One case read back from a trace: the case, its frames and truth by sim time (ns).
+pub struct RecordedCase {
+    /// The case, as the runner recorded it first.
+    pub case: Case,
+    /// Camera frames by sim time.
+    pub images: BTreeMap<u64, Frame>,
+    /// Truth by sim time.
+    pub truth: BTreeMap<u64, TruthMessage>,
+    /// The intent node's answers by frame number.
+    pub intent: BTreeMap<u64, IntentMessage>,
+}
+
+/// What a trace holds, and what of it was lost if the process that wrote it died.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct TraceCheck {
+    /// File size, bytes.
+    pub bytes: u64,
+    /// Messages read.
+    pub messages: usize,
+    /// Messages per channel.
+    pub channels: BTreeMap<String, usize>,
+    /// Cases begun (`/run/case` records).
+    pub cases: usize,
+    /// Camera frames read.
+    pub frames: usize,
+    /// The trace format its `hri-bench` metadata record names; `None` when there is none
+    /// (a file of another tool, or of hri-bench before trace formats were recorded).
+    pub format: Option<u32>,
+    /// Whether the file was finished (its summary and footer written).
+    pub finished: bool,
+    /// Where reading stopped and why, when the file was cut short or damaged: everything
+    /// after it is lost.
+    pub lost: Option<String>,
+}
+
+/// One message read back: its topic, log time (ns) and payload.
+struct ReadMessage<'a> {
+    /// The trace format named so far (its record comes before the first message).
+    format: Option<u32>,
+    topic: &'a str,
+    log_time: u64,
+    data: &'a [u8],
+}
+
+/// The longest record the reader will buffer for a file of `file_len` bytes. A damaged length
+/// field (a u64) must not make the reader allocate what it says: the MCAP crate's streaming
+/// reader trusts it and aborts the process on a huge one, found by `tests/fuzz_readers.rs`.
+/// Chunks are zstd-compressed, so a record may be longer than the file, but not by more than
+/// this factor; the floor leaves room for a full-HD camera frame in a tiny trace.
+fn record_length_limit(file_len: usize) -> usize {
+    const FLOOR: usize = 64 << 20;
+    const COMPRESSION_ALLOWANCE: usize = 256;
+    file_len.saturating_mul(COMPRESSION_ALLOWANCE).max(FLOOR)
+}
+
+/// The trace format a `hri-bench` metadata record states.
+fn format_of(path: &Path, metadata: &mcap::records::Metadata) -> Result<u32> {
+    let value = metadata.metadata.get(FORMAT_KEY);
+    value.and_then(|v| v.parse::<u32>().ok()).ok_or_else(|| {
+        Error::bad_file(
+            path,
+            format!(
+                "the {FORMAT_RECORD} metadata record's {FORMAT_KEY} = {value:?}: expected a whole number"
+            ),
+        )
+    })
+}
+
+/// Reads `bytes` message by message, handing each to `visit`, until the end or the first
+/// damaged record; returns what was read and what was lost.
+fn read_messages(
+    path: &Path,
+    bytes: &[u8],
+    mut visit: impl FnMut(&ReadMessage<'_>) -> Result<()>,
+) -> Result<TraceCheck> {
+    use mcap::sans_io::{LinearReadEvent, LinearReader, LinearReaderOptions};
+    if !bytes.starts_with(mcap::MAGIC) {
+        return Err(Error::bad_file(
+            path,
+            "not an MCAP file: it does not start with the MCAP magic bytes",
+        ));
+    }
+    let mut reader = LinearReader::new_with_options(
+        LinearReaderOptions::default()
+            .with_record_length_limit(record_length_limit(bytes.len()))
+            // A damaged chunk is reported as where reading stopped, not read as messages.
+            .with_validate_chunk_crcs(true),
+    );
+    let mut check = TraceCheck {
+        bytes: bytes.len() as u64,
+        messages: 0,
+        channels: BTreeMap::new(),
+        cases: 0,
+        frames: 0,
+        format: None,
+        finished: false,
+        lost: None,
+    };
+    let mut topics: BTreeMap<u16, String> = BTreeMap::new();
+    let mut unread = bytes;
+    let stop = |check: &mut TraceCheck, why: String| {
+        check.lost = Some(format!(
+            "reading stopped after {} messages: {why} (the rest of the file is lost)",
+            check.messages
+        ));
+    };
+    while let Some(event) = reader.next_event() {
+        let (opcode, data) = match event {
+            Ok(LinearReadEvent::ReadRequest(wanted)) => {
+                let given = wanted.min(unread.len());
+                reader.insert(given).copy_from_slice(&unread[..given]);
+                reader.notify_read(given);
+                unread = &unread[given..];
+                continue;
+            }
+            Ok(LinearReadEvent::Record { opcode, data }) => (opcode, data),
+            Err(e) => {
+                stop(&mut check, e.to_string());
+                break;
+            }
+        };
+        let record = match mcap::read::parse_record(opcode, data) {
+            Ok(record) => record,
+            Err(e) => {
+                stop(&mut check, e.to_string());
+                break;
+            }
+        };
+        let (channel_id, log_time, payload) = match record {
+            mcap::records::Record::Channel(channel) => {
+                topics.insert(channel.id, channel.topic);
+                continue;
+            }
+            mcap::records::Record::Message { header, data } => {
+                (header.channel_id, header.log_time, data)
+            }
+            mcap::records::Record::Metadata(metadata) if metadata.name == FORMAT_RECORD => {
+                check.format = Some(format_of(path, &metadata)?);
+                continue;
+            }
+            _ => continue,
+        };
+        let Some(topic) = topics.get(&channel_id) else {
+            stop(
+                &mut check,
+                format!("a message on channel {channel_id}, which was never declared"),
+            );
+            break;
+        };
+        check.messages += 1;
+        *check.channels.entry(topic.clone()).or_default() += 1;
+        match topic.as_str() {
+            "/run/case" => check.cases += 1,
+            "/camera/image" => check.frames += 1,
+            _ => {}
+        }
+        visit(&ReadMessage {
+            format: check.format,
+            topic,
+            log_time,
+            data: &payload,
+        })?;
+    }
+    // A finished file ends with its footer and the magic; a cut one does not.
+    check.finished = check.lost.is_none() && bytes.ends_with(mcap::MAGIC);
+    if !check.finished && check.lost.is_none() {
+        check.lost = Some(
+            "the file was not finished (no summary): the process writing it stopped".to_owned(),
+        );
+    }
+    Ok(check)
+}
+
+/// What a trace holds and what was lost.
+pub fn check_trace(path: &Path) -> Result<TraceCheck> {
+    let bytes = crate::error::read(path)?;
+    read_messages(path, &bytes, |_| Ok(()))
+}
+
+/// Reads every case of a trace written by `run --record` (or `demo`), as far as it can be
+/// read: a trace cut short by a crash gives its cases up to the cut, the last one with the
+/// frames recorded before it, and the check says what was lost.
+pub fn read_trace_recovering(path: &Path) -> Result<(Vec<RecordedCase>, TraceCheck)> {
+    let bytes = crate::error::read(path)?;
+    read_trace_bytes(path, &bytes)
+}
+
+/// [`read_trace_recovering`] on bytes already read; `path` names them in errors.
+pub fn read_trace_bytes(path: &Path, bytes: &[u8]) -> Result<(Vec<RecordedCase>, TraceCheck)> {
+    let mut cases: Vec<RecordedCase> = Vec::new();
+    let mut format_checked = false;
+    let check = read_messages(path, bytes, |message| {
+        let topic = message.topic;
+        let data = message.data;
+        if !format_checked {
+            // The format record comes before the first message: check it before decoding.
+            format_checked = true;
+            if message.format != Some(TRACE_FORMAT) {
+                return Err(Error::bad_file(path, wrong_format(message.format)));
+            }
+        }
+        match topic {
+            "/run/case" => cases.push(RecordedCase {
+                case: serde_json::from_slice(data).map_err(|e| {
+                    Error::bad_file(path, format!("/run/case is not a scenario case: {e}"))
+                })?,
+                images: BTreeMap::new(),
+                truth: BTreeMap::new(),
+                intent: BTreeMap::new(),
+            }),
+            "/intent/state" => {
+                // An intent message before any case is not ours to place; the frames' check
+                // below names a trace without cases.
+                if let Some(current) = cases.last_mut() {
+                    let intent: IntentMessage = json_in(path, topic, data)?;
+                    current.intent.insert(intent.frame, intent);
+                }
+            }
+            "/camera/image" | "/truth/people" => {
+                let Some(current) = cases.last_mut() else {
+                    return Err(Error::bad_file(
+                        path,
+                        format!("{topic} before any /run/case (not written by hri-bench?)"),
+                    ));
+                };
+                if topic == "/truth/people" {
+                    let truth: TruthMessage = json_in(path, topic, data)?;
+                    current.truth.insert(message.log_time, truth);
+                } else {
+                    let image: Value = json_in(path, topic, data)?;
+                    let pixels = base64::engine::general_purpose::STANDARD
+                        .decode(image["data"].as_str().unwrap_or_default())
+                        .map_err(|e| {
+                            Error::bad_file(path, format!("/camera/image data is not base64: {e}"))
+                        })?;
+                    let width = image["width"].as_u64().unwrap_or(0) as u32;
+                    let height = image["height"].as_u64().unwrap_or(0) as u32;
+                    current
+                        .images
+                        .insert(message.log_time, Frame::from_rgb(width, height, pixels)?);
+                }
+            }
+            _ => {}
+        }
+        Ok(())
+    })?;
+    if cases.is_empty() {
+        return Err(Error::bad_file(
+            path,
+            match &check.lost {
+                Some(lost) => format!("no complete case in this trace: {lost}"),
+                None => "no /run/case in this trace (record it with `hri-bench run --record`)"
+                    .to_owned(),
+            },
+        ));
+    }
+    Ok((cases, check))
+}
+
+/// Why a trace of `format` cannot be read by this version.
+fn wrong_format(format: Option<u32>) -> String {
+    match format {
+        Some(format) => format!(
+            "trace format {format}; this hri-bench (v{}) reads trace format {TRACE_FORMAT}: replay it with the hri-bench that wrote it, or record it again",
+            env!("CARGO_PKG_VERSION")
+        ),
+        None => format!(
+            "no {FORMAT_RECORD} trace-format record before the first message: not written by hri-bench, or by a version before trace format {TRACE_FORMAT}; record it again"
+        ),
+    }
+}
+
+/// [`read_trace_recovering`] without the check.
+pub fn read_trace(path: &Path) -> Result<Vec<RecordedCase>> {
+    Ok(read_trace_recovering(path)?.0)
+}
+
+#[cfg(test)]
+mod tests {
+    use base64::Engine;
+    use serde_json::json;
+
+    use super::{bytes_of, raw_image_json, stamp};
+
+    /// The message as it was built before, through a `serde_json::Value`.
+    fn through_a_value(width: u32, height: u32, rgb: &[u8], time_ns: u64) -> Vec<u8> {
+        bytes_of(&json!({
+            "timestamp": stamp(time_ns),
+            "frame_id": "camera",
+            "width": width,
+            "height": height,
+            "encoding": "rgb8",
+            "step": width * 3,
+            "data": base64::engine::general_purpose::STANDARD.encode(rgb),
+        }))
+    }
+
+    #[test]
+    fn the_raw_image_json_is_what_serde_json_writes() {
+        let pixels: Vec<u8> = (0..=255).cycle().take(3 * 7 * 5 + 2).collect();
+        // Every base64 padding (0, 1 and 2 bytes over), an empty frame, times around a second.
+        for (width, height, len, time_ns) in [
+            (7, 5, 105, 1_066_666_666),
+            (7, 5, 106, 0),
+            (7, 5, 107, 999_999_999),
+            (0, 0, 0, 1_000_000_000),
+            (640, 480, 104, u64::MAX),
+        ] {
+            let rgb = &pixels[..len];
+            assert_eq!(
+                String::from_utf8(raw_image_json(width, height, rgb, time_ns)).unwrap(),
+                String::from_utf8(through_a_value(width, height, rgb, time_ns)).unwrap(),
+                "{width} × {height}, {len} bytes, {time_ns} ns"
+            );
+        }
+    }
+}
