@@ -21,6 +21,28 @@ pub struct Series<'a> {
 
 /// One series in chart coordinates (`sx`, `sy`): its band, then its line or markers.
 fn draw_series(svg: &mut String, s: &Series<'_>, sx: &dyn Fn(f64) -> f64, sy: &dyn Fn(f64) -> f64) {
+    // A point with a non-finite coordinate cannot be drawn (browsers drop a whole polyline
+    // that holds one): it is left out, so the chart shows what can be shown.
+    let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
+    let band: Vec<(f64, f64, f64)> = s
+        .band
+        .iter()
+        .copied()
+        .filter(|&(x, lo, hi)| finite(&[sx(x), sy(lo), sy(hi)]))
+        .collect();
+    let points: Vec<(f64, f64)> = s
+        .points
+        .iter()
+        .copied()
+        .filter(|&(x, y)| finite(&[sx(x), sy(y)]))
+        .collect();
+    let s = &Series {
+        name: s.name,
+        color: s.color,
+        points,
+        markers: s.markers,
+        band,
+    };
     if !s.band.is_empty() {
         let mut path = String::new();
         for (x, _, hi) in &s.band {
@@ -291,6 +313,34 @@ pub fn write_embedding(
 mod tests {
     #![allow(clippy::unwrap_used)]
     use super::*;
+
+    #[test]
+    fn points_that_cannot_be_drawn_are_left_out() {
+        let svg = line_chart(
+            "ROC",
+            "FPR",
+            "TPR",
+            &[Series {
+                name: "frame",
+                color: "#1f77b4",
+                points: vec![
+                    (0.0, f64::INFINITY),
+                    (0.2, 0.7),
+                    (f64::NAN, 0.5),
+                    (1.0, 1.0),
+                ],
+                markers: false,
+                band: vec![(0.0, f64::NEG_INFINITY, 0.1), (1.0, 0.9, 1.0)],
+            }],
+            (0.0, 1.0),
+            (0.0, 1.0),
+        );
+        assert!(!svg.contains("inf") && !svg.contains("NaN"), "{svg}");
+        assert!(
+            svg.contains("polyline"),
+            "the two finite points still make a line"
+        );
+    }
 
     #[test]
     fn charts_are_svg_with_their_labels_and_rasterise() {

@@ -3,8 +3,8 @@
 //!
 //! - Keys are `hri/<run>/<topic>`; `<run>` keeps concurrent runs apart.
 //! - `camera/image` is binary: the 32-byte header below, then `width × height × 3` bytes of RGB8,
-//!   rows top to bottom. Header (little-endian): `b"HRIF"`, u16 version (1), u16 encoding
-//!   (1 = rgb8), u64 frame, u64 sim time in ns, u32 width, u32 height.
+//!   rows top to bottom. Header (little-endian): `b"HRIF"`, u16 version ([`WIRE_VERSION`], 2),
+//!   u16 encoding (1 = rgb8), u64 frame, u64 sim time in ns, u32 width, u32 height.
 //! - Every other topic is UTF-8 JSON of the struct named in [`TOPICS`], with a `version` field.
 
 use serde::{Deserialize, Serialize};

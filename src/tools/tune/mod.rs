@@ -279,7 +279,7 @@ pub fn roc_points(traces: &[PersonTrace], window: usize, k_run: usize) -> (Curve
     }
     let curve = |l: &[u8], s: &[f64]| {
         roc_curve(l, s)
-            .map(|c| c.into_iter().map(|(_, fpr, tpr)| (fpr, tpr)).collect())
+            .map(|c| c.into_iter().map(|(fpr, tpr, _)| (fpr, tpr)).collect())
             .unwrap_or_default()
     };
     (
@@ -341,6 +341,24 @@ pub fn precision_recall(traces: &[PersonTrace], taus: &[f64]) -> Vec<(f64, f64, 
 mod tests {
     #![allow(clippy::unwrap_used)]
     use super::*;
+
+    /// The ROC curves are (false positive rate, true positive rate) from (0, 0) to (1, 1):
+    /// they once plotted the threshold (+∞ first) as the true positive rate.
+    #[test]
+    fn roc_points_lie_in_the_unit_square_from_corner_to_corner() {
+        let (frame, sequence) = roc_points(&constructed(), 15, 7);
+        for curve in [&frame, &sequence] {
+            assert!(curve.len() >= 2, "{curve:?}");
+            assert!(
+                curve
+                    .iter()
+                    .all(|&(x, y)| (0.0..=1.0).contains(&x) && (0.0..=1.0).contains(&y)),
+                "{curve:?}"
+            );
+            assert_eq!(curve.first(), Some(&(0.0, 0.0)));
+            assert_eq!(curve.last(), Some(&(1.0, 1.0)));
+        }
+    }
 
     /// Two people with intent (onsets at frames 10 and 5) and one without, 0.1 s per frame.
     fn constructed() -> Vec<PersonTrace> {
