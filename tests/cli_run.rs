@@ -576,6 +576,61 @@ fn a_killed_perception_node_fails_the_scenario_with_a_reason() {
     assert!(dir.join("failed-trace-short-walk.mcap").is_file());
 }
 
+/// Cases are selected as a test runner selects tests: one by name (also past the variants
+/// `test` runs by default), by a substring, or listed without running; a name that does not
+/// exist fails with the names nearby.
+#[test]
+fn cases_are_listed_and_selected_by_name_and_pattern() {
+    let lines = |output: &Output| -> Vec<String> {
+        assert!(
+            output.status.success(),
+            "{}",
+            String::from_utf8_lossy(&output.stderr)
+        );
+        String::from_utf8_lossy(&output.stdout)
+            .lines()
+            .map(str::to_owned)
+            .collect()
+    };
+    let file = "scenarios/suites/library/direct-approach.toml";
+    let one = bench(&[
+        "run",
+        &format!("{file}::library-direct-approach#17"),
+        "--list",
+    ]);
+    assert_eq!(lines(&one), ["library-direct-approach#17"]);
+    let named = bench(&["test", "--case", "library-direct-approach#17", "--list"]);
+    assert_eq!(lines(&named), ["library-direct-approach#17"]);
+    let pattern = lines(&bench(&["test", "-k", "negatives-walk-away", "--list"]));
+    assert_eq!(
+        pattern,
+        [
+            "negatives-walk-away#0",
+            "negatives-walk-away#1",
+            "negatives-walk-away#2"
+        ]
+    );
+    let all = lines(&bench(&["test", "--list"]));
+    assert!(
+        all.len() > 50 && all.contains(&"library-direct-approach#2".to_owned()),
+        "{all:?}"
+    );
+    let missing = bench(&[
+        "run",
+        file,
+        "--case",
+        "library-direct-approach#99",
+        "--list",
+    ]);
+    assert!(!missing.status.success());
+    let stderr = String::from_utf8_lossy(&missing.stderr);
+    assert!(
+        stderr.contains("no case named \"library-direct-approach#99\"")
+            && stderr.contains("library-direct-approach#0"),
+        "{stderr}"
+    );
+}
+
 #[test]
 fn a_malformed_scenario_names_file_line_and_column() {
     let dir = out_dir("bad");

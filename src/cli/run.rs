@@ -1,6 +1,6 @@
 //! `run`, `test`, `demo` and `record`: scenarios through the nodes over Zenoh.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::time::Duration;
 
 use anyhow::bail;
@@ -8,11 +8,13 @@ use clap::Args;
 use hri_bench::models::default_model;
 use hri_bench::progress;
 use hri_bench::reporting::report::Report;
+use hri_bench::running::cases::{CaseFilter, select_cases, split_target};
 use hri_bench::running::nodes::ArmConfig;
 use hri_bench::running::quantized::PerceptionSettings;
 use hri_bench::running::runner::{Mode, run_id};
 use hri_bench::running::suite::{SuiteOptions, SuiteRun, load_cases, run_suite, total_frames};
 use hri_perception::Precision;
+use hri_scenarios::Case;
 
 /// Lockstep or real time.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -124,10 +126,53 @@ pub struct RunOptions {
 
 #[derive(Debug, Args)]
 pub struct RunArgs {
-    /// A scenario file or a folder of them (searched recursively one level).
+    /// A scenario file or a folder of them (searched recursively one level); `TARGET::NAME#K`
+    /// runs the one case NAME#K of it.
     target: PathBuf,
     #[command(flatten)]
+    select: SelectArgs,
+    #[command(flatten)]
     options: RunOptions,
+}
+
+/// Which cases to run, as a test runner selects tests, and whether only to list them.
+#[derive(Debug, Args, Clone)]
+pub struct SelectArgs {
+    /// Run only this case (SCRIPT#VARIANT, e.g. library-direct-approach#17, from any of the
+    /// file's variants); may be given more than once.
+    #[arg(long = "case", value_name = "NAME#K")]
+    cases: Vec<String>,
+    /// Run only the cases whose name contains PATTERN (e.g. `-k negatives-`, `-k '#0'`).
+    #[arg(short = 'k', value_name = "PATTERN")]
+    pattern: Option<String>,
+    /// Print the selected cases' names, one a line, and exit without running them.
+    #[arg(long)]
+    list: bool,
+}
+
+impl SelectArgs {
+    /// The selected cases of `target` (`TARGET::NAME#K` names one), the first `variants` of
+    /// each file unless cases are named.
+    fn cases(&self, target: &Path, variants: Option<u32>) -> anyhow::Result<(PathBuf, Vec<Case>)> {
+        let (target, named) = split_target(target);
+        let filter = CaseFilter {
+            names: self.cases.iter().cloned().chain(named).collect(),
+            pattern: self.pattern.clone(),
+        };
+        let variants = if filter.by_name() { None } else { variants };
+        let cases = load_cases(&target, variants, 0)?;
+        Ok((target.clone(), select_cases(cases, &filter, &target)?))
+    }
+
+    /// With `--list`: prints the names and says so.
+    fn listed(&self, cases: &[Case]) -> bool {
+        if self.list {
+            for case in cases {
+                println!("{}", case.name);
+            }
+        }
+        self.list
+    }
 }
 
 #[derive(Debug, Args)]
@@ -144,6 +189,11 @@ pub struct RecordArgs {
 
 #[derive(Debug, Args)]
 pub struct TestArgs {
+    /// The suites to test (default: the shipped regression suites, scenarios/suites);
+    /// `PATH::NAME#K` tests one case.
+    target: Option<PathBuf>,
+    #[command(flatten)]
+    select: SelectArgs,
     #[command(flatten)]
     options: RunOptions,
 }
@@ -286,9 +336,12 @@ fn finish(report: &Report) -> anyhow::Result<()> {
 }
 
 pub fn run(args: &RunArgs) -> anyhow::Result<()> {
-    let cases = load_cases(&args.target, args.options.variants, 0)?;
+    let (target, cases) = args.select.cases(&args.target, args.options.variants)?;
+    if args.select.listed(&cases) {
+        return Ok(());
+    }
     let options = args.options.suite_options()?;
-    let report = run_and_print(&args.target.display().to_string(), &cases, &options)?;
+    let report = run_and_print(&target.display().to_string(), &cases, &options)?;
     finish(&report)
 }
 
@@ -311,7 +364,14 @@ pub const TEST_VARIANTS: u32 = 3;
 pub fn test(args: &TestArgs) -> anyhow::Result<()> {
     // The shipped regression suites: the first TEST_VARIANTS variants of every script.
     let variants = Some(args.options.variants.unwrap_or(TEST_VARIANTS));
-    let cases = load_cases(&hri_bench::paths::suites_dir(), variants, 0)?;
+    let target = args
+        .target
+        .clone()
+        .unwrap_or_else(hri_bench::paths::suites_dir);
+    let (_, cases) = args.select.cases(&target, variants)?;
+    if args.select.listed(&cases) {
+        return Ok(());
+    }
     let options = args.options.suite_options()?;
     let report = run_and_print("regression", &cases, &options)?;
     finish(&report)

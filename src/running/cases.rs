@@ -56,8 +56,162 @@ pub fn load_cases(target: &Path, variants: Option<u32>, skip: u32) -> Result<Vec
     Ok(out)
 }
 
+/// Which of a target's cases to run, as a test runner selects tests: by name (`--case
+/// NAME#K`, or `TARGET::NAME#K`), by a substring of the name (`-k`), or all.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct CaseFilter {
+    /// Exact case names (`library-direct-approach#17`); each must exist.
+    pub names: Vec<String>,
+    /// A substring every selected name contains.
+    pub pattern: Option<String>,
+}
+
+impl CaseFilter {
+    /// Whether it selects by name: then every variant of each file must be loaded, not only
+    /// the first few, so that `NAME#17` can be found.
+    #[must_use]
+    pub fn by_name(&self) -> bool {
+        !self.names.is_empty()
+    }
+}
+
+/// Splits `TARGET::NAME#K` into the target and the case name; a plain target has none.
+#[must_use]
+pub fn split_target(target: &Path) -> (PathBuf, Option<String>) {
+    let text = target.to_string_lossy();
+    match text.rsplit_once("::") {
+        Some((path, name)) if !name.is_empty() => (PathBuf::from(path), Some(name.to_owned())),
+        _ => (target.to_path_buf(), None),
+    }
+}
+
+/// The cases `filter` selects, in their order; an error names a case that does not exist (with
+/// the names nearby, so a typo is seen) or a filter that selects nothing.
+pub fn select_cases(cases: Vec<Case>, filter: &CaseFilter, target: &Path) -> Result<Vec<Case>> {
+    for name in &filter.names {
+        if !cases.iter().any(|c| &c.name == name) {
+            let script = name.split('#').next().unwrap_or(name);
+            let mut nearby: Vec<&str> = cases
+                .iter()
+                .map(|c| c.name.as_str())
+                .filter(|n| n.starts_with(script))
+                .take(3)
+                .collect();
+            if nearby.is_empty() {
+                nearby = cases.iter().map(|c| c.name.as_str()).take(3).collect();
+            }
+            return Err(Error::bad_file(
+                target,
+                format!(
+                    "no case named {name:?} here: case names are SCRIPT#VARIANT, e.g. {} (`--list` prints them all)",
+                    nearby.join(", ")
+                ),
+            ));
+        }
+    }
+    let selected: Vec<Case> = cases
+        .into_iter()
+        .filter(|c| filter.names.is_empty() || filter.names.contains(&c.name))
+        .filter(|c| {
+            filter
+                .pattern
+                .as_ref()
+                .is_none_or(|p| c.name.contains(p.as_str()))
+        })
+        .collect();
+    if selected.is_empty() {
+        return Err(Error::bad_file(
+            target,
+            format!(
+                "-k {:?} selects no case (it matches a substring of names such as library-direct-approach#0; `--list` prints them)",
+                filter.pattern.as_deref().unwrap_or_default()
+            ),
+        ));
+    }
+    Ok(selected)
+}
+
 /// Frames in all of `cases`.
 #[must_use]
 pub fn total_frames(cases: &[Case]) -> u64 {
     cases.iter().map(Case::frame_count).sum()
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used)]
+    use super::*;
+
+    fn direct_approach() -> (PathBuf, Vec<Case>) {
+        let file = crate::paths::suites_dir().join("library/direct-approach.toml");
+        let cases = load_cases(&file, None, 0).unwrap();
+        (file, cases)
+    }
+
+    #[test]
+    fn a_case_is_selected_by_name_and_by_pattern() {
+        let (file, cases) = direct_approach();
+        let named = CaseFilter {
+            names: vec!["library-direct-approach#17".to_owned()],
+            pattern: None,
+        };
+        let one = select_cases(cases.clone(), &named, &file).unwrap();
+        assert_eq!(one.len(), 1);
+        assert_eq!(one[0].name, "library-direct-approach#17");
+        let pattern = CaseFilter {
+            names: Vec::new(),
+            pattern: Some("#1".to_owned()),
+        };
+        let names: Vec<String> = select_cases(cases, &pattern, &file)
+            .unwrap()
+            .into_iter()
+            .map(|c| c.name)
+            .collect();
+        assert!(
+            names.len() > 1 && names.iter().all(|n| n.contains("#1")),
+            "{names:?}"
+        );
+    }
+
+    #[test]
+    fn a_missing_case_or_an_empty_selection_is_an_error_that_names_it() {
+        let (file, cases) = direct_approach();
+        let missing = CaseFilter {
+            names: vec!["library-direct-aproach#1".to_owned()],
+            pattern: None,
+        };
+        let error = select_cases(cases.clone(), &missing, &file)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            error.contains("\"library-direct-aproach#1\"")
+                && error.contains("library-direct-approach#0"),
+            "{error}"
+        );
+        let nothing = CaseFilter {
+            names: Vec::new(),
+            pattern: Some("no such".to_owned()),
+        };
+        let error = select_cases(cases, &nothing, &file)
+            .unwrap_err()
+            .to_string();
+        assert!(error.contains("selects no case"), "{error}");
+    }
+
+    #[test]
+    fn a_target_splits_at_its_last_double_colon() {
+        assert_eq!(
+            split_target(Path::new(
+                "scenarios/suites/library::library-direct-approach#17"
+            )),
+            (
+                PathBuf::from("scenarios/suites/library"),
+                Some("library-direct-approach#17".to_owned())
+            )
+        );
+        assert_eq!(
+            split_target(Path::new("a/b.toml")),
+            (PathBuf::from("a/b.toml"), None)
+        );
+    }
 }
