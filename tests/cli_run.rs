@@ -434,15 +434,22 @@ fn a_pass_by_is_scored_and_an_alarm_on_the_passer_fails_it() {
             "--report",
             out.to_str().unwrap(),
         ]);
-        (output.status.success(), report(&out))
+        // Without a terminal each case says its verdict on stderr as it ends (a CI log).
+        let stderr = String::from_utf8_lossy(&output.stderr).into_owned();
+        (output.status.success(), report(&out), stderr)
     };
-    let (passed, never) = run_with("never-on");
+    let (passed, never, said) = run_with("never-on");
+    assert!(said.contains("[1/1] library-pass-by#0: pass ("), "{said}");
     let person = &never["scenarios"][0]["people"][0];
     assert_eq!(person["intends"], false);
     assert_eq!(person["false_alarm"], false, "{never}");
     assert!(person["onset_latency_ms"].is_null());
     assert!(passed, "{never}");
-    let (passed, always) = run_with("always-on");
+    let (passed, always, said) = run_with("always-on");
+    assert!(
+        said.contains("[1/1] library-pass-by#0: FAIL: person 0: false alarm at"),
+        "{said}"
+    );
     assert_eq!(
         always["scenarios"][0]["people"][0]["false_alarm"], true,
         "{always}"

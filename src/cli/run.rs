@@ -270,6 +270,7 @@ impl RunOptions {
         options.perception = self.perception.settings()?;
         options.run_id.clone_from(&self.run_id);
         options.jobs = self.jobs;
+        options.case_lines = true;
         options.arm = ArmConfig {
             greet: !self.no_greet,
             nod: self.nod,

@@ -66,6 +66,9 @@ pub struct SuiteOptions {
     /// Where the runner and the in-process nodes mark each frame's way round the loop
     /// (default none; read with one job, so that one case's frames are marked at a time).
     pub timeline: Option<Arc<Timeline>>,
+    /// Say each case's verdict as it ends, one line (default false): above the progress bar
+    /// on a terminal, on stderr without one, so that a CI log shows a long run going.
+    pub case_lines: bool,
 }
 
 impl SuiteOptions {
@@ -89,6 +92,7 @@ impl SuiteOptions {
             perception: PerceptionSettings::default(),
             jobs: 1,
             timeline: None,
+            case_lines: false,
         }
     }
 
@@ -399,6 +403,9 @@ fn run_shard_cases(
                     if !options.keep_rows {
                         score.rows = Vec::new();
                     }
+                    if options.case_lines {
+                        say_case(progress, index, queue.cases.len(), &score);
+                    }
                     shard.scored.push((index, score));
                     crate::process::release_free_memory();
                     if let Some(done) = &options.cases_done {
@@ -421,6 +428,32 @@ fn run_shard_cases(
         }
     }
     started
+}
+
+/// One line for a case that ended: its place, name, verdict (with the first reason) and times.
+fn say_case(
+    progress: &ProgressBar,
+    index: usize,
+    total: usize,
+    score: &crate::reporting::score::ScenarioScore,
+) {
+    let verdict = if score.passed {
+        "pass".to_owned()
+    } else {
+        format!("FAIL: {}", score.reasons.first().map_or("", String::as_str))
+    };
+    let line = format!(
+        "[{}/{total}] {}: {verdict} ({:.1} s of sim time in {:.1} s)",
+        index + 1,
+        score.name,
+        score.duration_s,
+        score.wall_s
+    );
+    if progress.is_hidden() {
+        eprintln!("{line}");
+    } else {
+        progress.println(line);
+    }
 }
 
 /// One case, with its own trace kept only if it fails (when there is a report folder and no
