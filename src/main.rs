@@ -14,7 +14,8 @@ fn main() -> ExitCode {
     hri_bench::process::keep_large_allocations();
     let args = cli::Cli::parse();
     cli::install_logger(args.verbose);
-    // Ctrl-C: stop at the next frame, write the report and finish the trace (indexed, valid).
+    // Ctrl-C, SIGTERM (a cancelled CI job) and SIGHUP: stop at the next frame, write the report
+    // and finish the trace (indexed, valid).
     let _ = ctrlc::set_handler(|| {
         hri_bench::running::runner::INTERRUPTED.store(true, std::sync::atomic::Ordering::Relaxed);
     });

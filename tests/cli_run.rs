@@ -682,9 +682,10 @@ fn two_people_crossing_keep_one_track_id_each() {
     }
 }
 
-#[test]
-fn ctrl_c_still_writes_the_report_and_a_complete_trace() {
-    let dir = out_dir("ctrl-c");
+/// Runs a long case, sends `signal` after a while, and checks that the report and a complete,
+/// indexed trace were written anyway.
+fn interrupted_run_still_writes_the_report_and_a_complete_trace(signal: &str) {
+    let dir = out_dir(&format!("interrupted-{signal}"));
     let file = dir.join("long.toml");
     std::fs::write(&file, SHORT.replace("duration = 4.0", "duration = 120.0")).unwrap();
     let trace = dir.join("t.mcap");
@@ -704,7 +705,7 @@ fn ctrl_c_still_writes_the_report_and_a_complete_trace() {
         .unwrap();
     std::thread::sleep(Duration::from_secs(12));
     let status = Command::new("kill")
-        .args(["-INT", &child.id().to_string()])
+        .args([format!("-{signal}"), child.id().to_string()])
         .status()
         .unwrap();
     assert!(status.success());
@@ -729,6 +730,17 @@ fn ctrl_c_still_writes_the_report_and_a_complete_trace() {
         "{}",
         String::from_utf8_lossy(&check.stderr)
     );
+}
+
+#[test]
+fn ctrl_c_still_writes_the_report_and_a_complete_trace() {
+    interrupted_run_still_writes_the_report_and_a_complete_trace("INT");
+}
+
+/// SIGTERM is what CI systems send when they cancel a job.
+#[test]
+fn sigterm_still_writes_the_report_and_a_complete_trace() {
+    interrupted_run_still_writes_the_report_and_a_complete_trace("TERM");
 }
 
 #[test]
