@@ -687,7 +687,11 @@ fn two_people_crossing_keep_one_track_id_each() {
 fn interrupted_run_still_writes_the_report_and_a_complete_trace(signal: &str) {
     let dir = out_dir(&format!("interrupted-{signal}"));
     let file = dir.join("long.toml");
-    std::fs::write(&file, SHORT.replace("duration = 4.0", "duration = 120.0")).unwrap();
+    // Two variants: the run stops in the first, so the second is never run.
+    let long = SHORT
+        .replace("duration = 4.0", "duration = 120.0")
+        .replace("seed = 5", "seed = 5\nvariants = 2");
+    std::fs::write(&file, long).unwrap();
     let trace = dir.join("t.mcap");
     let mut child = Command::new(binary())
         .args([
@@ -713,6 +717,14 @@ fn interrupted_run_still_writes_the_report_and_a_complete_trace(signal: &str) {
     assert!(!exit.success(), "an interrupted run is not a pass");
     let reasons = report(&dir)["scenarios"][0]["reasons"].to_string();
     assert!(reasons.contains("interrupted at frame"), "{reasons}");
+    // The case never run is in the report and skipped in JUnit, not counted as passed.
+    assert_eq!(report(&dir)["not_run"], serde_json::json!(["short-walk#1"]));
+    let junit = std::fs::read_to_string(dir.join("junit.xml")).unwrap();
+    assert!(
+        junit.contains("tests=\"2\" failures=\"1\" skipped=\"1\"")
+            && junit.contains("name=\"short-walk#1\" time=\"0\"><skipped"),
+        "{junit}"
+    );
     let python = cache().join("runtime-venv/bin/python");
     let check = Command::new(python)
         .arg("-c")

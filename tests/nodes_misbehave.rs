@@ -137,6 +137,11 @@ fn run_with(fault: Fault, tag: &str) -> Vec<String> {
         })
         .unwrap();
     let outcome = runner.join().unwrap().unwrap();
+    assert_eq!(
+        outcome.report.model,
+        hri_bench::running::suite::EXTERNAL_INTENT,
+        "the report credits the external node, not --model"
+    );
     done.store(true, Ordering::Relaxed);
     fake.join().unwrap();
     assert!(dir.join("suite").is_dir());

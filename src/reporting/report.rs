@@ -57,6 +57,10 @@ pub struct Report {
     pub scripts: Vec<ScriptSummary>,
     /// Totals.
     pub summary: Summary,
+    /// Cases the run stopped before (interrupted, or after a case's error): not scored, and
+    /// listed as skipped in JUnit so that a CI system does not count them as passed.
+    #[serde(default)]
+    pub not_run: Vec<String>,
 }
 
 /// A signed duration in ms, or a dash.
@@ -416,6 +420,7 @@ impl Report {
             scenarios,
             scripts,
             summary,
+            not_run: Vec::new(),
         }
     }
 
@@ -521,6 +526,14 @@ impl Report {
                 scenario.warnings.join("; ")
             );
         }
+        if !self.not_run.is_empty() {
+            let _ = writeln!(
+                out,
+                "- not run ({} cases; the run stopped before them): {}",
+                self.not_run.len(),
+                self.not_run.join(", ")
+            );
+        }
     }
 
     /// The per-script table with intervals.
@@ -617,10 +630,19 @@ impl Report {
         let failures = self.scenarios.iter().filter(|s| !s.passed).count();
         let time: f64 = self.scenarios.iter().map(|s| s.wall_s).sum();
         let mut out = format!(
-            "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<testsuites>\n  <testsuite name=\"{}\" tests=\"{}\" failures=\"{failures}\" time=\"{time:.3}\">\n",
+            "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<testsuites>\n  <testsuite name=\"{}\" tests=\"{}\" failures=\"{failures}\" skipped=\"{}\" time=\"{time:.3}\">\n",
             escape(&self.suite),
-            self.scenarios.len()
+            self.scenarios.len() + self.not_run.len(),
+            self.not_run.len()
         );
+        for name in &self.not_run {
+            let _ = writeln!(
+                out,
+                "    <testcase classname=\"{}\" name=\"{}\" time=\"0\"><skipped message=\"not run: the run stopped before this case\"/></testcase>",
+                escape(&self.suite),
+                escape(name)
+            );
+        }
         for s in &self.scenarios {
             let _ = write!(
                 out,

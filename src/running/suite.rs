@@ -71,6 +71,9 @@ pub struct SuiteOptions {
     pub case_lines: bool,
 }
 
+/// What a report names as its model when the intent node was external.
+pub const EXTERNAL_INTENT: &str = "an external intent node (its own model)";
+
 impl SuiteOptions {
     /// The embedded defaults with `model`.
     #[must_use]
@@ -244,21 +247,33 @@ pub fn run_suite(
         }
     }
     scored.sort_by_key(|(index, _)| *index);
+    let not_run: Vec<String> = cases
+        .iter()
+        .enumerate()
+        .filter(|(index, _)| scored.binary_search_by_key(index, |(i, _)| *i).is_err())
+        .map(|(_, case)| case.name.clone())
+        .collect();
     let scores = scored.into_iter().map(|(_, score)| score).collect();
     if let Some(t) = trace.as_mut() {
         t.finish()?;
     }
-    let report = Report::new(
+    let mut report = Report::new(
         RunSettings {
             suite: label.to_owned(),
             mode: options.mode.as_str().to_owned(),
             rule: options.detector,
             latency_frames: options.latency_frames,
-            model: options.model.display().to_string(),
+            // An external intent node runs its own model: the report must not credit ours.
+            model: if options.runs_here("intent") {
+                options.model.display().to_string()
+            } else {
+                EXTERNAL_INTENT.to_owned()
+            },
             perception: options.perception_label(),
         },
         scores,
     );
+    report.not_run = not_run;
     if let Some(dir) = &options.report {
         crate::reporting::output::write_report(&report, dir)?;
     }
