@@ -79,6 +79,12 @@ fn tune_writes_a_recommendation_plots_and_a_report() {
     }
     let html = std::fs::read_to_string(out.join("report.html")).unwrap();
     assert!(html.contains("tradeoff.svg") && html.contains("Recommended"));
+    // Oracle figures are a pre-filter, and the report says so.
+    assert!(
+        html.contains("a pre-filter"),
+        "the oracle's figures pass for run's"
+    );
+    assert_eq!(sweep["oracle_pre_filter"], true);
     // Chosen and scored on the same traces: the report says its figures are in-sample.
     assert!(
         html.contains("in-sample"),
@@ -154,4 +160,137 @@ fn named(dir: &std::path::Path, prefix: &str, suffix: &str) -> std::path::PathBu
         dir.display()
     );
     found[0].clone()
+}
+
+/// The tune/run invariant: on full-perception traces, every setting's predicted verdict,
+/// latencies and false alarms are what `replay` gives with that detector (checked by
+/// `--verify-replay`) and what `run --no-greet --detector` gives on the same cases. The
+/// facing-only fixture detector (a known behaviour, not a trained model's) has probabilities
+/// that vary with the person's pose, so settings pass and fail.
+#[test]
+fn tune_predicts_what_run_gives_with_each_setting() {
+    let out = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("cli_tune_invariant");
+    let _ = std::fs::remove_dir_all(&out);
+    let bench = |args: &[&str]| {
+        Command::new(env!("CARGO_BIN_EXE_hri-bench"))
+            .args(args)
+            .current_dir(package_dir())
+            .output()
+            .unwrap()
+    };
+    let fixtures = out.join("fixtures");
+    common::assert_succeeded(&bench(&["fixtures", fixtures.to_str().unwrap()]));
+    let model = fixtures.join("facing-only.onnx");
+    let model = model.to_str().unwrap();
+    let suite = "scenarios/suites/library/direct-approach.toml";
+    let tuned = bench(&[
+        "tune",
+        suite,
+        "--variants",
+        "2",
+        "--model",
+        model,
+        "--tau",
+        "0.3:0.9:0.15",
+        "--k-run",
+        "1:13:4",
+        "--verify-replay",
+        "3",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    common::assert_succeeded(&tuned);
+    let stderr = String::from_utf8_lossy(&tuned.stderr);
+    assert!(stderr.contains("verified: `replay`"), "{stderr}");
+    assert!(out.join("traces-facing-only.onnx.mcap").exists());
+    let verdicts: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("verdicts-facing-only.onnx.json")).unwrap())
+            .unwrap();
+    let verdicts = verdicts.as_array().unwrap();
+    assert_eq!(verdicts.len(), 5 * 4);
+    // One setting that passes every case and one that fails some, when the sweep has both.
+    let passes = |v: &serde_json::Value| {
+        v["cases"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .all(|c| c["passed"] == true)
+    };
+    let chosen: Vec<&serde_json::Value> = [
+        verdicts.iter().find(|v| passes(v)),
+        verdicts.iter().find(|v| !passes(v)),
+    ]
+    .into_iter()
+    .flatten()
+    .collect();
+    assert!(!chosen.is_empty());
+    for (index, predicted) in chosen.into_iter().enumerate() {
+        let setting = &predicted["setting"];
+        let detector = out.join(format!("detector-{index}.toml"));
+        std::fs::write(
+            &detector,
+            format!(
+                "[detector]\ntau = {}\nk_run = {}\nwindow = {}\n",
+                setting["tau"], setting["k_run"], setting["window"]
+            ),
+        )
+        .unwrap();
+        let report = out.join(format!("run-{index}"));
+        let run = bench(&[
+            "run",
+            suite,
+            "--variants",
+            "2",
+            "--model",
+            model,
+            "--no-greet",
+            "--detector",
+            detector.to_str().unwrap(),
+            "--report",
+            report.to_str().unwrap(),
+        ]);
+        let live: serde_json::Value = serde_json::from_slice(
+            &std::fs::read(report.join("report.json"))
+                .unwrap_or_else(|_| panic!("{}", String::from_utf8_lossy(&run.stderr))),
+        )
+        .unwrap();
+        for (case, scored) in predicted["cases"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .zip(live["scenarios"].as_array().unwrap())
+        {
+            assert_eq!(case["name"], scored["name"]);
+            assert_eq!(
+                case["passed"], scored["passed"],
+                "{setting}: {case} vs {scored}"
+            );
+            assert_eq!(case["reasons"], scored["reasons"], "{setting}");
+            let latencies: Vec<&serde_json::Value> = scored["people"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|p| &p["onset_latency_ms"])
+                .collect();
+            assert_eq!(
+                case["latency_ms"]
+                    .as_array()
+                    .unwrap()
+                    .iter()
+                    .collect::<Vec<_>>(),
+                latencies,
+                "{setting}"
+            );
+            let false_alarms = scored["decisions"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .filter(|d| {
+                    ["early_false_alarm", "false_alarm", "spurious"]
+                        .contains(&d["kind"].as_str().unwrap())
+                })
+                .count();
+            assert_eq!(case["false_alarms"], false_alarms, "{setting}");
+        }
+    }
 }

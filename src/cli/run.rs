@@ -109,7 +109,8 @@ pub struct RunOptions {
     /// Run id (key prefix on the bus; default: from the process id). External nodes need it.
     #[arg(long)]
     run_id: Option<String>,
-    /// Arm controller: only keep the camera on the person, never greet.
+    /// Arm controller: only keep the camera on the person, never greet (the arm's response
+    /// is then not part of the criteria; what `tune` records with).
     #[arg(long)]
     no_greet: bool,
     /// Arm controller: nod amplitude of the greeting (joint 5), rad.

@@ -1,6 +1,7 @@
-//! `tune SUITE`: runs the suite once per model, keeps every person's per-frame probability
-//! trace, then sweeps τ × k_run (× window) over the recorded traces and writes the trade-offs,
-//! the Pareto front, a recommended detector config and plots.
+//! `tune SUITE` / `tune --traces TRACE.mcap`: records the suite once per model (full
+//! perception, an MCAP trace kept in the output folder) or reads a recorded trace, then scores
+//! every τ × k_run (× window) setting on it with `run`'s scorer and writes the trade-offs, the
+//! Pareto front, a recommended detector config and plots.
 
 use std::path::PathBuf;
 
@@ -10,13 +11,19 @@ use hri_bench::models::default_model;
 use hri_bench::progress;
 use hri_bench::running::suite::{SuiteOptions, load_cases, total_frames};
 use hri_bench::tools::tune::{
-    Constraint, TraceSource, TuneOptions, parse_range, person_traces, write_report,
+    Constraint, TraceSource, TuneOptions, case_streams, grid, parse_range, settings_to_verify,
+    verify_replay, write_report,
 };
 
 #[derive(Debug, Args)]
 pub struct TuneArgs {
-    /// A scenario file or suite folder.
-    suite: PathBuf,
+    /// A scenario file or suite folder, run with full perception and recorded once per model.
+    #[arg(required_unless_present = "traces", conflicts_with = "traces")]
+    suite: Option<PathBuf>,
+    /// Tune on a trace recorded before (`run --record`; an external intent node's too) instead
+    /// of running a suite: its cases and probabilities as recorded.
+    #[arg(long, value_name = "TRACE.mcap", conflicts_with = "oracle")]
+    traces: Option<PathBuf>,
     /// τ values: a:b:step.
     #[arg(long, default_value = "0.3:0.95:0.05")]
     tau: String,
@@ -32,20 +39,26 @@ pub struct TuneArgs {
     /// Only the first N variants of each file.
     #[arg(long)]
     variants: Option<u32>,
-    /// Oracle traces (sim truth + noise through the model; no rendering or perception).
+    /// Oracle traces (sim truth + noise through the model; no rendering or perception): a
+    /// cheap pre-filter, labelled so; confirm on full-perception traces.
     #[arg(long)]
     oracle: bool,
+    /// After the sweep, replay the trace with this many settings (the recommendation, the
+    /// grid's corners and middle) and fail if any case's verdict differs from the sweep's.
+    #[arg(long, value_name = "N", default_value_t = 0)]
+    verify_replay: usize,
     /// Recommend the best setting with at most this many false alarms per minute.
     #[arg(long)]
     max_false_alarms_per_min: Option<f64>,
     /// Recommend the best setting with a median onset latency at most this (e.g. 0.5s).
     #[arg(long)]
     max_latency: Option<String>,
-    /// Output folder (traces cache, sweep.json, detector.toml, plots, report.html).
+    /// Output folder (traces-MODEL.mcap, streams cache, sweep-MODEL.json, verdicts-MODEL.json,
+    /// detector-MODEL.toml, plots, report.html).
     #[arg(long, default_value = "tune-report")]
     out: PathBuf,
-    /// Another scenario file or suite: the recommendation is scored on it too, out of sample
-    /// (without it the report says its figures are in-sample).
+    /// Another scenario file, suite or recorded trace (`*.mcap`): the recommendation is scored
+    /// on it too, out of sample (without it the report says its figures are in-sample).
     #[arg(long)]
     validate: Option<PathBuf>,
 }
@@ -107,18 +120,20 @@ fn sweep_grid(args: &TuneArgs) -> anyhow::Result<SweepGrid> {
 fn print_outcome(args: &TuneArgs, outcome: &hri_bench::tools::tune::TuneOutcome) {
     for model in &outcome.models {
         println!(
-            "{}: {} traces, {} settings swept in {:.3} s; Pareto front {} settings; recommended ({}): {}",
+            "{}: {} cases, {} settings swept in {:.3} s; Pareto front {} settings; recommended ({}): {}",
             model.name,
-            model.traces,
+            model.cases,
             model.settings,
             model.sweep_s,
             model.front,
             outcome.constraint,
             model.recommended.map_or("none satisfies the constraint".to_owned(), |b| format!(
-                "τ = {}, k_run = {}, window = {} (detection {:.0} %, median latency {}, {:.2} false alarms/min) → {}",
+                "τ = {}, k_run = {}, window = {} (passes {} of {} cases, detection {:.0} %, median latency {}, {:.2} false alarms/min) → {}",
                 b.setting.tau,
                 b.setting.k_run,
                 b.setting.window,
+                b.passed,
+                b.cases,
                 100.0 * b.detection_rate.unwrap_or(0.0),
                 b.median_latency_s.map_or("–".to_owned(), |l| format!("{l:+.2} s")),
                 b.false_alarms_per_min,
@@ -127,13 +142,20 @@ fn print_outcome(args: &TuneArgs, outcome: &hri_bench::tools::tune::TuneOutcome)
         );
     }
     for model in &outcome.models {
+        for warning in &model.warnings {
+            eprintln!("warning: {}: {warning}", model.name);
+        }
+    }
+    for model in &outcome.models {
         match (&model.recommended, &model.validated) {
             (Some(_), Some(v)) => println!(
-                "{}: the recommendation on {} (out of sample): detection {:.0} %, median latency {}, {:.2} false alarms/min",
+                "{}: the recommendation on {} (out of sample): passes {} of {} cases, detection {:.0} %, median latency {}, {:.2} false alarms/min",
                 model.name,
                 args.validate
                     .as_ref()
                     .map_or(String::new(), |p| p.display().to_string()),
+                v.passed,
+                v.cases,
                 100.0 * v.detection_rate.unwrap_or(0.0),
                 v.median_latency_s
                     .map_or("–".to_owned(), |l| format!("{l:+.2} s")),
@@ -148,50 +170,123 @@ fn print_outcome(args: &TuneArgs, outcome: &hri_bench::tools::tune::TuneOutcome)
     }
 }
 
+/// Where one model's streams come from, for the swept cases or the validation ones.
+fn source_for(
+    args: &TuneArgs,
+    model: &std::path::Path,
+    recorded: Option<&std::path::Path>,
+    trace: PathBuf,
+) -> TraceSource {
+    if let Some(recorded) = recorded {
+        TraceSource::Recorded(recorded.to_path_buf())
+    } else if args.oracle {
+        TraceSource::Oracle {
+            model: model.to_path_buf(),
+            noise: hri_bench::models::dataset::DEFAULT_ORACLE_NOISE,
+        }
+    } else {
+        TraceSource::Suite {
+            options: Box::new(SuiteOptions::new(model.to_path_buf())),
+            trace,
+        }
+    }
+}
+
+/// The cases of a suite, or none for a recorded trace (which holds its own).
+fn cases_of(
+    path: &std::path::Path,
+    variants: Option<u32>,
+) -> anyhow::Result<Vec<hri_scenarios::Case>> {
+    if is_trace(path) {
+        Ok(Vec::new())
+    } else {
+        Ok(load_cases(path, variants, 0)?)
+    }
+}
+
+fn is_trace(path: &std::path::Path) -> bool {
+    path.extension().is_some_and(|e| e == "mcap")
+}
+
+/// Records (or reuses) one model's streams of `cases`, with a progress bar.
+fn streams_for(
+    source: &TraceSource,
+    cases: &[hri_scenarios::Case],
+    cache: &std::path::Path,
+    label: &str,
+) -> anyhow::Result<Vec<hri_bench::tools::tune::CaseStream>> {
+    let bar = progress::bar(total_frames(cases), label);
+    let recorded = case_streams(cases, source, Some(cache), &bar);
+    bar.finish_and_clear();
+    let (streams, reused) = recorded?;
+    if reused {
+        eprintln!("traces: reusing {}", cache.display());
+    }
+    Ok(streams)
+}
+
 pub fn run(args: &TuneArgs) -> anyhow::Result<()> {
     let (taus, k_runs, windows, constraint) = sweep_grid(args)?;
     hri_bench::error::create_dir(&args.out)?;
     let models = if args.model.is_empty() {
-        vec![default_model::resolve(None)?]
+        match &args.traces {
+            // A recorded trace's probabilities are its own; a model is only needed to verify.
+            Some(trace) if args.verify_replay == 0 => vec![PathBuf::from(
+                trace
+                    .file_stem()
+                    .map_or("trace".into(), |s| s.to_os_string()),
+            )],
+            _ => vec![default_model::resolve(None)?],
+        }
     } else {
         args.model.clone()
     };
-    let cases = load_cases(&args.suite, args.variants, 0)?;
+    if args.traces.is_some() && models.len() > 1 {
+        bail!("--traces holds one detector's probabilities: give at most one --model");
+    }
+    let suite = args.suite.as_deref().or(args.traces.as_deref());
+    let cases = match &args.suite {
+        Some(path) => load_cases(path, args.variants, 0)?,
+        None => Vec::new(),
+    };
     let validation_cases = match &args.validate {
-        Some(path) => Some(load_cases(path, args.variants, 0)?),
+        Some(path) => Some(cases_of(path, args.variants)?),
         None => None,
     };
-    let mut traces = Vec::new();
+    let mut streams = Vec::new();
     let mut validation = Vec::new();
+    let mut source_label = String::new();
     for model in &models {
         let name = name_of(model);
-        let source = if args.oracle {
-            TraceSource::Oracle {
-                model: model.clone(),
-                noise: hri_bench::models::dataset::DEFAULT_ORACLE_NOISE,
-            }
-        } else {
-            TraceSource::Suite(Box::new(SuiteOptions::new(model.clone())))
-        };
-        let bar = progress::bar(total_frames(&cases), &format!("traces of {name}"));
-        let cache = args.out.join(format!("traces-{name}.json"));
-        let recorded = person_traces(&cases, &source, Some(&cache), &bar);
-        bar.finish_and_clear();
-        let (recorded, reused) = recorded?;
-        if reused {
-            eprintln!("traces: reusing {}", cache.display());
+        let source = source_for(
+            args,
+            model,
+            args.traces.as_deref(),
+            args.out.join(format!("traces-{name}.mcap")),
+        );
+        source_label = source.describe();
+        let cache = args.out.join(format!("streams-{name}.json"));
+        let swept = streams_for(&source, &cases, &cache, &format!("traces of {name}"))?;
+        if let (Some(held), Some(path)) = (&validation_cases, &args.validate) {
+            let validation_source = source_for(
+                args,
+                model,
+                is_trace(path).then_some(path.as_path()),
+                args.out.join(format!("traces-{name}-validation.mcap")),
+            );
+            let cache = args.out.join(format!("streams-{name}-validation.json"));
+            let label = format!("validation traces of {name}");
+            validation.push(streams_for(&validation_source, held, &cache, &label)?);
         }
-        traces.push((name.clone(), recorded));
-        if let Some(held) = &validation_cases {
-            let bar = progress::bar(total_frames(held), &format!("validation traces of {name}"));
-            let cache = args.out.join(format!("traces-{name}-validation.json"));
-            let recorded = person_traces(held, &source, Some(&cache), &bar);
-            bar.finish_and_clear();
-            validation.push(recorded?.0);
+        if args.verify_replay > 0 {
+            verify(args, model, &source, &swept, (&taus, &k_runs, &windows))?;
         }
+        streams.push((name, swept));
     }
     let options = TuneOptions {
-        suite: args.suite.display().to_string(),
+        suite: suite.map_or_else(String::new, |p| p.display().to_string()),
+        source: source_label,
+        oracle: args.oracle,
         taus,
         k_runs,
         windows,
@@ -203,10 +298,48 @@ pub fn run(args: &TuneArgs) -> anyhow::Result<()> {
             .map(|p| (p.display().to_string(), validation)),
     };
     let bar = progress::bar(0, "sweep");
-    let outcome = write_report(&options, &traces, &bar);
+    let outcome = write_report(&options, &streams, &bar);
     bar.finish_and_clear();
     let outcome = outcome?;
     print_outcome(args, &outcome);
     println!("report: {}", outcome.report.display());
+    Ok(())
+}
+
+/// `--verify-replay N`: replays the trace with N settings and fails on any difference.
+fn verify(
+    args: &TuneArgs,
+    model: &std::path::Path,
+    source: &TraceSource,
+    streams: &[hri_bench::tools::tune::CaseStream],
+    (taus, k_runs, windows): (&[f64], &[usize], &[usize]),
+) -> anyhow::Result<()> {
+    let Some(trace) = source.trace() else {
+        bail!("--verify-replay needs a trace: tune without --oracle, or with --traces");
+    };
+    let settings = grid(taus, k_runs, windows);
+    let chosen = settings_to_verify(&settings, None, args.verify_replay);
+    let frames: usize = streams.iter().map(|s| s.frames.len()).sum();
+    let bar = progress::bar((frames * chosen.len()) as u64, "verify against replay");
+    let perception = hri_bench::running::quantized::PerceptionSettings::default();
+    let mismatches = verify_replay(trace, model, &perception, streams, &chosen, &bar);
+    bar.finish_and_clear();
+    let mismatches = mismatches?;
+    if let Some(first) = mismatches.first() {
+        bail!(
+            "the sweep and `replay` disagree on {} case(s); first: τ = {}, k_run = {}, case {}: {}",
+            mismatches.len(),
+            first.setting.tau,
+            first.setting.k_run,
+            first.case,
+            first.what
+        );
+    }
+    eprintln!(
+        "verified: `replay` of {} with {} settings gives the sweep's verdict, latencies, false alarms and decisions on all {} cases",
+        trace.display(),
+        chosen.len(),
+        streams.len()
+    );
     Ok(())
 }

@@ -9,8 +9,8 @@ use hri_intent::data::FrameRow;
 use hri_intent::features::{EMOTION_DIM, EMOTIONS, FEATURE_DIM, POSE_DIM, pose_features};
 use hri_perception::NO_FACE_EMOTION;
 use hri_scenarios::Case;
-use hri_sim::World;
 use hri_sim::human::HumanAssets;
+use hri_sim::{Observation, World};
 use indicatif::ProgressBar;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -105,6 +105,31 @@ pub fn oracle_samples(
     progress: &ProgressBar,
     mut visit: impl FnMut(&OracleSample) -> Result<()>,
 ) -> Result<()> {
+    oracle_frames(cases, noise, progress, |case, observation, features| {
+        for (person, features) in observation.truth.iter().zip(features) {
+            visit(&OracleSample {
+                case,
+                frame: observation.frame,
+                time: observation.time,
+                person: person.id,
+                label: person.label,
+                features: *features,
+                bbox: person.truth.bbox,
+            })?;
+        }
+        Ok(())
+    })
+}
+
+/// [`oracle_samples`] a frame at a time: the case's index, the frame's observation (its truth
+/// people in order) and each of those people's oracle features, every frame of every case,
+/// those with nobody in the scene included.
+pub fn oracle_frames(
+    cases: &[Case],
+    noise: f64,
+    progress: &ProgressBar,
+    mut visit: impl FnMut(usize, &Observation, &[Option<[f32; FEATURE_DIM]>]) -> Result<()>,
+) -> Result<()> {
     if !(0.0..=0.5).contains(&noise) {
         return Err(Error::invalid(
             "--noise",
@@ -118,17 +143,12 @@ pub fn oracle_samples(
         let mut rng = ChaCha8Rng::seed_from_u64(case.seed ^ 0x0a11_ce5e);
         for _ in 0..world.frame_count() {
             let observation = world.observe()?;
-            for person in &observation.truth {
-                visit(&OracleSample {
-                    case: index,
-                    frame: observation.frame,
-                    time: observation.time,
-                    person: person.id,
-                    label: person.label,
-                    features: oracle_features(&person.truth, noise, &mut rng),
-                    bbox: person.truth.bbox,
-                })?;
-            }
+            let features: Vec<_> = observation
+                .truth
+                .iter()
+                .map(|person| oracle_features(&person.truth, noise, &mut rng))
+                .collect();
+            visit(index, &observation, &features)?;
             world.advance_frame();
             progress.inc(1);
         }

@@ -73,6 +73,8 @@ pub struct Runner {
     subscriber: Subscriber,
     /// Where the sim marks each frame's start, render, publication and collection.
     timeline: Option<Arc<Timeline>>,
+    /// Whether the arm's response is part of a case's criteria.
+    check_response: bool,
 }
 
 /// Result of one case.
@@ -140,7 +142,16 @@ impl Runner {
             renderer: std::sync::Mutex::new(None),
             subscriber,
             timeline,
+            check_response: true,
         })
+    }
+
+    /// Whether the arm's greeting is part of the criteria (default yes; no for an arm told
+    /// never to greet, whose cases are scored on their decisions alone, as a replay's are).
+    #[must_use]
+    pub fn scoring_the_response(mut self, check: bool) -> Self {
+        self.check_response = check;
+        self
     }
 
     fn mark(&self, point: Point, frame: u64) {
@@ -315,7 +326,7 @@ impl Runner {
         if let Ok(mut slot) = self.renderer.lock() {
             *slot = world.into_renderer();
         }
-        let mut score = score_case(case, &records, period, true);
+        let mut score = score_case(case, &records, period, self.check_response);
         score.wall_s = started.elapsed().as_secs_f64();
         score.loop_wall_s = loop_wall_s;
         if let Some(reason) = failure {

@@ -377,7 +377,9 @@ fn run_shard_cases(
         options.timeout,
         options.latency_frames,
         options.timeline.clone(),
-    )?;
+    )?
+    // An arm told never to greet has no response to score; an external arm has its own.
+    .scoring_the_response(options.arm.greet || !options.runs_here("arm"));
     let mut handles = Vec::new();
     let mut started = Ok(());
     if options.runs_here("perception") {

@@ -612,6 +612,18 @@ pub fn read_trace_recovering(path: &Path) -> Result<(Vec<RecordedCase>, TraceChe
 
 /// [`read_trace_recovering`] on bytes already read; `path` names them in errors.
 pub fn read_trace_bytes(path: &Path, bytes: &[u8]) -> Result<(Vec<RecordedCase>, TraceCheck)> {
+    read_cases(path, bytes, true)
+}
+
+/// Every case of a trace with its truth and intent answers but without its camera frames
+/// (`images` left empty): what rescoring a detector needs, at a fraction of the memory.
+pub fn read_trace_without_images(path: &Path) -> Result<(Vec<RecordedCase>, TraceCheck)> {
+    let bytes = crate::error::read(path)?;
+    read_cases(path, &bytes, false)
+}
+
+/// The cases of a trace, their camera frames decoded when `images`.
+fn read_cases(path: &Path, bytes: &[u8], images: bool) -> Result<(Vec<RecordedCase>, TraceCheck)> {
     let mut cases: Vec<RecordedCase> = Vec::new();
     let mut format_checked = false;
     let check = read_messages(path, bytes, |message| {
@@ -651,7 +663,7 @@ pub fn read_trace_bytes(path: &Path, bytes: &[u8]) -> Result<(Vec<RecordedCase>,
                 if topic == "/truth/people" {
                     let truth: TruthMessage = json_in(path, topic, data)?;
                     current.truth.insert(message.log_time, truth);
-                } else {
+                } else if images {
                     let image: Value = json_in(path, topic, data)?;
                     let pixels = base64::engine::general_purpose::STANDARD
                         .decode(image["data"].as_str().unwrap_or_default())

@@ -10,8 +10,9 @@ use std::time::Instant;
 use indicatif::ProgressBar;
 
 use super::{
-    Constraint, Evaluation, PersonTrace, aligned_at_onset, config_snippet, evaluate, pareto_front,
-    precision_recall, recommend, roc_points,
+    CaseStream, CaseVerdict, Constraint, Evaluation, PersonTrace, aligned_at_onset, config_snippet,
+    evaluate, grid, grid_edge_warnings, pareto_front, person_traces, precision_recall, recommend,
+    roc_points,
 };
 use crate::error::{Error, Result};
 use crate::reporting::plot::{Series, escape, line_chart, svg_to_png};
@@ -24,6 +25,10 @@ const RECALL_COLORS: [&str; 4] = ["#ff7f0e", "#e377c2", "#8c564b", "#17becf"];
 pub struct TuneOptions {
     /// The suite's name, for the report's title.
     pub suite: String,
+    /// What the streams are ([`super::TraceSource::describe`]), said on the report.
+    pub source: String,
+    /// Whether they are the oracle's: the report labels its figures a pre-filter.
+    pub oracle: bool,
     /// τ values.
     pub taus: Vec<f64>,
     /// k_run values.
@@ -37,7 +42,7 @@ pub struct TuneOptions {
     /// Another suite's traces per model (same order as the swept models), on which each
     /// recommendation is scored out of sample; `None`: the report says its figures are
     /// in-sample.
-    pub validation: Option<(String, Vec<Vec<PersonTrace>>)>,
+    pub validation: Option<(String, Vec<Vec<CaseStream>>)>,
 }
 
 /// What the sweep found for one model.
@@ -45,6 +50,8 @@ pub struct TuneOptions {
 pub struct ModelOutcome {
     /// The model's name (its folder or file name).
     pub name: String,
+    /// Cases swept.
+    pub cases: usize,
     /// Person traces swept.
     pub traces: usize,
     /// Settings evaluated.
@@ -60,6 +67,10 @@ pub struct ModelOutcome {
     pub validated: Option<Evaluation>,
     /// The detector file written for it.
     pub detector_file: PathBuf,
+    /// What the reader should know of the recommendation: it lies on the grid's edge.
+    pub warnings: Vec<String>,
+    /// Every setting's per-case verdicts (`verdicts-<model>.json`).
+    pub verdicts_file: PathBuf,
 }
 
 /// What `tune` wrote.
@@ -83,8 +94,8 @@ pub fn describe(constraint: Constraint) -> String {
 }
 
 /// One model's sweep: every setting's evaluation, the front and what was written for it.
-struct SweptModel<'a> {
-    traces: &'a [PersonTrace],
+struct SweptModel {
+    traces: Vec<PersonTrace>,
     evaluations: Vec<Evaluation>,
     front: Vec<Evaluation>,
     outcome: ModelOutcome,
@@ -94,7 +105,7 @@ struct SweptModel<'a> {
 /// `detector-<model>.toml`, the plots (SVG and PNG) and `report.html` into `options.out`.
 pub fn write_report(
     options: &TuneOptions,
-    models: &[(String, Vec<PersonTrace>)],
+    models: &[(String, Vec<CaseStream>)],
     progress: &ProgressBar,
 ) -> Result<TuneOutcome> {
     let (taus, k_runs, windows) = (&options.taus, &options.k_runs, &options.windows);
@@ -111,8 +122,18 @@ pub fn write_report(
         escape(&options.suite)
     );
     let mut swept = Vec::new();
-    for (index, (name, traces)) in models.iter().enumerate() {
-        let model = sweep_model(options, index, name, traces, progress)?;
+    let _ = writeln!(
+        html,
+        "<p id=\"source\">Scored by the scorer of <code>run</code> on {}{}.</p>",
+        escape(&options.source),
+        if options.oracle {
+            ": <b>a pre-filter</b>: confirm the recommendation on full-perception traces (tune without --oracle)"
+        } else {
+            ""
+        }
+    );
+    for (index, (name, streams)) in models.iter().enumerate() {
+        let model = sweep_model(options, index, name, streams, progress)?;
         model_section(&mut html, options, index, &model);
         swept.push(model);
     }
@@ -135,47 +156,49 @@ pub fn write_report(
     })
 }
 
-/// Evaluates every setting of the grid on one model's traces and writes its sweep and its
-/// detector file.
-fn sweep_model<'a>(
+/// Evaluates every setting of the grid on one model's streams and writes its sweep, its
+/// per-case verdicts and its detector file.
+fn sweep_model(
     options: &TuneOptions,
     index: usize,
     name: &str,
-    traces: &'a [PersonTrace],
+    streams: &[CaseStream],
     progress: &ProgressBar,
-) -> Result<SweptModel<'a>> {
-    if traces.is_empty() {
-        return Err(Error::invalid(
-            &options.suite,
-            "the suite produced no person traces",
-        ));
+) -> Result<SweptModel> {
+    if streams.is_empty() {
+        return Err(Error::invalid(&options.suite, "no case to tune on"));
     }
+    check_windows(options, streams)?;
     let started = Instant::now();
-    let mut settings = Vec::new();
-    for &tau in &options.taus {
-        for &k_run in &options.k_runs {
-            for &window in &options.windows {
-                settings.push(hri_intent::DetectorConfig { tau, k_run, window });
-            }
-        }
+    let settings = grid(&options.taus, &options.k_runs, &options.windows);
+    if settings.is_empty() {
+        return Err(Error::invalid(
+            "--k-run",
+            "every k_run swept is longer than every window: no setting the intent node accepts",
+        ));
     }
     progress.set_length(settings.len() as u64);
     progress.set_position(0);
     progress.set_message(name.to_owned());
-    let evaluations: Vec<Evaluation> = settings
-        .iter()
-        .map(|s| {
-            progress.inc(1);
-            evaluate(traces, *s)
-        })
-        .collect();
+    let mut evaluations = Vec::with_capacity(settings.len());
+    let mut verdicts: Vec<serde_json::Value> = Vec::with_capacity(settings.len());
+    for &setting in &settings {
+        let (evaluation, cases): (Evaluation, Vec<CaseVerdict>) = evaluate(streams, setting)?;
+        evaluations.push(evaluation);
+        verdicts.push(serde_json::json!({"setting": setting, "cases": cases}));
+        progress.inc(1);
+    }
     let sweep_s = started.elapsed().as_secs_f64();
     let front = pareto_front(&evaluations);
     let best = recommend(&evaluations, options.constraint);
+    let warnings = best.map_or_else(Vec::new, |b| {
+        grid_edge_warnings(&b.setting, &options.taus, &options.k_runs, &options.windows)
+    });
     let validated = match (&options.validation, &best) {
-        (Some((_, per_model)), Some(b)) => per_model
-            .get(index)
-            .map(|validation| evaluate(validation, b.setting)),
+        (Some((_, per_model)), Some(b)) => match per_model.get(index) {
+            Some(validation) => Some(evaluate(validation, b.setting)?.0),
+            None => None,
+        },
         _ => None,
     };
     let validation = match (&options.validation, &validated) {
@@ -185,13 +208,19 @@ fn sweep_model<'a>(
         _ => None,
     };
     let sweep = serde_json::json!({
-        "model": name, "settings": evaluations.len(), "sweep_seconds": sweep_s,
+        "model": name, "source": options.source, "oracle_pre_filter": options.oracle,
+        "settings": evaluations.len(), "sweep_seconds": sweep_s,
         "evaluations": evaluations, "pareto_front": front, "recommended": best,
-        "in_sample": validation.is_none(), "validation": validation,
+        "warnings": warnings, "in_sample": validation.is_none(), "validation": validation,
     });
     crate::error::write(
         &options.out.join(format!("sweep-{name}.json")),
         format!("{sweep:#}"),
+    )?;
+    let verdicts_file = options.out.join(format!("verdicts-{name}.json"));
+    crate::error::write(
+        &verdicts_file,
+        serde_json::Value::Array(verdicts).to_string(),
     )?;
     let detector_file = options.out.join(format!("detector-{name}.toml"));
     if let Some(best) = &best {
@@ -200,8 +229,10 @@ fn sweep_model<'a>(
             config_snippet(best, &describe(options.constraint)),
         )?;
     }
+    let traces = person_traces(streams, options.windows[0])?;
     let outcome = ModelOutcome {
         name: name.to_owned(),
+        cases: streams.len(),
         traces: traces.len(),
         settings: evaluations.len(),
         sweep_s,
@@ -209,6 +240,8 @@ fn sweep_model<'a>(
         recommended: best,
         validated,
         detector_file,
+        warnings,
+        verdicts_file,
     };
     Ok(SweptModel {
         traces,
@@ -218,10 +251,30 @@ fn sweep_model<'a>(
     })
 }
 
+/// Refuses windows shorter than the one the streams were recorded with: those frames of a
+/// track's warm-up have no probability to rescore.
+fn check_windows(options: &TuneOptions, streams: &[CaseStream]) -> Result<()> {
+    let recorded = streams.iter().filter_map(CaseStream::recorded_window).max();
+    if let (Some(recorded), Some(&shortest)) = (recorded, options.windows.iter().min())
+        && shortest < recorded
+    {
+        return Err(Error::invalid(
+            "--window",
+            format!(
+                "{shortest}: the traces were recorded with a window of {recorded} frames, so a track's first {} frames have no probability to rescore; sweep windows of at least {recorded}",
+                recorded - 1
+            ),
+        ));
+    }
+    Ok(())
+}
+
 /// One row of an evaluation table: detection, latencies, false alarms and the F1s.
 fn evaluation_row(label: &str, e: &Evaluation) -> String {
     format!(
-        "<tr><td>{label}</td><td>{:.2}</td><td>{}</td><td>{}</td><td>{:.3}</td><td>{:.3}</td><td>{:.3}</td></tr>",
+        "<tr><td>{label}</td><td>{}/{}</td><td>{:.2}</td><td>{}</td><td>{}</td><td>{:.3}</td><td>{:.3}</td><td>{:.3}</td></tr>",
+        e.passed,
+        e.cases,
         e.detection_rate.unwrap_or(0.0),
         e.median_latency_s
             .map_or("–".into(), |v| format!("{v:+.2}")),
@@ -234,14 +287,15 @@ fn evaluation_row(label: &str, e: &Evaluation) -> String {
 
 /// A model's section of `report.html`: the recommendation, in and out of sample, and the
 /// Pareto front.
-fn model_section(html: &mut String, options: &TuneOptions, index: usize, model: &SweptModel<'_>) {
+fn model_section(html: &mut String, options: &TuneOptions, index: usize, model: &SweptModel) {
     let outcome = &model.outcome;
     let name = &outcome.name;
     let why = describe(options.constraint);
     let best = outcome.recommended;
     let _ = writeln!(
         html,
-        "<h2>{name}</h2><p>{} person traces; {} settings in {:.3} s. Recommended ({why}): <b>{}</b> (<code>detector-{name}.toml</code>)</p>",
+        "<h2>{name}</h2><p>{} cases, {} person traces; {} settings in {:.3} s. Recommended ({why}): <b>{}</b> (<code>detector-{name}.toml</code>)</p>",
+        outcome.cases,
         outcome.traces,
         outcome.settings,
         outcome.sweep_s,
@@ -250,20 +304,25 @@ fn model_section(html: &mut String, options: &TuneOptions, index: usize, model: 
             b.setting.tau, b.setting.k_run, b.setting.window
         ))
     );
+    for warning in &outcome.warnings {
+        let _ = writeln!(
+            html,
+            "<p class=\"warning\"><b>Warning:</b> {}</p>",
+            escape(warning)
+        );
+    }
     match (&options.validation, &best) {
         (Some((suite, per_model)), Some(b)) => {
             let _ = writeln!(
                 html,
-                "<p id=\"validation\">The recommendation, chosen on {}, scored on it (in-sample) and on {} (out of sample):</p><table border=1 cellpadding=3><tr><th>suite</th><th>detection</th><th>median latency s</th><th>p90 s</th><th>false alarms/min</th><th>frame F1</th><th>seq F1</th></tr>{}{}</table>",
+                "<p id=\"validation\">The recommendation, chosen on {}, scored on it (in-sample) and on {} (out of sample):</p><table border=1 cellpadding=3><tr><th>suite</th><th>passed</th><th>detection</th><th>median latency s</th><th>p90 s</th><th>false alarms/min</th><th>frame F1</th><th>seq F1</th></tr>{}{}</table>",
                 escape(&options.suite),
                 escape(suite),
                 evaluation_row(&format!("{} (in-sample)", escape(&options.suite)), b),
                 per_model
                     .get(index)
-                    .map(|v| evaluation_row(
-                        &format!("{} (validation)", escape(suite)),
-                        &evaluate(v, b.setting)
-                    ))
+                    .and_then(|v| evaluate(v, b.setting).ok())
+                    .map(|(v, _)| evaluation_row(&format!("{} (validation)", escape(suite)), &v))
                     .unwrap_or_default()
             );
         }
@@ -276,15 +335,17 @@ fn model_section(html: &mut String, options: &TuneOptions, index: usize, model: 
     }
     let _ = writeln!(
         html,
-        "<table border=1 cellpadding=3><tr><th>τ</th><th>k_run</th><th>window</th><th>detection</th><th>median latency s</th><th>p90 s</th><th>false alarms/min</th><th>frame F1</th><th>frame BA</th><th>seq F1</th><th>seq BA</th></tr>"
+        "<table border=1 cellpadding=3><tr><th>τ</th><th>k_run</th><th>window</th><th>passed</th><th>detection</th><th>median latency s</th><th>p90 s</th><th>false alarms/min</th><th>frame F1</th><th>frame BA</th><th>seq F1</th><th>seq BA</th></tr>"
     );
     for e in &model.front {
         let _ = writeln!(
             html,
-            "<tr><td>{}</td><td>{}</td><td>{}</td><td>{:.2}</td><td>{}</td><td>{}</td><td>{:.3}</td><td>{:.3}</td><td>{:.3}</td><td>{:.3}</td><td>{:.3}</td></tr>",
+            "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}/{}</td><td>{:.2}</td><td>{}</td><td>{}</td><td>{:.3}</td><td>{:.3}</td><td>{:.3}</td><td>{:.3}</td><td>{:.3}</td></tr>",
             e.setting.tau,
             e.setting.k_run,
             e.setting.window,
+            e.passed,
+            e.cases,
             e.detection_rate.unwrap_or(0.0),
             e.median_latency_s
                 .map_or("–".into(), |v| format!("{v:+.2}")),
@@ -314,11 +375,11 @@ fn add_model_series<'a>(
     charts: &mut ChartSeries<'a>,
     options: &TuneOptions,
     index: usize,
-    model: &SweptModel<'_>,
+    model: &SweptModel,
     labels: &'a [String; 5],
 ) {
     let (window, k_default) = (options.windows[0], default_k_run(&options.k_runs));
-    let traces = model.traces;
+    let traces = &model.traces;
     let color = COLORS[index % COLORS.len()];
     let line = |name: &'a str, color: &'a str, points: Vec<(f64, f64)>| Series {
         name,
@@ -392,7 +453,7 @@ fn range_of(series: &[Series<'_>], pad: f64) -> ((f64, f64), (f64, f64)) {
 }
 
 /// Draws the five charts of every model side by side, as SVG and PNG; returns the SVG names.
-fn write_plots(options: &TuneOptions, swept: &[SweptModel<'_>]) -> Result<Vec<&'static str>> {
+fn write_plots(options: &TuneOptions, swept: &[SweptModel]) -> Result<Vec<&'static str>> {
     let taus = &options.taus;
     let (window, k_default) = (options.windows[0], default_k_run(&options.k_runs));
     let labels: Vec<[String; 5]> = swept

@@ -1,178 +1,373 @@
-//! Recording every person's per-frame probability trace once per model: from full-perception
-//! runs of the suite, or from the oracle (truth + noise through the intent node's own logic,
-//! [`IntentTask`]), cached in the output folder under a key of what produced them.
+//! What a detector said, frame by frame, recorded once per model: per case the truth and every
+//! track's box and probability ([`CaseStream`]). Three sources ([`TraceSource`]): a
+//! full-perception run of the suite, recorded as an MCAP trace (the default); a trace the user
+//! recorded (`run --record`, an external intent node's too); or the oracle (truth + noise
+//! through the intent node's logic), a cheap pre-filter. Each setting of the sweep is then
+//! scored on the streams by the scorer `run` uses ([`CaseStream::score`]).
 
 use std::collections::BTreeMap;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
-use hri_intent::DetectorConfig;
+use hri_intent::{DetectorConfig, OnlineDetector, warm_up};
 use hri_scenarios::Case;
+use hri_sim::LabelledTruth;
 use indicatif::ProgressBar;
 use serde::{Deserialize, Serialize};
 
-use super::PersonTrace;
 use crate::error::{Error, Result};
-use crate::models::dataset::oracle_samples;
+use crate::models::dataset::oracle_frames;
+use crate::reporting::score::{FrameRecord, ScenarioScore, score_case};
 use crate::running::nodes::IntentTask;
 use crate::running::suite::{SuiteOptions, run_suite};
 use crate::wire::digest::Digest;
+use crate::wire::topics::{IntentMessage, TrackIntent, WIRE_VERSION};
+use crate::wire::trace::read_trace_without_images;
 
-/// Where the traces come from.
+/// One track in one frame: where it was and the probability the intent node gave it (`None`
+/// in its warm-up).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct StreamTrack {
+    /// Perception track id.
+    pub track_id: u32,
+    /// Box, px.
+    pub bbox: [f32; 4],
+    /// Intent probability.
+    pub probability: Option<f64>,
+}
+
+/// One frame: its truth and the intent node's tracks.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct StreamFrame {
+    /// Frame index.
+    pub frame: u64,
+    /// Sim time, s.
+    pub time: f64,
+    /// Truth of every person in the scene (the scorer's, never the detector's).
+    pub truth: Vec<LabelledTruth>,
+    /// The intent node's tracks; `None` when it did not answer this frame.
+    pub tracks: Option<Vec<StreamTrack>>,
+}
+
+/// One case's frames as the intent node saw them.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct CaseStream {
+    /// The case.
+    pub case: Case,
+    /// Its frames, in order.
+    pub frames: Vec<StreamFrame>,
+}
+
+impl CaseStream {
+    /// Seconds per frame.
+    #[must_use]
+    pub fn frame_period(&self) -> f64 {
+        1.0 / self.case.camera.rate
+    }
+
+    /// The fewest frames a track had seen when its first probability came: the window the
+    /// stream was recorded with (`None` without any probability).
+    #[must_use]
+    pub fn recorded_window(&self) -> Option<usize> {
+        let mut seen: BTreeMap<u32, usize> = BTreeMap::new();
+        let mut window: Option<usize> = None;
+        let mut first_found: std::collections::BTreeSet<u32> = Default::default();
+        for track in self
+            .frames
+            .iter()
+            .filter_map(|f| f.tracks.as_ref())
+            .flatten()
+        {
+            let count = seen.entry(track.track_id).or_default();
+            *count += 1;
+            if track.probability.is_some() && first_found.insert(track.track_id) {
+                window = Some(window.map_or(*count, |w| w.min(*count)));
+            }
+        }
+        window
+    }
+
+    /// The case scored under `setting` exactly as `replay` of the same frames with that
+    /// detector scores it: each track's decision rule rerun on its probabilities (a track's
+    /// first `window − 1` frames have none), then [`score_case`]. The arm's response is not
+    /// part of it, as in a replay: the arm is not rerun. Fails on a setting the intent node
+    /// would refuse.
+    pub fn score(&self, setting: DetectorConfig) -> Result<ScenarioScore> {
+        let fresh = OnlineDetector::new(setting)?;
+        let mut tracks: BTreeMap<u32, (usize, OnlineDetector)> = BTreeMap::new();
+        let records: Vec<FrameRecord> = self
+            .frames
+            .iter()
+            .map(|frame| FrameRecord {
+                frame: frame.frame,
+                time: frame.time,
+                truth: frame.truth.clone(),
+                intent: frame.tracks.as_ref().map(|frame_tracks| IntentMessage {
+                    version: WIRE_VERSION,
+                    frame: frame.frame,
+                    tau: setting.tau,
+                    k_run: setting.k_run,
+                    tracks: frame_tracks
+                        .iter()
+                        .map(|track| {
+                            let (seen, detector) = tracks
+                                .entry(track.track_id)
+                                .or_insert_with(|| (0, fresh.clone()));
+                            *seen += 1;
+                            let probability = track
+                                .probability
+                                .filter(|_| warm_up::has_full_window(*seen, setting.window));
+                            let state = detector.update_frame(probability);
+                            TrackIntent {
+                                track_id: track.track_id,
+                                probability,
+                                run: state.run,
+                                decided: state.decided,
+                                first_decision: state.onset,
+                                bbox: track.bbox,
+                            }
+                        })
+                        .collect(),
+                }),
+                command: None,
+                arm_moving: false,
+                features: Vec::new(),
+                compute_ms: None,
+            })
+            .collect();
+        Ok(score_case(&self.case, &records, self.frame_period(), false))
+    }
+}
+
+/// Where the streams come from.
 #[derive(Debug, Clone)]
 pub enum TraceSource {
-    /// Full runs: rendering, perception, intent and arm over the bus (the model and settings
-    /// are the options').
-    Suite(Box<SuiteOptions>),
+    /// Full runs of the suite (rendering, perception, intent and arm over the bus), recorded
+    /// as an MCAP trace at `trace`; the model and settings are the options', except that the
+    /// arm keeps the camera on the most likely person but never greets: the camera rides on
+    /// the arm, so a greeting would make the frames after it depend on the recording's
+    /// detector. Each setting's verdicts are then those of `run --no-greet --detector`.
+    Suite {
+        /// How to run the suite.
+        options: Box<SuiteOptions>,
+        /// Where the trace goes (kept: it opens in Foxglove and replays).
+        trace: PathBuf,
+    },
+    /// A trace recorded before, by `run --record` or `replay --record`: its cases are the
+    /// ones it holds, its probabilities those of whatever intent node ran.
+    Recorded(PathBuf),
     /// The oracle: the sim's truth keypoints with this noise (fraction of the box height),
-    /// through the intent node's logic with the given model.
+    /// through the intent node's logic with the given model. A pre-filter: no rendering, no
+    /// perception, so its figures are not what `run` gives.
     Oracle {
         /// The intent model.
-        model: std::path::PathBuf,
+        model: PathBuf,
         /// Keypoint noise.
         noise: f64,
     },
 }
 
 impl TraceSource {
-    fn model(&self) -> &Path {
+    /// What the streams are, in words, for the report.
+    #[must_use]
+    pub fn describe(&self) -> String {
         match self {
-            Self::Suite(options) => &options.model,
-            Self::Oracle { model, .. } => model,
+            Self::Suite { options, .. } => format!(
+                "full-perception runs ({} mode, latency {} frames, the arm tracking but never greeting, as `run --no-greet`; with greetings, a run's camera moves after its first one, so its later verdicts may differ)",
+                options.mode.as_str(),
+                options.latency_frames
+            ),
+            Self::Recorded(path) => format!("the recorded trace {}", path.display()),
+            Self::Oracle { noise, .. } => format!(
+                "oracle traces (truth keypoints, noise {noise}): a pre-filter, not what `run` gives"
+            ),
         }
     }
 
-    fn describe(&self) -> String {
+    /// Whether the figures are the oracle's pre-filter.
+    #[must_use]
+    pub fn is_oracle(&self) -> bool {
+        matches!(self, Self::Oracle { .. })
+    }
+
+    /// The trace the streams were read from, when there is one (what `replay` checks against).
+    #[must_use]
+    pub fn trace(&self) -> Option<&Path> {
         match self {
-            Self::Suite(options) => format!(
-                "suite mode={} latency={} detector={:?}",
+            Self::Suite { trace, .. } => Some(trace),
+            Self::Recorded(path) => Some(path),
+            Self::Oracle { .. } => None,
+        }
+    }
+
+    fn cache_key(&self, cases: &[Case]) -> Result<String> {
+        let mut digest = Digest::new();
+        let cases_json =
+            serde_json::to_vec(cases).map_err(|e| Error::invalid("cases", e.to_string()))?;
+        digest.update_bytes(&cases_json);
+        let canonical = |p: &Path| {
+            std::fs::canonicalize(p)
+                .unwrap_or_else(|_| p.to_path_buf())
+                .display()
+                .to_string()
+        };
+        Ok(match self {
+            Self::Suite { options, .. } => format!(
+                "suite greet=false mode={} latency={} model={} perception={} cases={:016x}",
                 options.mode.as_str(),
                 options.latency_frames,
-                options.detector
+                canonical(&options.model),
+                options.perception.label(),
+                digest.value()
             ),
-            Self::Oracle { noise, .. } => format!("oracle noise={noise}"),
-        }
+            Self::Recorded(path) => format!("trace {}", canonical(path)),
+            Self::Oracle { model, noise } => format!(
+                "oracle noise={noise} model={} cases={:016x}",
+                canonical(model),
+                digest.value()
+            ),
+        })
     }
 }
 
 #[derive(Debug, Serialize, Deserialize)]
-struct TraceCache {
+struct StreamCache {
     key: String,
-    traces: Vec<PersonTrace>,
+    streams: Vec<CaseStream>,
 }
 
-/// Every person's trace over `cases`, reusing `cache` when it was written for the same cases,
-/// model and source; the flag says whether it did.
-pub fn person_traces(
+/// Every case's stream over `cases` (ignored for a recorded trace, which holds its own), reusing
+/// `cache` when it was written for the same cases, model and source; the flag says whether it
+/// did.
+pub fn case_streams(
     cases: &[Case],
     source: &TraceSource,
     cache: Option<&Path>,
     progress: &ProgressBar,
-) -> Result<(Vec<PersonTrace>, bool)> {
-    let model = source.model();
-    let mut digest = Digest::new();
-    let cases_json =
-        serde_json::to_vec(cases).map_err(|e| Error::invalid("cases", e.to_string()))?;
-    digest.update_bytes(&cases_json);
-    let key = format!(
-        "{} model={} cases={:016x}",
-        source.describe(),
-        std::fs::canonicalize(model)
-            .unwrap_or_else(|_| model.to_path_buf())
-            .display(),
-        digest.value()
-    );
+) -> Result<(Vec<CaseStream>, bool)> {
+    let key = source.cache_key(cases)?;
     if let Some(cache) = cache
         && let Ok(bytes) = std::fs::read(cache)
-        && let Ok(cached) = serde_json::from_slice::<TraceCache>(&bytes)
+        && let Ok(cached) = serde_json::from_slice::<StreamCache>(&bytes)
         && cached.key == key
+        && source.trace().is_none_or(Path::exists)
     {
-        return Ok((cached.traces, true));
+        return Ok((cached.streams, true));
     }
-    let traces = match source {
-        TraceSource::Suite(options) => suite_traces(cases, options, progress)?,
-        TraceSource::Oracle { model, noise } => oracle_traces(cases, model, *noise, progress)?,
+    let streams = match source {
+        TraceSource::Suite { options, trace } => {
+            let mut options = SuiteOptions {
+                record: Some(trace.clone()),
+                jobs: 1,
+                ..(**options).clone()
+            };
+            options.arm.greet = false;
+            run_suite("tune", cases, &options, progress)?;
+            trace_streams(trace)?
+        }
+        TraceSource::Recorded(trace) => trace_streams(trace)?,
+        TraceSource::Oracle { model, noise } => oracle_streams(cases, model, *noise, progress)?,
     };
     if let Some(cache) = cache {
-        let bytes = serde_json::to_vec(&TraceCache {
+        let bytes = serde_json::to_vec(&StreamCache {
             key,
-            traces: traces.clone(),
+            streams: streams.clone(),
         })
-        .map_err(|e| Error::invalid("traces", e.to_string()))?;
+        .map_err(|e| Error::invalid("streams", e.to_string()))?;
         crate::error::write(cache, bytes)?;
     }
-    Ok((traces, false))
+    Ok((streams, false))
 }
 
-fn suite_traces(
-    cases: &[Case],
-    options: &SuiteOptions,
-    progress: &ProgressBar,
-) -> Result<Vec<PersonTrace>> {
-    let run = run_suite("tune", cases, options, progress)?;
-    let mut traces = Vec::new();
-    for (scenario, case) in run.report.scenarios.iter().zip(cases) {
-        for (person, frames) in scenario.people.iter().zip(&scenario.traces) {
-            traces.push(PersonTrace {
-                scenario: scenario.name.clone(),
-                person: person.id,
-                intends: person.intends,
-                onset_frame: frames.labels.iter().position(|&l| l == 1),
-                frame_period: 1.0 / case.camera.rate,
-                labels: frames.labels.clone(),
-                probabilities: frames.probabilities.clone(),
-            });
+/// The streams of every case in a trace, which must be complete.
+pub fn trace_streams(path: &Path) -> Result<Vec<CaseStream>> {
+    let (recorded, check) = read_trace_without_images(path)?;
+    let mut streams = Vec::with_capacity(recorded.len());
+    for recorded in recorded {
+        let expected = recorded.case.frame_count();
+        let frames: Vec<StreamFrame> = recorded
+            .truth
+            .into_values()
+            .map(|truth| StreamFrame {
+                frame: truth.frame,
+                time: truth.time,
+                tracks: recorded.intent.get(&truth.frame).map(|intent| {
+                    intent
+                        .tracks
+                        .iter()
+                        .map(|t| StreamTrack {
+                            track_id: t.track_id,
+                            bbox: t.bbox,
+                            probability: t.probability,
+                        })
+                        .collect()
+                }),
+                truth: truth.people,
+            })
+            .collect();
+        if (frames.len() as u64) < expected {
+            return Err(Error::bad_file(
+                path,
+                format!(
+                    "case {} holds {} of its {expected} frames{}: tuning needs whole cases (record them again)",
+                    recorded.case.name,
+                    frames.len(),
+                    check
+                        .lost
+                        .as_ref()
+                        .map_or(String::new(), |lost| format!(" ({lost})"))
+                ),
+            ));
         }
+        streams.push(CaseStream {
+            case: recorded.case,
+            frames,
+        });
     }
-    Ok(traces)
+    Ok(streams)
 }
 
-fn oracle_traces(
+/// Oracle streams: one track per person in view (its id the person's, its box the truth's),
+/// through the intent node's logic with `model`.
+fn oracle_streams(
     cases: &[Case],
     model: &Path,
     noise: f64,
     progress: &ProgressBar,
-) -> Result<Vec<PersonTrace>> {
-    // The node's logic, one track per person; the detector's settings do not matter here,
-    // only the probabilities.
+) -> Result<Vec<CaseStream>> {
+    // The node's logic; the detector's settings do not matter here, only the probabilities.
     let mut task = IntentTask::load(model, DetectorConfig::default())?;
-    // Per case, per person: labels and probabilities.
-    type Person = (Vec<u8>, Vec<Option<f64>>);
-    let mut per_case: Vec<BTreeMap<u32, Person>> = vec![BTreeMap::new(); cases.len()];
+    let mut streams: Vec<CaseStream> = cases
+        .iter()
+        .map(|case| CaseStream {
+            case: case.clone(),
+            frames: Vec::new(),
+        })
+        .collect();
     let mut current = usize::MAX;
-    oracle_samples(cases, noise, progress, |sample| {
-        if sample.case != current {
+    oracle_frames(cases, noise, progress, |case, observation, features| {
+        if case != current {
             task.reset();
-            current = sample.case;
+            current = case;
         }
-        let probability = match (sample.features, sample.bbox) {
-            (Some(features), Some(bbox)) => {
-                task.update_track(sample.person, &features, bbox.map(|v| v as f32))?
-                    .probability
+        let mut tracks = Vec::new();
+        for (person, features) in observation.truth.iter().zip(features) {
+            if let (Some(features), Some(bbox)) = (features, person.truth.bbox) {
+                let bbox = bbox.map(|v| v as f32);
+                let intent = task.update_track(person.id, features, bbox)?;
+                tracks.push(StreamTrack {
+                    track_id: person.id,
+                    bbox,
+                    probability: intent.probability,
+                });
             }
-            _ => None,
-        };
-        let entry = per_case[sample.case].entry(sample.person).or_default();
-        entry.0.push(sample.label);
-        entry.1.push(probability);
+        }
+        streams[case].frames.push(StreamFrame {
+            frame: observation.frame,
+            time: observation.time,
+            truth: observation.truth.clone(),
+            tracks: Some(tracks),
+        });
         Ok(())
     })?;
-    let mut traces = Vec::new();
-    for (case, people) in cases.iter().zip(per_case) {
-        for (id, (labels, probabilities)) in people {
-            let intends = case
-                .people
-                .iter()
-                .any(|p| p.id == id && p.intent_from.is_some());
-            traces.push(PersonTrace {
-                scenario: case.name.clone(),
-                person: id,
-                intends,
-                onset_frame: labels.iter().position(|&l| l == 1),
-                frame_period: 1.0 / case.camera.rate,
-                labels,
-                probabilities,
-            });
-        }
-    }
-    Ok(traces)
+    Ok(streams)
 }
