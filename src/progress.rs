@@ -28,3 +28,14 @@ pub fn spinner(what: &str) -> ProgressBar {
     bar.enable_steady_tick(std::time::Duration::from_millis(200));
     bar
 }
+
+/// Says one line above `progress` on a terminal, or on stderr when the bar is hidden (no
+/// terminal: a CI log still shows it).
+pub fn say(progress: &ProgressBar, line: impl Into<String>) {
+    let line = line.into();
+    if progress.is_hidden() {
+        eprintln!("{line}");
+    } else {
+        progress.println(line);
+    }
+}

@@ -319,6 +319,12 @@ const BAD_INPUTS: &[BadInput] = &[
         code: 1,
     },
     BadInput {
+        what: "a user's intent model that does not exist: advice about their path, not the setup",
+        args: &["run", "{dir}/base.toml", "--model", "{dir}/missing.onnx"],
+        error: "error: --model {dir}/missing.onnx: no such file or folder; expected an intent model folder (from `hri-bench intent train`) or an ONNX file (`*.onnx`, input [batch, 15, 58])",
+        code: 1,
+    },
+    BadInput {
         what: "a report folder that is a file",
         args: &["run", "{dir}/base.toml", "--report", "{dir}/a-file"],
         error: "error: {dir}/a-file: cannot create the folder: File exists (os error 17)",
@@ -339,7 +345,7 @@ const BAD_INPUTS: &[BadInput] = &[
     BadInput {
         what: "a model folder that does not exist",
         args: &["run", "{dir}/base.toml", "--model", "{dir}/no-model"],
-        error: "error: intent model {dir}/no-model: {dir}/no-model/intent-model.json: No such file or directory (os error 2)",
+        error: "error: --model {dir}/no-model: no such file or folder; expected an intent model folder (from `hri-bench intent train`) or an ONNX file (`*.onnx`, input [batch, 15, 58])",
         code: 1,
     },
     BadInput {
@@ -497,7 +503,7 @@ const BAD_INPUTS: &[BadInput] = &[
     BadInput {
         what: "a trace of another format version",
         args: &["replay", "{dir}/format-99.mcap"],
-        error: "error: {dir}/format-99.mcap: trace format 99; this hri-bench (v0.1.0) reads trace format 1: replay it with the hri-bench that wrote it, or record it again",
+        error: "error: {dir}/format-99.mcap: trace format 99; this hri-bench (v0.1.0) reads trace formats 1 and 2: replay it with the hri-bench that wrote it, or record it again",
         code: 1,
     },
     BadInput {

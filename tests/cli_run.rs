@@ -316,6 +316,8 @@ fn a_decision_makes_the_arm_greet_and_the_trace_replays_and_opens() {
         second["summary"]["median_onset_latency_ms"]
     );
 
+    every_message_validates_against_its_schema(&trace);
+
     // The official Python reader opens the trace, finds its summary (indexed) and every channel.
     let python = cache().join("runtime-venv/bin/python");
     let check = Command::new(python)
@@ -412,6 +414,56 @@ fn a_decision_makes_the_arm_greet_and_the_trace_replays_and_opens() {
         assert!(
             seen["schemas"].to_string().contains(schema),
             "{schema}: {seen}"
+        );
+    }
+}
+
+/// Every `hri.*` message in a trace validates against the JSON Schema the trace carries for it,
+/// which is the one generated from the Rust type (not a bare `{"type": "object"}`).
+fn every_message_validates_against_its_schema(trace: &Path) {
+    let bytes = std::fs::read(trace).unwrap();
+    let mut validators: std::collections::BTreeMap<String, jsonschema::Validator> =
+        std::collections::BTreeMap::new();
+    let mut checked: std::collections::BTreeMap<String, usize> = Default::default();
+    for message in mcap::MessageStream::new(&bytes).unwrap() {
+        let message = message.unwrap();
+        let Some(schema) = message.channel.schema.as_ref() else {
+            continue;
+        };
+        if !schema.name.starts_with("hri.") {
+            continue;
+        }
+        let validator = validators.entry(schema.name.clone()).or_insert_with(|| {
+            let text: Value = serde_json::from_slice(&schema.data).unwrap();
+            assert_eq!(
+                hri_bench::wire::trace::schema_by_name(&schema.name),
+                Some(text.clone()),
+                "{}: the trace's schema is not the generated one",
+                schema.name
+            );
+            jsonschema::validator_for(&text).unwrap()
+        });
+        let instance: Value = serde_json::from_slice(&message.data).unwrap();
+        if let Err(error) = validator.validate(&instance) {
+            panic!("{} on {}: {error}", schema.name, message.channel.topic);
+        }
+        *checked.entry(schema.name.clone()).or_default() += 1;
+    }
+    for name in [
+        "hri.Case",
+        "hri.CameraInfo",
+        "hri.TruthMessage",
+        "hri.ArmState",
+        "hri.PeopleMessage",
+        "hri.IntentMessage",
+        "hri.ArmCommand",
+        "hri.RunFrame",
+        "hri.TruthLabels",
+        "hri.IntentProbability",
+    ] {
+        assert!(
+            checked.get(name).copied().unwrap_or(0) > 0,
+            "{name}: {checked:?}"
         );
     }
 }
@@ -528,7 +580,7 @@ fn a_killed_perception_node_fails_the_scenario_with_a_reason() {
         ])
         .current_dir(package_dir())
         .stdout(Stdio::null())
-        .stderr(Stdio::null())
+        .stderr(std::fs::File::create(dir.join("runner.stderr")).unwrap())
         .spawn()
         .unwrap();
     std::thread::sleep(Duration::from_secs(2));
@@ -581,6 +633,12 @@ fn a_killed_perception_node_fails_the_scenario_with_a_reason() {
     );
     // A failed scenario leaves its trace.
     assert!(dir.join("failed-trace-short-walk.mcap").is_file());
+    // While the external node had not answered, the runner said what it waited for.
+    let said = std::fs::read_to_string(dir.join("runner.stderr")).unwrap();
+    assert!(
+        said.contains("waiting for the perception node (run id kill-test"),
+        "{said}"
+    );
 }
 
 /// Cases are selected as a test runner selects tests: one by name (also past the variants
@@ -792,6 +850,7 @@ fn a_suite_runs_case_after_case_on_the_same_nodes() {
         .unwrap();
     }
     let started = Instant::now();
+    let trace = dir.join("suite.mcap");
     let _ = bench(&[
         "run",
         suite.to_str().unwrap(),
@@ -799,6 +858,8 @@ fn a_suite_runs_case_after_case_on_the_same_nodes() {
         "10",
         "--report",
         dir.to_str().unwrap(),
+        "--record",
+        trace.to_str().unwrap(),
     ]);
     assert!(
         started.elapsed() < Duration::from_secs(240),
@@ -812,6 +873,74 @@ fn a_suite_runs_case_after_case_on_the_same_nodes() {
         // Same script, same seed: the same decision in every case.
         assert_eq!(scenario["people"], scenarios[0]["people"]);
     }
+    cases_lie_end_to_end(&trace, scenarios);
+}
+
+/// The trace of a suite lays its cases end to end: disjoint time ranges a gap apart, from the
+/// run's start (a real epoch), every frame named by its case; one case split off replays to
+/// the decisions the run scored.
+fn cases_lie_end_to_end(trace: &Path, scenarios: &[Value]) {
+    let info = bench(&["trace", "info", trace.to_str().unwrap(), "--json"]);
+    assert!(info.status.success());
+    let info: Value = serde_json::from_slice(&info.stdout).unwrap();
+    let ranges = info["case_ranges"].as_array().unwrap();
+    let names: Vec<&Value> = scenarios.iter().map(|s| &s["name"]).collect();
+    assert_eq!(ranges.iter().map(|r| &r["name"]).collect::<Vec<_>>(), names);
+    let bound = |r: &Value, key: &str| r[key].as_u64().unwrap();
+    // After 2020: a real epoch, not 1970.
+    assert!(bound(&ranges[0], "start_ns") > 1_600_000_000_000_000_000);
+    for pair in ranges.windows(2) {
+        assert!(
+            bound(&pair[1], "start_ns") >= bound(&pair[0], "end_ns") + 1_000_000_000,
+            "cases overlap or touch: {pair:?}"
+        );
+    }
+    let bytes = std::fs::read(trace).unwrap();
+    let mut named_frames = 0;
+    for message in mcap::MessageStream::new(&bytes).unwrap() {
+        let message = message.unwrap();
+        if message.channel.topic != "/run/frame" {
+            continue;
+        }
+        let frame: Value = serde_json::from_slice(&message.data).unwrap();
+        let range = ranges
+            .iter()
+            .find(|r| (bound(r, "start_ns")..=bound(r, "end_ns")).contains(&message.log_time))
+            .unwrap();
+        assert_eq!(frame["case"], range["name"]);
+        named_frames += 1;
+    }
+    assert_eq!(named_frames, 3 * 60);
+    let one = trace.with_file_name("case-b.mcap");
+    let name = scenarios[1]["name"].as_str().unwrap();
+    let split = bench(&[
+        "trace",
+        "split",
+        trace.to_str().unwrap(),
+        "--case",
+        name,
+        "--out",
+        one.to_str().unwrap(),
+    ]);
+    assert!(
+        split.status.success(),
+        "{}",
+        String::from_utf8_lossy(&split.stderr)
+    );
+    let replay_dir = trace.with_file_name("replay-b");
+    let _ = bench(&[
+        "replay",
+        one.to_str().unwrap(),
+        "--report",
+        replay_dir.to_str().unwrap(),
+    ]);
+    let replayed = report(&replay_dir);
+    assert_eq!(replayed["scenarios"].as_array().unwrap().len(), 1);
+    assert_eq!(replayed["scenarios"][0]["name"], scenarios[1]["name"]);
+    assert_eq!(
+        replayed["scenarios"][0]["decisions"],
+        scenarios[1]["decisions"]
+    );
 }
 
 #[test]

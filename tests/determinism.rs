@@ -65,6 +65,8 @@ fn two_recordings_and_a_replay_carry_the_same_messages() {
         let path = dir.join(name);
         let mut options = SuiteOptions::new(model.clone());
         options.record = Some(path.clone());
+        // Times from zero: a real epoch would differ between the two recordings.
+        options.trace_clock = hri_bench::wire::trace::TraceClock::Sim;
         let run = run_suite("determinism", &cases, &options, &ProgressBar::hidden()).unwrap();
         (path, run.report)
     };

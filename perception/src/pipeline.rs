@@ -21,7 +21,7 @@ use crate::{PerceptionError, Result};
 pub const NO_FACE_EMOTION: [f32; EMOTION_DIM] = [1.0 / 7.0; EMOTION_DIM];
 
 /// Whether a person's emotion came from a face.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum FaceStatus {
     /// A face was found in the head region; the emotion is the network's.
@@ -33,7 +33,7 @@ pub enum FaceStatus {
 }
 
 /// Milliseconds spent per stage on the last frame.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct StageTimings {
     /// Pose network and decoding.
     pub pose_ms: f64,
@@ -72,7 +72,7 @@ impl StageTimings {
 }
 
 /// One tracked person in one frame.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct PersonObservation {
     /// Stable id across frames (from 1).
     pub track_id: u32,
@@ -84,6 +84,7 @@ pub struct PersonObservation {
     /// COCO-17 `[x, y, confidence]` in pixels.
     pub keypoints: [[f32; 3]; 17],
     /// The face, if found.
+    #[schemars(with = "Option<FaceWire>")]
     pub face: Option<Face>,
     /// Where the emotion came from.
     pub face_status: FaceStatus,
@@ -92,6 +93,7 @@ pub struct PersonObservation {
     /// The paper's 58 raw features: box-normalised keypoints with confidences, then emotion.
     /// Not yet z-normalised: that uses the statistics stored with the intent model.
     #[serde(with = "serde_feature_array")]
+    #[schemars(schema_with = "serde_feature_array::schema")]
     pub features: [f32; FEATURE_DIM],
 }
 
@@ -115,6 +117,14 @@ mod serde_feature_array {
         s.collect_seq(v.iter())
     }
 
+    /// Exactly [`FEATURE_DIM`] numbers (schemars derives arrays of at most 32).
+    pub fn schema(_: &mut schemars::SchemaGenerator) -> schemars::Schema {
+        schemars::json_schema!({
+            "type": "array", "items": {"type": "number"},
+            "minItems": FEATURE_DIM, "maxItems": FEATURE_DIM,
+        })
+    }
+
     pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<[f32; FEATURE_DIM], D::Error> {
         let values = Vec::<f32>::deserialize(d)?;
         values.try_into().map_err(|v: Vec<f32>| {
@@ -133,15 +143,20 @@ impl serde::Serialize for Face {
     }
 }
 
+/// A face as the wire carries it (its JSON shape, and its schema).
+#[derive(Deserialize, schemars::JsonSchema)]
+#[schemars(rename = "Face")]
+struct FaceWire {
+    /// `[x, y, w, h]` in pixels.
+    #[serde(rename = "box")]
+    bbox: [f32; 4],
+    /// Detector score in 0..1.
+    score: f32,
+}
+
 impl<'de> serde::Deserialize<'de> for Face {
     fn deserialize<D: serde::Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
-        #[derive(Deserialize)]
-        struct Wire {
-            #[serde(rename = "box")]
-            bbox: [f32; 4],
-            score: f32,
-        }
-        let wire = Wire::deserialize(d)?;
+        let wire = FaceWire::deserialize(d)?;
         Ok(Face {
             bbox: wire.bbox,
             score: wire.score,

@@ -14,8 +14,8 @@ mod num;
 
 pub use error::{Result, ScenarioError};
 pub use model::{
-    Action, ActionSpec, BodyCase, BodySpec, Camera, CameraMount, Case, Criteria, Deadline, Gaze,
-    PersonCase, PersonSpec, RobotSpec, RoomPreset, RoomSpec, Scenario, StartPose, load, load_str,
-    load_suite, scenario_files,
+    Action, ActionSpec, BodyCase, BodySpec, Camera, CameraMount, Case, Criteria, DEFAULT_FOV_DEG,
+    Deadline, Gaze, PersonCase, PersonSpec, RobotSpec, RoomPreset, RoomSpec, Scenario, StartPose,
+    load, load_str, load_suite, scenario_files,
 };
 pub use num::Num;

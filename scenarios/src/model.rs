@@ -62,7 +62,7 @@ fn one() -> Spanned<u32> {
 }
 
 /// Camera settings.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct Camera {
     /// Image width, px.
@@ -81,12 +81,16 @@ pub struct Camera {
     pub look_at: [f64; 3],
 }
 
+/// A scenario camera's horizontal field of view unless its `[camera]` says otherwise, degrees:
+/// the one default of every camera the bench builds (`render --fov` too).
+pub const DEFAULT_FOV_DEG: f64 = 65.0;
+
 impl Default for Camera {
     fn default() -> Self {
         Self {
             width: 640,
             height: 480,
-            fov: 65.0,
+            fov: DEFAULT_FOV_DEG,
             rate: 15.0,
             mount: CameraMount::Arm,
             position: [0.0, 0.0, 1.2],
@@ -96,7 +100,7 @@ impl Default for Camera {
 }
 
 /// Where the camera sits.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "lowercase")]
 pub enum CameraMount {
     /// On the arm's flange (`camera_link`), moving with it.
@@ -106,7 +110,7 @@ pub enum CameraMount {
 }
 
 /// Robot start pose.
-#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct RobotSpec {
     /// Joint positions at t = 0, rad (joint1 … joint6); absent: the camera looks level down
@@ -115,7 +119,7 @@ pub struct RobotSpec {
 }
 
 /// Room presets.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "lowercase")]
 pub enum RoomPreset {
     /// Walls, floor and a few shelves (the paper's Env 1).
@@ -127,7 +131,7 @@ pub enum RoomPreset {
 }
 
 /// Room settings.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct RoomSpec {
     /// The preset.
@@ -198,6 +202,22 @@ impl Serialize for Deadline {
     }
 }
 
+impl schemars::JsonSchema for Deadline {
+    fn schema_name() -> std::borrow::Cow<'static, str> {
+        "Deadline".into()
+    }
+
+    fn json_schema(_: &mut schemars::SchemaGenerator) -> schemars::Schema {
+        schemars::json_schema!({
+            "description": "Seconds after the onset, or \"arrival\" (optionally \"arrival+S\" / \"arrival-S\").",
+            "anyOf": [
+                {"type": "number"},
+                {"type": "string", "pattern": "^\\s*arrival\\s*([+-]\\s*[0-9.eE+-]+)?\\s*$"}
+            ]
+        })
+    }
+}
+
 impl<'de> Deserialize<'de> for Deadline {
     fn deserialize<D: serde::Deserializer<'de>>(
         deserializer: D,
@@ -228,7 +248,7 @@ impl<'de> Deserialize<'de> for Deadline {
 
 /// What a scenario must achieve to pass. Every criterion must be able to fail: a late bound
 /// after the end of the scenario, or an early bound after the late one, is refused.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct Criteria {
     /// The first decision on an intending person must fall within `[onset + early, late]`:
@@ -325,7 +345,7 @@ fn zero() -> N {
 }
 
 /// Where a person looks.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(untagged)]
 pub enum Gaze {
     /// `"robot"` (the camera) or `"ahead"`.
@@ -420,7 +440,7 @@ pub struct PersonSpec {
 }
 
 /// One concrete action (every number drawn).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum Action {
     /// Walk through floor points.
@@ -469,7 +489,7 @@ pub enum Action {
 }
 
 /// Concrete body parameters.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct BodyCase {
     /// 0 … 1.
     pub gender: f64,
@@ -491,7 +511,7 @@ pub struct BodyCase {
 }
 
 /// One concrete person.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct PersonCase {
     /// 0-based person index (the id in truth and scores).
     pub id: u32,
@@ -510,7 +530,7 @@ pub struct PersonCase {
 }
 
 /// One concrete, seeded run of a scenario.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct Case {
     /// `name` or `name#variant` when the file has several variants.
     pub name: String,

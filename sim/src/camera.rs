@@ -23,8 +23,9 @@ pub struct Intrinsics {
     pub cy: f64,
 }
 
-/// Horizontal field of view of a typical USB webcam, degrees (default of [`Intrinsics::from_fov`]).
-pub const DEFAULT_HFOV_DEG: f64 = 67.0;
+/// Horizontal field of view of the bench's camera, degrees: the scenarios' default
+/// ([`hri_scenarios::DEFAULT_FOV_DEG`]), so `render` draws what a case sees.
+pub const DEFAULT_HFOV_DEG: f64 = hri_scenarios::DEFAULT_FOV_DEG;
 
 impl Intrinsics {
     /// Square pixels, principal point at the image centre, horizontal field of view in degrees.

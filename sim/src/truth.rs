@@ -50,7 +50,7 @@ pub const KEY_JOINTS: [&str; 25] = [
 ];
 
 /// Truth for one person in one frame.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct PersonTruth {
     /// The person's id (their instance id in the render is `id + 1`).
     pub id: u32,

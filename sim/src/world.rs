@@ -97,7 +97,7 @@ pub fn body_params(case: &hri_scenarios::BodyCase) -> BodyParams {
 }
 
 /// Truth for one person in one frame, with the intent label.
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct LabelledTruth {
     /// Person id (index in the scenario).
     pub id: u32,

@@ -64,6 +64,9 @@ pub fn run(args: &CompareArgs) -> anyhow::Result<()> {
     let comparison = compare(&baseline, &new, thresholds, args.allow_different_settings)?;
     hri_bench::reporting::output::write_comparison(&comparison, &args.report)?;
     print!("{}", comparison.markdown());
+    for warning in &comparison.warnings {
+        eprintln!("warning: {warning}");
+    }
     println!(
         "\nwrote {} (compare.json, compare.md, junit.xml, report.html)",
         args.report.display()

@@ -2,6 +2,7 @@
 //! shows progress, prints, and returns `anyhow::Result`; no module here imports another.
 
 mod bench;
+mod check;
 mod compare;
 mod dataset;
 mod intent;
@@ -50,6 +51,9 @@ enum Command {
     /// it has run, whatever the detector's verdict, which it prints (`run` exits 1 on a failed
     /// one).
     Demo(run::DemoArgs),
+    /// Whether a suite's scripts can judge a detector: load and bind every case, and score the
+    /// constant detectors (always-on, never-on) on oracle traces; warns when one passes.
+    Check(check::CheckArgs),
     /// Run scenarios and write every topic to an MCAP trace (no pass/fail exit).
     Record(run::RecordArgs),
     /// Compare two reports of the same suite case by case; non-zero exit on a significant
@@ -64,8 +68,14 @@ enum Command {
     Dataset(dataset::DatasetArgs),
     /// Run one node (perception, intent, arm) as its own process on a runner's bus.
     Node(node::NodeArgs),
-    /// The bus's topics and message types (for writing your own node).
-    Topics,
+    /// The bus's topics and message types (for writing your own node): keys, the camera
+    /// frame's binary header, who publishes and subscribes what; `--schema DIR` writes the JSON
+    /// Schema of every message.
+    Topics {
+        /// Folder to write one `<hri.Type>.schema.json` per message into.
+        #[arg(long, value_name = "DIR")]
+        schema: Option<PathBuf>,
+    },
     /// MCAP traces: check what one holds and what was lost.
     #[command(subcommand)]
     Trace(trace::TraceCommand),
@@ -94,36 +104,13 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Demo(args) => run::demo(&args),
         Command::Dataset(args) => dataset::run(&args),
         Command::Record(args) => run::record(&args),
+        Command::Check(args) => check::run(&args),
         Command::Replay(args) => replay::run(&args),
         Command::Compare(args) => compare::run(&args),
         Command::Trace(command) => trace::run(&command),
         Command::Tune(args) => tune::run(&args),
         Command::Node(args) => node::run(&args),
-        Command::Topics => {
-            println!(
-                "keys are hri/<run-id>/<topic>, wire version {}; see src/wire/topics.rs for the format",
-                hri_bench::wire::topics::WIRE_VERSION
-            );
-            for flow in hri_bench::running::nodes::topic_flows() {
-                let publishers = if flow.publishers.is_empty() {
-                    "recorder (in-process)".to_owned()
-                } else {
-                    flow.publishers.join(", ")
-                };
-                let subscribers = if flow.subscribers.is_empty() {
-                    "trace only".to_owned()
-                } else {
-                    flow.subscribers.join(", ")
-                };
-                println!(
-                    "{:<18} {:<34} {}",
-                    flow.topic,
-                    format!("{publishers} → {subscribers}"),
-                    flow.message
-                );
-            }
-            Ok(())
-        }
+        Command::Topics { schema } => topics(schema.as_deref()),
         Command::Bench(command) => bench::run(command),
         Command::Fixtures { out } => {
             for file in hri_bench::running::fixtures::write_detectors(&out)? {
@@ -132,6 +119,61 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
             Ok(())
         }
     }
+}
+
+/// `topics`: the wire format from the code's own tables, and optionally every message's schema.
+fn topics(schema_dir: Option<&std::path::Path>) -> anyhow::Result<()> {
+    use hri_bench::wire::topics::{FRAME_HEADER_LAYOUT, HEADER_LEN, WIRE_VERSION};
+    println!(
+        "keys are hri/<run-id>/<topic>; wire version {WIRE_VERSION}; every message but camera/image is UTF-8 JSON with a version field"
+    );
+    println!(
+        "\ncamera/image: a {HEADER_LEN}-byte header (little-endian), then width × height × 3 bytes of RGB8, rows top to bottom"
+    );
+    for (name, offset, kind, meaning) in FRAME_HEADER_LAYOUT {
+        println!("  byte {offset:>2}  {kind:<7} {name:<9} {meaning}");
+    }
+    println!(
+        "\n{:<18} {:<36} message",
+        "topic", "publishers → subscribers"
+    );
+    for flow in hri_bench::running::nodes::topic_flows() {
+        let publishers = if flow.publishers.is_empty() {
+            "recorder (in-process)".to_owned()
+        } else {
+            flow.publishers.join(", ")
+        };
+        let subscribers = if flow.subscribers.is_empty() {
+            "trace only".to_owned()
+        } else {
+            flow.subscribers.join(", ")
+        };
+        println!(
+            "{:<18} {:<36} {}",
+            flow.topic,
+            format!("{publishers} → {subscribers}"),
+            flow.message
+        );
+    }
+    match schema_dir {
+        Some(dir) => {
+            hri_bench::error::create_dir(dir)?;
+            let schemas = hri_bench::wire::trace::every_schema();
+            for (name, schema) in &schemas {
+                let path = dir.join(format!("{name}.schema.json"));
+                hri_bench::error::write(&path, format!("{schema:#}\n"))?;
+            }
+            println!(
+                "\n{} JSON Schemas written to {}",
+                schemas.len(),
+                dir.display()
+            );
+        }
+        None => println!(
+            "\nJSON Schemas of every message: hri-bench topics --schema DIR (traces carry them too)"
+        ),
+    }
+    Ok(())
 }
 
 /// Library warnings (`log::warn!`) go to stderr; `-v` adds info, `-vv` debug.

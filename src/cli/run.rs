@@ -13,6 +13,7 @@ use hri_bench::running::nodes::ArmConfig;
 use hri_bench::running::quantized::PerceptionSettings;
 use hri_bench::running::runner::{Mode, run_id};
 use hri_bench::running::suite::{SuiteOptions, SuiteRun, load_cases, run_suite, total_frames};
+use hri_bench::wire::trace::TraceClock;
 use hri_perception::Precision;
 use hri_scenarios::Case;
 
@@ -74,12 +75,17 @@ impl PerceptionArgs {
 /// Options shared by `run`, `test` and `demo`.
 #[derive(Debug, Args, Clone)]
 pub struct RunOptions {
-    /// Folder for report.json, report.md and junit.xml.
+    /// Folder for report.json, report.md, report.html, junit.xml and each failed case's trace
+    /// (`failed-trace-<name>.mcap`).
     #[arg(long)]
     report: Option<PathBuf>,
-    /// MCAP trace of every topic (default: failed scenarios get `<report>/failed-<name>.mcap`).
+    /// MCAP trace of every topic, cases end to end (default: each failed case gets
+    /// `<report>/failed-trace-<name>.mcap`).
     #[arg(long)]
     record: Option<PathBuf>,
+    /// What a trace's times count from: the run's start (a real epoch) or zero.
+    #[arg(long, value_enum, default_value = "run-start")]
+    trace_clock: TraceClock,
     /// Lockstep (deterministic) or real time.
     #[arg(long, value_enum, default_value = "lockstep")]
     mode: ModeArg,
@@ -87,7 +93,8 @@ pub struct RunOptions {
     /// [batch, 15, 58] raw features; default: the bench's pinned default model).
     #[arg(long)]
     model: Option<PathBuf>,
-    /// Run only the first N variants of each file.
+    /// Run only the first N variants of each file (default: every variant for `run` and
+    /// `demo`, the first 3 for `test`).
     #[arg(long)]
     variants: Option<u32>,
     /// Seconds to wait for a node's answer to one frame before failing the scenario.
@@ -186,6 +193,9 @@ pub struct RecordArgs {
     /// Only the first N variants of each file.
     #[arg(long)]
     variants: Option<u32>,
+    /// What the trace's times count from: the run's start (a real epoch) or zero.
+    #[arg(long, value_enum, default_value = "run-start")]
+    trace_clock: TraceClock,
 }
 
 #[derive(Debug, Args)]
@@ -254,6 +264,7 @@ impl RunOptions {
         options.detector = self.rule.config()?;
         options.report.clone_from(&self.report);
         options.record.clone_from(&self.record);
+        options.trace_clock = self.trace_clock;
         options.mode = match self.mode {
             ModeArg::Lockstep => Mode::Lockstep,
             ModeArg::Realtime => Mode::Realtime,
@@ -302,7 +313,17 @@ fn run_and_print(
         mut latencies_ms,
         ..
     } = outcome?;
-    print!("{}", report.markdown());
+    // With a report folder the tables are in its files; the log gets pytest's short summary.
+    match &options.report {
+        Some(dir) => {
+            print!("{}", report.short_summary());
+            println!(
+                "report: {} (report.md, report.html, junit.xml)",
+                dir.display()
+            );
+        }
+        None => print!("{}", report.markdown()),
+    }
     if options.mode == Mode::Realtime && !latencies_ms.is_empty() {
         latencies_ms.sort_by(f64::total_cmp);
         println!(
@@ -351,6 +372,7 @@ pub fn record(args: &RecordArgs) -> anyhow::Result<()> {
     let cases = load_cases(&args.target, args.variants, 0)?;
     let mut options = SuiteOptions::new(default_model::resolve(None)?);
     options.record = Some(args.out.clone());
+    options.trace_clock = args.trace_clock;
     run_and_print(&args.target.display().to_string(), &cases, &options)?;
     println!("trace: {}", args.out.display());
     Ok(())

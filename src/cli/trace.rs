@@ -1,5 +1,6 @@
-//! `trace check FILE`: what a trace holds, and what was lost if the process writing it died.
-//! `trace sheet FILE`: a contact sheet of each case in it.
+//! `trace check FILE` (or `info`): what a trace holds — its cases and their time ranges — and
+//! what was lost if the process writing it died. `trace split FILE --case NAME`: one case as a
+//! trace of its own. `trace sheet FILE`: a contact sheet of each case in it.
 
 use std::path::PathBuf;
 
@@ -8,8 +9,9 @@ use clap::Subcommand;
 
 #[derive(Debug, Subcommand)]
 pub enum TraceCommand {
-    /// Read a trace as far as it goes: messages per channel, cases, frames, and where it was
-    /// cut if it was; non-zero exit when something was lost.
+    /// Read a trace as far as it goes: its cases with their time ranges, messages per
+    /// channel, frames, and where it was cut if it was; non-zero exit when something was lost.
+    #[command(visible_alias = "info")]
     Check {
         /// The MCAP trace.
         file: PathBuf,
@@ -29,12 +31,34 @@ pub enum TraceCommand {
         #[arg(long)]
         case: Option<String>,
     },
+    /// Write one case of a trace to a trace of its own (its messages, times kept).
+    Split {
+        /// The MCAP trace.
+        file: PathBuf,
+        /// The case's name (`name#variant`, as `trace info` lists them).
+        #[arg(long)]
+        case: String,
+        /// The MCAP file to write.
+        #[arg(long)]
+        out: PathBuf,
+    },
 }
 
 pub fn run(command: &TraceCommand) -> anyhow::Result<()> {
     let (file, json) = match command {
         TraceCommand::Check { file, json } => (file, json),
         TraceCommand::Sheet { file, out, case } => return sheet(file, out, case.as_deref()),
+        TraceCommand::Split { file, case, out } => {
+            let range = hri_bench::wire::trace::split_case(file, case, out)?;
+            println!(
+                "{}: {} ({} frames, {:.2} s)",
+                out.display(),
+                range.name,
+                range.frames,
+                (range.end_ns - range.start_ns) as f64 / 1e9
+            );
+            return Ok(());
+        }
     };
     let check = hri_bench::wire::trace::check_trace(file)?;
     if *json {
@@ -58,6 +82,19 @@ pub fn run(command: &TraceCommand) -> anyhow::Result<()> {
             None => {
                 println!("  no hri-bench trace-format record (another tool, or an older hri-bench)")
             }
+        }
+        let origin = check.case_ranges.first().map_or(0, |r| r.start_ns);
+        for range in &check.case_ranges {
+            println!(
+                "  case {:<40} {:>9.2} s – {:>9.2} s  {} frames",
+                range.name,
+                (range.start_ns - origin) as f64 / 1e9,
+                (range.end_ns - origin) as f64 / 1e9,
+                range.frames
+            );
+        }
+        if origin > 0 {
+            println!("  times from the trace's start, {origin} ns after the Unix epoch");
         }
         for (channel, count) in &check.channels {
             println!("  {channel:<24} {count}");

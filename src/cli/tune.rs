@@ -239,7 +239,10 @@ pub fn run(args: &TuneArgs) -> anyhow::Result<()> {
             _ => vec![default_model::resolve(None)?],
         }
     } else {
-        args.model.clone()
+        args.model
+            .iter()
+            .map(|model| default_model::resolve(Some(model)))
+            .collect::<Result<Vec<_>, _>>()?
     };
     if args.traces.is_some() && models.len() > 1 {
         bail!("--traces holds one detector's probabilities: give at most one --model");

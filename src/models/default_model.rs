@@ -198,6 +198,11 @@ pub fn ensure() -> Result<PathBuf> {
 /// `model` when given, else the pinned default model ([`ensure`]).
 pub fn resolve(model: Option<&Path>) -> Result<PathBuf> {
     match model {
+        // The user's own path: say so, not that the setup left something out.
+        Some(path) if !path.exists() => Err(Error::invalid(
+            format!("--model {}", path.display()),
+            "no such file or folder; expected an intent model folder (from `hri-bench intent train`) or an ONNX file (`*.onnx`, input [batch, 15, 58])",
+        )),
         Some(path) => Ok(path.to_path_buf()),
         None => ensure(),
     }
@@ -212,7 +217,7 @@ pub fn check_pin() -> Result<Recipe> {
         return Err(Error::invalid(
             PINNED_DIR,
             format!(
-                "the pinned default model was trained by recipe {} on training scripts {}, this                  checkout has recipe {RECIPE} and training scripts {scripts}: retrain it with                  `hri-bench intent default-model --retrain --update` and commit {PINNED_DIR}",
+                "the pinned default model was trained by recipe {} on training scripts {}, this checkout has recipe {RECIPE} and training scripts {scripts}: retrain it with `hri-bench intent default-model --retrain --update` and commit {PINNED_DIR}",
                 recipe.recipe, recipe.training_scripts_fnv1a64
             ),
         ));

@@ -113,7 +113,14 @@ pub struct Comparison {
     pub scripts: Vec<GroupComparison>,
     /// Whether any metric of the suite or of a script regressed: the gate.
     pub regressed: bool,
+    /// What limits the comparison (too few paired cases for its intervals to say much).
+    #[serde(default)]
+    pub warnings: Vec<String>,
 }
+
+/// Paired cases below which `compare` warns: a bootstrap over fewer says little, and its
+/// interval is wide or degenerate.
+pub const MIN_PAIRED_CASES: usize = 10;
 
 /// Reads a report: a `report.json` file or a report folder holding one.
 pub fn read_report(path: &Path) -> Result<Report> {
@@ -393,11 +400,19 @@ pub fn compare(
         .chain(&scripts)
         .flat_map(|g| &g.metrics)
         .any(|m| m.verdict == Verdict::Regressed);
+    let mut warnings = Vec::new();
+    if pairs.len() < MIN_PAIRED_CASES {
+        warnings.push(format!(
+            "only {} paired cases (fewer than {MIN_PAIRED_CASES}): the intervals say little; run more variants of each script (--variants) in both reports",
+            pairs.len()
+        ));
+    }
     Ok(Comparison {
         baseline: a,
         new: b,
         thresholds,
         paired: pairs.len(),
+        warnings,
         newly_failing,
         newly_passing,
         unpaired,
@@ -425,6 +440,9 @@ impl Comparison {
                 "no significant regression"
             }
         );
+        for warning in &self.warnings {
+            let _ = writeln!(out, "**Warning:** {warning}\n");
+        }
         let _ = writeln!(
             out,
             "| group | metric | baseline | new | new − baseline [95 % paired bootstrap] | allowed | verdict |\n|---|---|---|---|---|---|---|"
@@ -637,6 +655,17 @@ mod tests {
         let d = latency.difference.unwrap();
         assert!(d.low > 200.0 && d.high < 400.0, "{d:?}");
         assert_eq!(c.paired, 60);
+        assert!(c.warnings.is_empty(), "{:?}", c.warnings);
+        // Three paired cases: compared, with a warning that says the intervals say little.
+        let few = report(baseline.scenarios[..3].to_vec());
+        let c = compare(&few, &few, Thresholds::default(), false).unwrap();
+        assert_eq!(c.paired, 3);
+        assert!(
+            c.warnings[0].contains("only 3 paired cases"),
+            "{:?}",
+            c.warnings
+        );
+        assert!(c.markdown().contains("only 3 paired cases"));
         // Noise: each case ±40 ms, no systematic shift.
         let noisy = suite(|i| if i % 2 == 0 { 40.0 } else { -40.0 });
         let c = compare(&baseline, &noisy, Thresholds::default(), false).unwrap();

@@ -469,6 +469,52 @@ impl Report {
         out
     }
 
+    /// What a terminal or CI log shows when the report's files hold the tables: the verdict
+    /// line, the suite's headline figures, each failed case with its reasons, and the cases
+    /// not run (pytest's short summary).
+    #[must_use]
+    pub fn short_summary(&self) -> String {
+        let mut out = String::new();
+        let s = &self.summary;
+        let _ = writeln!(
+            out,
+            "{} of {} scripts passed ({} of {} cases) · τ = {} · k_run = {} · model {}",
+            s.scripts_passed,
+            s.scripts,
+            s.passed,
+            s.scenarios,
+            self.rule.tau,
+            self.rule.k_run,
+            self.model
+        );
+        let _ = writeln!(
+            out,
+            "detection {} · median onset latency {} · {:.2} false alarms/min",
+            s.detection_rate
+                .map_or("–".to_owned(), |d| format!("{:.0} %", 100.0 * d)),
+            s.median_onset_latency_ms
+                .map_or("–".to_owned(), |l| format!("{l:+.0} ms")),
+            s.false_alarms_per_min
+        );
+        for scenario in self.scenarios.iter().filter(|c| !c.passed) {
+            let _ = writeln!(
+                out,
+                "FAILED {}: {}",
+                scenario.name,
+                scenario.reasons.join("; ")
+            );
+        }
+        if !self.not_run.is_empty() {
+            let _ = writeln!(
+                out,
+                "NOT RUN {} cases: {}",
+                self.not_run.len(),
+                self.not_run.join(", ")
+            );
+        }
+        out
+    }
+
     /// The per-person table, then why each failing case failed and who went untested.
     fn markdown_cases(&self, out: &mut String) {
         let _ = writeln!(

@@ -13,7 +13,7 @@ use crate::reporting::score::{FrameRecord, score_case};
 use crate::running::nodes::{IntentTask, PerceptionTask};
 use crate::running::quantized::PerceptionSettings;
 use crate::wire::topics::{CAMERA_IMAGE, FrameHeader, INTENT_STATE, PERCEPTION_PEOPLE};
-use crate::wire::trace::{Trace, TraceCheck, read_trace_recovering};
+use crate::wire::trace::{Trace, TraceCheck, TraceClock, read_trace_recovering};
 
 /// Replays `trace` with `model`, `detector` and perception set up by `perception_settings`
 /// (the recorded frames are perceived again); `record` writes what the nodes say again (the
@@ -31,8 +31,14 @@ pub fn replay(
     let (recorded, check) = read_trace_recovering(trace)?;
     let mut intent = IntentTask::load(model, detector)?;
     let mut perception = PerceptionTask::new(&perception_settings.config(progress)?)?;
+    // The new trace counts its times as the recording did: from zero, or from a real epoch.
+    let clock = if recorded.first().is_some_and(|c| c.start_ns == 0) {
+        TraceClock::Sim
+    } else {
+        TraceClock::RunStart
+    };
     let mut out = match record {
-        Some(path) => Some(Trace::create(path)?),
+        Some(path) => Some(Trace::create(path)?.with_clock(clock)),
         None => None,
     };
     progress.set_length(recorded.iter().map(|c| c.images.len() as u64).sum());

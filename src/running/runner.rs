@@ -75,6 +75,8 @@ pub struct Runner {
     timeline: Option<Arc<Timeline>>,
     /// Whether the arm's response is part of a case's criteria.
     check_response: bool,
+    /// Nodes run by other processes: while they have not answered, the runner says so.
+    external: Vec<String>,
 }
 
 /// Result of one case.
@@ -143,7 +145,16 @@ impl Runner {
             subscriber,
             timeline,
             check_response: true,
+            external: Vec::new(),
         })
+    }
+
+    /// Names the nodes other processes run: the runner says once per case that it waits for
+    /// them when they have not answered within a second.
+    #[must_use]
+    pub fn waiting_aloud_for(mut self, external: Vec<String>) -> Self {
+        self.external = external;
+        self
     }
 
     /// Whether the arm's greeting is part of the criteria (default yes; no for an arm told
@@ -187,8 +198,9 @@ impl Runner {
 
     /// Sends `start` until every node has answered `node/ready` for `case`; returns the reason
     /// when one does not answer within the timeout (or reports an error).
-    fn start_nodes(&self, case: &str) -> Result<Option<CaseFailure>> {
+    fn start_nodes(&self, case: &str, progress: &ProgressBar) -> Result<Option<CaseFailure>> {
         let deadline = Instant::now() + self.timeout;
+        let mut said_at = Some(Instant::now() + Duration::from_secs(1));
         let mut ready: Vec<String> = Vec::new();
         let start = Control::Start {
             case: case.to_owned(),
@@ -206,6 +218,27 @@ impl Runner {
                     nodes: missing.join(", "),
                     seconds: self.timeout.as_secs_f64(),
                 }));
+            }
+            if said_at.is_some_and(|at| now >= at) {
+                said_at = None;
+                let waiting: Vec<&str> = self
+                    .external
+                    .iter()
+                    .map(String::as_str)
+                    .filter(|n| !ready.iter().any(|r| r == n))
+                    .collect();
+                if !waiting.is_empty() {
+                    crate::progress::say(
+                        progress,
+                        format!(
+                            "waiting for the {} node (run id {}; start it with `hri-bench node {} --connect ENDPOINT --run-id {}`)…",
+                            waiting.join(" and "),
+                            self.run,
+                            waiting[0],
+                            self.run
+                        ),
+                    );
+                }
             }
             if now >= next_send {
                 self.put_json(RUN_CONTROL, &start)?;
@@ -271,7 +304,7 @@ impl Runner {
             case.name,
             self.cases_started.fetch_add(1, Ordering::Relaxed)
         );
-        let mut failure: Option<CaseFailure> = self.start_nodes(&label)?;
+        let mut failure: Option<CaseFailure> = self.start_nodes(&label, progress)?;
         // The case itself goes into the trace first, so `replay` can score the trace again.
         if let Some(trace) = trace.as_deref_mut() {
             let bytes = serde_json::to_vec(case).map_err(|e| Error::bad_message(RUN_CASE, e))?;

@@ -22,7 +22,7 @@ use crate::running::quantized::PerceptionSettings;
 use crate::running::runner::{INTERRUPTED, Mode, Runner, run_id, stop_flag};
 use crate::running::timeline::Timeline;
 use crate::wire::bus::BusConfig;
-use crate::wire::trace::Trace;
+use crate::wire::trace::{Trace, TraceClock};
 
 /// How to run a suite. [`SuiteOptions::new`] gives the embedded defaults for a model.
 #[derive(Debug, Clone)]
@@ -33,9 +33,11 @@ pub struct SuiteOptions {
     pub detector: DetectorConfig,
     /// Folder for report.json, report.md and junit.xml (default none).
     pub report: Option<PathBuf>,
-    /// One MCAP trace of every case (default none: failed cases get
+    /// One MCAP trace of every case, end to end (default none: each failed case gets
     /// `<report>/failed-trace-<name>.mcap` when there is a report folder).
     pub record: Option<PathBuf>,
+    /// What the traces' times count from (default the run's start, a real epoch).
+    pub trace_clock: TraceClock,
     /// Lockstep (default) or real time.
     pub mode: Mode,
     /// How long to wait for a node's answer to one frame (default 20 s).
@@ -83,6 +85,7 @@ impl SuiteOptions {
             detector: DetectorConfig::default(),
             report: None,
             record: None,
+            trace_clock: TraceClock::default(),
             mode: Mode::Lockstep,
             timeout: Duration::from_secs(20),
             latency_frames: 0,
@@ -198,7 +201,7 @@ pub fn run_suite(
         crate::error::create_dir(dir)?;
     }
     let mut trace = match &options.record {
-        Some(path) => Some(Trace::create(path)?),
+        Some(path) => Some(Trace::create(path)?.with_clock(options.trace_clock)),
         None => None,
     };
     let assets = HumanAssets::load(&crate::paths::asset_dir())?;
@@ -379,7 +382,8 @@ fn run_shard_cases(
         options.timeline.clone(),
     )?
     // An arm told never to greet has no response to score; an external arm has its own.
-    .scoring_the_response(options.arm.greet || !options.runs_here("arm"));
+    .scoring_the_response(options.arm.greet || !options.runs_here("arm"))
+    .waiting_aloud_for(options.external.clone());
     let mut handles = Vec::new();
     let mut started = Ok(());
     if options.runs_here("perception") {
@@ -466,11 +470,7 @@ fn say_case(
         score.duration_s,
         score.wall_s
     );
-    if progress.is_hidden() {
-        eprintln!("{line}");
-    } else {
-        progress.println(line);
-    }
+    crate::progress::say(progress, line);
 }
 
 /// One case, with its own trace kept only if it fails (when there is a report folder and no
@@ -486,7 +486,7 @@ fn run_one(
     let own = match (&suite_trace, &options.report) {
         (None, Some(dir)) => {
             let path = dir.join(format!("trace-{}.mcap", case.name.replace(['#', '/'], "-")));
-            Some((Trace::create(&path)?, path))
+            Some((Trace::create(&path)?.with_clock(options.trace_clock), path))
         }
         _ => None,
     };

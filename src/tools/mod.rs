@@ -1,4 +1,6 @@
-//! Tools over the loop: sweeping the decision rule, and the rerunnable benchmarks.
+//! Tools over the loop: checking a suite's scripts, sweeping the decision rule, and the
+//! rerunnable benchmarks.
 
 pub mod bench;
+pub mod check;
 pub mod tune;

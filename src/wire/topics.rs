@@ -2,10 +2,11 @@
 //! language can join:
 //!
 //! - Keys are `hri/<run>/<topic>`; `<run>` keeps concurrent runs apart.
-//! - `camera/image` is binary: the 32-byte header below, then `width × height × 3` bytes of RGB8,
-//!   rows top to bottom. Header (little-endian): `b"HRIF"`, u16 version ([`WIRE_VERSION`], 2),
-//!   u16 encoding (1 = rgb8), u64 frame, u64 sim time in ns, u32 width, u32 height.
-//! - Every other topic is UTF-8 JSON of the struct named in [`TOPICS`], with a `version` field.
+//! - `camera/image` is binary: the [`HEADER_LEN`]-byte header laid out in
+//!   [`FRAME_HEADER_LAYOUT`], then `width × height × 3` bytes of RGB8, rows top to bottom.
+//! - Every other topic is UTF-8 JSON of the struct named in [`TOPICS`], with a `version` field;
+//!   [`message_schema`] gives its JSON Schema, generated from the Rust type (`hri-bench topics
+//!   --schema DIR` writes them, and every trace carries them in its schema records).
 
 use serde::{Deserialize, Serialize};
 
@@ -50,11 +51,7 @@ pub const TOPICS: [(&str, &str, &str); 11] = [
         "the arm controller's answer to each frame",
     ),
     (RUN_CONTROL, "Control", "case start and run stop"),
-    (
-        RUN_CASE,
-        "scenarios::Case",
-        "the case a trace's frames belong to",
-    ),
+    (RUN_CASE, "Case", "the case a trace's frames belong to"),
     (NODE_STATUS, "NodeStatus", "a node's failure"),
     (NODE_READY, "NodeReady", "a node has reset for a case"),
 ];
@@ -103,7 +100,45 @@ pub struct FrameHeader {
 }
 
 const MAGIC: &[u8; 4] = b"HRIF";
-const HEADER_LEN: usize = 32;
+/// Bytes of a `camera/image` header.
+pub const HEADER_LEN: usize = 32;
+
+/// The `camera/image` header field by field: name, byte offset, type (little-endian) and
+/// meaning. [`encode_frame`] writes it and [`decode_frame`] reads it so (a unit test holds them
+/// to it); `hri-bench topics` prints it.
+pub const FRAME_HEADER_LAYOUT: [(&str, usize, &str, &str); 7] = [
+    ("magic", 0, "4 bytes", "\"HRIF\""),
+    ("version", 4, "u16", "the wire version (WIRE_VERSION)"),
+    ("encoding", 6, "u16", "1 = rgb8"),
+    ("frame", 8, "u64", "frame index"),
+    ("time_ns", 16, "u64", "sim time, ns"),
+    ("width", 24, "u32", "px"),
+    ("height", 28, "u32", "px"),
+];
+
+/// The JSON Schema of `topic`'s message, named as traces name it (`hri.<Type>`), generated
+/// from the Rust type; `None` for `camera/image` (binary) and unknown topics.
+#[must_use]
+pub fn message_schema(topic: &str) -> Option<(String, serde_json::Value)> {
+    let schema = match topic {
+        CAMERA_INFO => schemars::schema_for!(CameraInfo),
+        TRUTH_PEOPLE => schemars::schema_for!(TruthMessage),
+        ARM_STATE => schemars::schema_for!(ArmState),
+        PERCEPTION_PEOPLE => schemars::schema_for!(PeopleMessage),
+        INTENT_STATE => schemars::schema_for!(IntentMessage),
+        ARM_COMMAND => schemars::schema_for!(ArmCommand),
+        RUN_CONTROL => schemars::schema_for!(Control),
+        RUN_CASE => schemars::schema_for!(hri_scenarios::Case),
+        NODE_STATUS => schemars::schema_for!(NodeStatus),
+        NODE_READY => schemars::schema_for!(NodeReady),
+        _ => return None,
+    };
+    let name = TOPICS
+        .iter()
+        .find(|(t, _, _)| *t == topic)
+        .map_or("message", |(_, name, _)| name);
+    Some((format!("hri.{name}"), schema.to_value()))
+}
 
 /// Encodes a frame.
 #[must_use]
@@ -173,7 +208,7 @@ pub fn decode_frame(bytes: &[u8]) -> Result<(FrameHeader, &[u8])> {
 }
 
 /// `camera/info`.
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct CameraInfo {
     /// Wire version.
     pub version: u16,
@@ -198,7 +233,7 @@ pub struct CameraInfo {
 }
 
 /// `truth/people`.
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct TruthMessage {
     /// Wire version.
     pub version: u16,
@@ -211,7 +246,7 @@ pub struct TruthMessage {
 }
 
 /// `arm/state`.
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct ArmState {
     /// Wire version.
     pub version: u16,
@@ -228,7 +263,7 @@ pub struct ArmState {
 }
 
 /// `perception/people`.
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct PeopleMessage {
     /// Wire version.
     pub version: u16,
@@ -243,7 +278,7 @@ pub struct PeopleMessage {
 }
 
 /// One track in `intent/state`.
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct TrackIntent {
     /// Perception track id.
     pub track_id: u32,
@@ -264,7 +299,7 @@ pub struct TrackIntent {
 }
 
 /// `intent/state`.
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct IntentMessage {
     /// Wire version.
     pub version: u16,
@@ -279,7 +314,7 @@ pub struct IntentMessage {
 }
 
 /// `arm/command`.
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct ArmCommand {
     /// Wire version.
     pub version: u16,
@@ -294,7 +329,7 @@ pub struct ArmCommand {
 }
 
 /// What the arm controller is doing, as it says in each `arm/command`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum Behaviour {
     /// Nobody to attend to.
@@ -308,7 +343,7 @@ pub enum Behaviour {
 }
 
 /// `run/control`.
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum Control {
     /// A new case starts: nodes reset their state (once per label; the runner repeats the
@@ -322,7 +357,7 @@ pub enum Control {
 }
 
 /// `node/status`.
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct NodeStatus {
     /// Node name.
     pub node: String,
@@ -332,7 +367,7 @@ pub struct NodeStatus {
 
 /// `node/ready`: sent by a node for every `run/control` start; the runner starts a case only
 /// when every node has answered, so no frame goes to a node that is still loading.
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct NodeReady {
     /// Wire version the node speaks: the runner refuses a node of another version.
     #[serde(default)]
@@ -356,6 +391,89 @@ mod tests {
             height: 3,
         };
         (header, (0..36).collect())
+    }
+
+    /// The documented layout is the one the encoder writes: every field at its offset.
+    #[test]
+    fn the_frame_header_is_laid_out_as_documented() {
+        let (header, rgb) = frame();
+        let bytes = encode_frame(&header, &rgb);
+        let field = |name: &str| {
+            let (_, offset, kind, _) = FRAME_HEADER_LAYOUT
+                .iter()
+                .find(|f| f.0 == name)
+                .copied()
+                .unwrap();
+            let len = match kind {
+                "u16" => 2,
+                "u32" => 4,
+                "u64" => 8,
+                _ => 4,
+            };
+            let mut value = [0u8; 8];
+            value[..len].copy_from_slice(&bytes[offset..offset + len]);
+            u64::from_le_bytes(value)
+        };
+        assert_eq!(&bytes[..4], b"HRIF");
+        assert_eq!(field("version"), u64::from(WIRE_VERSION));
+        assert_eq!(field("encoding"), 1);
+        assert_eq!(field("frame"), header.frame);
+        assert_eq!(field("time_ns"), header.time_ns);
+        assert_eq!(field("width"), u64::from(header.width));
+        assert_eq!(field("height"), u64::from(header.height));
+        let (_, last, _, _) = FRAME_HEADER_LAYOUT[FRAME_HEADER_LAYOUT.len() - 1];
+        assert_eq!(last + 4, HEADER_LEN);
+    }
+
+    /// The messages a trace may not hold (the handshake) validate against their schemas too,
+    /// and a wrong one does not.
+    #[test]
+    fn handshake_messages_validate_against_their_schemas() {
+        let validate = |topic: &str, message: serde_json::Value| {
+            let (_, schema) = message_schema(topic).unwrap();
+            jsonschema::validator_for(&schema)
+                .unwrap()
+                .is_valid(&message)
+        };
+        let ready = NodeReady {
+            version: WIRE_VERSION,
+            node: "intent".into(),
+            case: "a@0".into(),
+        };
+        assert!(validate(NODE_READY, serde_json::to_value(&ready).unwrap()));
+        let status = NodeStatus {
+            node: "intent".into(),
+            error: "boom".into(),
+        };
+        assert!(validate(
+            NODE_STATUS,
+            serde_json::to_value(&status).unwrap()
+        ));
+        for control in [Control::Start { case: "a@0".into() }, Control::Stop] {
+            assert!(validate(
+                RUN_CONTROL,
+                serde_json::to_value(&control).unwrap()
+            ));
+        }
+        assert!(!validate(RUN_CONTROL, serde_json::json!({"kind": "pause"})));
+        assert!(!validate(
+            NODE_READY,
+            serde_json::json!({"version": 2, "node": 3, "case": "a"})
+        ));
+    }
+
+    #[test]
+    fn every_json_topic_has_a_schema() {
+        for (topic, name, _) in TOPICS {
+            let schema = message_schema(topic);
+            if topic == CAMERA_IMAGE {
+                assert!(schema.is_none());
+                continue;
+            }
+            let (schema_name, schema) = schema.unwrap();
+            assert_eq!(schema_name, format!("hri.{name}"));
+            assert!(schema["$schema"].is_string(), "{topic}: {schema}");
+        }
     }
 
     #[test]

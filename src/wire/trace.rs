@@ -3,6 +3,12 @@
 //! over the image (`foxglove.ImageAnnotations`), arm links and camera (`foxglove.FrameTransforms`)
 //! and people in 3-D (`foxglove.SceneUpdate`). Chunked and indexed; `finish` writes the summary.
 //! [`read_trace`] reads one back: each case with its frames and truth, for `replay`.
+//!
+//! A trace of several cases lays them end to end on one timeline: each case starts
+//! [`CASE_GAP_NS`] after the previous one's last message, with a `foxglove.Log` marker on
+//! `/run/log` and its `/run/case` record there, and every frame carries its case's name on
+//! `/run/frame`. Times count from the run's start (a real epoch, [`TraceClock::RunStart`]) or
+//! from zero ([`TraceClock::Sim`]).
 
 use std::collections::BTreeMap;
 use std::fs::File;
@@ -41,9 +47,37 @@ fn bytes_of(value: &Value) -> Vec<u8> {
 
 const RAW_IMAGE_SCHEMA: &str = r#"{"title":"foxglove.RawImage","type":"object","properties":{"timestamp":{"type":"object","properties":{"sec":{"type":"integer"},"nsec":{"type":"integer"}}},"frame_id":{"type":"string"},"width":{"type":"integer"},"height":{"type":"integer"},"encoding":{"type":"string"},"step":{"type":"integer"},"data":{"type":"string","contentEncoding":"base64"}}}"#;
 
-/// The trace layout this version writes and reads (topics, payloads, the case record). A
-/// reader refuses another, which it would misread; bump it when any of those change.
-pub const TRACE_FORMAT: u32 = 1;
+/// The trace layout this version writes (topics, payloads, the case record, cases end to end).
+/// A reader refuses a format it does not know, which it would misread; bump it when any of
+/// those change.
+pub const TRACE_FORMAT: u32 = 2;
+/// The formats this version reads: format 1 logged every case from time zero, which reads the
+/// same way (each case's times count from its `/run/case` record).
+const READABLE_FORMATS: [u32; 2] = [1, 2];
+/// The gap between one case's last message and the next case's first, ns.
+pub const CASE_GAP_NS: u64 = 1_000_000_000;
+
+/// What a trace's timestamps count from.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, clap::ValueEnum)]
+pub enum TraceClock {
+    /// The run's start as a real (Unix) epoch: Foxglove shows the date and time of the run.
+    #[default]
+    RunStart,
+    /// Zero: the first case's sim time as is; traces of the same run are byte for byte equal.
+    Sim,
+}
+
+impl TraceClock {
+    /// The time of the first case's start, ns.
+    fn origin_ns(self) -> u64 {
+        match self {
+            Self::RunStart => std::time::SystemTime::now()
+                .duration_since(std::time::UNIX_EPOCH)
+                .map_or(0, |d| u64::try_from(d.as_nanos()).unwrap_or(u64::MAX)),
+            Self::Sim => 0,
+        }
+    }
+}
 /// The MCAP metadata record that carries [`TRACE_FORMAT`], written first.
 const FORMAT_RECORD: &str = "hri-bench";
 const FORMAT_KEY: &str = "trace_format";
@@ -55,6 +89,14 @@ pub struct Trace {
     channels: BTreeMap<String, u16>,
     schemas: BTreeMap<String, u16>,
     sequence: u32,
+    /// Where the timeline starts, ns.
+    origin_ns: u64,
+    /// What is added to a time within the current case (its start on the timeline), ns.
+    case_start_ns: u64,
+    /// The latest time written, ns (`None` before the first message).
+    last_ns: Option<u64>,
+    /// The current case's name, for `/run/frame`.
+    case_name: String,
 }
 
 fn stamp(ns: u64) -> Value {
@@ -105,9 +147,42 @@ impl Trace {
             channels: BTreeMap::new(),
             schemas: BTreeMap::new(),
             sequence: 0,
+            origin_ns: TraceClock::default().origin_ns(),
+            case_start_ns: 0,
+            last_ns: None,
+            case_name: String::new(),
         })
     }
 
+    /// The same trace with its times counted from `clock`'s origin (before anything is
+    /// recorded).
+    #[must_use]
+    pub fn with_clock(mut self, clock: TraceClock) -> Self {
+        self.origin_ns = clock.origin_ns();
+        self
+    }
+
+    /// Starts a case on the timeline: [`CASE_GAP_NS`] after the last message (at the origin
+    /// for the first), its `/run/case` record (`payload`) first, then a marker on `/run/log`.
+    fn begin_case(&mut self, case: &Value, payload: &[u8]) -> Result<()> {
+        self.case_start_ns = self
+            .last_ns
+            .map_or(self.origin_ns, |last| last.saturating_add(CASE_GAP_NS));
+        self.case_name = case["name"].as_str().unwrap_or("unnamed").to_owned();
+        let at = self.case_start_ns;
+        self.write("/run/case", "hri.Case", OBJECT_SCHEMA, at, payload)?;
+        let marker = json!({
+            "timestamp": stamp(at), "level": 2, "name": "hri-bench",
+            "message": format!("case {} begins", self.case_name), "file": "", "line": 0,
+        });
+        self.write(
+            "/run/log",
+            "foxglove.Log",
+            OBJECT_SCHEMA,
+            at,
+            &bytes_of(&marker),
+        )
+    }
     fn writer(&mut self) -> Result<&mut mcap::Writer<BufWriter<File>>> {
         let path = self.path.clone();
         self.writer
@@ -124,9 +199,17 @@ impl Trace {
         let writer = self.writer()?;
         let schema_id = match known {
             Some(id) => id,
-            None => writer
-                .add_schema(schema, "jsonschema", schema_text.as_bytes())
-                .map_err(|e| mcap_error(&path, "adding a schema", e))?,
+            None => {
+                // The bench's own messages carry the schema generated from their Rust type.
+                let text = if schema_text == OBJECT_SCHEMA {
+                    schema_by_name(schema).map_or_else(|| schema_text.to_owned(), |s| s.to_string())
+                } else {
+                    schema_text.to_owned()
+                };
+                writer
+                    .add_schema(schema, "jsonschema", text.as_bytes())
+                    .map_err(|e| mcap_error(&path, "adding a schema", e))?
+            }
         };
         self.schemas.insert(schema.to_owned(), schema_id);
         let id = self
@@ -147,6 +230,7 @@ impl Trace {
     ) -> Result<()> {
         let channel_id = self.channel(topic, schema, schema_text)?;
         self.sequence += 1;
+        self.last_ns = Some(self.last_ns.map_or(time_ns, |last| last.max(time_ns)));
         let header = mcap::records::MessageHeader {
             channel_id,
             sequence: self.sequence,
@@ -169,6 +253,12 @@ impl Trace {
         rgb: &[u8],
         time_ns: u64,
     ) -> Result<()> {
+        let time_ns = self.case_start_ns.saturating_add(time_ns);
+        self.write_image(width, height, rgb, time_ns)
+    }
+
+    /// [`Self::record_image`] at a time on the timeline.
+    fn write_image(&mut self, width: u32, height: u32, rgb: &[u8], time_ns: u64) -> Result<()> {
         let message = raw_image_json(width, height, rgb, time_ns);
         self.write(
             "/camera/image",
@@ -179,13 +269,19 @@ impl Trace {
         )
     }
 
-    /// Records one bus message (`topic` without the run prefix) at sim time `time_ns`, plus the
-    /// Foxglove views derived from it.
+    /// Records one bus message (`topic` without the run prefix) at sim time `time_ns` of its
+    /// case, plus the Foxglove views derived from it. A `run/case` record starts a case on the
+    /// timeline.
     pub fn record(&mut self, topic: &str, payload: &[u8], time_ns: u64) -> Result<()> {
+        if topic == crate::wire::topics::RUN_CASE {
+            let case: Value = json_of(topic, payload)?;
+            return self.begin_case(&case, payload);
+        }
+        let time_ns = self.case_start_ns.saturating_add(time_ns);
         match topic {
             crate::wire::topics::CAMERA_IMAGE => {
                 let (header, rgb) = crate::wire::topics::decode_frame(payload)?;
-                self.record_image(header.width, header.height, rgb, time_ns)
+                self.write_image(header.width, header.height, rgb, time_ns)
             }
             crate::wire::topics::CAMERA_INFO => self.record_camera_info(topic, payload, time_ns),
             crate::wire::topics::ARM_STATE => self.record_arm_state(topic, payload, time_ns),
@@ -195,7 +291,13 @@ impl Trace {
             }
             crate::wire::topics::INTENT_STATE => self.record_intent(topic, payload, time_ns),
             other => {
-                let name = format!("hri.{}", other.replace('/', "_"));
+                let name = crate::wire::topics::TOPICS
+                    .iter()
+                    .find(|(topic, _, _)| *topic == other)
+                    .map_or_else(
+                        || format!("hri.{}", other.replace('/', "_")),
+                        |(_, name, _)| format!("hri.{name}"),
+                    );
                 self.write(&format!("/{other}"), &name, OBJECT_SCHEMA, time_ns, payload)
             }
         }
@@ -255,6 +357,20 @@ impl Trace {
             payload,
         )?;
         let truth: TruthMessage = json_of(topic, payload)?;
+        // The case's name on every frame, for Foxglove's panels and for a reader of the
+        // timeline.
+        let frame = RunFrame {
+            case: self.case_name.clone(),
+            frame: truth.frame,
+            sim_time_s: truth.time,
+        };
+        self.write(
+            "/run/frame",
+            "hri.RunFrame",
+            OBJECT_SCHEMA,
+            time_ns,
+            &serialized(&frame),
+        )?;
         let entities: Vec<Value> = truth.people.iter().map(|p| {
             let spheres: Vec<Value> = p.truth.keypoints_3d.iter().map(|k| json!({
                 "pose": {"position": {"x": k[0], "y": k[1], "z": k[2]}, "orientation": {"x": 0, "y": 0, "z": 0, "w": 1}},
@@ -275,17 +391,23 @@ impl Trace {
             time_ns,
             &bytes_of(&json!({"deletions": [], "entities": entities})),
         )?;
-        let labels: Vec<Value> = truth
-            .people
-            .iter()
-            .map(|p| json!({"id": p.id, "label": p.label}))
-            .collect();
+        let labels = TruthLabels {
+            frame: truth.frame,
+            people: truth
+                .people
+                .iter()
+                .map(|p| PersonLabel {
+                    id: p.id,
+                    label: p.label,
+                })
+                .collect(),
+        };
         self.write(
             "/truth/labels",
             "hri.TruthLabels",
             OBJECT_SCHEMA,
             time_ns,
-            &bytes_of(&json!({"frame": truth.frame, "people": labels})),
+            &serialized(&labels),
         )?;
         // The truth boxes over the image, magenta (perception's are green), with the
         // label: what the detector should have seen.
@@ -380,7 +502,20 @@ impl Trace {
             .filter_map(|t| t.probability)
             .fold(0.0, f64::max);
         let decided = intent.tracks.iter().any(|t| t.decided);
-        self.write("/intent/probability", "hri.IntentProbability", OBJECT_SCHEMA, time_ns, &bytes_of(&json!({"frame": intent.frame, "tau": intent.tau, "max_probability": max, "decided": u8::from(decided), "tracks": intent.tracks})))
+        let flat = IntentProbability {
+            frame: intent.frame,
+            tau: intent.tau,
+            max_probability: max,
+            decided: u8::from(decided),
+            tracks: intent.tracks,
+        };
+        self.write(
+            "/intent/probability",
+            "hri.IntentProbability",
+            OBJECT_SCHEMA,
+            time_ns,
+            &serialized(&flat),
+        )
     }
 
     /// Flushes what is buffered (the file stays readable up to here if the process dies).
@@ -415,6 +550,90 @@ impl Drop for Trace {
 
 const OBJECT_SCHEMA: &str = r#"{"type":"object"}"#;
 
+/// JSON bytes of a message the trace derives (a struct: serialising it cannot fail).
+fn serialized<T: serde::Serialize>(message: &T) -> Vec<u8> {
+    serde_json::to_vec(message).unwrap_or_default()
+}
+
+/// `/run/frame`: the case and frame on view, one per frame (trace only).
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
+pub struct RunFrame {
+    /// The case's name (`name#variant`).
+    pub case: String,
+    /// Frame index within the case.
+    pub frame: u64,
+    /// Sim time within the case, s.
+    pub sim_time_s: f64,
+}
+
+/// `/truth/labels`: each person's label this frame, flat for Foxglove's plots (trace only).
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
+pub struct TruthLabels {
+    /// Frame index.
+    pub frame: u64,
+    /// Per person.
+    pub people: Vec<PersonLabel>,
+}
+
+/// One person's label in [`TruthLabels`].
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
+pub struct PersonLabel {
+    /// Person id.
+    pub id: u32,
+    /// 1 from the truth onset on.
+    pub label: u8,
+}
+
+/// `/intent/probability`: the intent state flat, for Foxglove's plots (trace only).
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
+pub struct IntentProbability {
+    /// Frame index.
+    pub frame: u64,
+    /// τ.
+    pub tau: f64,
+    /// The highest probability of any track this frame (0 without one).
+    pub max_probability: f64,
+    /// 1 when any track is decided.
+    pub decided: u8,
+    /// Every track's state.
+    pub tracks: Vec<crate::wire::topics::TrackIntent>,
+}
+
+/// The JSON Schema of an `hri.*` schema name a trace uses: a wire message's
+/// ([`crate::wire::topics::message_schema`]) or one the trace derives.
+#[must_use]
+pub fn schema_by_name(name: &str) -> Option<Value> {
+    let derived = match name {
+        "hri.RunFrame" => Some(schemars::schema_for!(RunFrame)),
+        "hri.TruthLabels" => Some(schemars::schema_for!(TruthLabels)),
+        "hri.IntentProbability" => Some(schemars::schema_for!(IntentProbability)),
+        _ => None,
+    };
+    if let Some(schema) = derived {
+        return Some(schema.to_value());
+    }
+    crate::wire::topics::TOPICS
+        .iter()
+        .filter_map(|(topic, _, _)| crate::wire::topics::message_schema(topic))
+        .find(|(schema_name, _)| schema_name == name)
+        .map(|(_, schema)| schema)
+}
+
+/// Every `hri.*` schema a trace can hold, by name: `hri-bench topics --schema DIR` writes them.
+#[must_use]
+pub fn every_schema() -> Vec<(String, Value)> {
+    let mut schemas: Vec<(String, Value)> = crate::wire::topics::TOPICS
+        .iter()
+        .filter_map(|(topic, _, _)| crate::wire::topics::message_schema(topic))
+        .collect();
+    for name in ["hri.RunFrame", "hri.TruthLabels", "hri.IntentProbability"] {
+        if let Some(schema) = schema_by_name(name) {
+            schemas.push((name.to_owned(), schema));
+        }
+    }
+    schemas
+}
+
 fn transform_json(time_ns: u64, parent: &str, child: &str, t: [f64; 3], q: [f64; 4]) -> Value {
     json!({
         "timestamp": stamp(time_ns), "parent_frame_id": parent, "child_frame_id": child,
@@ -427,6 +646,8 @@ fn transform_json(time_ns: u64, parent: &str, child: &str, t: [f64; 3], q: [f64;
 pub struct RecordedCase {
     /// The case, as the runner recorded it first.
     pub case: Case,
+    /// Where the case starts on the trace's timeline, ns (the times below count from it).
+    pub start_ns: u64,
     /// Camera frames by sim time.
     pub images: BTreeMap<u64, Frame>,
     /// Truth by sim time.
@@ -456,6 +677,21 @@ pub struct TraceCheck {
     /// Where reading stopped and why, when the file was cut short or damaged: everything
     /// after it is lost.
     pub lost: Option<String>,
+    /// Each case's name and time range on the timeline, in order.
+    pub case_ranges: Vec<CaseRange>,
+}
+
+/// Where one case lies on a trace's timeline.
+#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize)]
+pub struct CaseRange {
+    /// The case's name.
+    pub name: String,
+    /// Its `/run/case` record's time, ns.
+    pub start_ns: u64,
+    /// Its last message's time, ns.
+    pub end_ns: u64,
+    /// Its camera frames.
+    pub frames: usize,
 }
 
 /// One message read back: its topic, log time (ns) and payload.
@@ -491,6 +727,34 @@ fn format_of(path: &Path, metadata: &mcap::records::Metadata) -> Result<u32> {
     })
 }
 
+/// Counts one message read into `check`: its channel, a case begun (with its name and range),
+/// a camera frame, and the current case's range.
+fn account(check: &mut TraceCheck, topic: &str, log_time: u64, payload: &[u8]) {
+    check.messages += 1;
+    *check.channels.entry(topic.to_owned()).or_default() += 1;
+    match topic {
+        "/run/case" => {
+            check.cases += 1;
+            let name = serde_json::from_slice::<Value>(payload)
+                .ok()
+                .and_then(|case| case["name"].as_str().map(str::to_owned))
+                .unwrap_or_default();
+            check.case_ranges.push(CaseRange {
+                name,
+                start_ns: log_time,
+                end_ns: log_time,
+                frames: 0,
+            });
+        }
+        "/camera/image" => check.frames += 1,
+        _ => {}
+    }
+    if let Some(range) = check.case_ranges.last_mut() {
+        range.end_ns = range.end_ns.max(log_time);
+        range.frames += usize::from(topic == "/camera/image");
+    }
+}
+
 /// Reads `bytes` message by message, handing each to `visit`, until the end or the first
 /// damaged record; returns what was read and what was lost.
 fn read_messages(
@@ -520,6 +784,7 @@ fn read_messages(
         format: None,
         finished: false,
         lost: None,
+        case_ranges: Vec::new(),
     };
     let mut topics: BTreeMap<u16, String> = BTreeMap::new();
     let mut unread = bytes;
@@ -572,13 +837,7 @@ fn read_messages(
             );
             break;
         };
-        check.messages += 1;
-        *check.channels.entry(topic.clone()).or_default() += 1;
-        match topic.as_str() {
-            "/run/case" => check.cases += 1,
-            "/camera/image" => check.frames += 1,
-            _ => {}
-        }
+        account(&mut check, topic, log_time, &payload);
         visit(&ReadMessage {
             format: check.format,
             topic,
@@ -626,25 +885,35 @@ pub fn read_trace_without_images(path: &Path) -> Result<(Vec<RecordedCase>, Trac
 fn read_cases(path: &Path, bytes: &[u8], images: bool) -> Result<(Vec<RecordedCase>, TraceCheck)> {
     let mut cases: Vec<RecordedCase> = Vec::new();
     let mut format_checked = false;
+    // Times in a case count from its `/run/case` record.
+    let mut case_start = 0u64;
     let check = read_messages(path, bytes, |message| {
         let topic = message.topic;
         let data = message.data;
         if !format_checked {
             // The format record comes before the first message: check it before decoding.
             format_checked = true;
-            if message.format != Some(TRACE_FORMAT) {
+            if !message
+                .format
+                .is_some_and(|format| READABLE_FORMATS.contains(&format))
+            {
                 return Err(Error::bad_file(path, wrong_format(message.format)));
             }
         }
+        let time_ns = message.log_time.saturating_sub(case_start);
         match topic {
-            "/run/case" => cases.push(RecordedCase {
-                case: serde_json::from_slice(data).map_err(|e| {
-                    Error::bad_file(path, format!("/run/case is not a scenario case: {e}"))
-                })?,
-                images: BTreeMap::new(),
-                truth: BTreeMap::new(),
-                intent: BTreeMap::new(),
-            }),
+            "/run/case" => {
+                case_start = message.log_time;
+                cases.push(RecordedCase {
+                    case: serde_json::from_slice(data).map_err(|e| {
+                        Error::bad_file(path, format!("/run/case is not a scenario case: {e}"))
+                    })?,
+                    start_ns: message.log_time,
+                    images: BTreeMap::new(),
+                    truth: BTreeMap::new(),
+                    intent: BTreeMap::new(),
+                });
+            }
             "/intent/state" => {
                 // An intent message before any case is not ours to place; the frames' check
                 // below names a trace without cases.
@@ -662,7 +931,7 @@ fn read_cases(path: &Path, bytes: &[u8], images: bool) -> Result<(Vec<RecordedCa
                 };
                 if topic == "/truth/people" {
                     let truth: TruthMessage = json_in(path, topic, data)?;
-                    current.truth.insert(message.log_time, truth);
+                    current.truth.insert(time_ns, truth);
                 } else if images {
                     let image: Value = json_in(path, topic, data)?;
                     let pixels = base64::engine::general_purpose::STANDARD
@@ -674,7 +943,7 @@ fn read_cases(path: &Path, bytes: &[u8], images: bool) -> Result<(Vec<RecordedCa
                     let height = image["height"].as_u64().unwrap_or(0) as u32;
                     current
                         .images
-                        .insert(message.log_time, Frame::from_rgb(width, height, pixels)?);
+                        .insert(time_ns, Frame::from_rgb(width, height, pixels)?);
                 }
             }
             _ => {}
@@ -698,13 +967,68 @@ fn read_cases(path: &Path, bytes: &[u8], images: bool) -> Result<(Vec<RecordedCa
 fn wrong_format(format: Option<u32>) -> String {
     match format {
         Some(format) => format!(
-            "trace format {format}; this hri-bench (v{}) reads trace format {TRACE_FORMAT}: replay it with the hri-bench that wrote it, or record it again",
-            env!("CARGO_PKG_VERSION")
+            "trace format {format}; this hri-bench (v{}) reads trace formats {}: replay it with the hri-bench that wrote it, or record it again",
+            env!("CARGO_PKG_VERSION"),
+            READABLE_FORMATS.map(|f| f.to_string()).join(" and ")
         ),
         None => format!(
-            "no {FORMAT_RECORD} trace-format record before the first message: not written by hri-bench, or by a version before trace format {TRACE_FORMAT}; record it again"
+            "no {FORMAT_RECORD} trace-format record before the first message: not written by hri-bench, or by a version before trace format 1; record it again"
         ),
     }
+}
+
+/// Writes the case named `name` of the trace at `path` to a trace of its own at `out`: every
+/// message in the case's time range, times kept; the case's range.
+pub fn split_case(path: &Path, name: &str, out: &Path) -> Result<CaseRange> {
+    let bytes = crate::error::read(path)?;
+    let check = read_messages(path, &bytes, |_| Ok(()))?;
+    let Some(range) = check.case_ranges.iter().find(|r| r.name == name).cloned() else {
+        let names: Vec<&str> = check.case_ranges.iter().map(|r| r.name.as_str()).collect();
+        return Err(Error::bad_file(
+            path,
+            format!(
+                "no case named {name:?}; the trace holds {}",
+                if names.is_empty() {
+                    "none".to_owned()
+                } else {
+                    names.join(", ")
+                }
+            ),
+        ));
+    };
+    if let Some(parent) = out.parent().filter(|p| !p.as_os_str().is_empty()) {
+        crate::error::create_dir(parent)?;
+    }
+    let file = File::create(out).map_err(|e| Error::io(out, "cannot create", e))?;
+    let mut writer = mcap::Writer::new(BufWriter::new(file))
+        .map_err(|e| mcap_error(out, "cannot start the MCAP file", e))?;
+    writer
+        .write_metadata(&mcap::records::Metadata {
+            name: FORMAT_RECORD.to_owned(),
+            metadata: BTreeMap::from([
+                (
+                    FORMAT_KEY.to_owned(),
+                    check.format.unwrap_or(TRACE_FORMAT).to_string(),
+                ),
+                ("hri_bench".to_owned(), env!("CARGO_PKG_VERSION").to_owned()),
+            ]),
+        })
+        .map_err(|e| mcap_error(out, "writing the format record", e))?;
+    let stream =
+        mcap::MessageStream::new(&bytes).map_err(|e| mcap_error(path, "reading messages", e))?;
+    for message in stream {
+        // A cut trace ends where reading stopped; `check` said what was lost.
+        let Ok(message) = message else { break };
+        if (range.start_ns..=range.end_ns).contains(&message.log_time) {
+            writer
+                .write(&message)
+                .map_err(|e| mcap_error(out, "writing a message", e))?;
+        }
+    }
+    writer
+        .finish()
+        .map_err(|e| mcap_error(out, "finishing the MCAP file", e))?;
+    Ok(range)
 }
 
 /// [`read_trace_recovering`] without the check.
