@@ -78,6 +78,7 @@ impl FusedGru {
     }
 
     /// The last state after reading `inputs` `[batch, steps, input]` from a zero state.
+    #[cfg(feature = "reference-engines")]
     pub(crate) fn last_state(&self, inputs: Tensor<3>) -> Tensor<2> {
         let [batch, steps, width] = inputs.dims();
         let state_width = self.state_width();

@@ -44,6 +44,18 @@ pub mod warm_up;
 mod windows;
 
 pub use dense::{SIMD_VARIABLE, Simd, simd};
+
+/// The error of a build without the `reference-engines` feature asked for one: the engines the
+/// product replaced stay as test oracles and benchmark baselines only.
+#[cfg(all(feature = "burn", not(feature = "reference-engines")))]
+pub(crate) fn reference_only(engine: &str) -> IntentError {
+    IntentError::InvalidArgument {
+        what: "engine",
+        reason: format!(
+            "{engine} is a reference engine (the tests compare the hand-written pass with it), built only with the `reference-engines` feature; the GRU and MINT-RVAE train on their hand-written passes"
+        ),
+    }
+}
 pub use detector::{DetectorConfig, DetectorState, OnlineDetector};
 pub use error::{IntentError, Result};
 #[cfg(feature = "burn")]

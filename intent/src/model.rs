@@ -13,10 +13,10 @@ use burn::nn::attention::generate_autoregressive_mask;
 use burn::nn::transformer::{
     TransformerEncoder, TransformerEncoderConfig, TransformerEncoderInput,
 };
+#[cfg(feature = "reference-engines")]
+use burn::nn::{Gru, GruConfig};
 #[cfg(feature = "burn")]
-use burn::nn::{
-    Gru, GruConfig, LayerNorm, LayerNormConfig, Linear, LinearConfig, Lstm, LstmConfig,
-};
+use burn::nn::{LayerNorm, LayerNormConfig, Linear, LinearConfig, Lstm, LstmConfig};
 #[cfg(feature = "burn")]
 use burn::tensor::{Device, Distribution, Tensor};
 use serde::{Deserialize, Serialize};
@@ -104,40 +104,30 @@ impl ModelConfig {
     pub fn init(&self, device: &Device) -> Result<IntentNet> {
         self.validate()?;
         let inputs = self.input.dim();
-        let (gru, lstm, transformer) = match self.architecture {
-            Architecture::Gru => (
-                Some(GruConfig::new(inputs, self.hidden, true).init(device)),
-                None,
-                None,
-            ),
-            Architecture::Lstm => (
-                None,
-                Some(LstmConfig::new(inputs, self.hidden, true).init(device)),
-                None,
-            ),
-            Architecture::Transformer => (
-                None,
-                None,
-                Some(TransformerBackbone {
-                    project: LinearConfig::new(inputs, self.hidden).init(device),
-                    positions: Param::from_tensor(Tensor::random(
-                        [self.window, self.hidden],
-                        Distribution::Normal(0.0, 0.02),
-                        device,
-                    )),
-                    encoder: TransformerEncoderConfig::new(
-                        self.hidden,
-                        2 * self.hidden,
-                        self.heads,
-                        1,
-                    )
+        #[cfg(feature = "reference-engines")]
+        let gru: Option<Gru> = (self.architecture == Architecture::Gru)
+            .then(|| GruConfig::new(inputs, self.hidden, true).init(device));
+        #[cfg(not(feature = "reference-engines"))]
+        if self.architecture == Architecture::Gru {
+            return Err(crate::reference_only("burn's GRU"));
+        }
+        let lstm = (self.architecture == Architecture::Lstm)
+            .then(|| LstmConfig::new(inputs, self.hidden, true).init(device));
+        let transformer =
+            (self.architecture == Architecture::Transformer).then(|| TransformerBackbone {
+                project: LinearConfig::new(inputs, self.hidden).init(device),
+                positions: Param::from_tensor(Tensor::random(
+                    [self.window, self.hidden],
+                    Distribution::Normal(0.0, 0.02),
+                    device,
+                )),
+                encoder: TransformerEncoderConfig::new(self.hidden, 2 * self.hidden, self.heads, 1)
                     .with_dropout(self.dropout)
                     .init(device),
-                    norm: LayerNormConfig::new(self.hidden).init(device),
-                }),
-            ),
-        };
+                norm: LayerNormConfig::new(self.hidden).init(device),
+            });
         Ok(IntentNet {
+            #[cfg(feature = "reference-engines")]
             gru,
             lstm,
             transformer,
@@ -160,6 +150,8 @@ pub struct TransformerBackbone {
 #[cfg(feature = "burn")]
 #[derive(Module, Debug)]
 pub struct IntentNet {
+    /// burn's GRU: the reference the hand-written pass is tested against, not a product engine.
+    #[cfg(feature = "reference-engines")]
     gru: Option<Gru>,
     lstm: Option<Lstm>,
     transformer: Option<TransformerBackbone>,
@@ -172,9 +164,14 @@ impl IntentNet {
     /// window for the Transformer).
     #[must_use]
     pub fn forward(&self, windows: Tensor<3>) -> Tensor<2> {
-        let hidden = if let Some(gru) = &self.gru {
-            gru.forward(windows, None)
-        } else if let Some(lstm) = &self.lstm {
+        #[cfg(feature = "reference-engines")]
+        if let Some(gru) = &self.gru {
+            return self
+                .head
+                .forward(gru.forward(windows, None))
+                .squeeze_dim::<2>(2);
+        }
+        let hidden = if let Some(lstm) = &self.lstm {
             lstm.forward(windows, None).0
         } else if let Some(t) = &self.transformer {
             let [batch, length, _] = windows.dims();

@@ -56,22 +56,30 @@ use std::path::Path;
 
 use burn::module::{Module, Param, RunningState};
 use burn::nn::{BatchNorm, BatchNormConfig, Dropout, DropoutConfig, Linear, LinearConfig};
+#[cfg(feature = "reference-engines")]
 use burn::optim::decay::WeightDecayConfig;
+#[cfg(feature = "reference-engines")]
 use burn::optim::{AdamConfig, GradientsParams};
+#[cfg(feature = "reference-engines")]
+use burn::tensor::Distribution;
 use burn::tensor::activation::{relu, sigmoid, softmax, tanh};
-use burn::tensor::{Device, Distribution, Tensor, TensorData};
+use burn::tensor::{Device, Tensor, TensorData};
 use rand::seq::SliceRandom;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use crate::error::{IntentError, Result};
-use crate::features::{EMOTION_DIM, FEATURE_DIM, K_RUN, KEYPOINTS, POSE_DIM};
+#[cfg(feature = "reference-engines")]
+use crate::features::KEYPOINTS;
+use crate::features::{EMOTION_DIM, FEATURE_DIM, K_RUN, POSE_DIM};
 use crate::fused_gru::{FusedGru, gate_linear};
 use crate::normalize::Normalizer;
 use crate::rvae_backprop::{Backprop, Batch, Layout, LinearSlot, Schedule};
 pub use crate::rvae_config::{FRAME_DIM, RvaeConfig, RvaeLoss};
-use crate::train::{TRAINING_LOCK, bce_with_logits, check_training_inputs};
+#[cfg(feature = "reference-engines")]
+use crate::train::bce_with_logits;
+use crate::train::{TRAINING_LOCK, check_training_inputs};
 use crate::windows::Window;
 
 /// Header of `mint-rvae.json`.
@@ -250,6 +258,7 @@ struct RvaeNet {
 }
 
 /// The decoder's raw outputs over T − 1 steps and the posterior.
+#[cfg(feature = "reference-engines")]
 struct Decoded {
     /// Raw outputs `[batch, T − 1, 59]` (pose linear; emotion and label before softmax/sigmoid).
     raw: Tensor<3>,
@@ -259,6 +268,7 @@ struct Decoded {
 
 impl RvaeNet {
     /// μ and log σ² of windows `[batch, steps, 59]`.
+    #[cfg(feature = "reference-engines")]
     fn encode(&self, frames: Tensor<3>) -> (Tensor<2>, Tensor<2>) {
         let [batch, steps, dim] = frames.dims();
         let mut x = frames.reshape([batch * steps, dim]);
@@ -288,6 +298,7 @@ impl RvaeNet {
 
     /// Decodes T − 1 steps from the first frame of `frames` `[batch, T, 59]` and `latent`;
     /// `teacher` is the probability of feeding the true frame instead of the prediction.
+    #[cfg(feature = "reference-engines")]
     fn decode(&self, frames: &Tensor<3>, latent: Tensor<2>, teacher: f64) -> Tensor<3> {
         let [batch, length, dim] = frames.dims();
         let device = frames.device();
@@ -359,6 +370,7 @@ impl RvaeNet {
     }
 
     /// The autodiff engine's forward pass; `noise` is ε `[batch, latent]`.
+    #[cfg(feature = "reference-engines")]
     fn forward_train(&self, frames: Tensor<3>, teacher: f64, noise: Tensor<2>) -> Decoded {
         let [_, length, _] = frames.dims();
         let (mean, log_variance) = self.encode(frames.clone().narrow(1, 0, length - 1));
@@ -497,6 +509,7 @@ fn activate(raw: Tensor<2>) -> Tensor<2> {
 }
 
 /// L_pose of predicted and target pose blocks `[batch, steps, 51]` (x, y, c per keypoint).
+#[cfg(feature = "reference-engines")]
 fn pose_loss(predicted: Tensor<3>, target: Tensor<3>, loss: &RvaeLoss) -> Tensor<1> {
     let [batch, steps, _] = target.dims();
     let predicted = predicted.reshape([batch, steps, KEYPOINTS, 3]);
@@ -518,12 +531,14 @@ fn pose_loss(predicted: Tensor<3>, target: Tensor<3>, loss: &RvaeLoss) -> Tensor
 }
 
 /// L_emo: mean over steps of KL(target ‖ predicted), both `[batch, steps, 7]` distributions.
+#[cfg(feature = "reference-engines")]
 fn emotion_loss(predicted: Tensor<3>, target: Tensor<3>, epsilon: f64) -> Tensor<1> {
     let ratio = target.clone().add_scalar(epsilon).log() - predicted.add_scalar(epsilon).log();
     (target * ratio).sum_dim(2).mean()
 }
 
 /// L_KL with the free-bits floor: Σ_m max(mean over the batch of KL_m, δ_FB).
+#[cfg(feature = "reference-engines")]
 fn kl_loss(mean: Tensor<2>, log_variance: Tensor<2>, free_bits: f64) -> Tensor<1> {
     let per_entry = (mean.square() + log_variance.clone().exp() - log_variance)
         .sub_scalar(1.0)
@@ -532,6 +547,7 @@ fn kl_loss(mean: Tensor<2>, log_variance: Tensor<2>, free_bits: f64) -> Tensor<1
 }
 
 /// The four terms of one batch.
+#[cfg(feature = "reference-engines")]
 struct LossTerms {
     pose: Tensor<1>,
     emotion: Tensor<1>,
@@ -539,6 +555,7 @@ struct LossTerms {
     kl: Tensor<1>,
 }
 
+#[cfg(feature = "reference-engines")]
 fn loss_terms(decoded: &Decoded, targets: Tensor<3>, loss: &RvaeLoss) -> LossTerms {
     let raw = decoded.raw.clone();
     let [batch, steps, _] = raw.dims();
@@ -578,6 +595,7 @@ fn frame_vector(window: &Window, k: usize) -> [f32; FRAME_DIM] {
     out
 }
 
+#[cfg(feature = "reference-engines")]
 fn frames_tensor(windows: &[&Window], device: &Device) -> Tensor<3> {
     let length = windows.first().map_or(0, |w| w.features.len());
     let mut values = Vec::with_capacity(windows.len() * length * FRAME_DIM);
@@ -695,7 +713,12 @@ pub fn train_rvae_on_threads(
             trained?
         }
         RvaeEngine::Backprop => train_backprop(config, windows, options, &mut rng, &mut on_epoch)?,
+        #[cfg(feature = "reference-engines")]
         RvaeEngine::Autodiff => train_autodiff(config, windows, options, &mut rng, &mut on_epoch)?,
+        #[cfg(not(feature = "reference-engines"))]
+        RvaeEngine::Autodiff => {
+            return Err(crate::reference_only("MINT-RVAE through burn's autodiff"));
+        }
     };
     let mut seeds = SeedBank::default();
     let mut shuffled: Vec<&Window> = windows.iter().collect();
@@ -851,6 +874,7 @@ fn train_backprop(
 
 /// [`RvaeEngine::Autodiff`]: burn's autodiff and optimiser; dropout, ε and the teacher-forcing
 /// draws from burn's global generator (held for the whole run).
+#[cfg(feature = "reference-engines")]
 fn train_autodiff(
     config: &RvaeConfig,
     windows: &[Window],
@@ -1241,6 +1265,7 @@ mod tests {
     /// full teacher forcing and with none (no random draws: dropout 0): the loss, every
     /// parameter's gradient, the batch norms' running statistics, then one Adam step.
     #[test]
+    #[cfg(feature = "reference-engines")]
     fn hand_written_gradients_match_burn_autodiff() {
         let config = odd_sizes();
         let loss = RvaeLoss::default();

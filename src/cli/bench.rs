@@ -6,13 +6,13 @@ use std::path::PathBuf;
 use clap::{Args, Subcommand};
 use hri_bench::models::default_model;
 use hri_bench::progress;
-#[cfg(feature = "burn")]
+#[cfg(feature = "reference-engines")]
 use hri_bench::tools::bench::intent::IntentBenchOptions;
 use hri_bench::tools::bench::perception::PerceptionBenchOptions;
 use hri_bench::tools::bench::physics::PhysicsOptions;
 use hri_bench::tools::bench::render::RenderBenchOptions;
 use hri_bench::tools::bench::scenario::ScenarioBenchOptions;
-#[cfg(feature = "burn")]
+#[cfg(feature = "reference-engines")]
 use hri_intent::features::WINDOW;
 use hri_perception::Precision;
 use serde_json::json;
@@ -258,7 +258,7 @@ fn render(args: &RenderBenchArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
-#[cfg(feature = "burn")]
+#[cfg(feature = "reference-engines")]
 fn intent(args: &IntentBenchArgs) -> anyhow::Result<()> {
     let options = IntentBenchOptions {
         windows: args.windows,
@@ -556,7 +556,9 @@ fn soak(args: &SoakArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
-#[cfg(not(feature = "burn"))]
+#[cfg(not(feature = "reference-engines"))]
 fn intent(_: &IntentBenchArgs) -> anyhow::Result<()> {
-    Err(hri_bench::models::training::without_burn("`hri-bench bench intent`").into())
+    anyhow::bail!(
+        "`hri-bench bench intent` times the hand-written passes beside burn's reference engines, which only a build with `--features reference-engines` has: cargo run --release --features reference-engines -- bench intent"
+    )
 }

@@ -5,7 +5,7 @@
 //! soak ([`soak`]). Ratios come from one
 //! run; nothing here asserts a time.
 
-#[cfg(feature = "burn")]
+#[cfg(feature = "reference-engines")]
 pub mod intent;
 pub mod perception;
 pub mod physics;
