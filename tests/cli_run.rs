@@ -943,6 +943,93 @@ fn cases_lie_end_to_end(trace: &Path, scenarios: &[Value]) {
     );
 }
 
+/// A suite spread over three processes (`--shard K/3`) and merged equals one run of it, figure
+/// for figure (less the wall clock), the verdict and the failed cases' traces included.
+#[test]
+fn three_shards_merged_equal_one_run() {
+    let dir = out_dir("shards");
+    let suite = dir.join("suite");
+    std::fs::create_dir_all(&suite).unwrap();
+    for (name, seed, x) in [
+        ("a", 5, "4.0"),
+        ("b", 6, "3.5"),
+        ("c", 7, "4.5"),
+        ("d", 8, "3.0"),
+    ] {
+        let script = SHORT
+            .replace("short-walk", &format!("short-{name}"))
+            .replace("seed = 5", &format!("seed = {seed}\nvariants = 2"))
+            .replace("x = 4.0", &format!("x = {x}"));
+        std::fs::write(suite.join(format!("{name}.toml")), script).unwrap();
+    }
+    let run = |report: &Path, shard: Option<&str>| {
+        let mut args = vec![
+            "run",
+            suite.to_str().unwrap(),
+            "--report",
+            report.to_str().unwrap(),
+        ];
+        if let Some(shard) = shard {
+            args.extend(["--shard", shard]);
+        }
+        bench(&args)
+    };
+    let whole = run(&dir.join("whole"), None);
+    let mut shard_dirs = Vec::new();
+    for k in 1..=3 {
+        let shard_dir = dir.join(format!("shard-{k}"));
+        run(&shard_dir, Some(&format!("{k}/3")));
+        let part = report(&shard_dir);
+        assert_eq!(part["shard"], format!("{k}/3"));
+        // 8 cases over 3 shards: 3, 3 and 2.
+        assert_eq!(
+            part["scenarios"].as_array().unwrap().len(),
+            if k < 3 { 3 } else { 2 }
+        );
+        shard_dirs.push(shard_dir);
+    }
+    let merged_dir = dir.join("merged");
+    let mut args = vec!["merge"];
+    args.extend(shard_dirs.iter().map(|d| d.to_str().unwrap()));
+    args.extend(["--out", merged_dir.to_str().unwrap()]);
+    let merged = bench(&args);
+    assert_eq!(
+        merged.status.code(),
+        whole.status.code(),
+        "{}",
+        String::from_utf8_lossy(&merged.stderr)
+    );
+    let (one, joined) = (
+        without_wall_clock(report(&dir.join("whole"))),
+        without_wall_clock(report(&merged_dir)),
+    );
+    assert_eq!(one["scenarios"].as_array().unwrap().len(), 8);
+    assert!(
+        one["scenarios"][0]["traces"].is_array(),
+        "per-frame data missing: {one}"
+    );
+    assert_eq!(joined, one);
+    for scenario in one["scenarios"].as_array().unwrap() {
+        if let Some(trace) = scenario["trace"].as_str() {
+            assert!(merged_dir.join(trace).is_file(), "{trace} not copied");
+        }
+    }
+    // A shard missing, or given twice, is refused with the reason.
+    let refused = bench(&[
+        "merge",
+        shard_dirs[0].to_str().unwrap(),
+        shard_dirs[0].to_str().unwrap(),
+        "--out",
+        dir.join("bad").to_str().unwrap(),
+    ]);
+    assert!(!refused.status.success());
+    assert!(
+        String::from_utf8_lossy(&refused.stderr).contains("shard 1/3 given 2 times"),
+        "{}",
+        String::from_utf8_lossy(&refused.stderr)
+    );
+}
+
 #[test]
 fn parallel_cases_score_as_one_runner_does_in_suite_order() {
     // Three different cases (another start and seed each), on one runner and on two at once:

@@ -38,10 +38,17 @@ pub struct DatasetArgs {
     /// How perception runs in the full runs (ignored with `--oracle`).
     #[command(flatten)]
     perception: super::run::PerceptionArgs,
+    /// Only part K of N of the cases (K, K + N, …): the shards' row files together are the
+    /// whole dataset (`intent train --data` reads a folder of them).
+    #[arg(long, value_name = "K/N", value_parser = super::run::parse_shard)]
+    shard: Option<hri_bench::running::cases::Shard>,
 }
 
 pub fn run(args: &DatasetArgs) -> anyhow::Result<()> {
-    let cases = load_cases(&args.suite, args.variants, args.skip_variants)?;
+    let mut cases = load_cases(&args.suite, args.variants, args.skip_variants)?;
+    if let Some(shard) = args.shard {
+        cases = shard.select(cases)?;
+    }
     let rows = if args.oracle {
         let bar = progress::bar(total_frames(&cases), "oracle dataset");
         let rows = oracle_rows(&cases, args.noise, &bar);

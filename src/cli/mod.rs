@@ -59,6 +59,9 @@ enum Command {
     /// Compare two reports of the same suite case by case; non-zero exit on a significant
     /// regression.
     Compare(compare::CompareArgs),
+    /// Join the reports of a suite's shards (`run --shard K/N`, `test --shard K/N`) into one,
+    /// every figure recomputed from the cases; non-zero exit when a script failed.
+    Merge(run::MergeArgs),
     /// Rerun perception and intent on a trace's frames and score again (a new model, an old trace).
     Replay(replay::ReplayArgs),
     /// Sweep τ × k_run over a suite's recorded probabilities: trade-offs, Pareto front, plots,
@@ -105,6 +108,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Dataset(args) => dataset::run(&args),
         Command::Record(args) => run::record(&args),
         Command::Check(args) => check::run(&args),
+        Command::Merge(args) => run::merge(&args),
         Command::Replay(args) => replay::run(&args),
         Command::Compare(args) => compare::run(&args),
         Command::Trace(command) => trace::run(&command),

@@ -8,6 +8,7 @@ use clap::Args;
 use hri_bench::models::default_model;
 use hri_bench::progress;
 use hri_bench::reporting::report::Report;
+use hri_bench::running::cases::Shard;
 use hri_bench::running::cases::{CaseFilter, select_cases, split_target};
 use hri_bench::running::nodes::ArmConfig;
 use hri_bench::running::quantized::PerceptionSettings;
@@ -156,6 +157,15 @@ pub struct SelectArgs {
     /// Print the selected cases' names, one a line, and exit without running them.
     #[arg(long)]
     list: bool,
+    /// Run only part K of N of the selection (cases K, K + N, K + 2N, … counting from 1), for
+    /// spreading a suite over machines; `hri-bench merge` joins the parts' reports.
+    #[arg(long, value_name = "K/N", value_parser = parse_shard)]
+    shard: Option<Shard>,
+}
+
+/// Parses `--shard K/N`.
+pub fn parse_shard(text: &str) -> Result<Shard, String> {
+    Shard::parse(text).map_err(|e| e.to_string())
 }
 
 impl SelectArgs {
@@ -169,7 +179,12 @@ impl SelectArgs {
         };
         let variants = if filter.by_name() { None } else { variants };
         let cases = load_cases(&target, variants, 0)?;
-        Ok((target.clone(), select_cases(cases, &filter, &target)?))
+        let selected = select_cases(cases, &filter, &target)?;
+        let mine = match self.shard {
+            Some(shard) => shard.select(selected)?,
+            None => selected,
+        };
+        Ok((target.clone(), mine))
     }
 
     /// With `--list`: prints the names and says so.
@@ -363,7 +378,8 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
     if args.select.listed(&cases) {
         return Ok(());
     }
-    let options = args.options.suite_options()?;
+    let mut options = args.options.suite_options()?;
+    options.shard = args.select.shard;
     let report = run_and_print(&target.display().to_string(), &cases, &options)?;
     finish(&report)
 }
@@ -396,9 +412,47 @@ pub fn test(args: &TestArgs) -> anyhow::Result<()> {
     if args.select.listed(&cases) {
         return Ok(());
     }
-    let options = args.options.suite_options()?;
+    let mut options = args.options.suite_options()?;
+    options.shard = args.select.shard;
     let report = run_and_print("regression", &cases, &options)?;
     finish(&report)
+}
+
+/// `merge DIR... --out DIR`: the shards' reports as one, its files written, the verdict as the
+/// exit status (as `run`'s).
+pub fn merge(args: &MergeArgs) -> anyhow::Result<()> {
+    let mut shards = Vec::with_capacity(args.reports.len());
+    for path in &args.reports {
+        shards.push((
+            path.clone(),
+            hri_bench::reporting::compare::read_report(path)?,
+        ));
+    }
+    let (report, traces) = hri_bench::tools::merge::merge_reports(shards)?;
+    hri_bench::error::create_dir(&args.out)?;
+    for (from, name) in &traces {
+        let to = args.out.join(name);
+        std::fs::copy(from, &to)
+            .map_err(|e| hri_bench::error::Error::io(&to, "cannot copy a case's trace to", e))?;
+    }
+    hri_bench::reporting::output::write_report(&report, &args.out)?;
+    print!("{}", report.short_summary());
+    println!(
+        "report: {} (report.md, report.html, junit.xml), merged from {} shards",
+        args.out.display(),
+        args.reports.len()
+    );
+    finish(&report)
+}
+
+#[derive(Debug, Args)]
+pub struct MergeArgs {
+    /// The shards' report folders (or report.json files), each of one `--shard K/N` run.
+    #[arg(required = true)]
+    reports: Vec<PathBuf>,
+    /// Folder for the merged report.json, report.md, report.html and junit.xml.
+    #[arg(long)]
+    out: PathBuf,
 }
 
 pub fn demo(args: &DemoArgs) -> anyhow::Result<()> {

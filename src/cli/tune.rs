@@ -12,7 +12,7 @@ use hri_bench::progress;
 use hri_bench::running::suite::{SuiteOptions, load_cases, total_frames};
 use hri_bench::tools::tune::{
     Constraint, TraceSource, TuneOptions, case_streams, grid, parse_range, settings_to_verify,
-    verify_replay, write_report,
+    trace_streams, verify_replay, write_report,
 };
 
 #[derive(Debug, Args)]
@@ -20,10 +20,15 @@ pub struct TuneArgs {
     /// A scenario file or suite folder, run with full perception and recorded once per model.
     #[arg(required_unless_present = "traces", conflicts_with = "traces")]
     suite: Option<PathBuf>,
-    /// Tune on a trace recorded before (`run --record`; an external intent node's too) instead
-    /// of running a suite: its cases and probabilities as recorded.
+    /// Tune on traces recorded before (`run --record`; an external intent node's too) instead
+    /// of running a suite: their cases and probabilities as recorded, in the order given
+    /// (several: e.g. the traces of a suite's shards).
     #[arg(long, value_name = "TRACE.mcap", conflicts_with = "oracle")]
-    traces: Option<PathBuf>,
+    traces: Vec<PathBuf>,
+    /// Record only part K of N of the suite's cases (K, K + N, …); `--traces` with every
+    /// shard's `traces-MODEL.mcap` then tunes on the whole suite.
+    #[arg(long, value_name = "K/N", value_parser = super::run::parse_shard)]
+    shard: Option<hri_bench::running::cases::Shard>,
     /// τ values: a:b:step.
     #[arg(long, default_value = "0.3:0.95:0.05")]
     tau: String,
@@ -174,11 +179,11 @@ fn print_outcome(args: &TuneArgs, outcome: &hri_bench::tools::tune::TuneOutcome)
 fn source_for(
     args: &TuneArgs,
     model: &std::path::Path,
-    recorded: Option<&std::path::Path>,
+    recorded: &[PathBuf],
     trace: PathBuf,
 ) -> TraceSource {
-    if let Some(recorded) = recorded {
-        TraceSource::Recorded(recorded.to_path_buf())
+    if !recorded.is_empty() {
+        TraceSource::Recorded(recorded.to_vec())
     } else if args.oracle {
         TraceSource::Oracle {
             model: model.to_path_buf(),
@@ -229,7 +234,7 @@ pub fn run(args: &TuneArgs) -> anyhow::Result<()> {
     let (taus, k_runs, windows, constraint) = sweep_grid(args)?;
     hri_bench::error::create_dir(&args.out)?;
     let models = if args.model.is_empty() {
-        match &args.traces {
+        match args.traces.first() {
             // A recorded trace's probabilities are its own; a model is only needed to verify.
             Some(trace) if args.verify_replay == 0 => vec![PathBuf::from(
                 trace
@@ -244,14 +249,23 @@ pub fn run(args: &TuneArgs) -> anyhow::Result<()> {
             .map(|model| default_model::resolve(Some(model)))
             .collect::<Result<Vec<_>, _>>()?
     };
-    if args.traces.is_some() && models.len() > 1 {
+    if !args.traces.is_empty() && models.len() > 1 {
         bail!("--traces holds one detector's probabilities: give at most one --model");
     }
-    let suite = args.suite.as_deref().or(args.traces.as_deref());
-    let cases = match &args.suite {
+    let suite = args
+        .suite
+        .as_deref()
+        .or(args.traces.first().map(PathBuf::as_path));
+    let mut cases = match &args.suite {
         Some(path) => load_cases(path, args.variants, 0)?,
         None => Vec::new(),
     };
+    if let Some(shard) = args.shard {
+        if cases.is_empty() {
+            bail!("--shard splits a suite's cases: give a suite, not --traces");
+        }
+        cases = shard.select(cases)?;
+    }
     let validation_cases = match &args.validate {
         Some(path) => Some(cases_of(path, args.variants)?),
         None => None,
@@ -264,7 +278,7 @@ pub fn run(args: &TuneArgs) -> anyhow::Result<()> {
         let source = source_for(
             args,
             model,
-            args.traces.as_deref(),
+            &args.traces,
             args.out.join(format!("traces-{name}.mcap")),
         );
         source_label = source.describe();
@@ -274,7 +288,11 @@ pub fn run(args: &TuneArgs) -> anyhow::Result<()> {
             let validation_source = source_for(
                 args,
                 model,
-                is_trace(path).then_some(path.as_path()),
+                if is_trace(path) {
+                    std::slice::from_ref(path)
+                } else {
+                    &[]
+                },
                 args.out.join(format!("traces-{name}-validation.mcap")),
             );
             let cache = args.out.join(format!("streams-{name}-validation.json"));
@@ -317,17 +335,33 @@ fn verify(
     streams: &[hri_bench::tools::tune::CaseStream],
     (taus, k_runs, windows): (&[f64], &[usize], &[usize]),
 ) -> anyhow::Result<()> {
-    let Some(trace) = source.trace() else {
+    let traces = source.traces();
+    if traces.is_empty() {
         bail!("--verify-replay needs a trace: tune without --oracle, or with --traces");
-    };
+    }
     let settings = grid(taus, k_runs, windows);
     let chosen = settings_to_verify(&settings, None, args.verify_replay);
     let frames: usize = streams.iter().map(|s| s.frames.len()).sum();
     let bar = progress::bar((frames * chosen.len()) as u64, "verify against replay");
     let perception = hri_bench::running::quantized::PerceptionSettings::default();
-    let mismatches = verify_replay(trace, model, &perception, streams, &chosen, &bar);
+    let mut mismatches = Vec::new();
+    for trace in &traces {
+        // Each trace against its own cases' streams (a suite's source has one trace).
+        let own = if traces.len() == 1 {
+            streams.to_vec()
+        } else {
+            trace_streams(trace)?
+        };
+        mismatches.extend(verify_replay(
+            trace,
+            model,
+            &perception,
+            &own,
+            &chosen,
+            &bar,
+        )?);
+    }
     bar.finish_and_clear();
-    let mismatches = mismatches?;
     if let Some(first) = mismatches.first() {
         bail!(
             "the sweep and `replay` disagree on {} case(s); first: τ = {}, k_run = {}, case {}: {}",
@@ -340,7 +374,11 @@ fn verify(
     }
     eprintln!(
         "verified: `replay` of {} with {} settings gives the sweep's verdict, latencies, false alarms and decisions on all {} cases",
-        trace.display(),
+        traces
+            .iter()
+            .map(|t| t.display().to_string())
+            .collect::<Vec<_>>()
+            .join(", "),
         chosen.len(),
         streams.len()
     );

@@ -61,6 +61,10 @@ pub struct Report {
     /// listed as skipped in JUnit so that a CI system does not count them as passed.
     #[serde(default)]
     pub not_run: Vec<String>,
+    /// `K/N` when the run was one shard of a case list (`--shard`): `merge` puts the shards'
+    /// cases back in the full list's order.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub shard: Option<String>,
 }
 
 /// A signed duration in ms, or a dash.
@@ -421,6 +425,7 @@ impl Report {
             scripts,
             summary,
             not_run: Vec::new(),
+            shard: None,
         }
     }
 

@@ -221,8 +221,9 @@ pub struct PersonScore {
     pub untested: bool,
 }
 
-/// One person's per-frame truth and probability, for the suite metrics and `tune`.
-#[derive(Debug, Clone, PartialEq, Default)]
+/// One person's per-frame truth and probability, for the suite metrics and `tune`; written
+/// into `report.json` so that `merge` recomputes the suite's frame metrics from shards.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 pub struct PersonFrames {
     /// Label per frame in the scene.
     pub labels: Vec<u8>,
@@ -274,7 +275,7 @@ pub struct ScenarioScore {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub contact_sheet: Option<String>,
     /// Per person, their frames for the suite metrics.
-    #[serde(skip)]
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub traces: Vec<PersonFrames>,
     /// Perception features of the tracks matched to each person, with the person's label.
     #[serde(skip)]

@@ -137,6 +137,70 @@ pub fn total_frames(cases: &[Case]) -> u64 {
     cases.iter().map(Case::frame_count).sum()
 }
 
+/// One of N deterministic parts of a case list (`--shard K/N`): the cases at positions
+/// K − 1, K − 1 + N, K − 1 + 2N, … of the full selection, so that every shard gets every
+/// script's variants about evenly and `merge` restores the full order by interleaving.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct Shard {
+    /// This shard, from 1.
+    pub index: usize,
+    /// How many there are.
+    pub count: usize,
+}
+
+impl Shard {
+    /// Reads `K/N` (1 ≤ K ≤ N).
+    pub fn parse(text: &str) -> Result<Self> {
+        let bad = || {
+            Error::invalid(
+                format!("--shard {text}"),
+                "expected K/N with 1 ≤ K ≤ N, e.g. 2/3",
+            )
+        };
+        let (k, n) = text.split_once('/').ok_or_else(bad)?;
+        let (index, count) = (
+            k.trim().parse::<usize>().map_err(|_| bad())?,
+            n.trim().parse::<usize>().map_err(|_| bad())?,
+        );
+        if index == 0 || index > count {
+            return Err(bad());
+        }
+        Ok(Self { index, count })
+    }
+
+    /// This shard's cases of the full list, in order.
+    pub fn select(self, cases: Vec<Case>) -> Result<Vec<Case>> {
+        let total = cases.len();
+        let mine: Vec<Case> = cases
+            .into_iter()
+            .skip(self.index - 1)
+            .step_by(self.count)
+            .collect();
+        if mine.is_empty() {
+            return Err(Error::invalid(
+                format!("--shard {self}"),
+                format!(
+                    "no case for this shard: the selection holds {total}, fewer than {} shards",
+                    self.count
+                ),
+            ));
+        }
+        Ok(mine)
+    }
+
+    /// Where the `position`-th case of this shard stands in the full list.
+    #[must_use]
+    pub fn position_in_full(self, position: usize) -> usize {
+        position * self.count + self.index - 1
+    }
+}
+
+impl std::fmt::Display for Shard {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}/{}", self.index, self.count)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     #![allow(clippy::unwrap_used)]
@@ -196,6 +260,27 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(error.contains("selects no case"), "{error}");
+    }
+
+    #[test]
+    fn shards_partition_the_cases_and_interleave_back() {
+        let (_, cases) = direct_approach();
+        let names: Vec<String> = cases.iter().map(|c| c.name.clone()).collect();
+        let mut restored = vec![String::new(); names.len()];
+        for index in 1..=3 {
+            let shard = Shard::parse(&format!("{index}/3")).unwrap();
+            for (position, case) in shard.select(cases.clone()).unwrap().iter().enumerate() {
+                let full = shard.position_in_full(position);
+                assert!(restored[full].is_empty(), "{full} twice");
+                restored[full].clone_from(&case.name);
+            }
+        }
+        assert_eq!(restored, names);
+        for bad in ["0/3", "4/3", "3", "a/b", "1/0"] {
+            assert!(Shard::parse(bad).is_err(), "{bad}");
+        }
+        let many = Shard::parse("5/99").unwrap();
+        assert!(many.select(cases[..3].to_vec()).is_err());
     }
 
     #[test]

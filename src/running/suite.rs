@@ -38,6 +38,9 @@ pub struct SuiteOptions {
     pub record: Option<PathBuf>,
     /// What the traces' times count from (default the run's start, a real epoch).
     pub trace_clock: TraceClock,
+    /// The part of a case list these cases are (`--shard K/N`; default none), said in the
+    /// report for `merge`.
+    pub shard: Option<crate::running::cases::Shard>,
     /// Lockstep (default) or real time.
     pub mode: Mode,
     /// How long to wait for a node's answer to one frame (default 20 s).
@@ -86,6 +89,7 @@ impl SuiteOptions {
             report: None,
             record: None,
             trace_clock: TraceClock::default(),
+            shard: None,
             mode: Mode::Lockstep,
             timeout: Duration::from_secs(20),
             latency_frames: 0,
@@ -277,6 +281,7 @@ pub fn run_suite(
         scores,
     );
     report.not_run = not_run;
+    report.shard = options.shard.map(|shard| shard.to_string());
     if let Some(dir) = &options.report {
         crate::reporting::output::write_report(&report, dir)?;
     }

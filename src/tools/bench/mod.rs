@@ -1,6 +1,6 @@
 //! Rerunnable speed measurements, each beside a peer where one exists: physics steps/s
 //! ([`physics`]), render frames/s vs pyrender ([`render`]), intent training and streaming vs
-//! PyTorch ([`intent`]), perception stages vs Python's onnxruntime ([`perception`]), and the
+//! PyTorch (`intent`, in a build with the `reference-engines` feature), perception stages vs Python's onnxruntime ([`perception`]), and the
 //! closed loop's real-time factors, bus latency and memory ([`scenario`]), and memory over a long
 //! soak ([`soak`]). Ratios come from one
 //! run; nothing here asserts a time.

@@ -152,9 +152,9 @@ pub enum TraceSource {
         /// Where the trace goes (kept: it opens in Foxglove and replays).
         trace: PathBuf,
     },
-    /// A trace recorded before, by `run --record` or `replay --record`: its cases are the
-    /// ones it holds, its probabilities those of whatever intent node ran.
-    Recorded(PathBuf),
+    /// Traces recorded before, by `run --record` or `replay --record`: their cases are the
+    /// ones they hold, in order, their probabilities those of whatever intent node ran.
+    Recorded(Vec<PathBuf>),
     /// The oracle: the sim's truth keypoints with this noise (fraction of the box height),
     /// through the intent node's logic with the given model. A pre-filter: no rendering, no
     /// perception, so its figures are not what `run` gives.
@@ -176,7 +176,15 @@ impl TraceSource {
                 options.mode.as_str(),
                 options.latency_frames
             ),
-            Self::Recorded(path) => format!("the recorded trace {}", path.display()),
+            Self::Recorded(paths) => format!(
+                "the recorded trace{} {}",
+                if paths.len() == 1 { "" } else { "s" },
+                paths
+                    .iter()
+                    .map(|p| p.display().to_string())
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ),
             Self::Oracle { noise, .. } => format!(
                 "oracle traces (truth keypoints, noise {noise}): a pre-filter, not what `run` gives"
             ),
@@ -189,13 +197,14 @@ impl TraceSource {
         matches!(self, Self::Oracle { .. })
     }
 
-    /// The trace the streams were read from, when there is one (what `replay` checks against).
+    /// The traces the streams are read from, in order (what `replay` checks against); none
+    /// for the oracle.
     #[must_use]
-    pub fn trace(&self) -> Option<&Path> {
+    pub fn traces(&self) -> Vec<&Path> {
         match self {
-            Self::Suite { trace, .. } => Some(trace),
-            Self::Recorded(path) => Some(path),
-            Self::Oracle { .. } => None,
+            Self::Suite { trace, .. } => vec![trace.as_path()],
+            Self::Recorded(paths) => paths.iter().map(PathBuf::as_path).collect(),
+            Self::Oracle { .. } => Vec::new(),
         }
     }
 
@@ -219,7 +228,14 @@ impl TraceSource {
                 options.perception.label(),
                 digest.value()
             ),
-            Self::Recorded(path) => format!("trace {}", canonical(path)),
+            Self::Recorded(paths) => format!(
+                "traces {}",
+                paths
+                    .iter()
+                    .map(|p| canonical(p))
+                    .collect::<Vec<_>>()
+                    .join(" ")
+            ),
             Self::Oracle { model, noise } => format!(
                 "oracle noise={noise} model={} cases={:016x}",
                 canonical(model),
@@ -249,7 +265,7 @@ pub fn case_streams(
         && let Ok(bytes) = std::fs::read(cache)
         && let Ok(cached) = serde_json::from_slice::<StreamCache>(&bytes)
         && cached.key == key
-        && source.trace().is_none_or(Path::exists)
+        && source.traces().iter().all(|p| p.exists())
     {
         return Ok((cached.streams, true));
     }
@@ -264,7 +280,13 @@ pub fn case_streams(
             run_suite("tune", cases, &options, progress)?;
             trace_streams(trace)?
         }
-        TraceSource::Recorded(trace) => trace_streams(trace)?,
+        TraceSource::Recorded(traces) => {
+            let mut streams = Vec::new();
+            for trace in traces {
+                streams.extend(trace_streams(trace)?);
+            }
+            streams
+        }
         TraceSource::Oracle { model, noise } => oracle_streams(cases, model, *noise, progress)?,
     };
     if let Some(cache) = cache {
