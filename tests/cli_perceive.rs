@@ -162,7 +162,18 @@ fn emotion(seen: &Value, name: &str) -> f64 {
 
 #[test]
 fn rendered_expressions_read_as_the_note_says() {
-    let common = ["--people", "1", "--distance", "1.5", "--look-height", "1.5"];
+    // The camera the note's readings were taken with (67°, `render`'s default then; it shares
+    // the scenarios' 65° now): a face a few pixels larger or smaller reads differently.
+    let common = [
+        "--people",
+        "1",
+        "--distance",
+        "1.5",
+        "--look-height",
+        "1.5",
+        "--fov",
+        "67",
+    ];
     let (neutral, _) = render_and_perceive(
         "emo-neutral",
         &[&common[..], &["--expression", "neutral"]].concat(),
