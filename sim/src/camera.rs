@@ -221,7 +221,8 @@ mod tests {
 
     #[test]
     fn default_fov_gives_a_webcam_focal_length() {
+        // 65° across 640 px: fx = 320 / tan 32.5° ≈ 502 px, a USB webcam's.
         let k = Intrinsics::from_fov(640, 480, DEFAULT_HFOV_DEG);
-        assert!((480.0..500.0).contains(&k.fx), "{}", k.fx);
+        assert!((480.0..510.0).contains(&k.fx), "{}", k.fx);
     }
 }
