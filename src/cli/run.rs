@@ -87,6 +87,11 @@ pub struct RunOptions {
     /// What a trace's times count from: the run's start (a real epoch) or zero.
     #[arg(long, value_enum, default_value = "run-start")]
     trace_clock: TraceClock,
+    /// Stream the run live to Foxglove (a WebSocket server on HOST:PORT, default
+    /// 127.0.0.1:8765): the trace's channels as they are recorded.
+    #[arg(long, value_name = "HOST:PORT", num_args = 0..=1,
+          default_missing_value = hri_bench::wire::live::DEFAULT_LIVE_ADDRESS)]
+    live: Option<String>,
     /// Lockstep (deterministic) or real time.
     #[arg(long, value_enum, default_value = "lockstep")]
     mode: ModeArg,
@@ -280,6 +285,15 @@ impl RunOptions {
         options.report.clone_from(&self.report);
         options.record.clone_from(&self.record);
         options.trace_clock = self.trace_clock;
+        if let Some(address) = &self.live {
+            let live = hri_bench::wire::live::LiveView::start(address)?;
+            let host = address.rsplit_once(':').map_or("127.0.0.1", |(h, _)| h);
+            eprintln!(
+                "live view: ws://{host}:{} (Foxglove: Open connection → Foxglove WebSocket; layout foxglove/hri-bench.json)",
+                live.port()
+            );
+            options.live = Some(std::sync::Arc::new(live));
+        }
         options.mode = match self.mode {
             ModeArg::Lockstep => Mode::Lockstep,
             ModeArg::Realtime => Mode::Realtime,

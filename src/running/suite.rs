@@ -22,6 +22,7 @@ use crate::running::quantized::PerceptionSettings;
 use crate::running::runner::{INTERRUPTED, Mode, Runner, run_id, stop_flag};
 use crate::running::timeline::Timeline;
 use crate::wire::bus::BusConfig;
+use crate::wire::live::LiveView;
 use crate::wire::trace::{Trace, TraceClock};
 
 /// How to run a suite. [`SuiteOptions::new`] gives the embedded defaults for a model.
@@ -41,6 +42,8 @@ pub struct SuiteOptions {
     /// The part of a case list these cases are (`--shard K/N`; default none), said in the
     /// report for `merge`.
     pub shard: Option<crate::running::cases::Shard>,
+    /// A live view every traced message also streams to (`--live`; default none).
+    pub live: Option<Arc<LiveView>>,
     /// Lockstep (default) or real time.
     pub mode: Mode,
     /// How long to wait for a node's answer to one frame (default 20 s).
@@ -90,6 +93,7 @@ impl SuiteOptions {
             record: None,
             trace_clock: TraceClock::default(),
             shard: None,
+            live: None,
             mode: Mode::Lockstep,
             timeout: Duration::from_secs(20),
             latency_frames: 0,
@@ -148,6 +152,8 @@ impl SuiteOptions {
             )
         } else if !self.external.is_empty() || self.listen.is_some() {
             Some("more than one cannot share external nodes (--external, --listen)")
+        } else if self.live.is_some() {
+            Some("more than one would interleave their cases in one --live view")
         } else {
             None
         };
@@ -204,10 +210,7 @@ pub fn run_suite(
     if let Some(dir) = &options.report {
         crate::error::create_dir(dir)?;
     }
-    let mut trace = match &options.record {
-        Some(path) => Some(Trace::create(path)?.with_clock(options.trace_clock)),
-        None => None,
-    };
+    let mut trace = suite_trace(options)?;
     let assets = HumanAssets::load(&crate::paths::asset_dir())?;
     let run = options.run_id.clone().unwrap_or_else(run_id);
     let queue = CaseQueue::new(cases);
@@ -456,6 +459,18 @@ fn run_shard_cases(
     started
 }
 
+/// The one trace of the whole suite (`--record`), streaming to the live view too, if asked.
+fn suite_trace(options: &SuiteOptions) -> Result<Option<Trace>> {
+    Ok(match &options.record {
+        Some(path) => Some(
+            Trace::create(path)?
+                .with_clock(options.trace_clock)
+                .with_live(options.live.clone()),
+        ),
+        None => None,
+    })
+}
+
 /// One line for a case that ended: its place, name, verdict (with the first reason) and times.
 fn say_case(
     progress: &ProgressBar,
@@ -491,7 +506,10 @@ fn run_one(
     let own = match (&suite_trace, &options.report) {
         (None, Some(dir)) => {
             let path = dir.join(format!("trace-{}.mcap", case.name.replace(['#', '/'], "-")));
-            Some((Trace::create(&path)?.with_clock(options.trace_clock), path))
+            let trace = Trace::create(&path)?
+                .with_clock(options.trace_clock)
+                .with_live(options.live.clone());
+            Some((trace, path))
         }
         _ => None,
     };
@@ -501,7 +519,15 @@ fn run_one(
             trace.finish()?;
             (outcome, Some(path))
         }
-        None => (runner.run_case(case, assets, suite_trace, progress)?, None),
+        None => match (suite_trace, &options.live) {
+            // Streamed only: no file to keep.
+            (None, Some(live)) => {
+                let mut streamed = Trace::live_only(live.clone());
+                let outcome = runner.run_case(case, assets, Some(&mut streamed), progress)?;
+                (outcome, None)
+            }
+            (suite_trace, _) => (runner.run_case(case, assets, suite_trace, progress)?, None),
+        },
     };
     let mut score = outcome.score;
     if let Some(path) = own {

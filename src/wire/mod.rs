@@ -1,7 +1,8 @@
 //! What travels between the nodes and what is kept of it: every topic and message, the
-//! loopback Zenoh session, the MCAP traces, and the digest that compares them.
+//! loopback Zenoh session, the MCAP traces, the live view, and the digest that compares them.
 
 pub mod bus;
 pub mod digest;
+pub mod live;
 pub mod topics;
 pub mod trace;

@@ -20,7 +20,10 @@ use hri_perception::Frame;
 use hri_scenarios::Case;
 use serde_json::{Value, json};
 
+use std::sync::Arc;
+
 use crate::error::{Error, Result};
+use crate::wire::live::LiveView;
 use crate::wire::topics::{CameraInfo, IntentMessage, PeopleMessage, TruthMessage};
 
 /// Turns an MCAP error into ours, naming the file.
@@ -97,6 +100,10 @@ pub struct Trace {
     last_ns: Option<u64>,
     /// The current case's name, for `/run/frame`.
     case_name: String,
+    /// Whether an MCAP file is written (not for a live view alone).
+    file: bool,
+    /// The live view every message also goes to, with each schema's text once resolved.
+    live: Option<(Arc<LiveView>, BTreeMap<String, String>)>,
 }
 
 fn stamp(ns: u64) -> Value {
@@ -151,7 +158,34 @@ impl Trace {
             case_start_ns: 0,
             last_ns: None,
             case_name: String::new(),
+            file: true,
+            live: None,
         })
+    }
+
+    /// A trace that writes no file, only streams to `live` (a run with `--live` and no trace).
+    #[must_use]
+    pub fn live_only(live: Arc<LiveView>) -> Self {
+        Self {
+            path: PathBuf::from("(live view)"),
+            writer: None,
+            channels: BTreeMap::new(),
+            schemas: BTreeMap::new(),
+            sequence: 0,
+            origin_ns: TraceClock::default().origin_ns(),
+            case_start_ns: 0,
+            last_ns: None,
+            case_name: String::new(),
+            file: false,
+            live: Some((live, BTreeMap::new())),
+        }
+    }
+
+    /// The same trace, every message also streamed to `live`.
+    #[must_use]
+    pub fn with_live(mut self, live: Option<Arc<LiveView>>) -> Self {
+        self.live = live.map(|live| (live, BTreeMap::new()));
+        self
     }
 
     /// The same trace with its times counted from `clock`'s origin (before anything is
@@ -200,12 +234,7 @@ impl Trace {
         let schema_id = match known {
             Some(id) => id,
             None => {
-                // The bench's own messages carry the schema generated from their Rust type.
-                let text = if schema_text == OBJECT_SCHEMA {
-                    schema_by_name(schema).map_or_else(|| schema_text.to_owned(), |s| s.to_string())
-                } else {
-                    schema_text.to_owned()
-                };
+                let text = resolved_schema(schema, schema_text);
                 writer
                     .add_schema(schema, "jsonschema", text.as_bytes())
                     .map_err(|e| mcap_error(&path, "adding a schema", e))?
@@ -228,9 +257,18 @@ impl Trace {
         time_ns: u64,
         data: &[u8],
     ) -> Result<()> {
+        self.last_ns = Some(self.last_ns.map_or(time_ns, |last| last.max(time_ns)));
+        if let Some((live, texts)) = self.live.as_mut() {
+            let text = texts
+                .entry(schema.to_owned())
+                .or_insert_with(|| resolved_schema(schema, schema_text));
+            live.log(topic, schema, text, time_ns, data);
+        }
+        if !self.file {
+            return Ok(());
+        }
         let channel_id = self.channel(topic, schema, schema_text)?;
         self.sequence += 1;
-        self.last_ns = Some(self.last_ns.map_or(time_ns, |last| last.max(time_ns)));
         let header = mcap::records::MessageHeader {
             channel_id,
             sequence: self.sequence,
@@ -549,6 +587,16 @@ impl Drop for Trace {
 }
 
 const OBJECT_SCHEMA: &str = r#"{"type":"object"}"#;
+
+/// The schema text a channel named `schema` carries: the one generated from its Rust type for
+/// the bench's own messages (`schema_text` is then the bare object), else `schema_text`.
+fn resolved_schema(schema: &str, schema_text: &str) -> String {
+    if schema_text == OBJECT_SCHEMA {
+        schema_by_name(schema).map_or_else(|| schema_text.to_owned(), |s| s.to_string())
+    } else {
+        schema_text.to_owned()
+    }
+}
 
 /// JSON bytes of a message the trace derives (a struct: serialising it cannot fail).
 fn serialized<T: serde::Serialize>(message: &T) -> Vec<u8> {
