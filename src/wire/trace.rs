@@ -133,21 +133,7 @@ fn raw_image_json(width: u32, height: u32, rgb: &[u8], time_ns: u64) -> Vec<u8> 
 impl Trace {
     /// Creates `path`.
     pub fn create(path: &Path) -> Result<Self> {
-        if let Some(parent) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
-            crate::error::create_dir(parent)?;
-        }
-        let file = File::create(path).map_err(|e| Error::io(path, "cannot create", e))?;
-        let mut writer = mcap::Writer::new(BufWriter::new(file))
-            .map_err(|e| mcap_error(path, "cannot start the MCAP file", e))?;
-        writer
-            .write_metadata(&mcap::records::Metadata {
-                name: FORMAT_RECORD.to_owned(),
-                metadata: BTreeMap::from([
-                    (FORMAT_KEY.to_owned(), TRACE_FORMAT.to_string()),
-                    ("hri_bench".to_owned(), env!("CARGO_PKG_VERSION").to_owned()),
-                ]),
-            })
-            .map_err(|e| mcap_error(path, "writing the format record", e))?;
+        let writer = open_mcap(path, TRACE_FORMAT)?;
         Ok(Self {
             path: path.to_path_buf(),
             writer: Some(writer),
@@ -1025,6 +1011,27 @@ fn wrong_format(format: Option<u32>) -> String {
     }
 }
 
+/// Creates the MCAP file `path` (and its folder) and writes the hri-bench record naming its
+/// trace `format` first.
+fn open_mcap(path: &Path, format: u32) -> Result<mcap::Writer<BufWriter<File>>> {
+    if let Some(parent) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
+        crate::error::create_dir(parent)?;
+    }
+    let file = File::create(path).map_err(|e| Error::io(path, "cannot create", e))?;
+    let mut writer = mcap::Writer::new(BufWriter::new(file))
+        .map_err(|e| mcap_error(path, "cannot start the MCAP file", e))?;
+    writer
+        .write_metadata(&mcap::records::Metadata {
+            name: FORMAT_RECORD.to_owned(),
+            metadata: BTreeMap::from([
+                (FORMAT_KEY.to_owned(), format.to_string()),
+                ("hri_bench".to_owned(), env!("CARGO_PKG_VERSION").to_owned()),
+            ]),
+        })
+        .map_err(|e| mcap_error(path, "writing the format record", e))?;
+    Ok(writer)
+}
+
 /// Writes the case named `name` of the trace at `path` to a trace of its own at `out`: every
 /// message in the case's time range, times kept; the case's range.
 pub fn split_case(path: &Path, name: &str, out: &Path) -> Result<CaseRange> {
@@ -1044,24 +1051,7 @@ pub fn split_case(path: &Path, name: &str, out: &Path) -> Result<CaseRange> {
             ),
         ));
     };
-    if let Some(parent) = out.parent().filter(|p| !p.as_os_str().is_empty()) {
-        crate::error::create_dir(parent)?;
-    }
-    let file = File::create(out).map_err(|e| Error::io(out, "cannot create", e))?;
-    let mut writer = mcap::Writer::new(BufWriter::new(file))
-        .map_err(|e| mcap_error(out, "cannot start the MCAP file", e))?;
-    writer
-        .write_metadata(&mcap::records::Metadata {
-            name: FORMAT_RECORD.to_owned(),
-            metadata: BTreeMap::from([
-                (
-                    FORMAT_KEY.to_owned(),
-                    check.format.unwrap_or(TRACE_FORMAT).to_string(),
-                ),
-                ("hri_bench".to_owned(), env!("CARGO_PKG_VERSION").to_owned()),
-            ]),
-        })
-        .map_err(|e| mcap_error(out, "writing the format record", e))?;
+    let mut writer = open_mcap(out, check.format.unwrap_or(TRACE_FORMAT))?;
     let stream =
         mcap::MessageStream::new(&bytes).map_err(|e| mcap_error(path, "reading messages", e))?;
     for message in stream {
