@@ -256,6 +256,29 @@ impl GruBackbone {
         out
     }
 
+    /// The weights gate by gate, for an exporter ([`crate::GruWeights`]).
+    pub(crate) fn weights(&self) -> crate::GruWeights {
+        let mut tensors: BTreeMap<String, Vec<f32>> = self
+            .tensors()
+            .into_iter()
+            .map(|t| (t.name, t.values))
+            .collect();
+        let mut take = |name: &str| tensors.remove(name).unwrap_or_default();
+        let gates = GATES.map(|gate| crate::GateWeights {
+            input_weight: take(&format!("gru.{gate}.input_transform.weight")),
+            input_bias: take(&format!("gru.{gate}.input_transform.bias")),
+            hidden_weight: take(&format!("gru.{gate}.hidden_transform.weight")),
+            hidden_bias: take(&format!("gru.{gate}.hidden_transform.bias")),
+        });
+        crate::GruWeights {
+            inputs: self.layout.inputs,
+            hidden: self.layout.hidden,
+            gates,
+            head_weight: take("head.weight"),
+            head_bias: take("head.bias").first().copied().unwrap_or_default(),
+        }
+    }
+
     /// Writes the weights as safetensors under burn's names.
     pub(crate) fn save_weights(&self, path: &Path) -> Result<()> {
         write_f32_tensors(path, &self.tensors())

@@ -64,7 +64,7 @@ pub use model::{Architecture, ModelConfig};
 pub use normalize::{MIN_STD, Normalizer};
 pub use safetensors::weight_differences;
 pub use train::{
-    GruEngine, IntentStream, MODEL_FORMAT, MODEL_VERSION, TrainOptions, TrainedModel,
-    TrainingRecord, train,
+    GateWeights, GruEngine, GruWeights, IntentStream, MODEL_FORMAT, MODEL_VERSION, TrainOptions,
+    TrainedModel, TrainingRecord, train,
 };
 pub use windows::{Window, windows};

@@ -357,7 +357,48 @@ fn train_on_burn(
     Ok((net.valid(), epoch_losses))
 }
 
+/// One GRU gate's weights in burn's layout: a transform's weight is `[inputs, hidden]`
+/// row-major, applied as `x · W + b`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GateWeights {
+    /// `W_i·` `[inputs, hidden]`.
+    pub input_weight: Vec<f32>,
+    /// `b_i·` `[hidden]`.
+    pub input_bias: Vec<f32>,
+    /// `W_h·` `[hidden, hidden]`.
+    pub hidden_weight: Vec<f32>,
+    /// `b_h·` `[hidden]`.
+    pub hidden_bias: Vec<f32>,
+}
+
+/// A GRU model's weights, what an exporter (`hri-bench intent export`) writes into another
+/// format. The formula is PyTorch's `nn.GRU` (the reset applied after the hidden product) with
+/// a per-frame linear head and a sigmoid.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GruWeights {
+    /// Input values a frame.
+    pub inputs: usize,
+    /// State size H.
+    pub hidden: usize,
+    /// The reset, update and candidate gates, in that order.
+    pub gates: [GateWeights; 3],
+    /// The head's weight `[hidden]`.
+    pub head_weight: Vec<f32>,
+    /// The head's bias.
+    pub head_bias: f32,
+}
+
 impl TrainedModel {
+    /// The GRU's weights, for an exporter; `None` for the LSTM and the Transformer.
+    #[must_use]
+    pub fn gru_weights(&self) -> Option<GruWeights> {
+        match &self.net {
+            Network::Gru(net) => Some(net.weights()),
+            #[cfg(feature = "burn")]
+            Network::Burn(_) => None,
+        }
+    }
+
     /// Per-frame probabilities of windows of normalised features.
     pub fn predict_normalised(&self, windows: &[&[[f32; FEATURE_DIM]]]) -> Result<Vec<Vec<f32>>> {
         let Some(first) = windows.first() else {

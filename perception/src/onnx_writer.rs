@@ -1,5 +1,6 @@
-//! A tiny ONNX model writer (protobuf by hand) for test doubles and fixtures: graphs of a few
-//! standard nodes, float tensors only. Not a general exporter.
+//! A tiny ONNX model writer (protobuf by hand): graphs of a few standard nodes with float and
+//! int64 constants. It writes the reference detectors, test doubles and `hri-bench intent
+//! export`'s GRU graph; not a general exporter.
 
 /// Protobuf message under construction.
 #[derive(Debug, Default, Clone)]
@@ -71,6 +72,17 @@ pub fn tensor(name: &str, dims: &[u64], values: &[f32]) -> Proto {
     }
     let raw: Vec<u8> = values.iter().flat_map(|v| v.to_le_bytes()).collect();
     t.int(2, 1).bytes(8, name.as_bytes()).bytes(9, &raw)
+}
+
+/// An int64 `TensorProto` with raw little-endian data (axes, indices, shapes).
+#[must_use]
+pub fn int64_tensor(name: &str, dims: &[u64], values: &[i64]) -> Proto {
+    let mut t = Proto::default();
+    for &d in dims {
+        t = t.int(1, d);
+    }
+    let raw: Vec<u8> = values.iter().flat_map(|v| v.to_le_bytes()).collect();
+    t.int(2, 7).bytes(8, name.as_bytes()).bytes(9, &raw)
 }
 
 /// A `NodeProto`; `attributes` are already-built `AttributeProto`s.

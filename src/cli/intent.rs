@@ -46,6 +46,20 @@ pub enum IntentCommand {
     /// Check the pinned default model against this checkout's recipe and training scripts,
     /// and print its folder; `--retrain` runs the recipe again and says where it differs.
     DefaultModel(DefaultModelArgs),
+    /// Write a GRU model (the default one unless `--model`) as one ONNX file in the bench's
+    /// intent contract, normalisation inside the graph, checked against the model through ONNX
+    /// Runtime: for the Python client, ROS 2 nodes or any runtime.
+    Export(ExportArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct ExportArgs {
+    /// Intent model folder [default: the pinned default model].
+    #[arg(long)]
+    model: Option<PathBuf>,
+    /// The ONNX file to write.
+    #[arg(long)]
+    out: PathBuf,
 }
 
 #[derive(Debug, Args)]
@@ -334,7 +348,22 @@ pub fn run(command: IntentCommand) -> anyhow::Result<()> {
         IntentCommand::Rvae(RvaeCommand::Sample(args)) => rvae_sample_command(&args),
         IntentCommand::Rvae(RvaeCommand::Score(args)) => rvae_score_command(&args),
         IntentCommand::DefaultModel(args) => default_model_command(&args),
+        IntentCommand::Export(args) => export_command(&args),
     }
+}
+
+fn export_command(args: &ExportArgs) -> anyhow::Result<()> {
+    let model = default_model::resolve(args.model.as_deref())?;
+    let check = hri_bench::models::export::export(&model, &args.out)?;
+    eprintln!(
+        "intent export: {} → {} (ONNX Runtime matches the model to {:.1e} over {} frames)",
+        model.display(),
+        args.out.display(),
+        check.max_difference,
+        check.frames
+    );
+    println!("{}", args.out.display());
+    Ok(())
 }
 
 fn default_model_command(args: &DefaultModelArgs) -> anyhow::Result<()> {

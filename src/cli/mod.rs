@@ -11,6 +11,7 @@ mod perceive;
 mod render;
 mod replay;
 mod robot;
+mod router;
 mod run;
 mod trace;
 mod tune;
@@ -71,6 +72,9 @@ enum Command {
     Dataset(dataset::DatasetArgs),
     /// Run one node (perception, intent, arm) as its own process on a runner's bus.
     Node(node::NodeArgs),
+    /// A Zenoh router for nodes on other hosts: TLS with mutual authentication, each peer's
+    /// certificate limited to its run's keys.
+    Router(router::RouterArgs),
     /// The bus's topics and message types (for writing your own node): keys, the camera
     /// frame's binary header, who publishes and subscribes what; `--schema DIR` writes the JSON
     /// Schema of every message.
@@ -114,6 +118,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Trace(command) => trace::run(&command),
         Command::Tune(args) => tune::run(&args),
         Command::Node(args) => node::run(&args),
+        Command::Router(args) => router::run(&args),
         Command::Topics { schema } => topics(schema.as_deref()),
         Command::Bench(command) => bench::run(command),
         Command::Fixtures { out } => {

@@ -17,9 +17,14 @@ use super::run::PerceptionArgs;
 pub struct NodeArgs {
     /// perception, intent or arm.
     name: String,
-    /// Zenoh endpoint of the runner, e.g. tcp/127.0.0.1:7447.
+    /// Zenoh endpoint of the runner, e.g. tcp/127.0.0.1:7447 (or a router's, set in
+    /// `--bus-config`).
+    #[arg(long, required_unless_present = "bus_config")]
+    connect: Option<String>,
+    /// A Zenoh JSON5 configuration laid over the bench's loopback defaults: TLS certificates
+    /// and a router to connect to for a node on another host (docs/deploy.md).
     #[arg(long)]
-    connect: String,
+    bus_config: Option<PathBuf>,
     /// Run id of the runner (printed by `run --listen`).
     #[arg(long)]
     run_id: String,
@@ -44,7 +49,8 @@ pub fn run(args: &NodeArgs) -> anyhow::Result<()> {
     }
     let bus = BusConfig {
         listen: Vec::new(),
-        connect: vec![args.connect.clone()],
+        connect: args.connect.iter().cloned().collect(),
+        file: args.bus_config.clone(),
     };
     let context = NodeContext {
         session: bus.open()?,
@@ -70,7 +76,12 @@ pub fn run(args: &NodeArgs) -> anyhow::Result<()> {
     };
     eprintln!(
         "node {} connected to {} (run {})",
-        args.name, args.connect, args.run_id
+        args.name,
+        args.connect
+            .as_deref()
+            .or(args.bus_config.as_ref().and_then(|p| p.to_str()))
+            .unwrap_or("the bus"),
+        args.run_id
     );
     Ok(join(&args.name, handle)?)
 }

@@ -115,6 +115,10 @@ pub struct RunOptions {
     /// Zenoh endpoint to listen on (for external nodes), e.g. tcp/127.0.0.1:7447.
     #[arg(long)]
     listen: Option<String>,
+    /// A Zenoh JSON5 configuration laid over the bench's loopback defaults: TLS certificates,
+    /// a router to connect to (docs/deploy.md, "Nodes on other hosts").
+    #[arg(long)]
+    bus_config: Option<PathBuf>,
     #[command(flatten)]
     perception: PerceptionArgs,
     #[command(flatten)]
@@ -308,6 +312,7 @@ impl RunOptions {
         options.latency_frames = self.latency_frames;
         options.external.clone_from(&self.external);
         options.listen.clone_from(&self.listen);
+        options.bus_config.clone_from(&self.bus_config);
         options.perception = self.perception.settings()?;
         options.run_id.clone_from(&self.run_id);
         options.jobs = self.jobs;

@@ -3,4 +3,5 @@
 
 pub mod dataset;
 pub mod default_model;
+pub mod export;
 pub mod training;

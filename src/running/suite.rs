@@ -54,6 +54,9 @@ pub struct SuiteOptions {
     pub external: Vec<String>,
     /// Zenoh endpoint to listen on for external nodes (default none: in-process only).
     pub listen: Option<String>,
+    /// A Zenoh JSON5 configuration laid over the bench's defaults (TLS, a router; see
+    /// [`crate::wire::bus`]).
+    pub bus_config: Option<std::path::PathBuf>,
     /// Run id (key prefix on the bus; default from the process id).
     pub run_id: Option<String>,
     /// The arm controller's behaviour.
@@ -99,6 +102,7 @@ impl SuiteOptions {
             latency_frames: 0,
             external: Vec::new(),
             listen: None,
+            bus_config: None,
             run_id: None,
             arm: ArmConfig::default(),
             keep_rows: false,
@@ -372,6 +376,7 @@ fn run_shard_cases(
     let bus = BusConfig {
         listen: options.listen.iter().cloned().collect(),
         connect: Vec::new(),
+        file: options.bus_config.clone(),
     };
     let session = bus.open()?;
     let stop = stop_flag();

@@ -44,6 +44,7 @@ pub fn connect_when_listening(endpoint: &str) -> zenoh::Session {
             BusConfig {
                 listen: Vec::new(),
                 connect: vec![endpoint.to_owned()],
+                file: None,
             }
             .open()
             .ok()

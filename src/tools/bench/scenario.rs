@@ -79,11 +79,13 @@ fn zenoh_latency(args: &ScenarioBenchOptions, out: &mut Map<String, Value>) -> R
     let a = crate::wire::bus::BusConfig {
         listen: vec![endpoint.clone()],
         connect: Vec::new(),
+        file: None,
     }
     .open()?;
     let b = crate::wire::bus::BusConfig {
         listen: Vec::new(),
         connect: vec![endpoint],
+        file: None,
     }
     .open()?;
     let subscriber = b

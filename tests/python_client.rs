@@ -1,0 +1,319 @@
+//! A detector in Python joins a run: the client in `clients/python` serves the default model,
+//! exported to ONNX by `hri-bench intent export`, through Python's onnxruntime as the run's
+//! external intent node. In lockstep it gives the Rust node's scores: every verdict, reason,
+//! decision and latency equal, every probability within [`PROBABILITY_TOLERANCE`] of the
+//! hand-written GRU's.
+
+#![allow(clippy::unwrap_used)] // a panic is how a test reports failure
+
+mod common;
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+use serde_json::Value;
+
+/// The exported graph on ONNX Runtime and the hand-written GRU differ by f32 rounding.
+const PROBABILITY_TOLERANCE: f64 = 1e-5;
+
+fn package_dir() -> PathBuf {
+    std::env::var_os("CARGO_MANIFEST_DIR")
+        .expect("cargo sets CARGO_MANIFEST_DIR when it runs a test")
+        .into()
+}
+
+fn out_dir(name: &str) -> PathBuf {
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR"))
+        .join("python_client")
+        .join(name);
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn binary() -> PathBuf {
+    PathBuf::from(env!("CARGO_BIN_EXE_hri-bench"))
+}
+
+/// The setup's runtime venv, which holds the client's dependencies (eclipse-zenoh, numpy,
+/// onnxruntime).
+fn python() -> PathBuf {
+    std::env::var_os("HRI_BENCH_CACHE")
+        .map_or_else(
+            || PathBuf::from(std::env::var_os("HOME").unwrap()).join(".cache/hri-bench"),
+            PathBuf::from,
+        )
+        .join("runtime-venv/bin/python")
+}
+
+/// This checkout's client (not the copy the setup installed), with `args`.
+fn client(args: &[&str]) -> Command {
+    let mut command = Command::new(python());
+    command
+        .args(["-m", "hri_bench_client"])
+        .args(args)
+        .env("PYTHONPATH", package_dir().join("clients/python"))
+        .current_dir(package_dir());
+    command
+}
+
+/// A suite of an approach and a person who passes by looking at the robot.
+fn write_suite(dir: &Path) -> PathBuf {
+    let suite = dir.join("suite");
+    std::fs::create_dir_all(&suite).unwrap();
+    std::fs::write(
+        suite.join("approach.toml"),
+        common::walk_up("py-approach", 3, 4.5, 0.4),
+    )
+    .unwrap();
+    std::fs::write(
+        suite.join("pass.toml"),
+        r#"name = "py-pass"
+seed = 4
+duration = 3.0
+[[person]]
+start = { x = 3.5, y = 1.8, heading = -90 }
+[[person.action]]
+look = { at = "robot" }
+[[person.action]]
+walk = { to = [[3.5, -1.8]], speed = 1.2 }
+"#,
+    )
+    .unwrap();
+    suite
+}
+
+fn run(args: &[&str]) -> Output {
+    Command::new(binary())
+        .args(args)
+        .current_dir(package_dir())
+        .output()
+        .unwrap()
+}
+
+/// The report with what may differ between two runs of the same scores nulled: wall-clock
+/// figures, the run's provenance (the model's name, which node ran where).
+fn comparable(mut report: Value) -> Value {
+    for scenario in report["scenarios"].as_array_mut().unwrap() {
+        for key in [
+            "wall_s",
+            "loop_wall_s",
+            "median_compute_ms",
+            "trace",
+            "traces",
+        ] {
+            scenario[key] = Value::Null;
+        }
+        for person in scenario["people"].as_array_mut().unwrap() {
+            person["onset_latency_with_compute_ms"] = Value::Null;
+        }
+    }
+    for key in ["median_compute_ms", "median_onset_latency_with_compute_ms"] {
+        report["summary"][key] = Value::Null;
+    }
+    report["provenance"] = Value::Null;
+    report["model"] = Value::Null;
+    report
+}
+
+/// Whether two JSON values are equal, numbers to within `tolerance`; the first difference.
+fn difference(a: &Value, b: &Value, at: &str, tolerance: f64) -> Option<String> {
+    match (a, b) {
+        (Value::Number(x), Value::Number(y)) => {
+            let (x, y) = (x.as_f64().unwrap(), y.as_f64().unwrap());
+            ((x - y).abs() > tolerance).then(|| format!("{at}: {x} vs {y}"))
+        }
+        (Value::Array(x), Value::Array(y)) if x.len() == y.len() => x
+            .iter()
+            .zip(y)
+            .enumerate()
+            .find_map(|(i, (x, y))| difference(x, y, &format!("{at}[{i}]"), tolerance)),
+        (Value::Object(x), Value::Object(y)) if x.len() == y.len() => {
+            x.iter().find_map(|(k, v)| {
+                y.get(k).map_or_else(
+                    || Some(format!("{at}.{k}: missing")),
+                    |w| difference(v, w, &format!("{at}.{k}"), tolerance),
+                )
+            })
+        }
+        _ => (a != b).then(|| format!("{at}: {a} vs {b}")),
+    }
+}
+
+/// Every frame's intent state of a trace: (case, frame, track, probability, run, decided,
+/// first decision).
+type Decisions = Vec<(String, u64, u32, Option<f64>, usize, bool, bool)>;
+
+fn decisions(trace: &Path) -> Decisions {
+    let (cases, _) = hri_bench::wire::trace::read_trace_without_images(trace).unwrap();
+    cases
+        .iter()
+        .flat_map(|case| {
+            case.intent.values().flat_map(move |message| {
+                message.tracks.iter().map(move |t| {
+                    (
+                        case.case.name.clone(),
+                        message.frame,
+                        t.track_id,
+                        t.probability,
+                        t.run,
+                        t.decided,
+                        t.first_decision,
+                    )
+                })
+            })
+        })
+        .collect()
+}
+
+#[test]
+fn a_python_intent_node_scores_as_the_rust_node_in_lockstep() {
+    let dir = out_dir("lockstep");
+    let suite = write_suite(&dir);
+    let onnx = dir.join("default-intent.onnx");
+    let exported = run(&["intent", "export", "--out", onnx.to_str().unwrap()]);
+    common::assert_succeeded(&exported);
+    assert!(
+        String::from_utf8_lossy(&exported.stderr).contains("ONNX Runtime matches the model"),
+        "{}",
+        String::from_utf8_lossy(&exported.stderr)
+    );
+
+    // The Rust intent node on the pinned model (the hand-written GRU), in this process.
+    let rust_report = dir.join("rust");
+    let rust_trace = dir.join("rust.mcap");
+    let rust = run(&[
+        "run",
+        suite.to_str().unwrap(),
+        "--report",
+        rust_report.to_str().unwrap(),
+        "--record",
+        rust_trace.to_str().unwrap(),
+        "--trace-clock",
+        "sim",
+    ]);
+    let rust_json = common::read_report(&rust_report, &rust);
+
+    // The same suite with the Python client as the external intent node.
+    let endpoint = common::free_endpoint();
+    let python_report = dir.join("python");
+    let python_trace = dir.join("python.mcap");
+    let runner = Command::new(binary())
+        .args(["run", suite.to_str().unwrap(), "--external", "intent"])
+        .args(["--listen", &endpoint, "--run-id", "py-lockstep"])
+        .args(["--report", python_report.to_str().unwrap()])
+        .args(["--record", python_trace.to_str().unwrap()])
+        .args(["--trace-clock", "sim", "--timeout", "60"])
+        .current_dir(package_dir())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut node = client(&[
+        "intent",
+        "--model",
+        onnx.to_str().unwrap(),
+        "--connect",
+        &endpoint,
+        "--run-id",
+        "py-lockstep",
+    ])
+    .stdout(Stdio::null())
+    .stderr(std::fs::File::create(dir.join("node.stderr")).unwrap())
+    .spawn()
+    .unwrap();
+    let output = runner.wait_with_output().unwrap();
+    // The runner's stop ends the node.
+    let started = Instant::now();
+    let node_status = loop {
+        if let Some(status) = node.try_wait().unwrap() {
+            break Some(status);
+        }
+        if started.elapsed() > Duration::from_secs(20) {
+            let _ = node.kill();
+            break None;
+        }
+        std::thread::sleep(Duration::from_millis(100));
+    };
+    let python_json = common::read_report(&python_report, &output);
+    let node_said = std::fs::read_to_string(dir.join("node.stderr")).unwrap();
+    assert!(
+        node_status.is_some_and(|s| s.success()),
+        "the Python node did not end cleanly on the runner's stop: {node_said}"
+    );
+    assert_eq!(rust.status.code(), output.status.code(), "{node_said}");
+
+    // Every verdict and decision is equal; a probability-derived figure (AUROC) may move by
+    // the rounding.
+    let (rust_scores, python_scores) = (comparable(rust_json), comparable(python_json));
+    assert_eq!(
+        rust_scores["scenarios"].as_array().unwrap().len(),
+        2,
+        "{rust_scores}"
+    );
+    for (r, p) in rust_scores["scenarios"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .zip(python_scores["scenarios"].as_array().unwrap())
+    {
+        for key in ["name", "passed", "reasons", "frames"] {
+            assert_eq!(r[key], p[key], "{key}: {r} vs {p}");
+        }
+    }
+    if let Some(difference) = difference(&rust_scores, &python_scores, "report", 1e-4) {
+        panic!("the Python node's report differs: {difference}");
+    }
+
+    let (rust_decisions, python_decisions) = (decisions(&rust_trace), decisions(&python_trace));
+    assert_eq!(rust_decisions.len(), python_decisions.len());
+    assert!(
+        rust_decisions.iter().any(|d| d.3.is_some()),
+        "no frame had a probability: nothing was compared"
+    );
+    for (r, p) in rust_decisions.iter().zip(&python_decisions) {
+        assert_eq!((&r.0, r.1, r.2), (&p.0, p.1, p.2));
+        assert_eq!((r.4, r.5, r.6), (p.4, p.5, p.6), "{r:?} vs {p:?}");
+        match (r.3, p.3) {
+            (Some(a), Some(b)) => assert!((a - b).abs() <= PROBABILITY_TOLERANCE, "{r:?} {p:?}"),
+            (a, b) => assert_eq!(a, b, "{r:?} vs {p:?}"),
+        }
+    }
+}
+
+/// The client's own unit tests (the decision rule, the window, the wire, the tasks without a
+/// bus) run with this checkout's code.
+#[test]
+fn the_python_clients_unit_tests_pass() {
+    let output = Command::new(python())
+        .args(["-m", "unittest", "discover", "-s", "tests"])
+        .current_dir(package_dir().join("clients/python"))
+        .env("PYTHONPATH", package_dir().join("clients/python"))
+        .output()
+        .unwrap();
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+}
+
+/// A model that does not exist fails the node at once with the file's name.
+#[test]
+fn a_missing_model_fails_the_python_node_with_its_name() {
+    let output = client(&[
+        "intent",
+        "--model",
+        "no-such-model.onnx",
+        "--connect",
+        "tcp/127.0.0.1:9",
+        "--run-id",
+        "x",
+    ])
+    .output()
+    .unwrap();
+    assert_eq!(output.status.code(), Some(2));
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(stderr.contains("no-such-model.onnx"), "{stderr}");
+}
