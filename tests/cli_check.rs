@@ -1,7 +1,7 @@
 //! End-to-end: `hri-bench check` passes the README's example script, and warns (non-zero with
 //! `--deny-warnings`) on scripts a constant detector passes: one written as a first try from
 //! the template (intent from the first action, the person in view from their onset) and a
-//! shipped script whose onset window was widened until it cannot fail.
+//! shipped script whose onset window was widened until it cannot fail, which `run` refuses.
 
 #![allow(clippy::unwrap_used)] // a panic is how a test reports failure
 
@@ -89,4 +89,24 @@ walk = { to = [[1.5, 0.0]], speed = 1.0 }
     let stdout = String::from_utf8_lossy(&output.stdout);
     assert!(!output.status.success(), "{stdout}");
     assert!(stdout.contains("an always-on detector passes"), "{stdout}");
+
+    // `run` refuses it before anything runs, naming the file and the bound past the arrival.
+    let report = dir.join("widened-report");
+    let output = Command::new(env!("CARGO_BIN_EXE_hri-bench"))
+        .arg("run")
+        .arg(&widened)
+        .args(["--variants", "1", "--report"])
+        .arg(&report)
+        .current_dir(package_dir())
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(!output.status.success(), "{stderr}");
+    assert!(
+        stderr.contains("widened.toml")
+            && stderr.contains("unable to judge a detector")
+            && stderr.contains("after arriving"),
+        "{stderr}"
+    );
+    assert!(!report.join("report.json").exists(), "it ran: {stderr}");
 }

@@ -399,8 +399,20 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
     }
     let mut options = args.options.suite_options()?;
     options.shard = args.select.shard;
+    refuse_unbound(&cases, &options)?;
     let report = run_and_print(&target.display().to_string(), &cases, &options)?;
     finish(&report)
+}
+
+/// Refuses, before any node starts, cases that cannot judge a detector under the run's
+/// decision rule (`hri_bench::running::binding`).
+fn refuse_unbound(cases: &[hri_scenarios::Case], options: &SuiteOptions) -> anyhow::Result<()> {
+    let assets = hri_sim::human::HumanAssets::load(&hri_bench::paths::asset_dir())?;
+    Ok(hri_bench::running::binding::refuse_unbound(
+        cases,
+        &assets,
+        options.detector,
+    )?)
 }
 
 pub fn record(args: &RecordArgs) -> anyhow::Result<()> {
@@ -433,6 +445,7 @@ pub fn test(args: &TestArgs) -> anyhow::Result<()> {
     }
     let mut options = args.options.suite_options()?;
     options.shard = args.select.shard;
+    refuse_unbound(&cases, &options)?;
     let report = run_and_print("regression", &cases, &options)?;
     finish(&report)
 }
@@ -482,6 +495,7 @@ pub fn demo(args: &DemoArgs) -> anyhow::Result<()> {
     options.report = Some(args.report.clone());
     options.record = Some(trace.clone());
     options.timeout = Duration::from_secs(30);
+    refuse_unbound(&cases, &options)?;
     let mut report = run_and_print("demo (library direct approach)", &cases, &options)?;
     // The picture of what happened, from the trace alone, shown in report.html too.
     let sheet = "contact-sheet.png";

@@ -266,6 +266,16 @@ pub fn run(args: &TuneArgs) -> anyhow::Result<()> {
         }
         cases = shard.select(cases)?;
     }
+    if !cases.is_empty() {
+        // The late bounds and arrivals do not depend on the swept rule; the frames in view
+        // are checked for the paper's.
+        let assets = hri_sim::human::HumanAssets::load(&hri_bench::paths::asset_dir())?;
+        hri_bench::running::binding::refuse_unbound(
+            &cases,
+            &assets,
+            hri_intent::DetectorConfig::default(),
+        )?;
+    }
     let validation_cases = match &args.validate {
         Some(path) => Some(cases_of(path, args.variants)?),
         None => None,

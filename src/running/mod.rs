@@ -1,7 +1,8 @@
-//! Running cases: scenario files as cases, the frame loop and its nodes, suites of cases,
+//! Running cases: scenario files as cases (and whether they can judge a detector), the frame loop and its nodes, suites of cases,
 //! replays of traces, the fixture detectors, ONNX intent models and int8 perception networks
 //! the nodes run, and where a frame's time goes.
 
+pub mod binding;
 pub mod cases;
 pub mod fixtures;
 pub mod nodes;

@@ -1,5 +1,6 @@
 //! `hri-bench check TARGET`: whether a suite's scripts can judge a detector, without running
-//! one through perception. Each case is loaded and bound ([`binding_problems`]: every person in
+//! one through perception. Each case is loaded and bound
+//! ([`crate::running::binding::binding_problems`]: every person in
 //! view long enough for a decision, every approach's late bounds no later than the person's
 //! arrival), then the constant reference detectors (always-on, never-on) are scored on its
 //! oracle streams by `run`'s scorer: a script that a constant detector passes has a criterion
@@ -9,15 +10,14 @@ use std::collections::BTreeMap;
 use std::path::Path;
 
 use hri_intent::DetectorConfig;
-use hri_intent::features::{K_RUN, WINDOW};
-use hri_scenarios::{Case, Deadline};
-use hri_sim::World;
+use hri_scenarios::Case;
 use hri_sim::human::HumanAssets;
 use indicatif::ProgressBar;
 use serde::Serialize;
 
 use crate::error::Result;
 use crate::models::dataset::DEFAULT_ORACLE_NOISE;
+use crate::running::binding::binding_problems;
 use crate::running::fixtures::write_detectors;
 use crate::tools::tune::{TraceSource, case_streams};
 
@@ -38,76 +38,6 @@ pub struct ScriptCheck {
     pub never_on_passes: usize,
     /// What a reader should look at (a constant detector passes).
     pub warnings: Vec<String>,
-}
-
-/// Why `case` cannot judge every detector: a person in view for fewer frames than a decision
-/// needs (a full window and a k_run run), an onset that never comes, an intending person who
-/// never arrives, a late bound after the arrival, or an arm deadline past it (beyond the
-/// response's stated slack) or past the case's end. Runs the case's world without rendering.
-pub fn binding_problems(case: &Case, assets: &HumanAssets) -> Result<Vec<String>> {
-    let mut world = World::new(case, assets, false)?;
-    let people = case.people.len();
-    let mut in_view = vec![0usize; people];
-    let (mut onset, mut arrival) = (vec![None; people], vec![None; people]);
-    for _ in 0..world.frame_count() {
-        let observation = world.observe()?;
-        for person in &observation.truth {
-            let i = person.id as usize;
-            if person.truth.bbox.is_some() {
-                in_view[i] += 1;
-            }
-            onset[i] = onset[i].or(person.onset);
-            arrival[i] = arrival[i].or(person.arrival);
-        }
-        world.advance_frame();
-    }
-    // Frames in view a decision needs: the warm-up, then k_run frames at or above τ.
-    let needed = WINDOW - 1 + K_RUN;
-    let end = case.duration;
-    let mut problems = Vec::new();
-    for person in &case.people {
-        let i = person.id as usize;
-        if in_view[i] < needed {
-            problems.push(format!(
-                "{} person {}: in view for {} frames, fewer than the {needed} a decision needs",
-                case.name, person.id, in_view[i]
-            ));
-        }
-        if person.intent_from.is_none() {
-            continue;
-        }
-        let Some(onset) = onset[i] else {
-            problems.push(format!(
-                "{}: person {}'s onset never comes",
-                case.name, person.id
-            ));
-            continue;
-        };
-        let Some(arrived) = arrival[i] else {
-            problems.push(format!("{}: person {} never arrives", case.name, person.id));
-            continue;
-        };
-        let criteria = &case.criteria;
-        let late = criteria.onset_window.1.resolve(onset, Some(arrived), end);
-        if late > arrived + 1e-9 {
-            problems.push(format!(
-                "{}: person {} may be decided until {late:.2} s, after arriving at {arrived:.2} s",
-                case.name, person.id
-            ));
-        }
-        let response = criteria.response_within.resolve(onset, Some(arrived), end);
-        let slack = match criteria.response_within {
-            Deadline::Arrival(offset) => offset.max(0.0),
-            Deadline::Seconds(_) => 1.0,
-        };
-        if response > arrived + slack + 1e-9 || response > end {
-            problems.push(format!(
-                "{}: the arm may respond until {response:.2} s (arrival {arrived:.2} s, end {end} s)",
-                case.name
-            ));
-        }
-    }
-    Ok(problems)
 }
 
 /// Checks every case of `cases`, per file: binding, then the constant detectors on oracle
@@ -140,7 +70,7 @@ pub fn check_cases(
         });
         entry.cases += 1;
         entry.has_intent |= case.people.iter().any(|p| p.intent_from.is_some());
-        entry.problems.extend(binding_problems(case, &assets)?);
+        entry.problems.extend(binding_problems(case, &assets, DetectorConfig::default())?);
     }
     for (name, always) in [("always-on", true), ("never-on", false)] {
         progress.set_message(name);
