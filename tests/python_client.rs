@@ -317,3 +317,62 @@ fn a_missing_model_fails_the_python_node_with_its_name() {
     let stderr = String::from_utf8_lossy(&output.stderr);
     assert!(stderr.contains("no-such-model.onnx"), "{stderr}");
 }
+
+/// The perception + intent entry point: a Python detector that reads the raw frames answers
+/// for both nodes, sees every frame with its camera info and arm state, and the run completes
+/// every frame in lockstep on its answers alone.
+#[test]
+fn a_python_perception_and_intent_node_reads_every_frame() {
+    let dir = out_dir("perception-intent");
+    let scenario = dir.join("walk.toml");
+    std::fs::write(&scenario, common::walk_up("py-frames", 6, 4.0, 0.0)).unwrap();
+    let endpoint = common::free_endpoint();
+    let report = dir.join("report");
+    let runner = Command::new(binary())
+        .args(["run", scenario.to_str().unwrap()])
+        .args(["--external", "perception,intent", "--listen", &endpoint])
+        .args(["--run-id", "py-frames", "--timeout", "30"])
+        .args(["--report", report.to_str().unwrap()])
+        .current_dir(package_dir())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let script = r#"
+import sys
+from hri_bench_client import PerceptionIntentNode, Person
+seen = []
+def detector(frame):
+    seen.append((frame.frame, frame.image.shape, frame.camera is not None and frame.camera["frame"] == frame.frame,
+                 frame.arm is not None and frame.arm["frame"] == frame.frame))
+    height, width, _ = frame.image.shape
+    return [Person(track_id=1, box=[0, 0, width, height], probability=0.1)]
+PerceptionIntentNode(detector, sys.argv[1], sys.argv[2]).serve()
+frames = [s[0] for s in seen]
+print(len(seen), frames == list(range(len(seen))), all(s[2] and s[3] for s in seen), seen[0][1][2])
+"#;
+    let node = Command::new(python())
+        .args(["-c", script, &endpoint, "py-frames"])
+        .env("PYTHONPATH", package_dir().join("clients/python"))
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let output = runner.wait_with_output().unwrap();
+    let node_output = node.wait_with_output().unwrap();
+    let json = common::read_report(&report, &output);
+    let scenario_report = &json["scenarios"][0];
+    let frames = scenario_report["frames"].as_u64().unwrap();
+    let said = String::from_utf8_lossy(&node_output.stdout);
+    assert_eq!(
+        said.trim(),
+        format!("{frames} True True 3"),
+        "the node saw other frames: {}",
+        String::from_utf8_lossy(&node_output.stderr)
+    );
+    assert!(frames > 30, "{json}");
+    let reasons = scenario_report["reasons"].to_string();
+    assert!(!reasons.contains("node"), "{reasons}");
+    // Its probabilities stay under τ: the intending person is missed, as scored.
+    assert_eq!(scenario_report["passed"], false, "{json}");
+}

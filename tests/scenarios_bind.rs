@@ -7,8 +7,8 @@
 
 #![allow(clippy::unwrap_used)] // a panic is how a test reports failure
 
+use hri_bench::running::binding::{Strictness, binding_problems};
 use hri_bench::running::suite::load_cases;
-use hri_bench::running::binding::binding_problems;
 use hri_sim::human::HumanAssets;
 
 /// Variants of each file checked.
@@ -25,7 +25,15 @@ fn every_person_is_in_view_long_enough_and_every_bound_binds() {
     let cases = load_cases(&suites, Some(VARIANTS), 0).unwrap();
     let mut problems = Vec::new();
     for case in &cases {
-        problems.extend(binding_problems(case, &assets, hri_intent::DetectorConfig::default()).unwrap());
+        problems.extend(
+            binding_problems(
+                case,
+                &assets,
+                hri_intent::DetectorConfig::default(),
+                Strictness::Suite,
+            )
+            .unwrap(),
+        );
     }
     assert!(problems.is_empty(), "{}", problems.join("\n"));
     assert!(cases.len() >= 19 * VARIANTS as usize);

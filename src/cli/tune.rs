@@ -209,6 +209,20 @@ fn cases_of(
     }
 }
 
+/// Refuses a suite whose cases cannot judge a detector. The late bounds and arrivals do not
+/// depend on the swept rule; the frames in view are checked for the paper's.
+fn refuse_unbound(cases: &[hri_scenarios::Case]) -> anyhow::Result<()> {
+    if cases.is_empty() {
+        return Ok(());
+    }
+    let assets = hri_sim::human::HumanAssets::load(&hri_bench::paths::asset_dir())?;
+    Ok(hri_bench::running::binding::refuse_unbound(
+        cases,
+        &assets,
+        hri_intent::DetectorConfig::default(),
+    )?)
+}
+
 fn is_trace(path: &std::path::Path) -> bool {
     path.extension().is_some_and(|e| e == "mcap")
 }
@@ -266,16 +280,7 @@ pub fn run(args: &TuneArgs) -> anyhow::Result<()> {
         }
         cases = shard.select(cases)?;
     }
-    if !cases.is_empty() {
-        // The late bounds and arrivals do not depend on the swept rule; the frames in view
-        // are checked for the paper's.
-        let assets = hri_sim::human::HumanAssets::load(&hri_bench::paths::asset_dir())?;
-        hri_bench::running::binding::refuse_unbound(
-            &cases,
-            &assets,
-            hri_intent::DetectorConfig::default(),
-        )?;
-    }
+    refuse_unbound(&cases)?;
     let validation_cases = match &args.validate {
         Some(path) => Some(cases_of(path, args.variants)?),
         None => None,

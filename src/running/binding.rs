@@ -3,21 +3,34 @@
 //! pass, measures nothing, so it is refused before anything runs, naming its file.
 
 use hri_intent::DetectorConfig;
-use hri_scenarios::{Case, Deadline};
+use hri_scenarios::{Case, Criteria, Deadline};
 use hri_sim::World;
 use hri_sim::human::HumanAssets;
 
 use crate::error::{Error, Result};
 
-/// Why `case` cannot judge every detector: a person in view for fewer frames than a decision
-/// needs (a full window and a k_run run), an onset that never comes, an intending person who
-/// never arrives, a late bound after the arrival, or an arm deadline past it (beyond the
-/// response's stated slack) or past the case's end, for the decision rule `detector`. Runs the
-/// case's world without rendering.
+/// How much a binding check asks of a case.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Strictness {
+    /// What every scored case must meet: a detector can pass and fail it.
+    Run,
+    /// What a shipped regression script meets besides (`check`, the suites' test): every
+    /// intending person also arrives within the case, so the late bound is the arrival's.
+    Suite,
+}
+
+/// Why `case` cannot judge every detector, for the decision rule `detector`: a person in view
+/// for fewer frames than a decision needs (a full window and a k_run run; for a person without
+/// intent under [`Strictness::Run`], only when nobody in the case can be judged), an onset that
+/// never comes, an intending person who never arrives ([`Strictness::Suite`] only), a late
+/// bound after the arrival, or an arm deadline past it (beyond the response's stated slack) or
+/// past the case's end (under [`Strictness::Run`], the first two only for bounds the script
+/// writes). Runs the case's world without rendering.
 pub fn binding_problems(
     case: &Case,
     assets: &HumanAssets,
     detector: DetectorConfig,
+    strictness: Strictness,
 ) -> Result<Vec<String>> {
     let mut world = World::new(case, assets, false)?;
     let people = case.people.len();
@@ -39,9 +52,18 @@ pub fn binding_problems(
     let needed = detector.window.saturating_sub(1) + detector.k_run;
     let end = case.duration;
     let mut problems = Vec::new();
+    // A person without intent seen too briefly to decide on cannot fail a case, which is only
+    // wrong for a case nobody else can fail either (or for a shipped script, which must not
+    // hold such people).
+    let someone_judged = case
+        .people
+        .iter()
+        .any(|p| in_view[p.id as usize] >= needed || p.intent_from.is_some());
     for person in &case.people {
         let i = person.id as usize;
-        if in_view[i] < needed {
+        let flagged =
+            person.intent_from.is_some() || strictness == Strictness::Suite || !someone_judged;
+        if in_view[i] < needed && flagged {
             problems.push(format!(
                 "{} person {}: in view for {} frames, fewer than the {needed} a decision needs",
                 case.name, person.id, in_view[i]
@@ -58,12 +80,19 @@ pub fn binding_problems(
             continue;
         };
         let Some(arrived) = arrival[i] else {
-            problems.push(format!("{}: person {} never arrives", case.name, person.id));
+            if strictness == Strictness::Suite {
+                problems.push(format!("{}: person {} never arrives", case.name, person.id));
+            }
             continue;
         };
         let criteria = &case.criteria;
+        // Under `Run`, the bounds a script writes itself; the defaults (a late bound 2 s after
+        // the onset, a response within 2.5 s) are a first script's convenience and may reach
+        // past a quick arrival.
+        let defaults = Criteria::default();
+        let judged = |written: bool| strictness == Strictness::Suite || written;
         let late = criteria.onset_window.1.resolve(onset, Some(arrived), end);
-        if late > arrived + 1e-9 {
+        if late > arrived + 1e-9 && judged(criteria.onset_window != defaults.onset_window) {
             problems.push(format!(
                 "{}: person {} may be decided until {late:.2} s, after arriving at {arrived:.2} s",
                 case.name, person.id
@@ -74,7 +103,8 @@ pub fn binding_problems(
             Deadline::Arrival(offset) => offset.max(0.0),
             Deadline::Seconds(_) => 1.0,
         };
-        if response > arrived + slack + 1e-9 || response > end {
+        let response_written = criteria.response_within != defaults.response_within;
+        if (response > arrived + slack + 1e-9 && judged(response_written)) || response > end {
             problems.push(format!(
                 "{}: the arm may respond until {response:.2} s (arrival {arrived:.2} s, end {end} s)",
                 case.name
@@ -86,10 +116,14 @@ pub fn binding_problems(
 
 /// Refuses `cases` when one cannot judge a detector under `detector`: the error names each
 /// case's file and problem, and how to see more (`hri-bench check FILE`).
-pub fn refuse_unbound(cases: &[Case], assets: &HumanAssets, detector: DetectorConfig) -> Result<()> {
+pub fn refuse_unbound(
+    cases: &[Case],
+    assets: &HumanAssets,
+    detector: DetectorConfig,
+) -> Result<()> {
     let mut problems = Vec::new();
     for case in cases {
-        for problem in binding_problems(case, assets, detector)? {
+        for problem in binding_problems(case, assets, detector, Strictness::Run)? {
             problems.push(format!("{}: {problem}", case.source.display()));
         }
     }

@@ -17,7 +17,7 @@ use serde::Serialize;
 
 use crate::error::Result;
 use crate::models::dataset::DEFAULT_ORACLE_NOISE;
-use crate::running::binding::binding_problems;
+use crate::running::binding::{Strictness, binding_problems};
 use crate::running::fixtures::write_detectors;
 use crate::tools::tune::{TraceSource, case_streams};
 
@@ -70,7 +70,12 @@ pub fn check_cases(
         });
         entry.cases += 1;
         entry.has_intent |= case.people.iter().any(|p| p.intent_from.is_some());
-        entry.problems.extend(binding_problems(case, &assets, DetectorConfig::default())?);
+        entry.problems.extend(binding_problems(
+            case,
+            &assets,
+            DetectorConfig::default(),
+            Strictness::Suite,
+        )?);
     }
     for (name, always) in [("always-on", true), ("never-on", false)] {
         progress.set_message(name);

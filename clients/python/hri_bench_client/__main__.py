@@ -12,26 +12,39 @@ def main(argv=None) -> int:
     commands = parser.add_subparsers(dest="command", required=True)
     intent = commands.add_parser("intent", help="serve an ONNX intent model as the intent node")
     intent.add_argument("--model", required=True, help="ONNX file: [batch, 15, 58] -> [batch, 15]")
-    intent.add_argument("--connect", required=True, help="the runner's endpoint, e.g. tcp/127.0.0.1:7447")
+    intent.add_argument("--connect", help="the runner's endpoint, e.g. tcp/127.0.0.1:7447")
+    intent.add_argument(
+        "--bus-config", help="a Zenoh JSON5 file (TLS, a router) read before the bench's defaults"
+    )
     intent.add_argument("--run-id", required=True, help="the runner's run id")
     intent.add_argument("--tau", type=float, default=0.5, help="threshold τ (default 0.5)")
     intent.add_argument("--k-run", type=int, default=7, help="consecutive frames ≥ τ (default 7)")
     intent.add_argument("--threads", type=int, default=2, help="onnxruntime intra-op threads")
     args = parser.parse_args(argv)
+    if args.connect is None and args.bus_config is None:
+        parser.error("give --connect ENDPOINT or --bus-config FILE")
 
     from .node import IntentNode
     from .onnx_model import OnnxWindowModel
 
     try:
         model = OnnxWindowModel(args.model, threads=args.threads)
-        node = IntentNode(model, args.connect, args.run_id, tau=args.tau, k_run=args.k_run)
+        node = IntentNode(
+            model,
+            args.connect,
+            args.run_id,
+            tau=args.tau,
+            k_run=args.k_run,
+            config_file=args.bus_config,
+        )
     except (OSError, ValueError) as error:
         print(f"hri_bench_client: {error}", file=sys.stderr)
         return 2
     except Exception as error:  # onnxruntime's and zenoh's own errors
         print(f"hri_bench_client: {args.model}: {error}", file=sys.stderr)
         return 2
-    print(f"node intent (python) connected to {args.connect} (run {args.run_id})", file=sys.stderr)
+    where = args.connect or args.bus_config
+    print(f"node intent (python) connected to {where} (run {args.run_id})", file=sys.stderr)
     node.serve()
     return 0
 

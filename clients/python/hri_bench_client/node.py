@@ -25,15 +25,32 @@ from .rule import DecisionRule, WindowModel
 from .task import IntentTask, PerceptionIntentTask, Person  # noqa: F401 - re-exported
 
 
-def session_config(connect: Sequence[str] = (), listen: Sequence[str] = ()) -> "zenoh.Config":
+#: What every session of the bench has unless the user's file sets it: no scouting, no listener.
+_SAFE_DEFAULTS = {
+    "mode": '"peer"',
+    "scouting/multicast/enabled": "false",
+    "scouting/gossip/enabled": "false",
+    "listen/endpoints": "[]",
+}
+
+
+def session_config(
+    connect: Sequence[str] = (), listen: Sequence[str] = (), config_file: Optional[str] = None
+) -> "zenoh.Config":
     """The bench's session configuration: peer mode, multicast and gossip scouting off, only the
-    endpoints given (no listener by default)."""
-    config = zenoh.Config()
-    config.insert_json5("mode", '"peer"')
-    config.insert_json5("scouting/multicast/enabled", "false")
-    config.insert_json5("scouting/gossip/enabled", "false")
-    config.insert_json5("listen/endpoints", json.dumps(list(listen)))
-    config.insert_json5("connect/endpoints", json.dumps(list(connect)))
+    endpoints given (no listener by default). A Zenoh configuration file (TLS, a router, client
+    mode; docs/deploy.md) is read first, and each of those defaults applies where it sets nothing.
+    """
+    config = zenoh.Config.from_file(str(config_file)) if config_file else zenoh.Config()
+    untouched = zenoh.Config()
+    for key, value in _SAFE_DEFAULTS.items():
+        # A value still equal to Zenoh's own default was not set by the file.
+        if config.get_json(key) == untouched.get_json(key):
+            config.insert_json5(key, value)
+    if listen:
+        config.insert_json5("listen/endpoints", json.dumps(list(listen)))
+    if connect or not config_file:
+        config.insert_json5("connect/endpoints", json.dumps(list(connect)))
     return config
 
 
@@ -45,11 +62,16 @@ class _Node:
     #: The names it answers ``node/ready`` for.
     roles: tuple = ()
 
-    def __init__(self, task, connect: str | Sequence[str], run_id: str):
+    def __init__(
+        self, task, connect: str | Sequence[str] | None, run_id: str, config_file: Optional[str] = None
+    ):
         self.task = task
         self.run_id = run_id
-        endpoints = [connect] if isinstance(connect, str) else list(connect)
-        self.session = zenoh.open(session_config(connect=endpoints))
+        if connect is None:
+            endpoints = []
+        else:
+            endpoints = [connect] if isinstance(connect, str) else list(connect)
+        self.session = zenoh.open(session_config(connect=endpoints, config_file=config_file))
         self._queue: "queue.Queue" = queue.Queue()
         self._case: Optional[str] = None
         self._subscribers = [
@@ -61,6 +83,10 @@ class _Node:
 
     def _put(self, topic: str, message: dict) -> None:
         self.session.put(wire.key(self.run_id, topic), json.dumps(message).encode())
+
+    def reset(self) -> None:
+        """A new case: the task forgets its tracks."""
+        self.task.reset()
 
     def handle(self, topic: str, payload: bytes) -> None:  # pragma: no cover - overridden
         raise NotImplementedError
@@ -84,7 +110,7 @@ class _Node:
                     if control.get("kind") == "start":
                         case = control["case"]
                         if case != self._case:
-                            self.task.reset()
+                            self.reset()
                             self._case = case
                         for role in self.roles:
                             self._put(
@@ -114,8 +140,17 @@ class IntentNode(_Node):
     reads = (wire.PERCEPTION_PEOPLE,)
     roles = ("intent",)
 
-    def __init__(self, model: WindowModel, connect, run_id: str, tau: float = 0.5, k_run: int = 7):
-        super().__init__(IntentTask(model, DecisionRule(tau=tau, k_run=k_run)), connect, run_id)
+    def __init__(
+        self,
+        model: WindowModel,
+        connect,
+        run_id: str,
+        tau: float = 0.5,
+        k_run: int = 7,
+        config_file: Optional[str] = None,
+    ):
+        task = IntentTask(model, DecisionRule(tau=tau, k_run=k_run))
+        super().__init__(task, connect, run_id, config_file)
 
     def handle(self, topic: str, payload: bytes) -> None:
         self._put(wire.INTENT_STATE, self.task.step(json.loads(payload)))
@@ -137,25 +172,45 @@ class PerceptionIntentNode(_Node):
         run_id: str,
         tau: float = 0.5,
         k_run: int = 7,
+        config_file: Optional[str] = None,
     ):
         task = PerceptionIntentTask(detector, DecisionRule(tau=tau, k_run=k_run))
-        super().__init__(task, connect, run_id)
+        super().__init__(task, connect, run_id, config_file)
         self._camera: dict = {}
         self._arm: dict = {}
+        self._images: dict = {}
+
+    def reset(self) -> None:
+        super().reset()
+        self._camera, self._arm, self._images = {}, {}, {}
 
     def handle(self, topic: str, payload: bytes) -> None:
         if topic == wire.CAMERA_INFO:
             info = json.loads(payload)
-            self._camera = {info["frame"]: info}
-            return
-        if topic == wire.ARM_STATE:
+            self._camera[info["frame"]] = info
+        elif topic == wire.ARM_STATE:
             state = json.loads(payload)
-            self._arm = {state["frame"]: state}
-            return
-        frame = wire.decode_frame(payload)
-        # The runner sends a frame's camera info and arm state before its image.
-        frame.camera = self._camera.get(frame.frame)
-        frame.arm = self._arm.get(frame.frame)
-        perceived, intent = self.task.step(frame)
-        self._put(wire.PERCEPTION_PEOPLE, perceived)
-        self._put(wire.INTENT_STATE, intent)
+            self._arm[state["frame"]] = state
+        else:
+            frame = wire.decode_frame(payload)
+            self._images[frame.frame] = frame
+        self._flush()
+
+    def _flush(self) -> None:
+        """Answers each frame, in order, once its camera info and arm state are in (each topic
+        arrives on its own subscriber, so their order is not the runner's), or once a later
+        image shows they will not come."""
+        while self._images:
+            number = min(self._images)
+            complete = number in self._camera and number in self._arm
+            if not complete and max(self._images) == number:
+                return
+            frame = self._images.pop(number)
+            frame.camera = self._camera.get(number)
+            frame.arm = self._arm.get(number)
+            for kept in (self._camera, self._arm):
+                for old in [n for n in kept if n <= number]:
+                    del kept[old]
+            perceived, intent = self.task.step(frame)
+            self._put(wire.PERCEPTION_PEOPLE, perceived)
+            self._put(wire.INTENT_STATE, intent)

@@ -76,6 +76,31 @@ class WireTest(unittest.TestCase):
             self.assertIn(reason, str(caught.exception))
 
 
+class SessionConfigTest(unittest.TestCase):
+    def test_no_scouting_and_no_listener_unless_the_users_file_says_so(self):
+        import json
+        import os
+        import tempfile
+
+        from hri_bench_client import session_config
+
+        plain = session_config(connect=["tcp/127.0.0.1:7447"])
+        self.assertEqual(json.loads(plain.get_json("scouting/multicast/enabled")), False)
+        self.assertEqual(json.loads(plain.get_json("scouting/gossip/enabled")), False)
+        self.assertEqual(json.loads(plain.get_json("listen/endpoints")), [])
+        self.assertEqual(json.loads(plain.get_json("mode")), "peer")
+        path = os.path.join(tempfile.mkdtemp(), "zenoh.json5")
+        with open(path, "w") as file:
+            file.write("{ mode: 'client', connect: { endpoints: ['tcp/127.0.0.1:7448'] },"
+                       " scouting: { gossip: { enabled: true } } }")
+        mine = session_config(config_file=path)
+        self.assertEqual(json.loads(mine.get_json("mode")), "client")
+        self.assertEqual(json.loads(mine.get_json("scouting/gossip/enabled")), True)
+        self.assertEqual(json.loads(mine.get_json("scouting/multicast/enabled")), False)
+        self.assertEqual(json.loads(mine.get_json("listen/endpoints")), [])
+        self.assertEqual(json.loads(mine.get_json("connect/endpoints")), ["tcp/127.0.0.1:7448"])
+
+
 class TaskTest(unittest.TestCase):
     def test_the_intent_task_reads_each_track_apart_and_resets(self):
         seen = []
