@@ -14,37 +14,17 @@ use std::time::{Duration, Instant};
 
 use serde_json::Value;
 
+use common::{package_dir, runtime_python as python};
+
 /// The exported graph on ONNX Runtime and the hand-written GRU differ by f32 rounding.
 const PROBABILITY_TOLERANCE: f64 = 1e-5;
 
-fn package_dir() -> PathBuf {
-    std::env::var_os("CARGO_MANIFEST_DIR")
-        .expect("cargo sets CARGO_MANIFEST_DIR when it runs a test")
-        .into()
-}
-
 fn out_dir(name: &str) -> PathBuf {
-    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR"))
-        .join("python_client")
-        .join(name);
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+    common::out_dir("python_client", name)
 }
 
 fn binary() -> PathBuf {
     PathBuf::from(env!("CARGO_BIN_EXE_hri-bench"))
-}
-
-/// The setup's runtime venv, which holds the client's dependencies (eclipse-zenoh, numpy,
-/// onnxruntime).
-fn python() -> PathBuf {
-    std::env::var_os("HRI_BENCH_CACHE")
-        .map_or_else(
-            || PathBuf::from(std::env::var_os("HOME").unwrap()).join(".cache/hri-bench"),
-            PathBuf::from,
-        )
-        .join("runtime-venv/bin/python")
 }
 
 /// This checkout's client (not the copy the setup installed), with `args`.

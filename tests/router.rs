@@ -14,19 +14,10 @@ use std::time::{Duration, Instant};
 
 use zenoh::Wait as _;
 
-fn package_dir() -> PathBuf {
-    std::env::var_os("CARGO_MANIFEST_DIR")
-        .expect("cargo sets CARGO_MANIFEST_DIR when it runs a test")
-        .into()
-}
+use common::package_dir;
 
 fn out_dir(name: &str) -> PathBuf {
-    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR"))
-        .join("router")
-        .join(name);
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+    common::out_dir("router", name)
 }
 
 fn openssl(dir: &Path, args: &[&str]) {

@@ -7,6 +7,34 @@ use std::time::Duration;
 
 use hri_bench::wire::bus::BusConfig;
 
+/// The package's folder (where the binary runs from in the tests).
+pub fn package_dir() -> std::path::PathBuf {
+    std::env::var_os("CARGO_MANIFEST_DIR")
+        .expect("cargo sets CARGO_MANIFEST_DIR when it runs a test")
+        .into()
+}
+
+/// A fresh folder for a test's files: `<target tmp>/<test>/<name>`.
+pub fn out_dir(test: &str, name: &str) -> std::path::PathBuf {
+    let dir = std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR"))
+        .join(test)
+        .join(name);
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// The setup's runtime venv's Python (onnxruntime, mcap, eclipse-zenoh, the client's
+/// dependencies).
+pub fn runtime_python() -> std::path::PathBuf {
+    std::env::var_os("HRI_BENCH_CACHE")
+        .map_or_else(
+            || std::path::PathBuf::from(std::env::var_os("HOME").unwrap()).join(".cache/hri-bench"),
+            std::path::PathBuf::from,
+        )
+        .join("runtime-venv/bin/python")
+}
+
 /// A 3 s scenario: one person starts `x` m in front of the robot, `y` m to its side, looks at
 /// it and walks up to 2 m from it, intending to interact.
 pub fn walk_up(name: &str, seed: u64, x: f64, y: f64) -> String {
