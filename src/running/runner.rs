@@ -173,8 +173,18 @@ impl Runner {
 
     fn put(&self, topic: &str, payload: Vec<u8>) -> Result<()> {
         debug_assert!(PARTICIPANT.publishes.contains(&topic), "{topic}");
+        // Zenoh drops a message whose queue stays full (its default): in lockstep every frame
+        // must arrive, so a slow node (another process, a loaded host) slows the run instead
+        // of losing a frame; in real time only the camera's frames may be dropped, as a real
+        // camera's are.
+        let congestion = if self.mode == Mode::Lockstep || topic != CAMERA_IMAGE {
+            zenoh::qos::CongestionControl::Block
+        } else {
+            zenoh::qos::CongestionControl::Drop
+        };
         self.session
             .put(topics::key(&self.run, topic), payload)
+            .congestion_control(congestion)
             .wait()
             .map_err(|e| Error::bus(format!("runner: put on {topic}"), e))
     }

@@ -82,7 +82,13 @@ class _Node:
         ]
 
     def _put(self, topic: str, message: dict) -> None:
-        self.session.put(wire.key(self.run_id, topic), json.dumps(message).encode())
+        # Each answer counts (the runner waits for it in lockstep): a full queue waits, never
+        # drops it, as the bench's own nodes do.
+        self.session.put(
+            wire.key(self.run_id, topic),
+            json.dumps(message).encode(),
+            congestion_control=zenoh.CongestionControl.BLOCK,
+        )
 
     def reset(self) -> None:
         """A new case: the task forgets its tracks."""

@@ -182,9 +182,11 @@ impl Link {
                 format!("publishes on {topic}, which it does not declare"),
             ));
         }
+        // The answers are small and each one counts: a full queue waits, never drops them.
         self.context
             .session
             .put(topics::key(&self.context.run, topic), payload)
+            .congestion_control(zenoh::qos::CongestionControl::Block)
             .wait()
             .map_err(|e| Error::bus(format!("{}: put on {topic}", self.name()), e))
     }
