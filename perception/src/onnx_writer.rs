@@ -63,26 +63,27 @@ pub fn value_info(name: &str, dims: &[u64]) -> Proto {
         .msg(2, Proto::default().msg(1, tensor_type))
 }
 
-/// A float `TensorProto` with raw little-endian data.
-#[must_use]
-pub fn tensor(name: &str, dims: &[u64], values: &[f32]) -> Proto {
+/// A `TensorProto` of ONNX data type `data_type` with `raw` little-endian data.
+fn raw_tensor(name: &str, dims: &[u64], data_type: u64, raw: &[u8]) -> Proto {
     let mut t = Proto::default();
     for &d in dims {
         t = t.int(1, d);
     }
+    t.int(2, data_type).bytes(8, name.as_bytes()).bytes(9, raw)
+}
+
+/// A float `TensorProto` with raw little-endian data.
+#[must_use]
+pub fn tensor(name: &str, dims: &[u64], values: &[f32]) -> Proto {
     let raw: Vec<u8> = values.iter().flat_map(|v| v.to_le_bytes()).collect();
-    t.int(2, 1).bytes(8, name.as_bytes()).bytes(9, &raw)
+    raw_tensor(name, dims, 1, &raw)
 }
 
 /// An int64 `TensorProto` with raw little-endian data (axes, indices, shapes).
 #[must_use]
 pub fn int64_tensor(name: &str, dims: &[u64], values: &[i64]) -> Proto {
-    let mut t = Proto::default();
-    for &d in dims {
-        t = t.int(1, d);
-    }
     let raw: Vec<u8> = values.iter().flat_map(|v| v.to_le_bytes()).collect();
-    t.int(2, 7).bytes(8, name.as_bytes()).bytes(9, &raw)
+    raw_tensor(name, dims, 7, &raw)
 }
 
 /// A `NodeProto`; `attributes` are already-built `AttributeProto`s.

@@ -138,24 +138,24 @@ fn graph(weights: &GruWeights, trained: &TrainedModel) -> Vec<u8> {
     )
 }
 
-/// A `Constant` node named as its float tensor.
-fn constant(name: &str, dims: &[u64], values: &[f32]) -> Proto {
+/// A `Constant` node whose output is named as its tensor `value`.
+fn constant_node(name: &str, value: Proto) -> Proto {
     node(
         "Constant",
         &[],
         &[name],
-        vec![tensor_attribute("value", tensor(name, dims, values))],
+        vec![tensor_attribute("value", value)],
     )
 }
 
-/// A `Constant` node named as its int64 tensor.
+/// A `Constant` node of a float tensor.
+fn constant(name: &str, dims: &[u64], values: &[f32]) -> Proto {
+    constant_node(name, tensor(name, dims, values))
+}
+
+/// A `Constant` node of an int64 tensor.
 fn int_constant(name: &str, dims: &[u64], values: &[i64]) -> Proto {
-    node(
-        "Constant",
-        &[],
-        &[name],
-        vec![tensor_attribute("value", int64_tensor(name, dims, values))],
-    )
+    constant_node(name, int64_tensor(name, dims, values))
 }
 
 /// W `[1, 3H, inputs]`, R `[1, 3H, H]` and B `[1, 6H]` in ONNX's gate order and row-vector

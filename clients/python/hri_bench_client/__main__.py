@@ -29,6 +29,10 @@ def main(argv=None) -> int:
 
     try:
         model = OnnxWindowModel(args.model, threads=args.threads)
+    except Exception as error:  # a missing file, onnxruntime's own errors, a wrong shape
+        print(f"hri_bench_client: {args.model}: {error}", file=sys.stderr)
+        return 2
+    try:
         node = IntentNode(
             model,
             args.connect,
@@ -37,11 +41,9 @@ def main(argv=None) -> int:
             k_run=args.k_run,
             config_file=args.bus_config,
         )
-    except (OSError, ValueError) as error:
-        print(f"hri_bench_client: {error}", file=sys.stderr)
-        return 2
-    except Exception as error:  # onnxruntime's and zenoh's own errors
-        print(f"hri_bench_client: {args.model}: {error}", file=sys.stderr)
+    except Exception as error:  # a bad rule, a bad --bus-config file, zenoh's own errors
+        where = args.bus_config or args.connect
+        print(f"hri_bench_client: joining {where}: {error}", file=sys.stderr)
         return 2
     where = args.connect or args.bus_config
     print(f"node intent (python) connected to {where} (run {args.run_id})", file=sys.stderr)
