@@ -12,8 +12,6 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
-use serde_json::Value;
-
 use common::{package_dir, runtime_python as python};
 
 /// The exported graph on ONNX Runtime and the hand-written GRU differ by f32 rounding.
@@ -70,81 +68,6 @@ fn run(args: &[&str]) -> Output {
         .current_dir(package_dir())
         .output()
         .unwrap()
-}
-
-/// The report with what may differ between two runs of the same scores nulled: wall-clock
-/// figures, the run's provenance (the model's name, which node ran where).
-fn comparable(mut report: Value) -> Value {
-    for scenario in report["scenarios"].as_array_mut().unwrap() {
-        for key in [
-            "wall_s",
-            "loop_wall_s",
-            "median_compute_ms",
-            "trace",
-            "traces",
-        ] {
-            scenario[key] = Value::Null;
-        }
-        for person in scenario["people"].as_array_mut().unwrap() {
-            person["onset_latency_with_compute_ms"] = Value::Null;
-        }
-    }
-    for key in ["median_compute_ms", "median_onset_latency_with_compute_ms"] {
-        report["summary"][key] = Value::Null;
-    }
-    report["provenance"] = Value::Null;
-    report["model"] = Value::Null;
-    report
-}
-
-/// Whether two JSON values are equal, numbers to within `tolerance`; the first difference.
-fn difference(a: &Value, b: &Value, at: &str, tolerance: f64) -> Option<String> {
-    match (a, b) {
-        (Value::Number(x), Value::Number(y)) => {
-            let (x, y) = (x.as_f64().unwrap(), y.as_f64().unwrap());
-            ((x - y).abs() > tolerance).then(|| format!("{at}: {x} vs {y}"))
-        }
-        (Value::Array(x), Value::Array(y)) if x.len() == y.len() => x
-            .iter()
-            .zip(y)
-            .enumerate()
-            .find_map(|(i, (x, y))| difference(x, y, &format!("{at}[{i}]"), tolerance)),
-        (Value::Object(x), Value::Object(y)) if x.len() == y.len() => {
-            x.iter().find_map(|(k, v)| {
-                y.get(k).map_or_else(
-                    || Some(format!("{at}.{k}: missing")),
-                    |w| difference(v, w, &format!("{at}.{k}"), tolerance),
-                )
-            })
-        }
-        _ => (a != b).then(|| format!("{at}: {a} vs {b}")),
-    }
-}
-
-/// Every frame's intent state of a trace: (case, frame, track, probability, run, decided,
-/// first decision).
-type Decisions = Vec<(String, u64, u32, Option<f64>, usize, bool, bool)>;
-
-fn decisions(trace: &Path) -> Decisions {
-    let (cases, _) = hri_bench::wire::trace::read_trace_without_images(trace).unwrap();
-    cases
-        .iter()
-        .flat_map(|case| {
-            case.intent.values().flat_map(move |message| {
-                message.tracks.iter().map(move |t| {
-                    (
-                        case.case.name.clone(),
-                        message.frame,
-                        t.track_id,
-                        t.probability,
-                        t.run,
-                        t.decided,
-                        t.first_decision,
-                    )
-                })
-            })
-        })
-        .collect()
 }
 
 #[test]
@@ -224,42 +147,11 @@ fn a_python_intent_node_scores_as_the_rust_node_in_lockstep() {
     );
     assert_eq!(rust.status.code(), output.status.code(), "{node_said}");
 
-    // Every verdict and decision is equal; a probability-derived figure (AUROC) may move by
-    // the rounding.
-    let (rust_scores, python_scores) = (comparable(rust_json), comparable(python_json));
-    assert_eq!(
-        rust_scores["scenarios"].as_array().unwrap().len(),
-        2,
-        "{rust_scores}"
+    common::assert_same_scores(
+        (rust_json, &rust_trace),
+        (python_json, &python_trace),
+        PROBABILITY_TOLERANCE,
     );
-    for (r, p) in rust_scores["scenarios"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .zip(python_scores["scenarios"].as_array().unwrap())
-    {
-        for key in ["name", "passed", "reasons", "frames"] {
-            assert_eq!(r[key], p[key], "{key}: {r} vs {p}");
-        }
-    }
-    if let Some(difference) = difference(&rust_scores, &python_scores, "report", 1e-4) {
-        panic!("the Python node's report differs: {difference}");
-    }
-
-    let (rust_decisions, python_decisions) = (decisions(&rust_trace), decisions(&python_trace));
-    assert_eq!(rust_decisions.len(), python_decisions.len());
-    assert!(
-        rust_decisions.iter().any(|d| d.3.is_some()),
-        "no frame had a probability: nothing was compared"
-    );
-    for (r, p) in rust_decisions.iter().zip(&python_decisions) {
-        assert_eq!((&r.0, r.1, r.2), (&p.0, p.1, p.2));
-        assert_eq!((r.4, r.5, r.6), (p.4, p.5, p.6), "{r:?} vs {p:?}");
-        match (r.3, p.3) {
-            (Some(a), Some(b)) => assert!((a - b).abs() <= PROBABILITY_TOLERANCE, "{r:?} {p:?}"),
-            (a, b) => assert_eq!(a, b, "{r:?} vs {p:?}"),
-        }
-    }
 }
 
 /// The client's own unit tests (the decision rule, the window, the wire, the tasks without a

@@ -130,6 +130,25 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
     }
 }
 
+/// The ROS 2 topics of `run --ros2` (docs/ros2.md), from [`hri_bench::wire::ros2::ROS_TOPICS`].
+fn ros2_topics() {
+    use hri_bench::wire::ros2::{self, Direction};
+    println!(
+        "\nwith --ros2 (domain 0 unless ROS_DOMAIN_ID): node /{}, CDR on rmw_zenoh's keys",
+        ros2::NODE_NAME
+    );
+    for topic in ros2::ROS_TOPICS {
+        let side = match topic.direction {
+            Direction::Publishes => "bench →",
+            Direction::Subscribes => "→ bench",
+        };
+        println!(
+            "  {:<32} {side} {:<34} {}",
+            topic.name, topic.type_name, topic.what
+        );
+    }
+}
+
 /// `topics`: the wire format from the code's own tables, and optionally every message's schema.
 fn topics(schema_dir: Option<&std::path::Path>) -> anyhow::Result<()> {
     use hri_bench::wire::topics::{FRAME_HEADER_LAYOUT, HEADER_LEN, WIRE_VERSION};
@@ -164,6 +183,7 @@ fn topics(schema_dir: Option<&std::path::Path>) -> anyhow::Result<()> {
             flow.message
         );
     }
+    ros2_topics();
     match schema_dir {
         Some(dir) => {
             hri_bench::error::create_dir(dir)?;

@@ -87,6 +87,11 @@ pub struct RunOptions {
     /// What a trace's times count from: the run's start (a real epoch) or zero.
     #[arg(long, value_enum, default_value = "run-start")]
     trace_clock: TraceClock,
+    /// Traces also hold the camera, joints, perception and decisions as ROS 2 messages
+    /// (`ros2msg` schemas, CDR, on the /hri_bench/... topics of --ros2) for ROS tools and
+    /// Foxglove's ROS panels.
+    #[arg(long)]
+    trace_ros2: bool,
     /// Stream the run live to Foxglove (a WebSocket server on HOST:PORT, default
     /// 127.0.0.1:8765): the trace's channels as they are recorded.
     #[arg(long, value_name = "HOST:PORT", num_args = 0..=1,
@@ -140,6 +145,17 @@ pub struct RunOptions {
     /// change, the wall-clock fields do).
     #[arg(long, default_value_t = 1)]
     jobs: usize,
+    /// A ROS 2 node on rmw_zenoh decides instead of the intent node: the bench publishes its
+    /// camera, joints and perception as ROS 2 topics and reads /hri_bench/intent/decisions
+    /// (docs/ros2.md).
+    #[arg(long)]
+    ros2: bool,
+    /// The ROS 2 domain (default: ROS_DOMAIN_ID, else 0).
+    #[arg(long, requires = "ros2")]
+    ros2_domain: Option<u32>,
+    /// The Zenoh router of the ROS 2 nodes (rmw_zenohd's endpoint).
+    #[arg(long, requires = "ros2", default_value = hri_bench::running::nodes::DEFAULT_ROUTER)]
+    ros2_router: String,
 }
 
 #[derive(Debug, Args)]
@@ -289,6 +305,7 @@ impl RunOptions {
         options.report.clone_from(&self.report);
         options.record.clone_from(&self.record);
         options.trace_clock = self.trace_clock;
+        options.trace_ros2 = self.trace_ros2;
         if let Some(address) = &self.live {
             let live = hri_bench::wire::live::LiveView::start(address)?;
             let host = address.rsplit_once(':').map_or("127.0.0.1", |(h, _)| h);
@@ -317,6 +334,12 @@ impl RunOptions {
         options.run_id.clone_from(&self.run_id);
         options.jobs = self.jobs;
         options.case_lines = true;
+        if self.ros2 {
+            options.ros2 = Some(hri_bench::running::nodes::Ros2Options {
+                domain: hri_bench::wire::ros2::domain_from(self.ros2_domain)?,
+                router: self.ros2_router.clone(),
+            });
+        }
         options.arm = ArmConfig {
             greet: !self.no_greet,
             nod: self.nod,

@@ -309,9 +309,10 @@ impl Runner {
         // Drain anything left from a previous case, then start the case on every node and wait
         // until each has answered (a node still loading its models would miss frame 0).
         while let Ok(Some(_)) = self.subscriber.try_recv() {}
+        // An opaque label: a scenario's name can say what its people intend, and every node
+        // reads `run/control`.
         let label = format!(
-            "{}@{}",
-            case.name,
+            "case-{}",
             self.cases_started.fetch_add(1, Ordering::Relaxed)
         );
         let mut failure: Option<CaseFailure> = self.start_nodes(&label, progress)?;

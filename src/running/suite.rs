@@ -16,7 +16,8 @@ use indicatif::ProgressBar;
 use crate::error::{Context, Error, Result};
 use crate::reporting::report::{Report, RunSettings};
 use crate::running::nodes::{
-    ArmConfig, NODE_NAMES, NodeContext, join, spawn_arm, spawn_intent, spawn_perception,
+    ArmConfig, NODE_NAMES, NodeContext, Ros2Options, join, spawn_arm, spawn_intent,
+    spawn_perception, spawn_ros2_bridge,
 };
 use crate::running::quantized::PerceptionSettings;
 use crate::running::runner::{INTERRUPTED, Mode, Runner, run_id, stop_flag};
@@ -39,6 +40,9 @@ pub struct SuiteOptions {
     pub record: Option<PathBuf>,
     /// What the traces' times count from (default the run's start, a real epoch).
     pub trace_clock: TraceClock,
+    /// The traces also hold the camera, arm, perception and intent as ROS 2 data (`ros2msg`
+    /// schemas, CDR; `--trace-ros2`; default false).
+    pub trace_ros2: bool,
     /// The part of a case list these cases are (`--shard K/N`; default none), said in the
     /// report for `merge`.
     pub shard: Option<crate::running::cases::Shard>,
@@ -77,6 +81,10 @@ pub struct SuiteOptions {
     /// Where the runner and the in-process nodes mark each frame's way round the loop
     /// (default none; read with one job, so that one case's frames are marked at a time).
     pub timeline: Option<Arc<Timeline>>,
+    /// The intent node's place taken by a ROS 2 node on rmw_zenoh (`--ros2`; default none):
+    /// the bench publishes its sensors and perception as ROS 2 topics and reads the decisions
+    /// from one ([`crate::wire::ros2`]).
+    pub ros2: Option<Ros2Options>,
     /// Say each case's verdict as it ends, one line (default false): above the progress bar
     /// on a terminal, on stderr without one, so that a CI log shows a long run going.
     pub case_lines: bool,
@@ -84,6 +92,9 @@ pub struct SuiteOptions {
 
 /// What a report names as its model when the intent node was external.
 pub const EXTERNAL_INTENT: &str = "an external intent node (its own model)";
+
+/// What a report names as its model when a ROS 2 node decided.
+pub const ROS2_INTENT: &str = "a ROS 2 node on /hri_bench/intent/decisions (its own model)";
 
 impl SuiteOptions {
     /// The embedded defaults with `model`.
@@ -95,6 +106,7 @@ impl SuiteOptions {
             report: None,
             record: None,
             trace_clock: TraceClock::default(),
+            trace_ros2: false,
             shard: None,
             live: None,
             mode: Mode::Lockstep,
@@ -110,6 +122,7 @@ impl SuiteOptions {
             perception: PerceptionSettings::default(),
             jobs: 1,
             timeline: None,
+            ros2: None,
             case_lines: false,
         }
     }
@@ -154,8 +167,8 @@ impl SuiteOptions {
             Some(
                 "more than one cannot write one --record trace; use --report for failed cases' traces",
             )
-        } else if !self.external.is_empty() || self.listen.is_some() {
-            Some("more than one cannot share external nodes (--external, --listen)")
+        } else if !self.external.is_empty() || self.listen.is_some() || self.ros2.is_some() {
+            Some("more than one cannot share external nodes (--external, --listen, --ros2)")
         } else if self.live.is_some() {
             Some("more than one would interleave their cases in one --live view")
         } else {
@@ -175,7 +188,8 @@ impl SuiteOptions {
     }
 
     fn runs_here(&self, node: &str) -> bool {
-        !self.external.iter().any(|n| n == node)
+        let by_ros2 = node == "intent" && self.ros2.is_some();
+        !by_ros2 && !self.external.iter().any(|n| n == node)
     }
 }
 
@@ -280,6 +294,8 @@ pub fn run_suite(
             // An external intent node runs its own model: the report must not credit ours.
             model: if options.runs_here("intent") {
                 options.model.display().to_string()
+            } else if options.ros2.is_some() {
+                ROS2_INTENT.to_owned()
             } else {
                 EXTERNAL_INTENT.to_owned()
             },
@@ -375,7 +391,7 @@ fn run_shard_cases(
 ) -> Result<()> {
     let bus = BusConfig {
         listen: options.listen.iter().cloned().collect(),
-        connect: Vec::new(),
+        connect: options.ros2.iter().map(|r| r.router.clone()).collect(),
         file: options.bus_config.clone(),
     };
     let session = bus.open()?;
@@ -411,6 +427,12 @@ fn run_shard_cases(
     }
     if started.is_ok() && options.runs_here("intent") {
         match spawn_intent(context.clone(), options.model.clone(), options.detector) {
+            Ok(handle) => handles.push(("intent", handle)),
+            Err(e) => started = Err(e),
+        }
+    }
+    if let (true, Some(ros2)) = (started.is_ok(), &options.ros2) {
+        match spawn_ros2_bridge(context.clone(), ros2.clone(), options.detector) {
             Ok(handle) => handles.push(("intent", handle)),
             Err(e) => started = Err(e),
         }
@@ -470,6 +492,7 @@ fn suite_trace(options: &SuiteOptions) -> Result<Option<Trace>> {
         Some(path) => Some(
             Trace::create(path)?
                 .with_clock(options.trace_clock)
+                .with_ros2(options.trace_ros2)
                 .with_live(options.live.clone()),
         ),
         None => None,
@@ -513,6 +536,7 @@ fn run_one(
             let path = dir.join(format!("trace-{}.mcap", case.name.replace(['#', '/'], "-")));
             let trace = Trace::create(&path)?
                 .with_clock(options.trace_clock)
+                .with_ros2(options.trace_ros2)
                 .with_live(options.live.clone());
             Some((trace, path))
         }

@@ -5,6 +5,7 @@
 pub mod bus;
 pub mod digest;
 pub mod live;
+pub mod ros2;
 pub mod router;
 pub mod topics;
 pub mod trace;

@@ -349,7 +349,7 @@ pub enum Control {
     /// A new case starts: nodes reset their state (once per label; the runner repeats the
     /// message until every node has answered `node/ready`).
     Start {
-        /// Case label, unique within the run.
+        /// Case label, unique within the run and opaque (`case-<n>`): nothing of the scenario.
         case: String,
     },
     /// The run is over: nodes exit.

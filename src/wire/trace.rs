@@ -104,6 +104,9 @@ pub struct Trace {
     file: bool,
     /// The live view every message also goes to, with each schema's text once resolved.
     live: Option<(Arc<LiveView>, BTreeMap<String, String>)>,
+    /// Whether the camera, arm, perception and intent messages are also written as ROS 2
+    /// messages (`ros2msg` schemas, CDR) on the ROS 2 topics of [`crate::wire::ros2`].
+    ros2: bool,
 }
 
 fn stamp(ns: u64) -> Value {
@@ -146,6 +149,7 @@ impl Trace {
             case_name: String::new(),
             file: true,
             live: None,
+            ros2: false,
         })
     }
 
@@ -164,6 +168,7 @@ impl Trace {
             case_name: String::new(),
             file: false,
             live: Some((live, BTreeMap::new())),
+            ros2: false,
         }
     }
 
@@ -171,6 +176,14 @@ impl Trace {
     #[must_use]
     pub fn with_live(mut self, live: Option<Arc<LiveView>>) -> Self {
         self.live = live.map(|live| (live, BTreeMap::new()));
+        self
+    }
+
+    /// The same trace, also holding every camera, arm, perception and intent message as ROS 2
+    /// data (`ros2msg` schemas, CDR) for ROS tools and Foxglove's ROS panels.
+    #[must_use]
+    pub fn with_ros2(mut self, on: bool) -> Self {
+        self.ros2 = on;
         self
     }
 
@@ -214,25 +227,109 @@ impl Trace {
         if let Some(id) = self.channels.get(topic) {
             return Ok(*id);
         }
+        let text = resolved_schema(schema, schema_text);
+        self.add_channel(topic, schema, ("jsonschema", &text), "json")
+    }
+
+    /// Declares `topic` with its schema (`name`, `(encoding, text)`, added once per name) and
+    /// its messages' encoding.
+    fn add_channel(
+        &mut self,
+        topic: &str,
+        name: &str,
+        (schema_encoding, text): (&str, &str),
+        message_encoding: &str,
+    ) -> Result<u16> {
         let path = self.path.clone();
-        let known = self.schemas.get(schema).copied();
+        let known = self.schemas.get(name).copied();
         let writer = self.writer()?;
         let schema_id = match known {
             Some(id) => id,
-            None => {
-                let text = resolved_schema(schema, schema_text);
-                writer
-                    .add_schema(schema, "jsonschema", text.as_bytes())
-                    .map_err(|e| mcap_error(&path, "adding a schema", e))?
-            }
+            None => writer
+                .add_schema(name, schema_encoding, text.as_bytes())
+                .map_err(|e| mcap_error(&path, "adding a schema", e))?,
         };
-        self.schemas.insert(schema.to_owned(), schema_id);
+        self.schemas.insert(name.to_owned(), schema_id);
         let id = self
             .writer()?
-            .add_channel(schema_id, topic, "json", &BTreeMap::new())
+            .add_channel(schema_id, topic, message_encoding, &BTreeMap::new())
             .map_err(|e| mcap_error(&path, "adding a channel", e))?;
         self.channels.insert(topic.to_owned(), id);
         Ok(id)
+    }
+
+    /// Writes `message` as ROS 2 data on `topic` (with [`Self::with_ros2`], to a file).
+    fn write_ros2<T: serde::Serialize>(
+        &mut self,
+        topic: &crate::wire::ros2::RosTopic,
+        time_ns: u64,
+        message: &T,
+    ) -> Result<()> {
+        if !(self.ros2 && self.file) {
+            return Ok(());
+        }
+        let data = crate::wire::ros2::encode(topic.name, message)?;
+        let channel_id = match self.channels.get(topic.name) {
+            Some(id) => *id,
+            None => {
+                let text =
+                    crate::wire::ros2::msgs::ros2msg_schema(topic.type_name).unwrap_or_default();
+                self.add_channel(topic.name, topic.type_name, ("ros2msg", &text), "cdr")?
+            }
+        };
+        self.last_ns = Some(self.last_ns.map_or(time_ns, |last| last.max(time_ns)));
+        self.sequence += 1;
+        let header = mcap::records::MessageHeader {
+            channel_id,
+            sequence: self.sequence,
+            log_time: time_ns,
+            publish_time: time_ns,
+        };
+        let path = self.path.clone();
+        self.writer()?
+            .write_to_known_channel(&header, &data)
+            .map_err(|e| mcap_error(&path, &format!("writing {}", topic.name), e))
+    }
+
+    /// The ROS 2 messages of one bus message (with [`Self::with_ros2`]).
+    fn record_ros2(&mut self, topic: &str, payload: &[u8], time_ns: u64) -> Result<()> {
+        use crate::wire::ros2;
+        use crate::wire::topics::{ARM_STATE, CAMERA_INFO, INTENT_STATE, PERCEPTION_PEOPLE};
+        if !(self.ros2 && self.file) {
+            return Ok(());
+        }
+        match topic {
+            CAMERA_INFO => {
+                let info: CameraInfo = json_of(topic, payload)?;
+                self.write_ros2(
+                    &ros2::CAMERA_INFO,
+                    time_ns,
+                    &ros2::camera_info(time_ns, &info),
+                )
+            }
+            ARM_STATE => {
+                let arm: crate::wire::topics::ArmState = json_of(topic, payload)?;
+                self.write_ros2(
+                    &ros2::JOINT_STATES,
+                    time_ns,
+                    &ros2::joint_state(time_ns, &arm),
+                )
+            }
+            PERCEPTION_PEOPLE => {
+                let people: crate::wire::topics::PeopleMessage = json_of(topic, payload)?;
+                self.write_ros2(&ros2::PEOPLE, time_ns, &ros2::people(time_ns, &people))?;
+                self.write_ros2(&ros2::FEATURES, time_ns, &ros2::features(&people))
+            }
+            INTENT_STATE => {
+                let intent: crate::wire::topics::IntentMessage = json_of(topic, payload)?;
+                self.write_ros2(
+                    &ros2::DECISIONS,
+                    time_ns,
+                    &ros2::decisions(time_ns, &intent),
+                )
+            }
+            _ => Ok(()),
+        }
     }
 
     fn write(
@@ -283,6 +380,10 @@ impl Trace {
 
     /// [`Self::record_image`] at a time on the timeline.
     fn write_image(&mut self, width: u32, height: u32, rgb: &[u8], time_ns: u64) -> Result<()> {
+        if self.ros2 && self.file {
+            let image = crate::wire::ros2::image(time_ns, width, height, rgb);
+            self.write_ros2(&crate::wire::ros2::IMAGE, time_ns, &image)?;
+        }
         let message = raw_image_json(width, height, rgb, time_ns);
         self.write(
             "/camera/image",
@@ -302,6 +403,7 @@ impl Trace {
             return self.begin_case(&case, payload);
         }
         let time_ns = self.case_start_ns.saturating_add(time_ns);
+        self.record_ros2(topic, payload, time_ns)?;
         match topic {
             crate::wire::topics::CAMERA_IMAGE => {
                 let (header, rgb) = crate::wire::topics::decode_frame(payload)?;

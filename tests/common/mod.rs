@@ -104,3 +104,119 @@ pub fn read_report(
     });
     serde_json::from_slice(&text).unwrap()
 }
+
+/// The report with what may differ between two runs of the same scores nulled: wall-clock
+/// figures, the run's provenance (the model's name, which node ran where).
+pub fn comparable(mut report: serde_json::Value) -> serde_json::Value {
+    for scenario in report["scenarios"].as_array_mut().unwrap() {
+        for key in [
+            "wall_s",
+            "loop_wall_s",
+            "median_compute_ms",
+            "trace",
+            "traces",
+        ] {
+            scenario[key] = serde_json::Value::Null;
+        }
+        for person in scenario["people"].as_array_mut().unwrap() {
+            person["onset_latency_with_compute_ms"] = serde_json::Value::Null;
+        }
+    }
+    for key in ["median_compute_ms", "median_onset_latency_with_compute_ms"] {
+        report["summary"][key] = serde_json::Value::Null;
+    }
+    report["provenance"] = serde_json::Value::Null;
+    report["model"] = serde_json::Value::Null;
+    report
+}
+
+/// Whether two JSON values are equal, numbers to within `tolerance`; the first difference.
+pub fn difference(
+    a: &serde_json::Value,
+    b: &serde_json::Value,
+    at: &str,
+    tolerance: f64,
+) -> Option<String> {
+    match (a, b) {
+        (serde_json::Value::Number(x), serde_json::Value::Number(y)) => {
+            let (x, y) = (x.as_f64().unwrap(), y.as_f64().unwrap());
+            ((x - y).abs() > tolerance).then(|| format!("{at}: {x} vs {y}"))
+        }
+        (serde_json::Value::Array(x), serde_json::Value::Array(y)) if x.len() == y.len() => x
+            .iter()
+            .zip(y)
+            .enumerate()
+            .find_map(|(i, (x, y))| difference(x, y, &format!("{at}[{i}]"), tolerance)),
+        (serde_json::Value::Object(x), serde_json::Value::Object(y)) if x.len() == y.len() => {
+            x.iter().find_map(|(k, v)| {
+                y.get(k).map_or_else(
+                    || Some(format!("{at}.{k}: missing")),
+                    |w| difference(v, w, &format!("{at}.{k}"), tolerance),
+                )
+            })
+        }
+        _ => (a != b).then(|| format!("{at}: {a} vs {b}")),
+    }
+}
+
+/// Every frame's intent state of a trace: (case, frame, track, probability, run, decided,
+/// first decision).
+pub type Decisions = Vec<(String, u64, u32, Option<f64>, usize, bool, bool)>;
+
+pub fn decisions(trace: &std::path::Path) -> Decisions {
+    let (cases, _) = hri_bench::wire::trace::read_trace_without_images(trace).unwrap();
+    cases
+        .iter()
+        .flat_map(|case| {
+            case.intent.values().flat_map(move |message| {
+                message.tracks.iter().map(move |t| {
+                    (
+                        case.case.name.clone(),
+                        message.frame,
+                        t.track_id,
+                        t.probability,
+                        t.run,
+                        t.decided,
+                        t.first_decision,
+                    )
+                })
+            })
+        })
+        .collect()
+}
+
+/// Two runs of the same suite score alike: every verdict, reason, decision and latency equal,
+/// every report figure within 1e-4 (a probability-derived figure, AUROC, may move by rounding),
+/// and every frame's decision state equal with its probability within `tolerance`. Each run is
+/// its `report.json` and its trace.
+pub fn assert_same_scores(
+    (reference, reference_trace): (serde_json::Value, &std::path::Path),
+    (other, other_trace): (serde_json::Value, &std::path::Path),
+    tolerance: f64,
+) {
+    let (reference, other) = (comparable(reference), comparable(other));
+    let scenarios = reference["scenarios"].as_array().unwrap();
+    assert!(!scenarios.is_empty(), "{reference}");
+    for (r, o) in scenarios.iter().zip(other["scenarios"].as_array().unwrap()) {
+        for key in ["name", "passed", "reasons", "frames"] {
+            assert_eq!(r[key], o[key], "{key}: {r} vs {o}");
+        }
+    }
+    if let Some(difference) = difference(&reference, &other, "report", 1e-4) {
+        panic!("the reports differ: {difference}");
+    }
+    let (reference, other) = (decisions(reference_trace), decisions(other_trace));
+    assert_eq!(reference.len(), other.len());
+    assert!(
+        reference.iter().any(|d| d.3.is_some()),
+        "no frame had a probability: nothing was compared"
+    );
+    for (r, o) in reference.iter().zip(&other) {
+        assert_eq!((&r.0, r.1, r.2), (&o.0, o.1, o.2));
+        assert_eq!((r.4, r.5, r.6), (o.4, o.5, o.6), "{r:?} vs {o:?}");
+        match (r.3, o.3) {
+            (Some(a), Some(b)) => assert!((a - b).abs() <= tolerance, "{r:?} {o:?}"),
+            (a, b) => assert_eq!(a, b, "{r:?} vs {o:?}"),
+        }
+    }
+}

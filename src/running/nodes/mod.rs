@@ -13,6 +13,7 @@
 mod arm;
 mod intent;
 mod perception;
+mod ros2;
 
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -24,6 +25,7 @@ use zenoh::Wait;
 pub use arm::{ArmConfig, ArmController, spawn_arm};
 pub use intent::{IntentTask, spawn_intent};
 pub use perception::{PerceptionTask, spawn_perception};
+pub use ros2::{DEFAULT_ROUTER, Outgoing, Ros2Bridge, Ros2Options, spawn_ros2_bridge};
 
 use crate::error::{Error, Result};
 use crate::running::timeline::{Point, Timeline};
