@@ -32,6 +32,9 @@ pub enum BenchCommand {
     /// Closed loop: lockstep real-time factor with full perception, oracle real-time factor,
     /// Zenoh frame latency on loopback, memory over a 100-scenario oracle run.
     Scenario(ScenarioBenchArgs),
+    /// How the emotion network reads the rendered faces: a 7 × 7 confusion matrix of the
+    /// sim's expressions at 1, 2 and 3 m (full perception on every frame).
+    Emotion(EmotionBenchArgs),
     /// Memory over a long run in one process: oracle cases through the intent node's logic and
     /// full-perception cases through every node, RSS after each case, growth per 100 cases.
     Soak(SoakArgs),
@@ -65,6 +68,22 @@ pub struct PhysicsArgs {
     #[arg(long, default_value_t = 240.0)]
     rate: f64,
     /// Print JSON instead of text.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(Debug, Args)]
+pub struct EmotionBenchArgs {
+    /// Camera-to-face distances, m.
+    #[arg(long, value_delimiter = ',', default_value = "1,2,3")]
+    distances: Vec<f64>,
+    /// People (varied bodies, skins, head turns) per expression and distance.
+    #[arg(long, default_value_t = 6)]
+    people: usize,
+    /// Frames read per person.
+    #[arg(long, default_value_t = 8)]
+    frames: usize,
+    /// Print JSON.
     #[arg(long)]
     json: bool,
 }
@@ -180,7 +199,53 @@ pub fn run(command: BenchCommand) -> anyhow::Result<()> {
         BenchCommand::Perception(args) => perception(&args),
         BenchCommand::Scenario(args) => scenario(&args),
         BenchCommand::Soak(args) => soak(&args),
+        BenchCommand::Emotion(args) => emotion(&args),
     }
+}
+
+fn emotion(args: &EmotionBenchArgs) -> anyhow::Result<()> {
+    use hri_bench::tools::bench::emotion::{self, EmotionBenchOptions};
+    let options = EmotionBenchOptions {
+        distances: args.distances.clone(),
+        people: args.people,
+        frames: args.frames,
+        ..EmotionBenchOptions::default()
+    };
+    let assets = hri_sim::human::HumanAssets::load(&hri_bench::paths::asset_dir())?;
+    let config = hri_bench::running::quantized::config_with_progress(Precision::Fp32)?;
+    let scratch = std::env::temp_dir().join(format!("hri-bench-emotion-{}", std::process::id()));
+    let report = measured("faces read", args.json, |bar| {
+        bar.set_length(emotion::case_count(&options));
+        emotion::run(&options, &assets, &config, &scratch, bar)
+    });
+    let _ = std::fs::remove_dir_all(&scratch);
+    let Some(report) = report? else {
+        return Ok(());
+    };
+    println!(
+        "emotion benchmark: the top class of each rendered expression, {} frames per row",
+        report.frames_per_expression
+    );
+    for matrix in &report.matrices {
+        println!(
+            "\n{:<9}{}",
+            format!("{} m", matrix.distance_m),
+            matrix
+                .read_as
+                .iter()
+                .map(|c| format!("{c:>9}"))
+                .collect::<String>()
+        );
+        for (row, counts) in matrix.counts.iter().enumerate() {
+            println!(
+                "{:<9}{}   recall {:.2}",
+                matrix.rendered[row],
+                counts.iter().map(|c| format!("{c:>9}")).collect::<String>(),
+                matrix.recall[row]
+            );
+        }
+    }
+    Ok(())
 }
 
 fn physics(args: &PhysicsArgs) -> anyhow::Result<()> {

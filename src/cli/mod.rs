@@ -5,6 +5,7 @@ mod bench;
 mod check;
 mod compare;
 mod dataset;
+mod generate;
 mod intent;
 mod node;
 mod perceive;
@@ -68,6 +69,9 @@ enum Command {
     /// Sweep τ × k_run over a suite's recorded probabilities: trade-offs, Pareto front, plots,
     /// and a recommended detector config.
     Tune(tune::TuneArgs),
+    /// Sample whole cases from the behaviour grammar (intending and not, 1–4 people, cues
+    /// drawn alike for both), each a concrete scenario file `run` accepts.
+    Generate(generate::GenerateArgs),
     /// Export per-frame features and labels of a suite (oracle mode: truth + noise).
     Dataset(dataset::DatasetArgs),
     /// Run one node (perception, intent, arm) as its own process on a runner's bus.
@@ -110,6 +114,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Test(args) => run::test(&args),
         Command::Demo(args) => run::demo(&args),
         Command::Dataset(args) => dataset::run(&args),
+        Command::Generate(args) => generate::run(&args),
         Command::Record(args) => run::record(&args),
         Command::Check(args) => check::run(&args),
         Command::Merge(args) => run::merge(&args),

@@ -2,9 +2,10 @@
 //! ([`physics`]), render frames/s vs pyrender ([`render`]), intent training and streaming vs
 //! PyTorch (`intent`, in a build with the `reference-engines` feature), perception stages vs Python's onnxruntime ([`perception`]), and the
 //! closed loop's real-time factors, bus latency and memory ([`scenario`]), and memory over a long
-//! soak ([`soak`]). Ratios come from one
+//! soak ([`soak`]); and how the emotion network reads the rendered faces ([`emotion`]). Ratios come from one
 //! run; nothing here asserts a time.
 
+pub mod emotion;
 #[cfg(feature = "reference-engines")]
 pub mod intent;
 pub mod perception;
