@@ -8,7 +8,7 @@
 
 mod common;
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
@@ -36,32 +36,6 @@ fn client(args: &[&str]) -> Command {
     command
 }
 
-/// A suite of an approach and a person who passes by looking at the robot.
-fn write_suite(dir: &Path) -> PathBuf {
-    let suite = dir.join("suite");
-    std::fs::create_dir_all(&suite).unwrap();
-    std::fs::write(
-        suite.join("approach.toml"),
-        common::walk_up("py-approach", 3, 4.5, 0.4),
-    )
-    .unwrap();
-    std::fs::write(
-        suite.join("pass.toml"),
-        r#"name = "py-pass"
-seed = 4
-duration = 3.0
-[[person]]
-start = { x = 3.5, y = 1.8, heading = -90 }
-[[person.action]]
-look = { at = "robot" }
-[[person.action]]
-walk = { to = [[3.5, -1.8]], speed = 1.2 }
-"#,
-    )
-    .unwrap();
-    suite
-}
-
 fn run(args: &[&str]) -> Output {
     Command::new(binary())
         .args(args)
@@ -73,7 +47,7 @@ fn run(args: &[&str]) -> Output {
 #[test]
 fn a_python_intent_node_scores_as_the_rust_node_in_lockstep() {
     let dir = out_dir("lockstep");
-    let suite = write_suite(&dir);
+    let suite = common::approach_and_pass_suite(&dir, "py");
     let onnx = dir.join("default-intent.onnx");
     let exported = run(&["intent", "export", "--out", onnx.to_str().unwrap()]);
     common::assert_succeeded(&exported);

@@ -12,7 +12,7 @@
 mod common;
 
 use std::io::{BufRead, BufReader};
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
@@ -33,36 +33,10 @@ fn run(args: &[&str]) -> Output {
         .unwrap()
 }
 
-/// An approach and a person who passes by looking at the robot.
-fn write_suite(dir: &Path) -> PathBuf {
-    let suite = dir.join("suite");
-    std::fs::create_dir_all(&suite).unwrap();
-    std::fs::write(
-        suite.join("approach.toml"),
-        common::walk_up("ros-approach", 3, 4.5, 0.4),
-    )
-    .unwrap();
-    std::fs::write(
-        suite.join("pass.toml"),
-        r#"name = "ros-pass"
-seed = 4
-duration = 3.0
-[[person]]
-start = { x = 3.5, y = 1.8, heading = -90 }
-[[person.action]]
-look = { at = "robot" }
-[[person.action]]
-walk = { to = [[3.5, -1.8]], speed = 1.2 }
-"#,
-    )
-    .unwrap();
-    suite
-}
-
 #[test]
 fn a_ros2_node_on_rmw_zenoh_joins_and_scores_as_the_rust_node() {
     let dir = common::out_dir("ros2", "lockstep");
-    let suite = write_suite(&dir);
+    let suite = common::approach_and_pass_suite(&dir, "ros");
     let onnx = dir.join("default-intent.onnx");
     common::assert_succeeded(&run(&["intent", "export", "--out", onnx.to_str().unwrap()]));
 

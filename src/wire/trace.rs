@@ -278,6 +278,17 @@ impl Trace {
             }
         };
         self.last_ns = Some(self.last_ns.map_or(time_ns, |last| last.max(time_ns)));
+        self.write_message(channel_id, topic.name, time_ns, &data)
+    }
+
+    /// Writes one message on a declared channel at `time_ns` (log and publish time).
+    fn write_message(
+        &mut self,
+        channel_id: u16,
+        topic: &str,
+        time_ns: u64,
+        data: &[u8],
+    ) -> Result<()> {
         self.sequence += 1;
         let header = mcap::records::MessageHeader {
             channel_id,
@@ -287,8 +298,8 @@ impl Trace {
         };
         let path = self.path.clone();
         self.writer()?
-            .write_to_known_channel(&header, &data)
-            .map_err(|e| mcap_error(&path, &format!("writing {}", topic.name), e))
+            .write_to_known_channel(&header, data)
+            .map_err(|e| mcap_error(&path, &format!("writing {topic}"), e))
     }
 
     /// The ROS 2 messages of one bus message (with [`Self::with_ros2`]).
@@ -351,17 +362,7 @@ impl Trace {
             return Ok(());
         }
         let channel_id = self.channel(topic, schema, schema_text)?;
-        self.sequence += 1;
-        let header = mcap::records::MessageHeader {
-            channel_id,
-            sequence: self.sequence,
-            log_time: time_ns,
-            publish_time: time_ns,
-        };
-        let path = self.path.clone();
-        self.writer()?
-            .write_to_known_channel(&header, data)
-            .map_err(|e| mcap_error(&path, &format!("writing {topic}"), e))
+        self.write_message(channel_id, topic, time_ns, data)
     }
 
     /// Records a camera frame (RGB8 rows of `width × height`) at sim time `time_ns`, as

@@ -220,3 +220,32 @@ pub fn assert_same_scores(
         }
     }
 }
+
+/// A suite of two cases in `dir/suite`: `<prefix>-approach` walks up to the robot,
+/// `<prefix>-pass` passes by looking at it.
+pub fn approach_and_pass_suite(dir: &std::path::Path, prefix: &str) -> std::path::PathBuf {
+    let suite = dir.join("suite");
+    std::fs::create_dir_all(&suite).unwrap();
+    std::fs::write(
+        suite.join("approach.toml"),
+        walk_up(&format!("{prefix}-approach"), 3, 4.5, 0.4),
+    )
+    .unwrap();
+    std::fs::write(
+        suite.join("pass.toml"),
+        format!(
+            r#"name = "{prefix}-pass"
+seed = 4
+duration = 3.0
+[[person]]
+start = {{ x = 3.5, y = 1.8, heading = -90 }}
+[[person.action]]
+look = {{ at = "robot" }}
+[[person.action]]
+walk = {{ to = [[3.5, -1.8]], speed = 1.2 }}
+"#
+        ),
+    )
+    .unwrap();
+    suite
+}
