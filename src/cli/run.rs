@@ -145,6 +145,12 @@ pub struct RunOptions {
     /// change, the wall-clock fields do).
     #[arg(long, default_value_t = 1)]
     jobs: usize,
+    /// Camera faults in every case, seeded by its seed, e.g.
+    /// `drop=0.05,burst=3,freeze=0.02,black=0.01,flicker=0.3` (shares of frames; burst: mean
+    /// length of a run of dropped frames; flicker: brightness gain amplitude). Each case's
+    /// report lists the frames hit.
+    #[arg(long, value_name = "SPEC")]
+    faults: Option<String>,
     /// A ROS 2 node on rmw_zenoh decides instead of the intent node: the bench publishes its
     /// camera, joints and perception as ROS 2 topics and reads /hri_bench/intent/decisions
     /// (docs/ros2.md).
@@ -334,6 +340,9 @@ impl RunOptions {
         options.run_id.clone_from(&self.run_id);
         options.jobs = self.jobs;
         options.case_lines = true;
+        if let Some(spec) = &self.faults {
+            options.faults = hri_bench::running::faults::FaultSpec::parse(spec)?;
+        }
         if self.ros2 {
             options.ros2 = Some(hri_bench::running::nodes::Ros2Options {
                 domain: hri_bench::wire::ros2::domain_from(self.ros2_domain)?,

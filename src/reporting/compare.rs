@@ -585,6 +585,7 @@ mod tests {
             trace: None,
             contact_sheet: None,
             traces: Vec::new(),
+            faults: None,
             rows: Vec::new(),
         }
     }

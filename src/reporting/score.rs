@@ -233,6 +233,21 @@ pub struct PersonFrames {
     pub times: Vec<f64>,
 }
 
+/// What was injected into one case: the spec and the frames each fault hit.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct InjectedFaults {
+    /// The spec, as `--faults` takes it (`running::faults`).
+    pub spec: String,
+    /// Frames dropped.
+    pub dropped: Vec<u64>,
+    /// Frames frozen.
+    pub frozen: Vec<u64>,
+    /// Frames black.
+    pub black: Vec<u64>,
+    /// Frames whose brightness flickered.
+    pub flickered: usize,
+}
+
 /// Score of one scenario case.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ScenarioScore {
@@ -277,6 +292,9 @@ pub struct ScenarioScore {
     /// Per person, their frames for the suite metrics.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub traces: Vec<PersonFrames>,
+    /// The camera faults injected into this case (`--faults`), frame by frame.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub faults: Option<InjectedFaults>,
     /// Perception features of the tracks matched to each person, with the person's label.
     #[serde(skip)]
     pub rows: Vec<ExportRow>,
@@ -390,6 +408,7 @@ pub fn score_case(
         trace: None,
         contact_sheet: None,
         traces,
+        faults: None,
         rows: feature_rows(frames, &owners),
     }
 }

@@ -26,6 +26,7 @@ use zenoh::Wait;
 
 use crate::error::{Error, Result};
 use crate::reporting::score::{FrameRecord, ScenarioScore, score_case};
+use crate::running::faults::{self, FaultSpec, FrameFault};
 use crate::running::nodes::{NODE_NAMES, RUNNER as PARTICIPANT, Subscriber};
 use crate::wire::topics::{
     self, ARM_COMMAND, ARM_STATE, ArmCommand, ArmState, CAMERA_IMAGE, CAMERA_INFO, CameraInfo,
@@ -77,6 +78,8 @@ pub struct Runner {
     check_response: bool,
     /// Nodes run by other processes: while they have not answered, the runner says so.
     external: Vec<String>,
+    /// Camera faults injected into every case (default none).
+    faults: FaultSpec,
 }
 
 /// Result of one case.
@@ -104,6 +107,12 @@ struct Answers {
     /// so `commands` alone cannot tell the end-of-case drain that the last frame's answer
     /// already came (it waited for it in vain, and the case failed on the drain's timeout).
     commanded: std::collections::BTreeSet<u64>,
+    /// Each frame's injected fault (empty: none).
+    faults: Vec<FrameFault>,
+    /// Frames dropped by a fault: nobody answers them.
+    dropped: std::collections::BTreeSet<u64>,
+    /// The last image delivered, for a frozen frame.
+    last_image: Option<Vec<u8>>,
 }
 
 impl Answers {
@@ -112,9 +121,10 @@ impl Answers {
     /// it to the intent node and to the runner one after the other, so on a loaded machine the
     /// intent and arm answers can overtake it (seen as a last frame without features).
     fn complete(&self, frame: u64) -> bool {
-        self.people.contains(&frame)
-            && self.intents.contains_key(&frame)
-            && self.commanded.contains(&frame)
+        self.dropped.contains(&frame)
+            || self.people.contains(&frame)
+                && self.intents.contains_key(&frame)
+                && self.commanded.contains(&frame)
     }
 }
 
@@ -146,7 +156,15 @@ impl Runner {
             timeline,
             check_response: true,
             external: Vec::new(),
+            faults: FaultSpec::default(),
         })
+    }
+
+    /// Injects `faults` into every case's camera frames, seeded by each case's seed.
+    #[must_use]
+    pub fn with_faults(mut self, faults: FaultSpec) -> Self {
+        self.faults = faults;
+        self
     }
 
     /// Names the nodes other processes run: the runner says once per case that it waits for
@@ -325,6 +343,9 @@ impl Runner {
         let period = world.frame_period();
         let mut records: Vec<FrameRecord> = Vec::with_capacity(frames as usize);
         let mut answers = Answers::default();
+        if !self.faults.is_none() {
+            answers.faults = self.faults.schedule(case.seed, frames);
+        }
         let wall_start = Instant::now();
         for k in 0..frames {
             if failure.is_some() {
@@ -371,6 +392,9 @@ impl Runner {
             *slot = world.into_renderer();
         }
         let mut score = score_case(case, &records, period, self.check_response);
+        if !self.faults.is_none() {
+            score.faults = Some(faults::injected(&self.faults, &answers.faults));
+        }
         score.wall_s = started.elapsed().as_secs_f64();
         score.loop_wall_s = loop_wall_s;
         if let Some(reason) = failure {
@@ -411,7 +435,7 @@ impl Runner {
                 serde_json::to_vec(&truth).map_err(|e| Error::bad_message(TRUTH_PEOPLE, e))?;
             trace.record(TRUTH_PEOPLE, &bytes, time_ns)?;
         }
-        self.publish_observation(k, &observation, world, trace.as_deref_mut())?;
+        self.publish_observation(k, &observation, world, answers, trace.as_deref_mut())?;
         self.mark(Point::ImagePublished, k);
         answers.published_at.insert(k, Instant::now());
         answers.frame_ns.insert(k, time_ns);
@@ -499,8 +523,17 @@ impl Runner {
         k: u64,
         observation: &Observation,
         world: &World,
+        answers: &mut Answers,
         mut trace: Option<&mut Trace>,
     ) -> Result<()> {
+        let fault = usize::try_from(k)
+            .ok()
+            .and_then(|i| answers.faults.get(i).copied())
+            .unwrap_or(FrameFault::Clean);
+        if fault == FrameFault::Dropped {
+            answers.dropped.insert(k);
+            return Ok(());
+        }
         let time_ns = (observation.time * 1e9).round() as u64;
         let pose = observation.camera.world_from_camera;
         let q = pose.rotation.coords;
@@ -559,11 +592,20 @@ impl Runner {
             width: image.width,
             height: image.height,
         };
-        self.put(CAMERA_IMAGE, topics::encode_frame(&header, &image.rgb))?;
+        // Without faults the rendered pixels go out as they are, uncopied.
+        let faulted = match fault {
+            FrameFault::Clean => None,
+            other => faults::apply(other, &image.rgb, answers.last_image.as_deref()),
+        };
+        let rgb = faulted.as_deref().unwrap_or(&image.rgb);
+        self.put(CAMERA_IMAGE, topics::encode_frame(&header, rgb))?;
         // Recorded once the frame is on its way, so that perception works while the trace
         // encodes it; nothing else is recorded in between, so the trace's order is the same.
         if let Some(trace) = trace {
-            trace.record_image(image.width, image.height, &image.rgb, time_ns)?;
+            trace.record_image(image.width, image.height, rgb, time_ns)?;
+        }
+        if !answers.faults.is_empty() {
+            answers.last_image = Some(rgb.to_vec());
         }
         Ok(())
     }

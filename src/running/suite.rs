@@ -85,6 +85,9 @@ pub struct SuiteOptions {
     /// the bench publishes its sensors and perception as ROS 2 topics and reads the decisions
     /// from one ([`crate::wire::ros2`]).
     pub ros2: Option<Ros2Options>,
+    /// Camera faults injected into every case's frames, seeded by its seed (`--faults`;
+    /// default none).
+    pub faults: crate::running::faults::FaultSpec,
     /// Say each case's verdict as it ends, one line (default false): above the progress bar
     /// on a terminal, on stderr without one, so that a CI log shows a long run going.
     pub case_lines: bool,
@@ -123,6 +126,7 @@ impl SuiteOptions {
             jobs: 1,
             timeline: None,
             ros2: None,
+            faults: crate::running::faults::FaultSpec::default(),
             case_lines: false,
         }
     }
@@ -412,6 +416,7 @@ fn run_shard_cases(
     )?
     // An arm told never to greet has no response to score; an external arm has its own.
     .scoring_the_response(options.arm.greet || !options.runs_here("arm"))
+    .with_faults(options.faults)
     .waiting_aloud_for(options.external.clone());
     let mut handles = Vec::new();
     let mut started = Ok(());

@@ -1,0 +1,77 @@
+//! `--faults`: camera faults injected into a run's frames are seeded by the case, listed in its
+//! report frame by frame, and change what the nodes see: a dropped frame is never delivered.
+
+#![allow(clippy::unwrap_used)] // a panic is how a test reports failure
+
+mod common;
+
+use std::process::{Command, Output};
+
+fn run(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_hri-bench"))
+        .args(args)
+        .current_dir(common::package_dir())
+        .output()
+        .unwrap()
+}
+
+const SPEC: &str = "drop=0.2,burst=2,freeze=0.1,black=0.05,flicker=0.3";
+
+#[test]
+fn faults_are_seeded_listed_and_dropped_frames_never_delivered() {
+    let dir = common::out_dir("faults", "run");
+    let scenario = dir.join("walk.toml");
+    std::fs::write(&scenario, common::walk_up("faulty-walk", 5, 4.0, 0.0)).unwrap();
+    let mut reports = Vec::new();
+    for attempt in ["a", "b"] {
+        let report = dir.join(attempt);
+        let trace = dir.join(format!("{attempt}.mcap"));
+        let output = run(&[
+            "run",
+            scenario.to_str().unwrap(),
+            "--faults",
+            SPEC,
+            "--report",
+            report.to_str().unwrap(),
+            "--record",
+            trace.to_str().unwrap(),
+            "--trace-clock",
+            "sim",
+        ]);
+        let json = common::read_report(&report, &output);
+        let case = &json["scenarios"][0];
+        let faults = &case["faults"];
+        let dropped = faults["dropped"].as_array().unwrap().len() as u64;
+        assert!(dropped > 0, "{faults}");
+        assert!(!faults["frozen"].as_array().unwrap().is_empty(), "{faults}");
+        assert_eq!(
+            faults["spec"].as_str().unwrap(),
+            "drop=0.2,burst=2,freeze=0.1,black=0.05,flicker=0.3"
+        );
+        // Every frame is run and scored, but the dropped ones never reach a node.
+        let frames = case["frames"].as_u64().unwrap();
+        let check = hri_bench::wire::trace::check_trace(&trace).unwrap();
+        assert_eq!(check.frames as u64, frames - dropped, "{faults}");
+        reports.push(common::comparable(json));
+    }
+    assert_eq!(
+        reports[0], reports[1],
+        "the same seed gave other faults or scores"
+    );
+}
+
+#[test]
+fn a_bad_fault_spec_is_refused_by_name() {
+    let output = run(&[
+        "run",
+        "scenarios/suites/library/direct-approach.toml",
+        "--faults",
+        "smoke=0.1",
+    ]);
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(!output.status.success(), "{stderr}");
+    assert!(
+        stderr.contains("--faults smoke=0.1") && stderr.contains("unknown fault"),
+        "{stderr}"
+    );
+}
