@@ -5,15 +5,7 @@
 
 mod common;
 
-use std::process::{Command, Output};
-
-fn run(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_hri-bench"))
-        .args(args)
-        .current_dir(common::package_dir())
-        .output()
-        .unwrap()
-}
+use common::hri_bench as run;
 
 const SPEC: &str = "drop=0.2,burst=2,freeze=0.1,black=0.05,flicker=0.3";
 

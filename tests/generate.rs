@@ -6,15 +6,8 @@
 mod common;
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
 
-fn run(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_hri-bench"))
-        .args(args)
-        .current_dir(common::package_dir())
-        .output()
-        .unwrap()
-}
+use common::hri_bench as run;
 
 fn scenario_files(dir: &Path) -> Vec<PathBuf> {
     let mut files: Vec<PathBuf> = std::fs::read_dir(dir)

@@ -9,10 +9,10 @@
 mod common;
 
 use std::path::PathBuf;
-use std::process::{Command, Output, Stdio};
+use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-use common::{package_dir, runtime_python as python};
+use common::{hri_bench as run, package_dir, runtime_python as python};
 
 /// The exported graph on ONNX Runtime and the hand-written GRU differ by f32 rounding.
 const PROBABILITY_TOLERANCE: f64 = 1e-5;
@@ -36,14 +36,6 @@ fn client(args: &[&str]) -> Command {
     command
 }
 
-fn run(args: &[&str]) -> Output {
-    Command::new(binary())
-        .args(args)
-        .current_dir(package_dir())
-        .output()
-        .unwrap()
-}
-
 #[test]
 fn a_python_intent_node_scores_as_the_rust_node_in_lockstep() {
     let dir = out_dir("lockstep");
@@ -58,19 +50,7 @@ fn a_python_intent_node_scores_as_the_rust_node_in_lockstep() {
     );
 
     // The Rust intent node on the pinned model (the hand-written GRU), in this process.
-    let rust_report = dir.join("rust");
-    let rust_trace = dir.join("rust.mcap");
-    let rust = run(&[
-        "run",
-        suite.to_str().unwrap(),
-        "--report",
-        rust_report.to_str().unwrap(),
-        "--record",
-        rust_trace.to_str().unwrap(),
-        "--trace-clock",
-        "sim",
-    ]);
-    let rust_json = common::read_report(&rust_report, &rust);
+    let (rust_code, rust_json, rust_trace) = common::reference_run(&suite, &dir);
 
     // The same suite with the Python client as the external intent node.
     let endpoint = common::free_endpoint();
@@ -119,7 +99,7 @@ fn a_python_intent_node_scores_as_the_rust_node_in_lockstep() {
         node_status.is_some_and(|s| s.success()),
         "the Python node did not end cleanly on the runner's stop: {node_said}"
     );
-    assert_eq!(rust.status.code(), output.status.code(), "{node_said}");
+    assert_eq!(rust_code, output.status.code(), "{node_said}");
 
     common::assert_same_scores(
         (rust_json, &rust_trace),

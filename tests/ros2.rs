@@ -12,26 +12,13 @@
 mod common;
 
 use std::io::{BufRead, BufReader};
-use std::path::PathBuf;
-use std::process::{Command, Output, Stdio};
+use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-use common::{package_dir, runtime_python as python};
+use common::{hri_bench as run, package_dir, runtime_python as python};
 
 /// The exported graph on ONNX Runtime and the hand-written GRU differ by f32 rounding.
 const PROBABILITY_TOLERANCE: f64 = 1e-5;
-
-fn binary() -> PathBuf {
-    PathBuf::from(env!("CARGO_BIN_EXE_hri-bench"))
-}
-
-fn run(args: &[&str]) -> Output {
-    Command::new(binary())
-        .args(args)
-        .current_dir(package_dir())
-        .output()
-        .unwrap()
-}
 
 #[test]
 fn a_ros2_node_on_rmw_zenoh_joins_and_scores_as_the_rust_node() {
@@ -40,19 +27,7 @@ fn a_ros2_node_on_rmw_zenoh_joins_and_scores_as_the_rust_node() {
     let onnx = dir.join("default-intent.onnx");
     common::assert_succeeded(&run(&["intent", "export", "--out", onnx.to_str().unwrap()]));
 
-    let rust_report = dir.join("rust");
-    let rust_trace = dir.join("rust.mcap");
-    let rust = run(&[
-        "run",
-        suite.to_str().unwrap(),
-        "--report",
-        rust_report.to_str().unwrap(),
-        "--record",
-        rust_trace.to_str().unwrap(),
-        "--trace-clock",
-        "sim",
-    ]);
-    let rust_json = common::read_report(&rust_report, &rust);
+    let (rust_code, rust_json, rust_trace) = common::reference_run(&suite, &dir);
 
     // The ROS 2 side: rmw_zenohd and the detector, up before the bench.
     let router = common::free_endpoint();
@@ -147,7 +122,7 @@ fn a_ros2_node_on_rmw_zenoh_joins_and_scores_as_the_rust_node() {
     }
     assert_eq!(counts["/hri_bench/reset"].as_u64(), Some(2), "{seen:#}");
     assert_eq!(seen["decisions_sent"].as_u64(), Some(frames));
-    assert_eq!(rust.status.code(), ros.status.code());
+    assert_eq!(rust_code, ros.status.code());
 
     // The trace's ROS 2 channels read as ROS tools read them: one message per frame on each.
     let read = Command::new(python())

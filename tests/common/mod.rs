@@ -249,3 +249,34 @@ walk = {{ to = [[3.5, -1.8]], speed = 1.2 }}
     .unwrap();
     suite
 }
+
+/// Runs the bench's binary with `args` from the package folder.
+pub fn hri_bench(args: &[&str]) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_hri-bench"))
+        .args(args)
+        .current_dir(package_dir())
+        .output()
+        .unwrap()
+}
+
+/// The reference run of `suite`: the bench's own intent node on the pinned model, in the
+/// runner's process, with its report and trace (sim clock) in `dir/rust` and `dir/rust.mcap`;
+/// returns the exit code, the parsed report and the trace's path.
+pub fn reference_run(
+    suite: &std::path::Path,
+    dir: &std::path::Path,
+) -> (Option<i32>, serde_json::Value, std::path::PathBuf) {
+    let (report, trace) = (dir.join("rust"), dir.join("rust.mcap"));
+    let output = hri_bench(&[
+        "run",
+        suite.to_str().unwrap(),
+        "--report",
+        report.to_str().unwrap(),
+        "--record",
+        trace.to_str().unwrap(),
+        "--trace-clock",
+        "sim",
+    ]);
+    let json = read_report(&report, &output);
+    (output.status.code(), json, trace)
+}
