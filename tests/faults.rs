@@ -44,6 +44,13 @@ fn faults_are_seeded_listed_and_dropped_frames_never_delivered() {
         let frames = case["frames"].as_u64().unwrap();
         let check = hri_bench::wire::trace::check_trace(&trace).unwrap();
         assert_eq!(check.frames as u64, frames - dropped, "{faults}");
+        let markdown = std::fs::read_to_string(report.join("report.md")).unwrap();
+        assert!(
+            markdown.contains(
+                "(faults `drop=0.2,burst=2,freeze=0.1,black=0.05,flicker=0.3`): dropped frames "
+            ),
+            "{markdown}"
+        );
         reports.push(common::comparable(json));
     }
     assert_eq!(

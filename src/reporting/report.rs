@@ -577,6 +577,29 @@ impl Report {
                 scenario.warnings.join("; ")
             );
         }
+        for scenario in &self.scenarios {
+            if let Some(faults) = &scenario.faults {
+                let frames = |list: &[u64]| {
+                    let shown: Vec<String> = list.iter().take(12).map(u64::to_string).collect();
+                    let more = list.len().saturating_sub(12);
+                    match (list.len(), more) {
+                        (0, _) => "none".to_owned(),
+                        (_, 0) => shown.join(", "),
+                        _ => format!("{} and {more} more", shown.join(", ")),
+                    }
+                };
+                let _ = writeln!(
+                    out,
+                    "- {} (faults `{}`): dropped frames {}; frozen {}; black {}; {} flickered",
+                    scenario.name,
+                    faults.spec,
+                    frames(&faults.dropped),
+                    frames(&faults.frozen),
+                    frames(&faults.black),
+                    faults.flickered
+                );
+            }
+        }
         if !self.not_run.is_empty() {
             let _ = writeln!(
                 out,
