@@ -10,7 +10,6 @@ mod common;
 
 use std::path::PathBuf;
 use std::process::{Command, Stdio};
-use std::time::{Duration, Instant};
 
 use common::{hri_bench as run, package_dir, runtime_python as python};
 
@@ -82,17 +81,7 @@ fn a_python_intent_node_scores_as_the_rust_node_in_lockstep() {
     .unwrap();
     let output = runner.wait_with_output().unwrap();
     // The runner's stop ends the node.
-    let started = Instant::now();
-    let node_status = loop {
-        if let Some(status) = node.try_wait().unwrap() {
-            break Some(status);
-        }
-        if started.elapsed() > Duration::from_secs(20) {
-            let _ = node.kill();
-            break None;
-        }
-        std::thread::sleep(Duration::from_millis(100));
-    };
+    let node_status = common::wait_or_kill(&mut node, 20);
     let python_json = common::read_report(&python_report, &output);
     let node_said = std::fs::read_to_string(dir.join("node.stderr")).unwrap();
     assert!(

@@ -13,7 +13,6 @@ mod common;
 
 use std::io::{BufRead, BufReader};
 use std::process::{Command, Stdio};
-use std::time::{Duration, Instant};
 
 use common::{hri_bench as run, package_dir, runtime_python as python};
 
@@ -73,17 +72,7 @@ fn a_ros2_node_on_rmw_zenoh_joins_and_scores_as_the_rust_node() {
         "60",
     ]);
     // The bench's leaving ends the node.
-    let started = Instant::now();
-    let status = loop {
-        if let Some(status) = node.try_wait().unwrap() {
-            break Some(status);
-        }
-        if started.elapsed() > Duration::from_secs(30) {
-            let _ = node.kill();
-            break None;
-        }
-        std::thread::sleep(Duration::from_millis(100));
-    };
+    let status = common::wait_or_kill(&mut node, 30);
     let ros_json = common::read_report(&ros_report, &ros);
     let node_said = std::fs::read_to_string(dir.join("ros-node.stderr")).unwrap();
     let seen: serde_json::Value = serde_json::from_slice(

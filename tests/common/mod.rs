@@ -280,3 +280,22 @@ pub fn reference_run(
     let json = read_report(&report, &output);
     (output.status.code(), json, trace)
 }
+
+/// Waits up to `seconds` for `child` to exit by itself; kills it past that and returns `None`.
+pub fn wait_or_kill(
+    child: &mut std::process::Child,
+    seconds: u64,
+) -> Option<std::process::ExitStatus> {
+    let started = std::time::Instant::now();
+    loop {
+        if let Some(status) = child.try_wait().unwrap() {
+            return Some(status);
+        }
+        if started.elapsed() > Duration::from_secs(seconds) {
+            let _ = child.kill();
+            let _ = child.wait();
+            return None;
+        }
+        std::thread::sleep(Duration::from_millis(100));
+    }
+}
