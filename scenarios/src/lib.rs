@@ -15,7 +15,7 @@ mod num;
 pub use error::{Result, ScenarioError};
 pub use model::{
     Action, ActionSpec, BodyCase, BodySpec, Camera, CameraMount, Case, Criteria, DEFAULT_FOV_DEG,
-    Deadline, Gaze, PersonCase, PersonSpec, RobotSpec, RoomPreset, RoomSpec, Scenario, StartPose,
-    load, load_str, load_suite, scenario_files,
+    Deadline, Gaze, Parameter, PersonCase, PersonSpec, RobotSpec, RoomPreset, RoomSpec, Scenario,
+    StartPose, load, load_str, load_suite, scenario_files,
 };
 pub use num::Num;

@@ -890,6 +890,81 @@ impl Scenario {
     }
 }
 
+/// One number of a scenario file that is a distribution: what `hri-bench search` samples.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Parameter {
+    /// Where it is in the file: `duration`, `person1.start.y`, `person2.action3.speed`,
+    /// `person1.action1.to2.x` (people, actions and points counted from 1, as `intent_from`).
+    pub name: String,
+    /// Its text's byte range in the file (the whole `{ uniform = [...] }`).
+    pub span: std::ops::Range<usize>,
+    /// The distribution.
+    pub num: Num,
+}
+
+impl Scenario {
+    /// Every number of the file that is a distribution, in the order [`Scenario::case`]
+    /// draws them.
+    #[must_use]
+    pub fn parameters(&self) -> Vec<Parameter> {
+        let mut found = Vec::new();
+        let mut note = |name: String, n: &N| {
+            if !matches!(n.get_ref(), Num::Fixed(_)) {
+                found.push(Parameter {
+                    name,
+                    span: n.span(),
+                    num: *n.get_ref(),
+                });
+            }
+        };
+        for (index, p) in self.person.iter().enumerate() {
+            let at = format!("person{}", index + 1);
+            for (field, n) in [
+                ("gender", &p.body.gender),
+                ("age", &p.body.age),
+                ("height", &p.body.height),
+                ("weight", &p.body.weight),
+            ] {
+                note(format!("{at}.body.{field}"), n);
+            }
+            note(format!("{at}.start.x"), &p.start.x);
+            note(format!("{at}.start.y"), &p.start.y);
+            note(format!("{at}.start.heading"), &p.start.heading);
+            note(format!("{at}.delay"), &p.delay);
+            for (a, action) in p.action.iter().enumerate() {
+                let at = format!("{at}.action{}", a + 1);
+                match action.get_ref() {
+                    ActionSpec::Walk { to, speed } => {
+                        for (k, [x, y]) in to.iter().enumerate() {
+                            note(format!("{at}.to{}.x", k + 1), x);
+                            note(format!("{at}.to{}.y", k + 1), y);
+                        }
+                        note(format!("{at}.speed"), speed);
+                    }
+                    ActionSpec::Idle { duration }
+                    | ActionSpec::Stop { duration }
+                    | ActionSpec::Wave { duration } => note(format!("{at}.duration"), duration),
+                    ActionSpec::Turn { heading } => note(format!("{at}.heading"), heading),
+                    ActionSpec::Look { .. } => {}
+                    ActionSpec::Expression {
+                        intensity, ramp, ..
+                    } => {
+                        note(format!("{at}.intensity"), intensity);
+                        note(format!("{at}.ramp"), ramp);
+                    }
+                    ActionSpec::Leave { to: [x, y], speed } => {
+                        note(format!("{at}.to.x"), x);
+                        note(format!("{at}.to.y"), y);
+                        note(format!("{at}.speed"), speed);
+                    }
+                }
+            }
+        }
+        note("duration".to_owned(), &self.duration);
+        found
+    }
+}
+
 fn validate_action(action: &Spanned<ActionSpec>) -> std::result::Result<(), Problem> {
     match action.get_ref() {
         ActionSpec::Walk { to, speed } => {

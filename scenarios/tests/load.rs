@@ -256,3 +256,37 @@ fn arrival_bounds_parse_with_an_offset() {
         assert_eq!(back, case.criteria, "{json}");
     }
 }
+
+/// The shipped search targets load and name the distributions their comments promise.
+#[test]
+fn the_search_targets_name_their_distributions() {
+    let root = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("search");
+    for scenario in load_suite(&root).unwrap() {
+        let source = std::fs::read_to_string(scenario.path()).unwrap();
+        let parameters = scenario.parameters();
+        assert!(parameters.len() >= 4, "{}", scenario.name);
+        for parameter in &parameters {
+            assert!(
+                source[parameter.span.clone()].contains("uniform"),
+                "{parameter:?}"
+            );
+        }
+        for named in ["person1.start.x", "person1.body.height"] {
+            assert!(parameters.iter().any(|p| p.name == named), "{named}");
+        }
+        // Each comment's parameter names are real ones.
+        for word in source.split(|c: char| c.is_whitespace() || c == ',' || c == '(' || c == ')') {
+            let word = word.trim_end_matches(['.', ';', ':']);
+            if word.starts_with("person1.")
+                && !word.ends_with('/')
+                && word.matches('.').count() >= 2
+            {
+                assert!(
+                    parameters.iter().any(|p| p.name == word),
+                    "{}: {word}",
+                    scenario.name
+                );
+            }
+        }
+    }
+}

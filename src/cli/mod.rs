@@ -14,6 +14,7 @@ mod replay;
 mod robot;
 mod router;
 mod run;
+mod search;
 mod trace;
 mod tune;
 
@@ -72,6 +73,13 @@ enum Command {
     /// Sample whole cases from the behaviour grammar (intending and not, 1–4 people, cues
     /// drawn alike for both), each a concrete scenario file `run` accepts.
     Generate(generate::GenerateArgs),
+    /// Search a scenario's distributions for a detector's failures (uniform, Halton or the
+    /// cross-entropy method; oracle streams first, failures confirmed with full perception),
+    /// each kept as a concrete scenario file with its MCAP trace.
+    Search(search::SearchArgs),
+    /// Suites of scenario files: add a counterexample as a regression script.
+    #[command(subcommand)]
+    Suite(search::SuiteCommand),
     /// Export per-frame features and labels of a suite (oracle mode: truth + noise).
     Dataset(dataset::DatasetArgs),
     /// Run one node (perception, intent, arm) as its own process on a runner's bus.
@@ -115,6 +123,8 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Demo(args) => run::demo(&args),
         Command::Dataset(args) => dataset::run(&args),
         Command::Generate(args) => generate::run(&args),
+        Command::Search(args) => search::run(&args),
+        Command::Suite(command) => search::suite(&command),
         Command::Record(args) => run::record(&args),
         Command::Check(args) => check::run(&args),
         Command::Merge(args) => run::merge(&args),
