@@ -173,19 +173,32 @@ impl Network {
     /// Runs the model on one f32 or i32 tensor; returns every output as `(shape, values)` in
     /// the model's output order.
     pub fn run(&mut self, model: &'static str, input: InputTensor) -> Result<Vec<OutputTensor>> {
+        self.run_inputs(model, vec![input])
+    }
+
+    /// Runs the model on its inputs in the model's input order; returns every output as
+    /// `(shape, values)` in the model's output order.
+    pub fn run_inputs(
+        &mut self,
+        model: &'static str,
+        inputs: Vec<InputTensor>,
+    ) -> Result<Vec<OutputTensor>> {
         let failed = |e: ort::Error| PerceptionError::Inference {
             model,
             reason: e.to_string(),
         };
-        let value: ort::session::SessionInputValue<'_> = match input {
-            InputTensor::F32(shape, data) => ort::value::Tensor::from_array((shape, data))
-                .map_err(failed)?
-                .into(),
-            InputTensor::I32(shape, data) => ort::value::Tensor::from_array((shape, data))
-                .map_err(failed)?
-                .into(),
-        };
-        let outputs = self.session.run([value]).map_err(failed)?;
+        let mut values: Vec<ort::session::SessionInputValue<'_>> = Vec::with_capacity(inputs.len());
+        for input in inputs {
+            values.push(match input {
+                InputTensor::F32(shape, data) => ort::value::Tensor::from_array((shape, data))
+                    .map_err(failed)?
+                    .into(),
+                InputTensor::I32(shape, data) => ort::value::Tensor::from_array((shape, data))
+                    .map_err(failed)?
+                    .into(),
+            });
+        }
+        let outputs = self.session.run(values.as_slice()).map_err(failed)?;
         let mut result = Vec::with_capacity(outputs.len());
         for (_, output) in outputs.iter() {
             let (shape, values) = output.try_extract_tensor::<f32>().map_err(failed)?;

@@ -229,7 +229,7 @@ pub fn compare(trained: &TrainedModel, onnx: &Path) -> Result<ExportCheck> {
         emotion.iter_mut().for_each(|e| *e /= sum);
         features[POSE_DIM..].copy_from_slice(&emotion);
         let expected = f64::from(stream.push(trained, &features)?);
-        let got = onnx_stream.push(&mut exported, &features)?;
+        let got = onnx_stream.push(&mut exported, &features, [0.0; 4])?;
         if frame + 1 >= WINDOW {
             frames += 1;
             max_difference = max_difference.max((expected - got).abs());

@@ -135,7 +135,7 @@ mod tests {
         for (file, want) in files.iter().zip(expected) {
             let mut model = OnnxIntent::load(file).unwrap();
             let mut stream = OnnxStream::default();
-            let p = stream.push(&mut model, &frame).unwrap();
+            let p = stream.push(&mut model, &frame, [0.0; 4]).unwrap();
             assert!((p - want).abs() < 1e-6, "{}: {p}", file.display());
         }
     }

@@ -8,6 +8,7 @@ pub mod faults;
 pub mod fixtures;
 pub mod nodes;
 pub mod onnx_intent;
+pub mod planted;
 pub mod quantized;
 pub mod replay;
 pub mod runner;

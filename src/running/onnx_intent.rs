@@ -2,15 +2,23 @@
 //! node in place of a burn model folder.
 //!
 //! Contract: one float input `[batch, 15, 58]` — the 58 *raw* features per frame in the
-//! paper's layout (put any normalisation inside the exported graph) — and one float output
+//! paper's layout (put any normalisation inside the exported graph) — optionally a second,
+//! named `boxes`, `[batch, 15, 4]`: the track's box per frame (`x, y, w, h`, pixels of the
+//! camera image) for models that read where and how large a person is — and one float output
 //! that is either per frame `[batch, 15]` (the last frame's value is the probability) or per
 //! window `[batch]` / `[batch, 1]`. Until a track has 15 frames its first frame is repeated in
-//! front. Other shapes are refused with an error naming the file and the shapes.
+//! front. Other shapes and inputs are refused with an error naming the file and what is expected.
 
 use std::collections::VecDeque;
 use std::path::{Path, PathBuf};
 
 use hri_intent::features::{FEATURE_DIM, WINDOW};
+
+/// The optional second input's name.
+pub const BOXES_INPUT: &str = "boxes";
+
+/// A window of a track's boxes, `x, y, w, h` px per frame.
+pub type BoxWindow = [[f32; 4]; WINDOW];
 use hri_perception::{InputTensor, Network, RuntimeConfig};
 
 use crate::error::{Error, Result};
@@ -19,32 +27,73 @@ use crate::error::{Error, Result};
 pub struct OnnxIntent {
     network: Network,
     path: PathBuf,
+    reads_boxes: bool,
 }
 
 impl OnnxIntent {
     /// Loads the model and checks its output shape on a zero window.
     pub fn load(path: &Path) -> Result<Self> {
-        let mut model = Self {
-            network: Network::load(&RuntimeConfig::default(), path)?,
-            path: path.to_path_buf(),
+        let network = Network::load(&RuntimeConfig::default(), path)?;
+        let names = network.input_names();
+        let reads_boxes = match names.as_slice() {
+            [_] => false,
+            [_, second] if second == BOXES_INPUT => true,
+            other => {
+                return Err(Error::bad_file(
+                    path,
+                    format!(
+                        "inputs {other:?}; expected one, [batch, {WINDOW}, {FEATURE_DIM}] features, or a second named `{BOXES_INPUT}`, [batch, {WINDOW}, 4]"
+                    ),
+                ));
+            }
         };
-        model.probability(&[[0.0; FEATURE_DIM]; WINDOW])?;
+        let mut model = Self {
+            network,
+            path: path.to_path_buf(),
+            reads_boxes,
+        };
+        model.probability(&[[0.0; FEATURE_DIM]; WINDOW], &[[0.0; 4]; WINDOW])?;
         Ok(model)
     }
 
-    /// The probability for the newest frame of a full window.
-    pub fn probability(&mut self, window: &[[f32; FEATURE_DIM]; WINDOW]) -> Result<f64> {
+    /// Whether the model takes the track's boxes too.
+    #[must_use]
+    pub fn reads_boxes(&self) -> bool {
+        self.reads_boxes
+    }
+
+    /// The probability for the newest frame of a full window (`boxes` read only by a model
+    /// that takes them).
+    pub fn probability(
+        &mut self,
+        window: &[[f32; FEATURE_DIM]; WINDOW],
+        boxes: &BoxWindow,
+    ) -> Result<f64> {
         let values: Vec<f32> = window.iter().flatten().copied().collect();
+        let mut inputs = vec![InputTensor::F32(
+            vec![1, WINDOW as i64, FEATURE_DIM as i64],
+            values,
+        )];
+        if self.reads_boxes {
+            inputs.push(InputTensor::F32(
+                vec![1, WINDOW as i64, 4],
+                boxes.iter().flatten().copied().collect(),
+            ));
+        }
         let outputs = self
             .network
-            .run(
-                "intent (ONNX)",
-                InputTensor::F32(vec![1, WINDOW as i64, FEATURE_DIM as i64], values),
-            )
+            .run_inputs("intent (ONNX)", inputs)
             .map_err(|e| {
                 Error::bad_file(
                     &self.path,
-                    format!("{e} (expected input [batch, {WINDOW}, {FEATURE_DIM}] float)"),
+                    format!(
+                        "{e} (expected input [batch, {WINDOW}, {FEATURE_DIM}] float{})",
+                        if self.reads_boxes {
+                            " and boxes [batch, 15, 4]"
+                        } else {
+                            ""
+                        }
+                    ),
                 )
             })?;
         let Some(output) = outputs.first() else {
@@ -66,22 +115,31 @@ impl OnnxIntent {
 /// One track's frames for an ONNX model.
 #[derive(Default)]
 pub struct OnnxStream {
-    frames: VecDeque<[f32; FEATURE_DIM]>,
+    frames: VecDeque<([f32; FEATURE_DIM], [f32; 4])>,
 }
 
 impl OnnxStream {
-    /// Adds a frame and returns the model's probability for it.
-    pub fn push(&mut self, model: &mut OnnxIntent, features: &[f32; FEATURE_DIM]) -> Result<f64> {
+    /// Adds a frame (its features and the track's box) and returns the model's probability
+    /// for it.
+    pub fn push(
+        &mut self,
+        model: &mut OnnxIntent,
+        features: &[f32; FEATURE_DIM],
+        bbox: [f32; 4],
+    ) -> Result<f64> {
         if self.frames.len() == WINDOW {
             self.frames.pop_front();
         }
-        self.frames.push_back(*features);
-        let mut window = [self.frames[0]; WINDOW];
+        self.frames.push_back((*features, bbox));
+        let (first_features, first_box) = self.frames[0];
+        let mut window = [first_features; WINDOW];
+        let mut boxes = [first_box; WINDOW];
         let offset = WINDOW - self.frames.len();
-        for (i, frame) in self.frames.iter().enumerate() {
+        for (i, (frame, bbox)) in self.frames.iter().enumerate() {
             window[offset + i] = *frame;
+            boxes[offset + i] = *bbox;
         }
-        model.probability(&window)
+        model.probability(&window, &boxes)
     }
 }
 
@@ -123,9 +181,13 @@ mod tests {
         mean_sigmoid(&per_frame, &[0, WINDOW as u64], false);
         let mut model = OnnxIntent::load(&per_frame).unwrap();
         let mut stream = OnnxStream::default();
-        let p = stream.push(&mut model, &[0.5; FEATURE_DIM]).unwrap();
+        let p = stream
+            .push(&mut model, &[0.5; FEATURE_DIM], [0.0; 4])
+            .unwrap();
         assert!((p - 1.0 / (1.0 + (-0.5f64).exp())).abs() < 1e-6, "{p}");
-        let p = stream.push(&mut model, &[-2.0; FEATURE_DIM]).unwrap();
+        let p = stream
+            .push(&mut model, &[-2.0; FEATURE_DIM], [0.0; 4])
+            .unwrap();
         assert!((p - 1.0 / (1.0 + 2.0f64.exp())).abs() < 1e-6, "{p}");
 
         // Per window: the mean over frames and features.
@@ -133,8 +195,12 @@ mod tests {
         mean_sigmoid(&per_window, &[0], true);
         let mut model = OnnxIntent::load(&per_window).unwrap();
         let mut stream = OnnxStream::default();
-        stream.push(&mut model, &[1.0; FEATURE_DIM]).unwrap();
-        let p = stream.push(&mut model, &[-1.0; FEATURE_DIM]).unwrap();
+        stream
+            .push(&mut model, &[1.0; FEATURE_DIM], [0.0; 4])
+            .unwrap();
+        let p = stream
+            .push(&mut model, &[-1.0; FEATURE_DIM], [0.0; 4])
+            .unwrap();
         // 14 padded copies of the first frame (1.0) and one −1.0: mean 13/15.
         assert!(
             (p - 1.0 / (1.0 + (-13.0f64 / 15.0).exp())).abs() < 1e-6,

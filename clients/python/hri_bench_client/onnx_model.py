@@ -23,7 +23,16 @@ class OnnxWindowModel:
         self.session = onnxruntime.InferenceSession(
             path, options, providers=["CPUExecutionProvider"]
         )
-        self.input = self.session.get_inputs()[0].name
+        inputs = self.session.get_inputs()
+        if len(inputs) != 1:
+            # The bench's own intent node also feeds a second input, `boxes` (the track's box
+            # per frame); this client feeds the features only.
+            raise ValueError(
+                f"{path}: {len(inputs)} inputs ({', '.join(i.name for i in inputs)}); this client"
+                " feeds one, [batch, 15, 58] features (run a model that reads boxes with the"
+                " bench's own intent node: hri-bench run --model FILE)"
+            )
+        self.input = inputs[0].name
         # A zero window checks the output shape now, not on the first person.
         self(np.zeros((WINDOW, FEATURE_DIM), dtype=np.float32))
 

@@ -109,7 +109,7 @@ impl IntentTask {
         track.frames += 1;
         let output = match (&mut self.backend, &mut track.stream) {
             (Backend::Burn(model), Stream::Burn(s)) => f64::from(s.push(model, features)?),
-            (Backend::Onnx(model), Stream::Onnx(s)) => s.push(model, features)?,
+            (Backend::Onnx(model), Stream::Onnx(s)) => s.push(model, features, bbox)?,
             _ => return Err(Error::node("intent", "stream and model kinds differ")),
         };
         let probability =
