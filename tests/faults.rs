@@ -74,3 +74,80 @@ fn a_bad_fault_spec_is_refused_by_name() {
         "{stderr}"
     );
 }
+
+/// A file's own `faults` apply without `--faults`, in place of it; a bad one is refused naming
+/// the file; delivery faults (jitter, reordering) need real time, where they are listed.
+#[test]
+fn a_file_carries_its_own_faults_and_delivery_faults_run_in_real_time() {
+    let dir = common::out_dir("faults", "file");
+    let with_faults = |name: &str, faults: &str| {
+        let path = dir.join(format!("{name}.toml"));
+        let text = common::walk_up(name, 9, 4.0, 0.0).replacen(
+            "duration = 3.0",
+            &format!("faults = \"{faults}\"\nduration = 3.0"),
+            1,
+        );
+        std::fs::write(&path, text).unwrap();
+        path
+    };
+    let own = with_faults("own-faults", "drop=0.3,burst=2");
+    let report = dir.join("own");
+    let output = run(&[
+        "run",
+        own.to_str().unwrap(),
+        "--faults",
+        "black=0.5",
+        "--report",
+        report.to_str().unwrap(),
+    ]);
+    let faults = common::read_report(&report, &output)["scenarios"][0]["faults"].clone();
+    assert!(
+        faults["spec"]
+            .as_str()
+            .unwrap()
+            .starts_with("drop=0.3,burst=2,"),
+        "{faults}"
+    );
+    assert!(
+        !faults["dropped"].as_array().unwrap().is_empty(),
+        "{faults}"
+    );
+    assert!(
+        faults["black"].as_array().unwrap().is_empty(),
+        "the file's faults replace --faults"
+    );
+
+    let bad = with_faults("bad-faults", "drop=2");
+    let output = run(&["run", bad.to_str().unwrap()]);
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(
+        stderr.contains("bad-faults.toml") && stderr.contains("faults = \"drop=2\""),
+        "{stderr}"
+    );
+
+    let late = with_faults("late-frames", "jitter=30,reorder=0.3");
+    let output = run(&["run", late.to_str().unwrap()]);
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(
+        stderr.contains("late-frames.toml") && stderr.contains("--mode realtime"),
+        "{stderr}"
+    );
+    let report = dir.join("realtime");
+    let output = run(&[
+        "run",
+        late.to_str().unwrap(),
+        "--mode",
+        "realtime",
+        "--report",
+        report.to_str().unwrap(),
+    ]);
+    let case = common::read_report(&report, &output)["scenarios"][0].clone();
+    let faults = &case["faults"];
+    let reordered = faults["reordered"].as_array().unwrap();
+    assert!(reordered.len() > 3, "{faults}");
+    let delay = faults["max_delay_ms"].as_f64().unwrap();
+    assert!(delay > 0.0 && delay <= 30.0, "{faults}");
+    assert_eq!(case["frames"].as_u64(), Some(45), "every frame ran: {case}");
+    let markdown = std::fs::read_to_string(report.join("report.md")).unwrap();
+    assert!(markdown.contains("delivered after the next"), "{markdown}");
+}

@@ -107,3 +107,31 @@ fn bad_arguments_are_refused_by_name() {
         );
     }
 }
+
+/// `--faults` writes the spec into every case, where `run` reads it; a bad one is refused.
+#[test]
+fn generated_cases_carry_their_faults() {
+    let dir = common::out_dir("generate", "faults");
+    common::assert_succeeded(&run(&[
+        "generate",
+        "--count",
+        "2",
+        "--faults",
+        "drop=0.1,burst=2",
+        "--out",
+        dir.to_str().unwrap(),
+    ]));
+    for file in scenario_files(&dir) {
+        let text = std::fs::read_to_string(&file).unwrap();
+        assert!(text.contains("faults = \"drop=0.1,burst=2\"\n"), "{text}");
+        hri_scenarios::load(&file).unwrap();
+    }
+    let output = run(&[
+        "generate",
+        "--faults",
+        "smoke=1",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert!(String::from_utf8_lossy(&output.stderr).contains("unknown fault"));
+}

@@ -32,6 +32,10 @@ pub struct Scenario {
     /// Number of concrete cases this file expands into.
     #[serde(default = "one")]
     pub variants: Spanned<u32>,
+    /// Camera faults injected into every case (the syntax of `--faults`, checked by the bench;
+    /// they take the place of `--faults`).
+    #[serde(default)]
+    pub faults: Option<String>,
     /// Length of the run, s of sim time.
     pub duration: N,
     /// Camera settings.
@@ -550,6 +554,9 @@ pub struct Case {
     pub room: RoomPreset,
     /// Pass criteria.
     pub criteria: Criteria,
+    /// Camera faults of the file (`--faults` syntax), if it sets them.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub faults: Option<String>,
     /// People.
     pub people: Vec<PersonCase>,
 }
@@ -885,6 +892,7 @@ impl Scenario {
             robot_start: self.robot.get_ref().start.clone(),
             room: self.room.preset,
             criteria: self.criteria.get_ref().clone(),
+            faults: self.faults.clone(),
             people,
         }
     }

@@ -20,6 +20,9 @@ pub struct GenerateArgs {
     /// At most this many people in a case (1–4).
     #[arg(long, default_value_t = 4)]
     max_people: usize,
+    /// Camera faults written into every case (`--faults` syntax: drop=0.05,burst=3,...).
+    #[arg(long)]
+    faults: Option<String>,
 }
 
 pub fn run(args: &GenerateArgs) -> anyhow::Result<()> {
@@ -29,6 +32,7 @@ pub fn run(args: &GenerateArgs) -> anyhow::Result<()> {
         seed: args.seed,
         out: args.out.clone(),
         max_people: args.max_people,
+        faults: args.faults.clone(),
     };
     let bar = progress::bar(args.count as u64, "generating cases");
     let generated = generate(&options, &assets, |case| {

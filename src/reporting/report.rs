@@ -588,9 +588,18 @@ impl Report {
                         _ => format!("{} and {more} more", shown.join(", ")),
                     }
                 };
+                let late = if faults.reordered.is_empty() && faults.max_delay_ms == 0.0 {
+                    String::new()
+                } else {
+                    format!(
+                        "; delivered after the next {}; delays up to {:.0} ms",
+                        frames(&faults.reordered),
+                        faults.max_delay_ms
+                    )
+                };
                 let _ = writeln!(
                     out,
-                    "- {} (faults `{}`): dropped frames {}; frozen {}; black {}; {} flickered",
+                    "- {} (faults `{}`): dropped frames {}; frozen {}; black {}; {} flickered{late}",
                     scenario.name,
                     faults.spec,
                     frames(&faults.dropped),

@@ -246,6 +246,12 @@ pub struct InjectedFaults {
     pub black: Vec<u64>,
     /// Frames whose brightness flickered.
     pub flickered: usize,
+    /// Real time: frames delivered after the next one.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub reordered: Vec<u64>,
+    /// Real time: the longest delivery delay applied, ms.
+    #[serde(default)]
+    pub max_delay_ms: f64,
 }
 
 /// Score of one scenario case.

@@ -41,6 +41,11 @@ pub fn load_cases(target: &Path, variants: Option<u32>, skip: u32) -> Result<Vec
     }
     let mut out = Vec::new();
     for scenario in &files {
+        if let Some(faults) = &scenario.faults {
+            crate::running::faults::FaultSpec::parse(faults).map_err(|e| {
+                Error::bad_file(scenario.path(), format!("faults = \"{faults}\": {e}"))
+            })?;
+        }
         let mut expanded = scenario.expand();
         if let Some(n) = variants {
             expanded.truncate(n as usize);

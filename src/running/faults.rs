@@ -6,6 +6,11 @@
 //!
 //! A dropped frame is not published at all (no image, camera info or arm state): the nodes
 //! never see it, the runner waits for no answer to it and the arm keeps its last command.
+//!
+//! In real time two delivery faults join them: jitter (each frame's messages go out after a
+//! random delay of up to `jitter` ms, within its frame period) and reordering (a share
+//! `reorder` of frames goes out after the next frame's). Lockstep refuses them: there the sim
+//! waits for every frame's answers, so nothing can arrive late or out of order.
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -27,6 +32,21 @@ pub struct FaultSpec {
     pub black: f64,
     /// Flicker amplitude: each frame's pixels scaled by 1 ± up to this (0: none; < 1).
     pub flicker: f64,
+    /// Real time: each frame's delivery delayed by up to this, ms (uniform).
+    #[serde(default)]
+    pub jitter: f64,
+    /// Real time: share of frames delivered after the next one.
+    #[serde(default)]
+    pub reorder: f64,
+}
+
+/// How one frame's messages go out in real time.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Delivery {
+    /// Delay before they go out, ms.
+    pub delay_ms: f64,
+    /// Held back and sent after the next frame's.
+    pub after_next: bool,
 }
 
 /// What happens to one frame.
@@ -69,16 +89,20 @@ impl FaultSpec {
                 "freeze" => (&mut spec.freeze, (0.0..1.0).contains(&value)),
                 "black" => (&mut spec.black, (0.0..1.0).contains(&value)),
                 "flicker" => (&mut spec.flicker, (0.0..1.0).contains(&value)),
+                "reorder" => (&mut spec.reorder, (0.0..1.0).contains(&value)),
+                "jitter" => (&mut spec.jitter, (0.0..=1000.0).contains(&value)),
                 "burst" => (&mut spec.burst, value >= 1.0 && value.is_finite()),
                 _ => {
                     return Err(bad(
-                        "unknown fault; expected drop, burst, freeze, black or flicker",
+                        "unknown fault; expected drop, burst, freeze, black, flicker, jitter or reorder",
                     ));
                 }
             };
             if !valid {
                 return Err(bad(if key.trim() == "burst" {
                     "expected a mean burst length of at least 1 frame"
+                } else if key.trim() == "jitter" {
+                    "expected a delay from 0 to 1000 ms"
                 } else {
                     "expected a share from 0 up to (not including) 1"
                 }));
@@ -97,16 +121,48 @@ impl FaultSpec {
     /// Whether it injects anything.
     #[must_use]
     pub fn is_none(&self) -> bool {
-        self.drop == 0.0 && self.freeze == 0.0 && self.black == 0.0 && self.flicker == 0.0
+        self.drop == 0.0
+            && self.freeze == 0.0
+            && self.black == 0.0
+            && self.flicker == 0.0
+            && !self.delivers_late()
+    }
+
+    /// Whether it delays or reorders deliveries (real time only).
+    #[must_use]
+    pub fn delivers_late(&self) -> bool {
+        self.jitter > 0.0 || self.reorder > 0.0
+    }
+
+    /// How each of `frames` frames goes out, drawn from `seed` on a stream of its own; a
+    /// delay stays inside the frame period (`period_ms`), and the last frame is never held.
+    #[must_use]
+    pub fn delivery(&self, seed: u64, frames: u64, period_ms: f64) -> Vec<Delivery> {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        rng.set_stream(0xDE11);
+        (0..frames)
+            .map(|k| {
+                let delay: f64 = rng.random();
+                let held: f64 = rng.random();
+                Delivery {
+                    delay_ms: (delay * self.jitter).min(0.9 * period_ms),
+                    after_next: held < self.reorder && k + 1 < frames,
+                }
+            })
+            .collect()
     }
 
     /// The spec as `--faults` takes it.
     #[must_use]
     pub fn label(&self) -> String {
-        format!(
+        let mut label = format!(
             "drop={},burst={},freeze={},black={},flicker={}",
             self.drop, self.burst, self.freeze, self.black, self.flicker
-        )
+        );
+        if self.delivers_late() {
+            label.push_str(&format!(",jitter={},reorder={}", self.jitter, self.reorder));
+        }
+        label
     }
 
     /// Each of `frames` frames' fault, drawn from `seed` (a case's seed): bursts of drops start
@@ -186,9 +242,13 @@ pub fn apply(fault: FrameFault, rgb: &[u8], previous: Option<&[u8]>) -> Option<V
     }
 }
 
-/// The record of `schedule` under `spec`, for the case's score.
+/// The record of `schedule` and `delivery` under `spec`, for the case's score.
 #[must_use]
-pub fn injected(spec: &FaultSpec, schedule: &[FrameFault]) -> InjectedFaults {
+pub fn injected(
+    spec: &FaultSpec,
+    schedule: &[FrameFault],
+    delivery: &[Delivery],
+) -> InjectedFaults {
     let frames = |wanted: FrameFault| {
         schedule
             .iter()
@@ -206,6 +266,13 @@ pub fn injected(spec: &FaultSpec, schedule: &[FrameFault]) -> InjectedFaults {
             .iter()
             .filter(|f| matches!(f, FrameFault::Flicker(_)))
             .count(),
+        reordered: delivery
+            .iter()
+            .enumerate()
+            .filter(|(k, d)| d.after_next && schedule.get(*k) != Some(&FrameFault::Dropped))
+            .map(|(k, _)| k as u64)
+            .collect(),
+        max_delay_ms: delivery.iter().map(|d| d.delay_ms).fold(0.0, f64::max),
     }
 }
 
@@ -232,6 +299,33 @@ mod tests {
         }
     }
 
+    /// Delivery faults: delays within the jitter and the frame period, the reordered share as
+    /// asked, never the last frame held, seeded.
+    #[test]
+    fn deliveries_are_seeded_and_keep_their_rates() {
+        let spec = FaultSpec::parse("jitter=40,reorder=0.1").unwrap();
+        assert!(!spec.is_none() && spec.delivers_late());
+        let a = spec.delivery(3, 20_000, 66.7);
+        assert_eq!(a, spec.delivery(3, 20_000, 66.7));
+        assert!(a.iter().all(|d| (0.0..=40.0).contains(&d.delay_ms)));
+        let held = a.iter().filter(|d| d.after_next).count();
+        assert!((1_800..2_200).contains(&held), "{held}");
+        assert!(!a[a.len() - 1].after_next);
+        // A delay never reaches the next frame.
+        let short = spec.delivery(3, 100, 30.0);
+        assert!(short.iter().all(|d| d.delay_ms <= 27.0 + 1e-9));
+        let injected = injected(&spec, &[], &a);
+        assert_eq!(injected.reordered.len(), held);
+        assert!(injected.max_delay_ms > 39.0);
+        assert!(
+            FaultSpec::parse("jitter=2000")
+                .err()
+                .unwrap()
+                .to_string()
+                .contains("0 to 1000 ms")
+        );
+    }
+
     /// The same seed gives the same schedule; the long-run shares are those asked for, and
     /// drops come in bursts of about the mean length.
     #[test]
@@ -240,7 +334,7 @@ mod tests {
         let a = spec.schedule(7, 40_000);
         assert_eq!(a, spec.schedule(7, 40_000));
         assert_ne!(a, spec.schedule(8, 40_000));
-        let injected = injected(&spec, &a);
+        let injected = injected(&spec, &a, &[]);
         #[allow(clippy::cast_precision_loss)]
         let share = |n: usize| n as f64 / 40_000.0;
         assert!(

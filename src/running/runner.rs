@@ -113,7 +113,14 @@ struct Answers {
     dropped: std::collections::BTreeSet<u64>,
     /// The last image delivered, for a frozen frame.
     last_image: Option<Vec<u8>>,
+    /// Real time: how each frame goes out (empty: at once, in order).
+    delivery: Vec<faults::Delivery>,
+    /// Real time: a frame held back to go out after the next one.
+    held: Option<(u64, Parcel)>,
 }
+
+/// One frame's messages, topic and payload, in the order they go out.
+type Parcel = Vec<(&'static str, Vec<u8>)>;
 
 impl Answers {
     /// Whether all three answers to `frame` are in: perception's people, the intent state and
@@ -343,8 +350,16 @@ impl Runner {
         let period = world.frame_period();
         let mut records: Vec<FrameRecord> = Vec::with_capacity(frames as usize);
         let mut answers = Answers::default();
-        if !self.faults.is_none() {
-            answers.faults = self.faults.schedule(case.seed, frames);
+        // A file's own faults take the place of the run's (checked when it was loaded).
+        let spec = match &case.faults {
+            Some(text) => FaultSpec::parse(text)?,
+            None => self.faults,
+        };
+        if !spec.is_none() {
+            answers.faults = spec.schedule(case.seed, frames);
+        }
+        if self.mode == Mode::Realtime && spec.delivers_late() {
+            answers.delivery = spec.delivery(case.seed, frames, period * 1e3);
         }
         let wall_start = Instant::now();
         for k in 0..frames {
@@ -366,6 +381,13 @@ impl Runner {
             if failure.is_none() {
                 progress.inc(1);
             }
+        }
+        // A frame still held back (the next one was dropped) goes out now.
+        if let Some((frame, messages)) = answers.held.take() {
+            for (topic, bytes) in messages {
+                self.put(topic, bytes)?;
+            }
+            answers.published_at.insert(frame, Instant::now());
         }
         // The last frames' answers (all of them in lockstep) complete the records. In real
         // time the frames still in flight get their latency measured (on a loaded machine a
@@ -392,8 +414,8 @@ impl Runner {
             *slot = world.into_renderer();
         }
         let mut score = score_case(case, &records, period, self.check_response);
-        if !self.faults.is_none() {
-            score.faults = Some(faults::injected(&self.faults, &answers.faults));
+        if !spec.is_none() {
+            score.faults = Some(faults::injected(&spec, &answers.faults, &answers.delivery));
         }
         score.wall_s = started.elapsed().as_secs_f64();
         score.loop_wall_s = loop_wall_s;
@@ -437,7 +459,6 @@ impl Runner {
         }
         self.publish_observation(k, &observation, world, answers, trace.as_deref_mut())?;
         self.mark(Point::ImagePublished, k);
-        answers.published_at.insert(k, Instant::now());
         answers.frame_ns.insert(k, time_ns);
         let mut record = FrameRecord {
             frame: k,
@@ -580,8 +601,6 @@ impl Runner {
             trace.record(CAMERA_INFO, &info, time_ns)?;
             trace.record(ARM_STATE, &arm_state, time_ns)?;
         }
-        self.put(CAMERA_INFO, info)?;
-        self.put(ARM_STATE, arm_state)?;
         let image = observation
             .image
             .as_ref()
@@ -598,7 +617,12 @@ impl Runner {
             other => faults::apply(other, &image.rgb, answers.last_image.as_deref()),
         };
         let rgb = faulted.as_deref().unwrap_or(&image.rgb);
-        self.put(CAMERA_IMAGE, topics::encode_frame(&header, rgb))?;
+        let parcel = vec![
+            (CAMERA_INFO, info),
+            (ARM_STATE, arm_state),
+            (CAMERA_IMAGE, topics::encode_frame(&header, rgb)),
+        ];
+        self.deliver(k, parcel, answers)?;
         // Recorded once the frame is on its way, so that perception works while the trace
         // encodes it; nothing else is recorded in between, so the trace's order is the same.
         if let Some(trace) = trace {
@@ -606,6 +630,30 @@ impl Runner {
         }
         if !answers.faults.is_empty() {
             answers.last_image = Some(rgb.to_vec());
+        }
+        Ok(())
+    }
+
+    /// Sends frame `k`'s messages: at once, or (real time, with delivery faults) after its
+    /// delay, or held back and sent after the next frame's.
+    fn deliver(&self, k: u64, parcel: Parcel, answers: &mut Answers) -> Result<()> {
+        let delivery = usize::try_from(k)
+            .ok()
+            .and_then(|i| answers.delivery.get(i).copied())
+            .unwrap_or_default();
+        if delivery.after_next {
+            answers.held = Some((k, parcel));
+            return Ok(());
+        }
+        if delivery.delay_ms > 0.0 {
+            std::thread::sleep(Duration::from_secs_f64(delivery.delay_ms / 1e3));
+        }
+        let held = answers.held.take();
+        for (frame, messages) in std::iter::once((k, parcel)).chain(held) {
+            for (topic, bytes) in messages {
+                self.put(topic, bytes)?;
+            }
+            answers.published_at.insert(frame, Instant::now());
         }
         Ok(())
     }

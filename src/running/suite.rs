@@ -148,6 +148,12 @@ impl SuiteOptions {
         }
         self.detector.validate()?;
         self.arm.validate()?;
+        if self.faults.delivers_late() && self.mode == Mode::Lockstep {
+            return Err(Error::invalid(
+                format!("--faults {}", self.faults.label()),
+                "jitter and reorder need --mode realtime: in lockstep the sim waits for every frame's answers, so nothing arrives late or out of order",
+            ));
+        }
         // A model that cannot load fails here, naming its file, before a frame is rendered.
         if self.runs_here("intent") {
             crate::running::nodes::IntentTask::load(&self.model, self.detector)?;
@@ -227,6 +233,20 @@ pub fn run_suite(
         return Err(Error::invalid(label, "no scenario to run"));
     }
     options.validate()?;
+    if options.mode == Mode::Lockstep {
+        for case in cases {
+            if let Some(text) = &case.faults
+                && crate::running::faults::FaultSpec::parse(text)?.delivers_late()
+            {
+                return Err(Error::bad_file(
+                    &case.source,
+                    format!(
+                        "faults = \"{text}\": jitter and reorder need --mode realtime (in lockstep nothing arrives late or out of order)"
+                    ),
+                ));
+            }
+        }
+    }
     // Outputs first: a path that cannot be written fails before any node thread starts (a
     // process that exits with node threads inside ONNX Runtime can crash on the way out).
     if let Some(dir) = &options.report {

@@ -52,6 +52,8 @@ pub struct GenerateOptions {
     pub out: PathBuf,
     /// At most this many people in a case (1–4).
     pub max_people: usize,
+    /// Camera faults written into every case (`--faults` syntax), if any.
+    pub faults: Option<String>,
 }
 
 /// One person as the grammar drew them.
@@ -214,7 +216,7 @@ impl PersonDraft {
         self.push("look = { at = \"ahead\" }".to_owned())
     }
 
-    fn smile(&mut self, rng: &mut ChaCha8Rng) -> usize {
+    fn smile(&mut self, rng: &mut impl Rng) -> usize {
         self.drawn.smiles = true;
         let intensity = rng.random_range(0.6..1.0);
         let ramp = rng.random_range(0.3..0.8);
@@ -225,7 +227,7 @@ impl PersonDraft {
         ))
     }
 
-    fn wave(&mut self, rng: &mut ChaCha8Rng) -> usize {
+    fn wave(&mut self, rng: &mut impl Rng) -> usize {
         self.drawn.waves = true;
         let seconds = rng.random_range(1.0..2.0);
         self.push(format!("wave = {{ duration = {} }}", n(seconds)))
@@ -244,7 +246,7 @@ impl PersonDraft {
         ))
     }
 
-    fn toml(&self, rng: &mut ChaCha8Rng) -> String {
+    fn toml(&self, rng: &mut impl Rng) -> String {
         let mut text = String::from("\n[[person]]\n");
         let _ = writeln!(
             text,
@@ -280,11 +282,11 @@ fn heading(from: (f64, f64), to: (f64, f64)) -> f64 {
     (to.1 - from.1).atan2(to.0 - from.0).to_degrees()
 }
 
-fn side(rng: &mut ChaCha8Rng) -> f64 {
+fn side(rng: &mut impl Rng) -> f64 {
     if rng.random_bool(0.5) { 1.0 } else { -1.0 }
 }
 
-fn speed(rng: &mut ChaCha8Rng) -> f64 {
+fn speed(rng: &mut impl Rng) -> f64 {
     match rng.random_range(0..3) {
         0 => rng.random_range(0.6..0.9),
         1 => rng.random_range(0.9..1.2),
@@ -299,7 +301,7 @@ struct Cues {
     wave: bool,
 }
 
-fn cues(rng: &mut ChaCha8Rng) -> Cues {
+fn cues(rng: &mut impl Rng) -> Cues {
     Cues {
         look: rng.random_bool(CUE_LOOK),
         smile: rng.random_bool(CUE_SMILE),
@@ -308,7 +310,7 @@ fn cues(rng: &mut ChaCha8Rng) -> Cues {
 }
 
 /// The cues a person shows before they move: a look, a smile, a wave.
-fn show(person: &mut PersonDraft, cues: &Cues, rng: &mut ChaCha8Rng, elsewhere: [f64; 3]) {
+fn show(person: &mut PersonDraft, cues: &Cues, rng: &mut impl Rng, elsewhere: [f64; 3]) {
     if cues.look {
         person.look_robot();
     } else {
@@ -347,7 +349,7 @@ const NOT_INTENDING: [&str; 9] = [
 
 /// An intending person: the behaviour's path, its decision (the truth's onset) and a stop
 /// 0.8–2 m from the robot.
-fn intending(behaviour: &str, rng: &mut ChaCha8Rng) -> PersonDraft {
+fn intending(behaviour: &str, rng: &mut impl Rng) -> PersonDraft {
     let cue = cues(rng);
     let pace = speed(rng);
     let stop_distance = rng.random_range(0.8..2.0);
@@ -413,7 +415,7 @@ fn intending(behaviour: &str, rng: &mut ChaCha8Rng) -> PersonDraft {
 /// A person who does not intend to interact, showing `cue`.
 fn not_intending(
     behaviour: &str,
-    rng: &mut ChaCha8Rng,
+    rng: &mut impl Rng,
     companion_of: Option<(f64, f64)>,
     cue: &Cues,
 ) -> PersonDraft {
@@ -516,7 +518,7 @@ fn draw_case(
     name: &str,
     case_seed: u64,
     max_people: usize,
-    rng: &mut ChaCha8Rng,
+    rng: &mut impl Rng,
 ) -> (String, Vec<DrawnPerson>) {
     let people = match rng.random_range(0..20) {
         0..=8 => 1,
@@ -588,6 +590,9 @@ pub fn generate(
             "expected 1 to 4",
         ));
     }
+    if let Some(faults) = &options.faults {
+        crate::running::faults::FaultSpec::parse(faults)?;
+    }
     crate::error::create_dir(&options.out)?;
     let mut cases = Vec::with_capacity(options.count);
     for index in 0..options.count {
@@ -599,7 +604,15 @@ pub fn generate(
         let mut kept = None;
         for _ in 0..ATTEMPTS {
             let case_seed: u64 = rng.random();
-            let (text, people) = draw_case(&name, case_seed, options.max_people, &mut rng);
+            let (mut text, people) = draw_case(&name, case_seed, options.max_people, &mut rng);
+            if let Some(faults) = &options.faults {
+                let seed_line = format!("seed = {case_seed}\n");
+                text = text.replacen(
+                    &seed_line,
+                    &format!("{seed_line}faults = \"{faults}\"\n"),
+                    1,
+                );
+            }
             crate::error::write(&file, text.as_bytes())?;
             let loaded = load_cases(&file, None, 0)?;
             let mut problems = Vec::new();
@@ -658,6 +671,60 @@ pub fn sample_people(seed: u64, count: usize, max_people: usize) -> Vec<DrawnPer
         people.extend(drawn);
     }
     people
+}
+
+/// A source of randomness fed by a point of the unit cube: each call takes the next coordinate
+/// (a `u64` draw is `u · 2⁶⁴`), so every draw of the grammar is a monotone function of one
+/// coordinate, in the grammar's order; past the last coordinate, a seeded stream.
+struct PointRng<'a> {
+    point: &'a [f64],
+    next: usize,
+    rest: ChaCha8Rng,
+}
+
+impl rand::RngCore for PointRng<'_> {
+    fn next_u32(&mut self) -> u32 {
+        (self.next_u64() >> 32) as u32
+    }
+
+    fn next_u64(&mut self) -> u64 {
+        match self.point.get(self.next) {
+            Some(u) => {
+                self.next += 1;
+                // The float-to-int cast saturates: u = 1 gives u64::MAX.
+                (u.clamp(0.0, 1.0) * 18_446_744_073_709_551_616.0) as u64
+            }
+            None => self.rest.next_u64(),
+        }
+    }
+
+    fn fill_bytes(&mut self, bytes: &mut [u8]) {
+        for chunk in bytes.chunks_mut(8) {
+            let value = self.next_u64().to_le_bytes();
+            chunk.copy_from_slice(&value[..chunk.len()]);
+        }
+    }
+}
+
+/// One case's scenario file drawn from the grammar with `point`'s coordinates as its draws
+/// (what `search` samples over a generator target); `header` comment lines go on top.
+#[must_use]
+pub fn case_at_point(
+    point: &[f64],
+    name: &str,
+    case_seed: u64,
+    max_people: usize,
+    header: &str,
+) -> String {
+    let mut rng = PointRng {
+        point,
+        next: 0,
+        rest: ChaCha8Rng::seed_from_u64(case_seed),
+    };
+    let (text, _) = draw_case(name, case_seed, max_people, &mut rng);
+    let mut out: String = header.lines().map(|l| format!("# {l}\n")).collect();
+    out.push_str(&text);
+    out
 }
 
 /// Whether `path` is a generated scenario (its first line says so).
