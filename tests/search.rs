@@ -33,6 +33,74 @@ fn search(model: &Path, out: &Path, extra: &[&str]) -> std::process::Output {
     run(&args)
 }
 
+/// Runs `file` with `model` twice; both fail alike; returns the reasons.
+fn fails_again(file: &Path, model: &Path) -> serde_json::Value {
+    let mut reasons = Vec::new();
+    for attempt in ["again-1", "again-2"] {
+        let report = common::out_dir("search", attempt);
+        let output = run(&[
+            "run",
+            file.to_str().unwrap(),
+            "--model",
+            model.to_str().unwrap(),
+            "--report",
+            report.to_str().unwrap(),
+        ]);
+        assert_eq!(output.status.code(), Some(1), "{file:?} passed");
+        reasons.push(common::read_report(&report, &output)["scenarios"][0]["reasons"].clone());
+    }
+    assert_eq!(reasons[0], reasons[1]);
+    reasons.swap_remove(0)
+}
+
+/// The planted weaknesses are found within the stated budgets (the default seed), confirmed
+/// with full perception, and each kept file fails again when run.
+#[test]
+fn planted_weaknesses_are_found_and_their_files_fail_again() {
+    let fixtures = common::out_dir("search", "planted-fixtures");
+    common::assert_succeeded(&run(&["fixtures", fixtures.to_str().unwrap()]));
+    for (target, detector, method, budget) in [
+        ("approach", "misses-fast", "uniform", "12"),
+        ("passer", "fires-on-glance", "cem", "60"),
+    ] {
+        let model = fixtures.join(format!("{detector}.onnx"));
+        let out = common::out_dir("search", detector);
+        common::assert_succeeded(&run(&[
+            "search",
+            &format!("scenarios/search/{target}.toml"),
+            "--model",
+            model.to_str().unwrap(),
+            "--method",
+            method,
+            "--budget",
+            budget,
+            "--confirm",
+            "3",
+            "--out",
+            out.to_str().unwrap(),
+        ]));
+        let summary = json(&out.join("summary.json"));
+        let confirmed = summary["confirmations"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|c| c["failed"] == true)
+            .unwrap_or_else(|| {
+                panic!(
+                    "{detector}: nothing confirmed: {}",
+                    summary["confirmations"]
+                )
+            })
+            .clone();
+        let kept = out.join(confirmed["file"].as_str().unwrap());
+        assert_eq!(
+            fails_again(&kept, &model),
+            confirmed["full"]["reasons"],
+            "{detector}"
+        );
+    }
+}
+
 #[test]
 fn a_search_finds_confirms_keeps_and_resumes_and_a_failure_joins_a_suite() {
     let fixtures = common::out_dir("search", "fixtures");
@@ -75,22 +143,10 @@ fn a_search_finds_confirms_keeps_and_resumes_and_a_failure_joins_a_suite() {
     assert!(html.contains("<b>fails</b>") && html.contains("coverage.png"));
 
     // The kept file fails again when run, for the same reasons, twice alike.
-    let mut reasons = Vec::new();
-    for name in ["again-1", "again-2"] {
-        let report = common::out_dir("search", name);
-        let output = run(&[
-            "run",
-            kept.to_str().unwrap(),
-            "--model",
-            always_on.to_str().unwrap(),
-            "--report",
-            report.to_str().unwrap(),
-        ]);
-        assert_eq!(output.status.code(), Some(1));
-        reasons.push(common::read_report(&report, &output)["scenarios"][0]["reasons"].clone());
-    }
-    assert_eq!(reasons[0], reasons[1]);
-    assert_eq!(reasons[0], confirmation["full"]["reasons"]);
+    assert_eq!(
+        fails_again(&kept, &always_on),
+        confirmation["full"]["reasons"]
+    );
 
     // A larger budget goes on from the recorded samples; they stay as they were.
     let before = std::fs::read_to_string(out.join("samples.jsonl")).unwrap();
@@ -231,4 +287,49 @@ fn bad_targets_and_axes_are_refused_by_name() {
         stderr.contains("--axes person1.start.z") && stderr.contains("person1.start.x"),
         "{stderr}"
     );
+    let generator = dir.join("generator.toml");
+    std::fs::write(&generator, "[generator]\nmax_people = 7\n").unwrap();
+    let output = run(&[
+        "search",
+        generator.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(
+        stderr.contains("generator.toml") && stderr.contains("generator.max_people = 7"),
+        "{stderr}"
+    );
+}
+
+/// A generator target: each sample is a whole generated case, its file one `run` accepts.
+#[test]
+fn a_generator_target_samples_whole_cases() {
+    let out = common::out_dir("search", "generator");
+    common::assert_succeeded(&run(&[
+        "search",
+        "scenarios/generators/up-to-two.toml",
+        "--budget",
+        "4",
+        "--method",
+        "halton",
+        "--confirm",
+        "0",
+        "--out",
+        out.to_str().unwrap(),
+    ]));
+    let summary = json(&out.join("summary.json"));
+    assert_eq!(summary["settings"]["parameters"][0], "draw01");
+    let samples = summary["samples"].as_array().unwrap();
+    assert_eq!(samples.len(), 4);
+    let mut texts = Vec::new();
+    for sample in samples {
+        let file = out.join(sample["file"].as_str().unwrap());
+        let text = std::fs::read_to_string(&file).unwrap();
+        assert!(text.contains("Generated by `hri-bench generate`"), "{text}");
+        hri_scenarios::load(&file).unwrap();
+        texts.push(text);
+    }
+    texts.dedup();
+    assert_eq!(texts.len(), 4, "four points, four cases");
 }

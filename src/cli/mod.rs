@@ -99,7 +99,8 @@ enum Command {
     #[command(subcommand)]
     Trace(trace::TraceCommand),
     /// Write the reference detectors a trustworthy bench must fail (always-on, never-on,
-    /// smile-only, facing-only) as ONNX intent models into a folder.
+    /// smile-only, facing-only) and the planted-weakness ones `search` must find (misses-fast,
+    /// fires-on-glance) as ONNX intent models into a folder.
     Fixtures {
         /// Folder for the `.onnx` files.
         out: std::path::PathBuf,
@@ -137,7 +138,10 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Topics { schema } => topics(schema.as_deref()),
         Command::Bench(command) => bench::run(command),
         Command::Fixtures { out } => {
-            for file in hri_bench::running::fixtures::write_detectors(&out)? {
+            for file in hri_bench::running::fixtures::write_detectors(&out)?
+                .into_iter()
+                .chain(hri_bench::running::planted::write_planted(&out)?)
+            {
                 println!("{}", file.display());
             }
             Ok(())

@@ -22,12 +22,16 @@ pub struct SearchArgs {
     #[arg(long, default_value_t = 200)]
     budget: usize,
     /// How the samples are chosen: uniform, halton, or cem (the cross-entropy method, after a
-    /// uniform quarter of the budget).
+    /// uniform phase).
     #[arg(long, value_enum, default_value = "cem")]
     method: Method,
     /// Samples scored between checkpoints and between the cross-entropy method's refits.
     #[arg(long, default_value_t = 20)]
     batch: usize,
+    /// The cross-entropy method's uniform phase, samples (default: a tenth of the budget, at
+    /// least a batch): the failure rate is estimated from it.
+    #[arg(long)]
+    uniform: Option<usize>,
     /// Seed of every sample.
     #[arg(long, default_value_t = 1)]
     seed: u64,
@@ -64,6 +68,7 @@ pub fn run(args: &SearchArgs) -> anyhow::Result<()> {
         method: args.method,
         budget: args.budget,
         batch: args.batch,
+        uniform: args.uniform,
         seed: args.seed,
         jobs: args.jobs,
         out: args.out.clone(),

@@ -30,7 +30,9 @@ pub struct Added {
 fn deadline(deadline: &Deadline) -> String {
     match deadline {
         Deadline::Seconds(s) => format!("{s} s after their onset"),
-        other => format!("{other}"),
+        Deadline::Arrival(o) if *o == 0.0 => "their arrival".to_owned(),
+        Deadline::Arrival(o) if *o > 0.0 => format!("{o} s after their arrival"),
+        Deadline::Arrival(o) => format!("{} s before their arrival", -o),
     }
 }
 

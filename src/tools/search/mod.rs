@@ -50,6 +50,9 @@ pub struct SearchOptions {
     pub budget: usize,
     /// Samples scored between checkpoints (and between the cross-entropy method's refits).
     pub batch: usize,
+    /// The cross-entropy method's uniform phase, samples (default: a tenth of the budget, at
+    /// least a batch).
+    pub uniform: Option<usize>,
     /// Seed of every point.
     pub seed: u64,
     /// Oracle runs at once.
@@ -221,7 +224,13 @@ fn settings(options: &SearchOptions, space: &Space) -> Result<Settings> {
         method: options.method,
         seed: options.seed,
         batch: options.batch,
-        uniform_phase: uniform_phase(options.method, options.budget, options.batch),
+        uniform_phase: match options.method {
+            Method::Cem => options
+                .uniform
+                .unwrap_or_else(|| uniform_phase(options.method, options.budget, options.batch))
+                .min(options.budget),
+            _ => options.budget,
+        },
         rule: options.suite.detector,
         noise: options.noise,
         parameters: space.parameters.iter().map(|p| p.name.clone()).collect(),
@@ -230,9 +239,12 @@ fn settings(options: &SearchOptions, space: &Space) -> Result<Settings> {
     if let Ok(bytes) = std::fs::read(&file) {
         let mut earlier: Settings = serde_json::from_slice(&bytes)
             .map_err(|e| Error::bad_file(&file, format!("{e}; expected a search's settings")))?;
-        // The uniform phase follows the budget; a resumed search keeps the first one.
+        // The default uniform phase follows the budget; a resumed search keeps the first one
+        // (uniform and Halton searches are uniform throughout).
         let mut now = settings.clone();
-        now.uniform_phase = earlier.uniform_phase;
+        if options.uniform.is_none() || options.method != Method::Cem {
+            now.uniform_phase = earlier.uniform_phase;
+        }
         if earlier != now {
             let differs = differing_field(&earlier, &now);
             return Err(Error::bad_file(

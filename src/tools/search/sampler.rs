@@ -3,8 +3,9 @@
 //! - `uniform`: independent uniform points (seeded per sample).
 //! - `halton`: the Halton sequence (the `halton` crate), one prime base per coordinate,
 //!   shifted by a seeded random offset (a Cranley–Patterson rotation) so seeds differ.
-//! - `cem`: the cross-entropy method. Its first quarter of the budget is uniform (the uniform
-//!   phase, from which the failure rate is estimated); then batches drawn from independent
+//! - `cem`: the cross-entropy method. Its first tenth of the budget (at least a batch; or
+//!   `--uniform N`) is uniform (the uniform phase, from which the failure rate is estimated);
+//!   then batches drawn from independent
 //!   normals per coordinate, truncated to [0, 1], refitted after each batch to its lowest-margin
 //!   fifth (mean and spread smoothed, the spread kept ≥ 0.05). Written here rather than taken
 //!   from a crate: the maintained CEM implementations (`eqsolver`'s `CrossEntropy`) run their
@@ -51,11 +52,12 @@ impl Method {
     }
 }
 
-/// The samples of a search's uniform phase (every sample but the cross-entropy method's).
+/// The samples of a search's uniform phase by default (every sample but the cross-entropy
+/// method's).
 #[must_use]
 pub fn uniform_phase(method: Method, budget: usize, batch: usize) -> usize {
     match method {
-        Method::Cem => (budget / 4).max(batch).min(budget),
+        Method::Cem => (budget / 10).max(batch).min(budget),
         _ => budget,
     }
 }

@@ -4,6 +4,11 @@
 //! A uniform point of the cube is a draw from the file's own distributions (each coordinate
 //! is mapped through its distribution's quantile function), so a failure rate over uniform
 //! points is the rate over the scenario as written.
+//!
+//! A target may also be a generator configuration, a file with a `[generator]` table
+//! (`max_people`): then each coordinate is one of the behaviour grammar's draws in order
+//! (`draw01`, `draw02`, …; [`GENERATOR_DRAWS`] of them, later draws from the sample's seed),
+//! and a point is a whole generated case.
 
 use std::path::{Path, PathBuf};
 
@@ -12,7 +17,11 @@ use hri_scenarios::{Num, Parameter, Scenario};
 use crate::error::{Error, Result};
 use crate::reporting::stats::gamma_p;
 
-/// A scenario file and its distributions.
+/// The grammar's draws a generator target's points set (the rest come from the sample's
+/// seed): enough for a case's people count, behaviours, and the first people's paths and cues.
+pub const GENERATOR_DRAWS: usize = 48;
+
+/// A scenario file and its distributions, or a generator configuration and its draws.
 #[derive(Debug, Clone)]
 pub struct Space {
     /// The file.
@@ -21,8 +30,28 @@ pub struct Space {
     pub source: String,
     /// Its name.
     pub name: String,
-    /// Its distributions, in draw order.
+    /// Its distributions, in draw order (a generator's: its draws, each uniform on [0, 1]).
     pub parameters: Vec<Parameter>,
+    /// A generator target's `max_people`.
+    pub generator: Option<usize>,
+}
+
+/// A generator configuration's `[generator]` table.
+#[derive(Debug, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct GeneratorTable {
+    #[serde(default = "four")]
+    max_people: usize,
+}
+
+fn four() -> usize {
+    4
+}
+
+#[derive(Debug, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct GeneratorFile {
+    generator: GeneratorTable,
 }
 
 /// The standard normal CDF: Φ(x) = (1 + sign(x) P(½, x²/2)) / 2.
@@ -82,6 +111,9 @@ impl Space {
         let bytes = crate::error::read(path)?;
         let source = String::from_utf8(bytes)
             .map_err(|_| Error::bad_file(path, "not UTF-8 text; expected a scenario file"))?;
+        if source.lines().any(|l| l.trim() == "[generator]") {
+            return Self::generator(path, source);
+        }
         let scenario: Scenario = hri_scenarios::load_str(&source, path)?;
         let parameters = scenario.parameters();
         if parameters.is_empty() {
@@ -95,6 +127,46 @@ impl Space {
             source,
             name: scenario.name,
             parameters,
+            generator: None,
+        })
+    }
+
+    fn generator(path: &Path, source: String) -> Result<Self> {
+        let file: GeneratorFile = toml::from_str(&source).map_err(|e| {
+            Error::bad_file(
+                path,
+                format!(
+                    "{}; expected a generator configuration: [generator] max_people = 1–4",
+                    e.message().trim()
+                ),
+            )
+        })?;
+        let max_people = file.generator.max_people;
+        if !(1..=4).contains(&max_people) {
+            return Err(Error::bad_file(
+                path,
+                format!("generator.max_people = {max_people}: expected 1 to 4"),
+            ));
+        }
+        let name = path.file_stem().map_or_else(
+            || "generator".to_owned(),
+            |s| s.to_string_lossy().into_owned(),
+        );
+        let parameters = (1..=GENERATOR_DRAWS)
+            .map(|k| Parameter {
+                name: format!("draw{k:02}"),
+                span: 0..0,
+                num: Num::Uniform {
+                    uniform: [0.0, 1.0],
+                },
+            })
+            .collect();
+        Ok(Self {
+            path: path.to_path_buf(),
+            source,
+            name,
+            parameters,
+            generator: Some(max_people),
         })
     }
 
@@ -136,6 +208,9 @@ impl Space {
     /// its own, `header` (comment lines) on top; the rest (comments, criteria) as written.
     #[must_use]
     pub fn concrete(&self, values: &[f64], name: &str, seed: u64, header: &str) -> String {
+        if let Some(max_people) = self.generator {
+            return crate::tools::generate::case_at_point(values, name, seed, max_people, header);
+        }
         let mut text = self.source.clone();
         let mut spans: Vec<(&Parameter, f64)> =
             self.parameters.iter().zip(values.iter().copied()).collect();
