@@ -441,6 +441,112 @@ pub struct PersonSpec {
     /// The script.
     #[serde(default)]
     pub action: Vec<Spanned<ActionSpec>>,
+    /// Gaze, expressions and gestures laid over the script, each with its own trigger.
+    #[serde(default)]
+    pub overlay: Vec<Spanned<OverlaySpec>>,
+}
+
+/// When an overlay starts, as written.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(rename_all = "snake_case", deny_unknown_fields)]
+pub enum WhenSpec {
+    /// At this sim time, s.
+    At(N),
+    /// When the person's action N (1-based) starts.
+    After(Spanned<usize>),
+    /// Once the person is this close to the robot's base, m.
+    Within(N),
+    /// Once the person is this close to another person.
+    Beside {
+        /// The other person (1-based, in file order).
+        person: Spanned<usize>,
+        /// Distance, m.
+        within: N,
+    },
+}
+
+/// An expression an overlay ramps to, as written.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ExpressionSpec {
+    /// Preset name.
+    pub name: String,
+    /// 0 … 1.5.
+    #[serde(default = "unit")]
+    pub intensity: N,
+    /// Ramp time, s.
+    #[serde(default = "zero")]
+    pub ramp: N,
+}
+
+/// A look, expression or wave laid over a person's script (which goes on meanwhile: a
+/// person can glance at the robot while walking past), as written.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OverlaySpec {
+    /// Its trigger.
+    pub when: WhenSpec,
+    /// Look at the robot, ahead or a point.
+    pub look: Option<Gaze>,
+    /// Ramp an expression.
+    pub expression: Option<ExpressionSpec>,
+    /// Wave for this long, s.
+    pub wave: Option<N>,
+    /// A look's length, s, after which the script's gaze returns (absent: it holds until the
+    /// script's next look).
+    pub hold: Option<N>,
+}
+
+/// When an overlay starts.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum When {
+    /// At this sim time, s.
+    At(f64),
+    /// When the person's action with this 0-based index starts.
+    After(usize),
+    /// Once the person is this close to the robot's base, m.
+    Within(f64),
+    /// Once the person is this close to another person.
+    Beside {
+        /// The other person's id (0-based).
+        person: u32,
+        /// Distance, m.
+        within: f64,
+    },
+}
+
+/// What an overlay does.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum Effect {
+    /// Look somewhere, for `hold` s or until the script's next look.
+    Look {
+        /// Target.
+        at: Gaze,
+        /// How long, s.
+        hold: Option<f64>,
+    },
+    /// Ramp an expression.
+    Expression {
+        /// Preset.
+        name: String,
+        /// Target intensity.
+        intensity: f64,
+        /// Ramp, s.
+        ramp: f64,
+    },
+    /// Wave for this long, s.
+    Wave(f64),
+}
+
+/// One concrete overlay.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
+pub struct Overlay {
+    /// Its trigger.
+    pub when: When,
+    /// What it does.
+    pub effect: Effect,
 }
 
 /// One concrete action (every number drawn).
@@ -531,6 +637,9 @@ pub struct PersonCase {
     pub intent_from: Option<usize>,
     /// The script.
     pub actions: Vec<Action>,
+    /// Looks, expressions and gestures laid over the script.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub overlays: Vec<Overlay>,
 }
 
 /// One concrete, seeded run of a scenario.
@@ -798,6 +907,9 @@ impl Scenario {
             for action in &person.action {
                 validate_action(action)?;
             }
+            for overlay in &person.overlay {
+                validate_overlay(overlay, person.action.len(), self.person.len())?;
+            }
         }
         self.validate_criteria()
     }
@@ -867,6 +979,38 @@ impl Scenario {
                     },
                 })
                 .collect();
+            // Drawn after the actions: a file without overlays draws what it always did.
+            let overlays = p
+                .overlay
+                .iter()
+                .map(|o| {
+                    let o = o.get_ref();
+                    let when = match &o.when {
+                        WhenSpec::At(at) => When::At(draw(at)),
+                        WhenSpec::After(a) => When::After(*a.get_ref() - 1),
+                        WhenSpec::Within(d) => When::Within(draw(d)),
+                        WhenSpec::Beside { person, within } => When::Beside {
+                            person: (*person.get_ref() - 1) as u32,
+                            within: draw(within),
+                        },
+                    };
+                    let effect = if let Some(at) = &o.look {
+                        Effect::Look {
+                            at: at.clone(),
+                            hold: o.hold.as_ref().map(&mut draw),
+                        }
+                    } else if let Some(e) = &o.expression {
+                        Effect::Expression {
+                            name: e.name.clone(),
+                            intensity: draw(&e.intensity),
+                            ramp: draw(&e.ramp),
+                        }
+                    } else {
+                        Effect::Wave(o.wave.as_ref().map_or(1.0, &mut draw))
+                    };
+                    Overlay { when, effect }
+                })
+                .collect();
             people.push(PersonCase {
                 id: id as u32,
                 body,
@@ -875,6 +1019,7 @@ impl Scenario {
                 delay,
                 intent_from: p.intent_from.as_ref().map(|i| *i.get_ref() - 1),
                 actions,
+                overlays,
             });
         }
         let duration = draw(&self.duration);
@@ -967,10 +1112,102 @@ impl Scenario {
                     }
                 }
             }
+            for (k, overlay) in p.overlay.iter().enumerate() {
+                let at = format!("{at}.overlay{}", k + 1);
+                let o = overlay.get_ref();
+                match &o.when {
+                    WhenSpec::At(n) => note(format!("{at}.when.at"), n),
+                    WhenSpec::Within(n) => note(format!("{at}.when.within"), n),
+                    WhenSpec::Beside { within, .. } => note(format!("{at}.when.within"), within),
+                    WhenSpec::After(_) => {}
+                }
+                if o.look.is_some() {
+                    if let Some(hold) = &o.hold {
+                        note(format!("{at}.hold"), hold);
+                    }
+                } else if let Some(e) = &o.expression {
+                    note(format!("{at}.intensity"), &e.intensity);
+                    note(format!("{at}.ramp"), &e.ramp);
+                } else if let Some(wave) = &o.wave {
+                    note(format!("{at}.wave"), wave);
+                }
+            }
         }
         note("duration".to_owned(), &self.duration);
         found
     }
+}
+
+fn validate_overlay(
+    overlay: &Spanned<OverlaySpec>,
+    actions: usize,
+    people: usize,
+) -> std::result::Result<(), Problem> {
+    let spec = overlay.get_ref();
+    let effects = usize::from(spec.look.is_some())
+        + usize::from(spec.expression.is_some())
+        + usize::from(spec.wave.is_some());
+    if effects != 1 {
+        return Err((
+            overlay.span(),
+            format!(
+                "an overlay has {effects} effects; expected exactly one of look, expression or wave"
+            ),
+        ));
+    }
+    if spec.hold.is_some() && spec.look.is_none() {
+        return Err((
+            overlay.span(),
+            "hold: only a look holds for a while; expected it with look".to_owned(),
+        ));
+    }
+    match &spec.when {
+        WhenSpec::At(at) => check(at, "when.at (s)", 0.0, 3600.0)?,
+        WhenSpec::Within(d) => check(d, "when.within (m)", 0.0, 100.0)?,
+        WhenSpec::After(a) if *a.get_ref() == 0 || *a.get_ref() > actions => {
+            return Err((
+                a.span(),
+                format!(
+                    "when.after = {}: expected an action number 1..={actions} (1-based)",
+                    a.get_ref()
+                ),
+            ));
+        }
+        WhenSpec::After(_) => {}
+        WhenSpec::Beside { person, within } => {
+            if *person.get_ref() == 0 || *person.get_ref() > people {
+                return Err((
+                    person.span(),
+                    format!(
+                        "when.beside.person = {}: expected a person number 1..={people} (1-based)",
+                        person.get_ref()
+                    ),
+                ));
+            }
+            check(within, "when.beside.within (m)", 0.0, 100.0)?;
+        }
+    }
+    if let Some(hold) = &spec.hold {
+        check(hold, "hold (s)", 0.0, 600.0)?;
+    }
+    if let Some(wave) = &spec.wave {
+        check(wave, "wave (s)", 0.0, 600.0)?;
+    }
+    if let Some(e) = &spec.expression {
+        if !EXPRESSIONS.contains(&e.name.as_str()) {
+            return Err((
+                overlay.span(),
+                format!(
+                    "expression.name = \"{}\": expected one of {}",
+                    e.name,
+                    EXPRESSIONS.join(", ")
+                ),
+            ));
+        }
+        check(&e.intensity, "expression.intensity", 0.0, 1.5)?;
+        check(&e.ramp, "expression.ramp (s)", 0.0, 60.0)?;
+    }
+    Ok(())
 }
 
 fn validate_action(action: &Spanned<ActionSpec>) -> std::result::Result<(), Problem> {

@@ -290,3 +290,51 @@ fn the_search_targets_name_their_distributions() {
         }
     }
 }
+
+/// Overlays: each draws its numbers, names its parameters, and a bad one is refused at its
+/// line with what is expected.
+#[test]
+fn overlays_load_draw_and_refuse_bad_triggers_by_line() {
+    let with = |overlay: &str| format!("{GOOD}{overlay}");
+    let good = with(
+        "[[person.overlay]]\nwhen = { within = { uniform = [2.0, 3.0] } }\nlook = \"robot\"\nhold = 1.5\n\
+         [[person.overlay]]\nwhen = { after = 1 }\nexpression = { name = \"happy\", intensity = 0.8 }\n",
+    );
+    let scenario = load_str(&good, Path::new("overlay.toml")).unwrap();
+    let names: Vec<String> = scenario.parameters().into_iter().map(|p| p.name).collect();
+    assert_eq!(names, ["person1.overlay1.when.within"]);
+    let case = scenario.case(0);
+    let overlays = &case.people[0].overlays;
+    assert_eq!(overlays.len(), 2);
+    match overlays[0].when {
+        hri_scenarios::When::Within(d) => assert!((2.0..=3.0).contains(&d)),
+        ref other => panic!("{other:?}"),
+    }
+    assert_eq!(overlays[1].when, hri_scenarios::When::After(0));
+    for (overlay, expected) in [
+        (
+            "when = { after = 1 }\nlook = \"robot\"\nwave = 1.0\n",
+            "2 effects",
+        ),
+        (
+            "when = { after = 4 }\nwave = 1.0\n",
+            "when.after = 4: expected an action number 1..=1",
+        ),
+        (
+            "when = { beside = { person = 3, within = 1.0 } }\nwave = 1.0\n",
+            "when.beside.person = 3",
+        ),
+        (
+            "when = { at = 1.0 }\nwave = 1.0\nhold = 2.0\n",
+            "only a look holds",
+        ),
+        (
+            "when = { soon = 1.0 }\nwave = 1.0\n",
+            "unknown variant `soon`",
+        ),
+    ] {
+        let (line, _, message) = error_at(&with(&format!("[[person.overlay]]\n{overlay}")));
+        assert!(message.contains(expected), "{overlay}: {message}");
+        assert!(line >= 10, "{overlay}: line {line}");
+    }
+}

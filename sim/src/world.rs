@@ -8,7 +8,7 @@
 use std::sync::Arc;
 
 use hri_robot::{ArmSim, ArmSimConfig, LookAtOptions, MYCOBOT_CAMERA_LINK, RobotModel};
-use hri_scenarios::{Action, Case, Gaze, PersonCase, RoomPreset};
+use hri_scenarios::{Action, Case, Effect, Gaze, PersonCase, RoomPreset, When};
 use nalgebra::{Isometry3, Point3};
 use serde::{Deserialize, Serialize};
 
@@ -133,18 +133,82 @@ struct PersonRuntime {
     arrival: Option<f64>,
     gone: bool,
     idle_phase: f64,
+    /// Per overlay, whether it has fired.
+    fired: Vec<bool>,
+    /// A held look laid over the script's gaze, until a time.
+    glance: Option<(Gaze, f64)>,
 }
 
+/// Where each person stands, by id, while in the scene.
+type Whereabouts = Vec<Option<[f64; 2]>>;
+
 impl PersonRuntime {
-    fn step(&mut self, t: f64, dt: f64) {
+    fn step(&mut self, t: f64, dt: f64, everyone: &Whereabouts) {
         if self.gone {
             return;
         }
         if t >= self.case.delay {
             self.advance_script(t);
+            self.fire_overlays(t, everyone);
         }
         self.follower.step(dt, &self.proportions);
         self.idle_phase += dt * 0.25;
+    }
+
+    /// Starts every overlay whose trigger has come: a look, an expression or a wave laid
+    /// over whatever the script is doing.
+    fn fire_overlays(&mut self, t: f64, everyone: &Whereabouts) {
+        let [x, y] = self.follower.position();
+        for index in 0..self.case.overlays.len() {
+            if self.fired[index] {
+                continue;
+            }
+            let overlay = &self.case.overlays[index];
+            let due = match &overlay.when {
+                When::At(at) => t >= *at,
+                When::After(action) => {
+                    self.action > *action
+                        || (self.action == *action && self.action_started.is_some())
+                }
+                When::Within(distance) => x.hypot(y) <= *distance,
+                When::Beside { person, within } => everyone
+                    .get(*person as usize)
+                    .copied()
+                    .flatten()
+                    .is_some_and(|[ox, oy]| (ox - x).hypot(oy - y) <= *within),
+            };
+            if !due {
+                continue;
+            }
+            self.fired[index] = true;
+            match overlay.effect.clone() {
+                Effect::Look {
+                    at,
+                    hold: Some(hold),
+                } => self.glance = Some((at, t + hold)),
+                Effect::Look { at, hold: None } => {
+                    self.gaze = Some(at);
+                    self.glance = None;
+                }
+                Effect::Expression {
+                    name,
+                    intensity,
+                    ramp,
+                } => {
+                    let from = self.current_expression(t).map_or(0.0, |(_, v)| v);
+                    self.expression = Some((name, from, intensity, t, ramp));
+                }
+                Effect::Wave(duration) => self.wave = Some((t, t + duration)),
+            }
+        }
+    }
+
+    /// Where the person looks now: a held overlay look, else the script's.
+    fn gaze_at(&self, t: f64) -> Option<&Gaze> {
+        match &self.glance {
+            Some((gaze, until)) if t < *until => Some(gaze),
+            _ => self.gaze.as_ref(),
+        }
     }
 
     fn advance_script(&mut self, t: f64) {
@@ -227,7 +291,7 @@ impl PersonRuntime {
         let camera_eye = Point3::from(camera.world_from_camera.translation.vector);
         let [x, y] = self.follower.position();
         let root = placement(x, y, floor_z, self.follower.heading());
-        let look_at = match &self.gaze {
+        let look_at = match self.gaze_at(t) {
             Some(Gaze::Named(name)) if name == "robot" => Some(camera_eye),
             Some(Gaze::Point(p)) => Some(Point3::new(p[0], p[1], p[2])),
             _ => None,
@@ -336,6 +400,11 @@ impl World {
                     units.extend(expression_units(name, 1.0)?);
                 }
             }
+            for overlay in &person.overlays {
+                if let Effect::Expression { name, .. } = &overlay.effect {
+                    units.extend(expression_units(name, 1.0)?);
+                }
+            }
             body.prepare_expressions(assets, &units)?;
             let proportions = Proportions::of(&body)?;
             let arrival_action = person.intent_from.and_then(|from| {
@@ -360,6 +429,8 @@ impl World {
                 onset: None,
                 gone: false,
                 idle_phase: f64::from(person.id) * 0.37,
+                fired: vec![false; person.overlays.len()],
+                glance: None,
             });
         }
         let steps_per_frame = (PHYSICS_HZ / case.camera.rate).round().max(1.0) as u64;
@@ -504,8 +575,16 @@ impl World {
         let dt = 1.0 / PHYSICS_HZ;
         for _ in 0..self.steps_per_frame {
             self.arm.step();
+            let mut everyone: Whereabouts = Vec::new();
+            for person in &self.people {
+                let id = person.case.id as usize;
+                if everyone.len() <= id {
+                    everyone.resize(id + 1, None);
+                }
+                everyone[id] = (!person.gone).then(|| person.follower.position());
+            }
             for person in &mut self.people {
-                person.step(self.time, dt);
+                person.step(self.time, dt, &everyone);
             }
             self.time += dt;
         }

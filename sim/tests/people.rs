@@ -473,3 +473,52 @@ fn hair_paints_the_scalp_and_leaves_the_face() {
     // The silhouette is the same: hair is paint, not geometry.
     assert_eq!(bald.instance_ids, haired.instance_ids);
 }
+
+/// Person 0 through `source`'s first case without rendering: the frames in which their face
+/// is toward the camera (a truth face box), and where they stand at the end.
+fn facing_and_end(source: &str) -> (usize, [f64; 2]) {
+    let scenario = hri_scenarios::load_str(source, std::path::Path::new("overlay.toml")).unwrap();
+    let mut world = hri_sim::World::new(&scenario.case(0), assets(), false).unwrap();
+    let (mut facing, mut end) = (0, [f64::NAN; 2]);
+    for _ in 0..world.frame_count() {
+        let observation = world.observe().unwrap();
+        for person in observation.truth.iter().filter(|p| p.id == 0) {
+            facing += usize::from(person.truth.face_box.is_some());
+            end = person.position;
+        }
+        world.advance_frame();
+    }
+    (facing, end)
+}
+
+/// Overlays laid over the script: a timed glance turns a face that looks elsewhere to the
+/// camera for its hold and back; a glance triggered by distance leaves the walk as it was.
+#[test]
+fn overlays_turn_the_face_for_their_hold_without_stopping_the_walk() {
+    let standing = |overlay: &str| {
+        format!(
+            "name = \"glance\"\nduration = 4.0\n[[person]]\nstart = {{ x = 3.0, y = 0.3, heading = 90 }}\n\
+             [[person.action]]\nlook = {{ at = \"ahead\" }}\n[[person.action]]\nidle = {{ duration = 5.0 }}\n{overlay}"
+        )
+    };
+    let (plain, _) = facing_and_end(&standing(""));
+    assert_eq!(plain, 0, "looking ahead, sideways to the camera");
+    let (glancing, _) = facing_and_end(&standing(
+        "[[person.overlay]]\nwhen = { at = 1.0 }\nlook = \"robot\"\nhold = 1.0\n",
+    ));
+    // 1 s at 15 fps: about 15 frames (the head turns at once in the sim).
+    assert!((12..=18).contains(&glancing), "{glancing}");
+    let walking = |overlay: &str| {
+        format!(
+            "name = \"pass\"\nduration = 5.0\n[[person]]\nstart = {{ x = 3.0, y = 2.5, heading = -90 }}\n\
+             [[person.action]]\nlook = {{ at = \"ahead\" }}\n[[person.action]]\n\
+             walk = {{ to = [[3.0, -2.5]], speed = 1.2 }}\n{overlay}"
+        )
+    };
+    let (_, plain_end) = facing_and_end(&walking(""));
+    let (_, glance_end) = facing_and_end(&walking(
+        "[[person.overlay]]\nwhen = { within = 3.3 }\nlook = \"robot\"\nhold = 1.5\n",
+    ));
+    assert_eq!(plain_end, glance_end, "the glance changed the walk");
+    assert!(plain_end[1] < -2.0, "{plain_end:?}");
+}

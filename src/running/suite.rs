@@ -203,6 +203,26 @@ impl SuiteOptions {
     }
 }
 
+/// Refuses, in lockstep, a file whose own faults delay or reorder frames.
+fn refuse_late_deliveries(cases: &[Case], mode: Mode) -> Result<()> {
+    if mode != Mode::Lockstep {
+        return Ok(());
+    }
+    for case in cases {
+        if let Some(text) = &case.faults
+            && crate::running::faults::FaultSpec::parse(text)?.delivers_late()
+        {
+            return Err(Error::bad_file(
+                &case.source,
+                format!(
+                    "faults = \"{text}\": jitter and reorder need --mode realtime (in lockstep nothing arrives late or out of order)"
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
 /// A suite's outcome: the report (also written to `report` when asked) and, in real time,
 /// every frame's image → intent latency.
 pub struct SuiteRun {
@@ -233,20 +253,7 @@ pub fn run_suite(
         return Err(Error::invalid(label, "no scenario to run"));
     }
     options.validate()?;
-    if options.mode == Mode::Lockstep {
-        for case in cases {
-            if let Some(text) = &case.faults
-                && crate::running::faults::FaultSpec::parse(text)?.delivers_late()
-            {
-                return Err(Error::bad_file(
-                    &case.source,
-                    format!(
-                        "faults = \"{text}\": jitter and reorder need --mode realtime (in lockstep nothing arrives late or out of order)"
-                    ),
-                ));
-            }
-        }
-    }
+    refuse_late_deliveries(cases, options.mode)?;
     // Outputs first: a path that cannot be written fails before any node thread starts (a
     // process that exits with node threads inside ONNX Runtime can crash on the way out).
     if let Some(dir) = &options.report {

@@ -14,9 +14,10 @@
 //! Every sampled case is bound before it is kept ([`binding_problems`], the suites'
 //! strictness): a case a detector could not be judged on is drawn again from the same stream.
 //!
-//! What the scenario language cannot say yet is not sampled: a glance during a walk (a look
-//! holds until the next action, so a passer who looks at the robot looks the whole way), a
-//! phone or a companion's conversation (a person "busy" looks at a point beside them).
+//! Passers show their cues as overlays: a glance held 0.8–2 s, a smile or a wave that starts
+//! as they come near and goes on while they walk past. What the scenario language cannot say
+//! yet is not sampled: a phone or a companion's conversation (a person "busy" looks at a point
+//! beside them).
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -148,6 +149,8 @@ struct Action(String);
 struct PersonDraft {
     start: (f64, f64, f64),
     actions: Vec<Action>,
+    /// `[[person.overlay]]` bodies.
+    overlays: Vec<String>,
     intent_from: Option<usize>,
     drawn: DrawnPerson,
 }
@@ -166,6 +169,7 @@ impl PersonDraft {
         Self {
             start,
             actions: Vec::new(),
+            overlays: Vec::new(),
             intent_from: None,
             drawn: DrawnPerson {
                 behaviour: behaviour.to_owned(),
@@ -233,6 +237,31 @@ impl PersonDraft {
         self.push(format!("wave = {{ duration = {} }}", n(seconds)))
     }
 
+    /// The cues laid over a walk as overlays, each starting once the person comes within
+    /// `within` m of the robot: a glance (held 0.8–2 s), a smile, a wave while walking on.
+    fn glance_cues(&mut self, cues: &Cues, within: f64, rng: &mut impl Rng) {
+        let when = format!("when = {{ within = {} }}", n(within));
+        if cues.look {
+            self.drawn.looks = true;
+            let hold = rng.random_range(0.8..2.0);
+            self.overlays
+                .push(format!("{when}\nlook = \"robot\"\nhold = {}", n(hold)));
+        }
+        if cues.smile {
+            self.drawn.smiles = true;
+            let intensity = rng.random_range(0.6..1.0);
+            self.overlays.push(format!(
+                "{when}\nexpression = {{ name = \"happy\", intensity = {}, ramp = 0.4 }}",
+                n(intensity)
+            ));
+        }
+        if cues.wave {
+            self.drawn.waves = true;
+            let seconds = rng.random_range(1.0..2.0);
+            self.overlays.push(format!("{when}\nwave = {}", n(seconds)));
+        }
+    }
+
     fn turn(&mut self, heading: f64) -> usize {
         self.push(format!("turn = {{ heading = {} }}", n(heading)))
     }
@@ -272,6 +301,9 @@ impl PersonDraft {
         }
         for Action(line) in &self.actions {
             let _ = writeln!(text, "[[person.action]]\n{line}");
+        }
+        for overlay in &self.overlays {
+            let _ = writeln!(text, "[[person.overlay]]\n{overlay}");
         }
         text
     }
@@ -432,7 +464,9 @@ fn not_intending(
             };
             let (from, to) = ((x, s * 3.5), (x + rng.random_range(-0.5..0.5), -s * 3.5));
             person = PersonDraft::new(behaviour, false, (from.0, from.1, heading(from, to)));
-            show(&mut person, cue, rng, [x, -s * 4.0, 1.5]);
+            // Glancing, smiling or waving at the robot while walking on, not stopping.
+            person.look_at([x, -s * 4.0, 1.5]);
+            person.glance_cues(cue, x + rng.random_range(0.3..1.5), rng);
             person.leave(to, pace);
         }
         "look-then-leave" => {
