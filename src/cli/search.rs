@@ -77,7 +77,7 @@ pub fn run(args: &SearchArgs) -> anyhow::Result<()> {
         noise: args.noise,
         suite,
     };
-    let bar = progress::spinner("search: oracle frames");
+    let bar = progress::bar(args.budget as u64, "search: samples on oracle streams");
     let outcome = search(&options, &bar, |line| progress::say(&bar, line));
     bar.finish_and_clear();
     let outcome = outcome?;

@@ -295,8 +295,9 @@ fn batches(settings: &Settings, budget: usize) -> Vec<(usize, usize, bool)> {
     bounds
 }
 
-/// Runs the search (see the module's description); `progress` counts oracle frames and
-/// full runs, `say` gets a line per batch and confirmation.
+/// Runs the search (see the module's description); `progress` counts the samples scored
+/// (its length is set to the budget), then the confirmations' frames; `say` gets a line per
+/// batch and confirmation.
 pub fn search(
     options: &SearchOptions,
     progress: &ProgressBar,
@@ -331,6 +332,8 @@ pub fn search(
         settings: &settings,
         assets: &assets,
     };
+    progress.set_length(options.budget as u64);
+    progress.set_position(samples.len().min(options.budget) as u64);
     for (start, end, refit) in batches(&settings, options.budget) {
         let points: Vec<Vec<f64>> = (start..end).map(|i| sampler.point(i)).collect();
         let done = samples
@@ -338,7 +341,8 @@ pub fn search(
             .filter(|s| (start..end).contains(&s.index))
             .count();
         if done < end - start {
-            let fresh = context.score_batch(start, &points, &samples, progress)?;
+            let fresh = context.score_batch(start, &points, &samples, &ProgressBar::hidden())?;
+            progress.inc(fresh.len() as u64);
             let failed = fresh.iter().filter(|s| s.oracle_failed()).count();
             say(format!(
                 "samples {start}–{}: {failed} of {} failed on oracle streams",
@@ -575,6 +579,8 @@ impl Context<'_> {
             cases.extend(load_cases(&out.join(&sample.file), None, 0)?);
         }
         progress.set_message("full perception");
+        progress.set_position(0);
+        progress.set_length(crate::running::cases::total_frames(&cases));
         let suite = SuiteOptions {
             report: Some(failures.clone()),
             record: None,
