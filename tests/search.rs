@@ -248,6 +248,33 @@ fn margins_follow_the_parameter_a_detector_is_weak_on() {
         !failed.is_empty() && !passed.is_empty(),
         "{failed:?} {passed:?}"
     );
+    // With --oracle-arm the arm turns the camera to the passer on the oracle streams too: the
+    // same samples, other boxes and faces, other margins.
+    let turned = common::out_dir("search", "smile-only-arm");
+    common::assert_succeeded(&search(
+        &fixtures.join("smile-only.onnx"),
+        &turned,
+        &[
+            "--budget",
+            "24",
+            "--method",
+            "uniform",
+            "--confirm",
+            "0",
+            "--oracle-arm",
+        ],
+    ));
+    let margins = |summary: &serde_json::Value| -> Vec<f64> {
+        summary["samples"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|s| s["oracle"]["margin"].as_f64().unwrap())
+            .collect()
+    };
+    let turned_summary = json(&turned.join("summary.json"));
+    assert_eq!(turned_summary["settings"]["oracle_arm"], true);
+    assert_ne!(margins(&summary), margins(&turned_summary));
     let lowest_failed = failed.iter().copied().fold(f64::INFINITY, f64::min);
     let highest_passed = passed.iter().copied().fold(0.0, f64::max);
     assert!(

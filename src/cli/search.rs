@@ -51,6 +51,11 @@ pub struct SearchArgs {
     /// Oracle keypoint noise, fraction of the box height.
     #[arg(long, default_value_t = hri_bench::models::dataset::DEFAULT_ORACLE_NOISE)]
     noise: f64,
+    /// On oracle streams, turn the camera with the arm controller as a full run does (its
+    /// boxes then cut at the frame's edges as the confirmations' are); default: the camera
+    /// stays where each case starts it.
+    #[arg(long)]
+    oracle_arm: bool,
     #[command(flatten)]
     rule: super::DetectorArgs,
 }
@@ -75,6 +80,7 @@ pub fn run(args: &SearchArgs) -> anyhow::Result<()> {
         axes,
         confirm: args.confirm,
         noise: args.noise,
+        oracle_arm: args.oracle_arm,
         suite,
     };
     let bar = progress::bar(args.budget as u64, "search: samples on oracle streams");

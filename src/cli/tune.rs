@@ -188,6 +188,7 @@ fn source_for(
         TraceSource::Oracle {
             model: model.to_path_buf(),
             noise: hri_bench::models::dataset::DEFAULT_ORACLE_NOISE,
+            arm: None,
         }
     } else {
         TraceSource::Suite {

@@ -123,12 +123,30 @@ pub fn oracle_samples(
 
 /// [`oracle_samples`] a frame at a time: the case's index, the frame's observation (its truth
 /// people in order) and each of those people's oracle features, every frame of every case,
-/// those with nobody in the scene included.
+/// those with nobody in the scene included. The camera stays where the case starts it.
 pub fn oracle_frames(
     cases: &[Case],
     noise: f64,
     progress: &ProgressBar,
     mut visit: impl FnMut(usize, &Observation, &[Option<[f32; FEATURE_DIM]>]) -> Result<()>,
+) -> Result<()> {
+    oracle_frames_steering(cases, noise, progress, |case, observation, _, features| {
+        visit(case, observation, features).map(|()| None)
+    })
+}
+
+/// [`oracle_frames`] with the world in hand: `visit` may return joint targets, which the arm
+/// is commanded to before the next frame (so the camera on it moves as in a full run).
+pub fn oracle_frames_steering(
+    cases: &[Case],
+    noise: f64,
+    progress: &ProgressBar,
+    mut visit: impl FnMut(
+        usize,
+        &Observation,
+        &World,
+        &[Option<[f32; FEATURE_DIM]>],
+    ) -> Result<Option<Vec<f64>>>,
 ) -> Result<()> {
     if !(0.0..=0.5).contains(&noise) {
         return Err(Error::invalid(
@@ -148,7 +166,9 @@ pub fn oracle_frames(
                 .iter()
                 .map(|person| oracle_features(&person.truth, noise, &mut rng))
                 .collect();
-            visit(index, &observation, &features)?;
+            if let Some(targets) = visit(index, &observation, &world, &features)? {
+                world.command_arm(&targets)?;
+            }
             world.advance_frame();
             progress.inc(1);
         }

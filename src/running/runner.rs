@@ -556,44 +556,8 @@ impl Runner {
             return Ok(());
         }
         let time_ns = (observation.time * 1e9).round() as u64;
-        let pose = observation.camera.world_from_camera;
-        let q = pose.rotation.coords;
-        let info = CameraInfo {
-            version: WIRE_VERSION,
-            frame: k,
-            width: observation.camera.intrinsics.width,
-            height: observation.camera.intrinsics.height,
-            fx: observation.camera.intrinsics.fx,
-            fy: observation.camera.intrinsics.fy,
-            cx: observation.camera.intrinsics.cx,
-            cy: observation.camera.intrinsics.cy,
-            translation: pose.translation.vector.into(),
-            rotation: [q.x, q.y, q.z, q.w],
-        };
-        let links = hri_sim::link_poses_in_world(
-            world.model(),
-            &nalgebra::Isometry3::identity(),
-            &observation.joints,
-        )?
-        .into_iter()
-        .zip(world.model().links())
-        .map(|(p, link)| {
-            let r: UnitQuaternion<f64> = p.rotation;
-            (
-                link.name.clone(),
-                p.translation.vector.into(),
-                [r.i, r.j, r.k, r.w],
-            )
-        })
-        .collect();
-        let arm_state = ArmState {
-            version: WIRE_VERSION,
-            frame: k,
-            time: observation.time,
-            joints: observation.joints.clone(),
-            moving: observation.arm_moving,
-            links,
-        };
+        let info = camera_info(k, observation);
+        let arm_state = arm_state(k, observation, world)?;
         let info = serde_json::to_vec(&info).map_err(|e| Error::bad_message(CAMERA_INFO, e))?;
         let arm_state =
             serde_json::to_vec(&arm_state).map_err(|e| Error::bad_message(ARM_STATE, e))?;
@@ -921,6 +885,53 @@ pub fn run_id() -> String {
 #[must_use]
 pub fn stop_flag() -> Arc<AtomicBool> {
     Arc::new(AtomicBool::new(false))
+}
+
+/// Frame `k`'s camera info as the bus carries it.
+#[must_use]
+pub fn camera_info(k: u64, observation: &Observation) -> CameraInfo {
+    let pose = observation.camera.world_from_camera;
+    let q = pose.rotation.coords;
+    CameraInfo {
+        version: WIRE_VERSION,
+        frame: k,
+        width: observation.camera.intrinsics.width,
+        height: observation.camera.intrinsics.height,
+        fx: observation.camera.intrinsics.fx,
+        fy: observation.camera.intrinsics.fy,
+        cx: observation.camera.intrinsics.cx,
+        cy: observation.camera.intrinsics.cy,
+        translation: pose.translation.vector.into(),
+        rotation: [q.x, q.y, q.z, q.w],
+    }
+}
+
+/// Frame `k`'s arm state (joints, motion, every link's pose) as the bus carries it.
+pub fn arm_state(k: u64, observation: &Observation, world: &World) -> Result<ArmState> {
+    let links = hri_sim::link_poses_in_world(
+        world.model(),
+        &nalgebra::Isometry3::identity(),
+        &observation.joints,
+    )?
+    .into_iter()
+    .zip(world.model().links())
+    .map(|(p, link)| {
+        let r: UnitQuaternion<f64> = p.rotation;
+        (
+            link.name.clone(),
+            p.translation.vector.into(),
+            [r.i, r.j, r.k, r.w],
+        )
+    })
+    .collect();
+    Ok(ArmState {
+        version: WIRE_VERSION,
+        frame: k,
+        time: observation.time,
+        joints: observation.joints.clone(),
+        moving: observation.arm_moving,
+        links,
+    })
 }
 
 #[cfg(test)]

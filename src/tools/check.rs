@@ -82,6 +82,7 @@ pub fn check_cases(
         let source = TraceSource::Oracle {
             model: constant(name),
             noise: DEFAULT_ORACLE_NOISE,
+            arm: None,
         };
         let (streams, _) = case_streams(cases, &source, None, progress)?;
         for stream in &streams {

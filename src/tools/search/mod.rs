@@ -65,6 +65,9 @@ pub struct SearchOptions {
     pub confirm: usize,
     /// Oracle keypoint noise (fraction of the box height).
     pub noise: f64,
+    /// On oracle streams, the arm turns the camera as in a full run (otherwise it stays where
+    /// each case starts it).
+    pub oracle_arm: bool,
     /// The full-perception runs' options: the model and decision rule searched, perception.
     pub suite: SuiteOptions,
 }
@@ -90,6 +93,9 @@ pub struct Settings {
     pub rule: DetectorConfig,
     /// Oracle noise.
     pub noise: f64,
+    /// Whether the oracle's camera turns with the arm.
+    #[serde(default)]
+    pub oracle_arm: bool,
     /// The distributions searched, in order.
     pub parameters: Vec<String>,
 }
@@ -233,6 +239,7 @@ fn settings(options: &SearchOptions, space: &Space) -> Result<Settings> {
         },
         rule: options.suite.detector,
         noise: options.noise,
+        oracle_arm: options.oracle_arm,
         parameters: space.parameters.iter().map(|p| p.name.clone()).collect(),
     };
     let file = options.out.join("search.json");
@@ -518,6 +525,7 @@ impl Context<'_> {
         let source = TraceSource::Oracle {
             model: self.options.suite.model.clone(),
             noise: self.settings.noise,
+            arm: self.settings.oracle_arm.then_some(self.settings.rule),
         };
         let rule = self.settings.rule;
         let score = |chunk: &[Case]| -> Result<Vec<Robustness>> {
@@ -635,6 +643,7 @@ mod tests {
             uniform_phase,
             rule: DetectorConfig::default(),
             noise: 0.01,
+            oracle_arm: false,
             parameters: Vec::new(),
         }
     }

@@ -15,9 +15,11 @@ use indicatif::ProgressBar;
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
-use crate::models::dataset::oracle_frames;
+use crate::models::dataset::oracle_frames_steering;
 use crate::reporting::score::{FrameRecord, ScenarioScore, score_case};
 use crate::running::nodes::IntentTask;
+use crate::running::nodes::{ArmConfig, ArmController};
+use crate::running::runner::{arm_state, camera_info};
 use crate::running::suite::{SuiteOptions, run_suite};
 use crate::wire::digest::Digest;
 use crate::wire::topics::{IntentMessage, TrackIntent, WIRE_VERSION};
@@ -163,6 +165,10 @@ pub enum TraceSource {
         model: PathBuf,
         /// Keypoint noise.
         noise: f64,
+        /// With a decision rule, the arm controller turns the camera as in a full run,
+        /// reacting to the oracle's decisions under that rule; without, the camera stays where
+        /// each case starts it.
+        arm: Option<DetectorConfig>,
     },
 }
 
@@ -236,8 +242,8 @@ impl TraceSource {
                     .collect::<Vec<_>>()
                     .join(" ")
             ),
-            Self::Oracle { model, noise } => format!(
-                "oracle noise={noise} model={} cases={:016x}",
+            Self::Oracle { model, noise, arm } => format!(
+                "oracle noise={noise} arm={arm:?} model={} cases={:016x}",
                 canonical(model),
                 digest.value()
             ),
@@ -287,7 +293,9 @@ pub fn case_streams(
             }
             streams
         }
-        TraceSource::Oracle { model, noise } => oracle_streams(cases, model, *noise, progress)?,
+        TraceSource::Oracle { model, noise, arm } => {
+            oracle_streams(cases, model, *noise, *arm, progress)?
+        }
     };
     if let Some(cache) = cache {
         let bytes = serde_json::to_vec(&StreamCache {
@@ -349,15 +357,18 @@ pub fn trace_streams(path: &Path) -> Result<Vec<CaseStream>> {
 }
 
 /// Oracle streams: one track per person in view (its id the person's, its box the truth's),
-/// through the intent node's logic with `model`.
+/// through the intent node's logic with `model`; with `arm`, the arm controller's logic turns
+/// the camera as the arm node would, on these decisions.
 fn oracle_streams(
     cases: &[Case],
     model: &Path,
     noise: f64,
+    arm: Option<DetectorConfig>,
     progress: &ProgressBar,
 ) -> Result<Vec<CaseStream>> {
-    // The node's logic; the detector's settings do not matter here, only the probabilities.
-    let mut task = IntentTask::load(model, DetectorConfig::default())?;
+    // The streams keep only the probabilities; the rule matters for the arm's reactions.
+    let mut task = IntentTask::load(model, arm.unwrap_or_default())?;
+    let mut controller = ArmController::new(ArmConfig::default())?;
     let mut streams: Vec<CaseStream> = cases
         .iter()
         .map(|case| CaseStream {
@@ -366,30 +377,53 @@ fn oracle_streams(
         })
         .collect();
     let mut current = usize::MAX;
-    oracle_frames(cases, noise, progress, |case, observation, features| {
-        if case != current {
-            task.reset();
-            current = case;
-        }
-        let mut tracks = Vec::new();
-        for (person, features) in observation.truth.iter().zip(features) {
-            if let (Some(features), Some(bbox)) = (features, person.truth.bbox) {
-                let bbox = bbox.map(|v| v as f32);
-                let intent = task.update_track(person.id, features, bbox)?;
-                tracks.push(StreamTrack {
-                    track_id: person.id,
-                    bbox,
-                    probability: intent.probability,
-                });
+    oracle_frames_steering(
+        cases,
+        noise,
+        progress,
+        |case, observation, world, features| {
+            if case != current {
+                task.reset();
+                controller.reset();
+                current = case;
             }
-        }
-        streams[case].frames.push(StreamFrame {
-            frame: observation.frame,
-            time: observation.time,
-            truth: observation.truth.clone(),
-            tracks: Some(tracks),
-        });
-        Ok(())
-    })?;
+            let mut tracks = Vec::new();
+            for (person, features) in observation.truth.iter().zip(features) {
+                if let (Some(features), Some(bbox)) = (features, person.truth.bbox) {
+                    tracks.push(task.update_track(person.id, features, bbox.map(|v| v as f32))?);
+                }
+            }
+            streams[case].frames.push(StreamFrame {
+                frame: observation.frame,
+                time: observation.time,
+                truth: observation.truth.clone(),
+                tracks: Some(
+                    tracks
+                        .iter()
+                        .map(|t| StreamTrack {
+                            track_id: t.track_id,
+                            bbox: t.bbox,
+                            probability: t.probability,
+                        })
+                        .collect(),
+                ),
+            });
+            if arm.is_none() {
+                return Ok(None);
+            }
+            let intent = IntentMessage {
+                version: WIRE_VERSION,
+                frame: observation.frame,
+                tau: task.detector().tau,
+                k_run: task.detector().k_run,
+                tracks,
+            };
+            let camera = camera_info(observation.frame, observation);
+            let state = arm_state(observation.frame, observation, world)?;
+            Ok(controller
+                .step(&intent, Some(&camera), Some(&state))
+                .targets)
+        },
+    )?;
     Ok(streams)
 }
