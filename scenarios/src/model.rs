@@ -368,6 +368,10 @@ pub enum ActionSpec {
         to: Vec<[N; 2]>,
         /// m/s.
         speed: N,
+        /// Walk through the last point without stopping: the next walk (or leave) takes over
+        /// at speed, so speed changes and turns need no stop.
+        #[serde(default)]
+        through: bool,
     },
     /// Stand (idle sway) for a while.
     Idle {
@@ -559,6 +563,9 @@ pub enum Action {
         to: Vec<[f64; 2]>,
         /// m/s.
         speed: f64,
+        /// Through the last point without stopping.
+        #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+        through: bool,
     },
     /// Stand for a while.
     Idle {
@@ -950,9 +957,10 @@ impl Scenario {
                 .action
                 .iter()
                 .map(|a| match a.get_ref() {
-                    ActionSpec::Walk { to, speed } => Action::Walk {
+                    ActionSpec::Walk { to, speed, through } => Action::Walk {
                         to: to.iter().map(|[x, y]| [draw(x), draw(y)]).collect(),
                         speed: draw(speed),
+                        through: *through,
                     },
                     ActionSpec::Idle { duration } | ActionSpec::Stop { duration } => Action::Idle {
                         duration: draw(duration),
@@ -1087,7 +1095,7 @@ impl Scenario {
             for (a, action) in p.action.iter().enumerate() {
                 let at = format!("{at}.action{}", a + 1);
                 match action.get_ref() {
-                    ActionSpec::Walk { to, speed } => {
+                    ActionSpec::Walk { to, speed, .. } => {
                         for (k, [x, y]) in to.iter().enumerate() {
                             note(format!("{at}.to{}.x", k + 1), x);
                             note(format!("{at}.to{}.y", k + 1), y);
@@ -1212,7 +1220,7 @@ fn validate_overlay(
 
 fn validate_action(action: &Spanned<ActionSpec>) -> std::result::Result<(), Problem> {
     match action.get_ref() {
-        ActionSpec::Walk { to, speed } => {
+        ActionSpec::Walk { to, speed, .. } => {
             if to.is_empty() {
                 return Err((
                     action.span(),

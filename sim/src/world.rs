@@ -203,6 +203,16 @@ impl PersonRuntime {
         }
     }
 
+    /// A new path follower, taking over the current one's speed and gait when that walked
+    /// through its last point (a walk that stopped starts the next from rest, as always).
+    fn take_over(&self, follower: PathFollower) -> PathFollower {
+        if self.follower.is_through() {
+            follower.taking_over(&self.follower)
+        } else {
+            follower
+        }
+    }
+
     /// Where the person looks now: a held overlay look, else the script's.
     fn gaze_at(&self, t: f64) -> Option<&Gaze> {
         match &self.glance {
@@ -223,7 +233,7 @@ impl PersonRuntime {
                 let position = self.follower.position();
                 let heading = self.follower.heading();
                 match &action {
-                    Action::Walk { to, speed } => {
+                    Action::Walk { to, speed, through } => {
                         let waypoints = to
                             .iter()
                             .map(|&p| Waypoint {
@@ -231,17 +241,23 @@ impl PersonRuntime {
                                 speed: *speed,
                             })
                             .collect();
-                        self.follower = PathFollower::new(position, heading, waypoints);
+                        let follower =
+                            self.take_over(PathFollower::new(position, heading, waypoints));
+                        self.follower = if *through {
+                            follower.through()
+                        } else {
+                            follower
+                        };
                     }
                     Action::Leave { to, speed } => {
-                        self.follower = PathFollower::new(
+                        self.follower = self.take_over(PathFollower::new(
                             position,
                             heading,
                             vec![Waypoint {
                                 position: *to,
                                 speed: *speed,
                             }],
-                        );
+                        ));
                     }
                     Action::Turn { heading } => self.follower.turn_in_place(*heading),
                     Action::Look { at } => self.gaze = Some(at.clone()),

@@ -522,3 +522,33 @@ fn overlays_turn_the_face_for_their_hold_without_stopping_the_walk() {
     assert_eq!(plain_end, glance_end, "the glance changed the walk");
     assert!(plain_end[1] < -2.0, "{plain_end:?}");
 }
+
+/// A scripted walk through its last point: the next walk takes over at speed, so the person
+/// never stands between the two (with `through = false` they do).
+#[test]
+fn a_walk_through_keeps_the_person_moving_into_the_next_walk() {
+    let slowest_step = |through: bool| {
+        let source = format!(
+            "name = \"through\"\nduration = 6.0\n[[person]]\nstart = {{ x = 6.0, y = 2.0, heading = 180 }}\n\
+             [[person.action]]\nwalk = {{ to = [[4.0, 2.0]], speed = 1.4, through = {through} }}\n\
+             [[person.action]]\nwalk = {{ to = [[2.0, 0.0]], speed = 1.0 }}\n"
+        );
+        let scenario =
+            hri_scenarios::load_str(&source, std::path::Path::new("through.toml")).unwrap();
+        let mut world = hri_sim::World::new(&scenario.case(0), assets(), false).unwrap();
+        let mut positions = Vec::new();
+        for _ in 0..world.frame_count() {
+            let observation = world.observe().unwrap();
+            positions.extend(observation.truth.iter().map(|p| p.position));
+            world.advance_frame();
+        }
+        // Frame-to-frame steps while between 5 m and 3 m out (the junction at 4 m).
+        positions
+            .windows(2)
+            .filter(|w| (3.0..5.0).contains(&w[0][0]))
+            .map(|w| (w[1][0] - w[0][0]).hypot(w[1][1] - w[0][1]))
+            .fold(f64::INFINITY, f64::min)
+    };
+    assert!(slowest_step(true) > 0.04, "{}", slowest_step(true));
+    assert!(slowest_step(false) < 0.01, "{}", slowest_step(false));
+}

@@ -217,6 +217,8 @@ pub struct PathFollower {
     speed: f64,
     gait_phase: f64,
     pending_turn: Option<f64>,
+    /// Through the last waypoint without braking; done on reaching it.
+    through: bool,
     /// Largest turn rate, rad/s (default 2.5).
     pub max_turn_rate: f64,
     /// Acceleration toward the leg's speed, m/s² (default 1.5).
@@ -235,9 +237,32 @@ impl PathFollower {
             speed: 0.0,
             gait_phase: 0.0,
             pending_turn: None,
+            through: false,
             max_turn_rate: 2.5,
             acceleration: 1.5,
         }
+    }
+
+    /// Walks through the last waypoint without braking and is done on reaching it, still at
+    /// speed.
+    #[must_use]
+    pub fn through(mut self) -> Self {
+        self.through = true;
+        self
+    }
+
+    /// Takes over from `previous` at its speed and gait phase (a walk after a walk through).
+    #[must_use]
+    pub fn taking_over(mut self, previous: &PathFollower) -> Self {
+        self.speed = previous.speed;
+        self.gait_phase = previous.gait_phase;
+        self
+    }
+
+    /// Whether it walks through its last waypoint.
+    #[must_use]
+    pub fn is_through(&self) -> bool {
+        self.through
     }
 
     /// Stops, then turns on the spot to face `heading` (rad) before walking on.
@@ -273,8 +298,8 @@ impl PathFollower {
         let dx = target.position[0] - self.position[0];
         let dy = target.position[1] - self.position[1];
         let distance = (dx * dx + dy * dy).sqrt();
-        // Brake for the last waypoint, so the person stops on it.
-        let last = self.next + 1 == self.waypoints.len();
+        // Brake for the last waypoint, so the person stops on it (unless walking through).
+        let last = self.next + 1 == self.waypoints.len() && !self.through;
         let wanted = if last {
             target
                 .speed
@@ -282,7 +307,14 @@ impl PathFollower {
         } else {
             target.speed
         };
-        if distance < 0.05 || (last && distance < 0.02) {
+        // Walking through, the last point counts as reached within a stride's reach (the
+        // heading need not swing round for a point just missed).
+        let reach = if self.through && self.next + 1 == self.waypoints.len() {
+            0.15
+        } else {
+            0.05
+        };
+        if distance < reach || (last && distance < 0.02) {
             self.next += 1;
         }
         let desired = dy.atan2(dx);
@@ -333,7 +365,9 @@ impl PathFollower {
     /// Whether every waypoint was reached, no turn is pending and the person stands still.
     #[must_use]
     pub fn is_done(&self) -> bool {
-        self.next >= self.waypoints.len() && self.speed == 0.0 && self.pending_turn.is_none()
+        self.next >= self.waypoints.len()
+            && (self.through || self.speed == 0.0)
+            && self.pending_turn.is_none()
     }
 }
 
@@ -431,5 +465,54 @@ mod tests {
             "stopped at ({x}, {y})"
         );
         assert!(walker.gait_phase() > 1.0);
+    }
+
+    /// A walk through its last point hands its speed to the next walk: the person changes
+    /// pace and direction without stopping; a walk that stops starts the next from rest.
+    #[test]
+    fn a_walk_through_hands_its_speed_to_the_next() {
+        let p = proportions();
+        let dt = 1.0 / 240.0;
+        let leg = |to: [f64; 2], speed: f64| {
+            vec![Waypoint {
+                position: to,
+                speed,
+            }]
+        };
+        let finish = |walker: &mut PathFollower| {
+            let mut steps = 0;
+            while !walker.is_done() && steps < 240 * 30 {
+                walker.step(dt, &p);
+                steps += 1;
+            }
+            assert!(walker.is_done());
+        };
+        let mut first =
+            PathFollower::new([6.0, 2.0], std::f64::consts::PI, leg([4.0, 2.0], 1.5)).through();
+        finish(&mut first);
+        assert!(
+            first.speed() > 1.4,
+            "slowed at the point: {}",
+            first.speed()
+        );
+        let mut second = PathFollower::new(first.position(), first.heading(), leg([2.0, 0.0], 0.8))
+            .taking_over(&first);
+        let mut lowest = f64::INFINITY;
+        let mut steps = 0;
+        while !second.is_done() && steps < 240 * 30 {
+            second.step(dt, &p);
+            if second.position()[0] > 2.6 {
+                lowest = lowest.min(second.speed());
+            }
+            steps += 1;
+        }
+        assert!(lowest > 0.75, "stopped between the walks: {lowest}");
+        let [x, y] = second.position();
+        assert!((x - 2.0).abs() < 0.1 && y.abs() < 0.1, "({x}, {y})");
+        // Without `through`, the first walk ends at rest.
+        let mut stopping =
+            PathFollower::new([6.0, 2.0], std::f64::consts::PI, leg([4.0, 2.0], 1.5));
+        finish(&mut stopping);
+        assert_eq!(stopping.speed(), 0.0);
     }
 }
