@@ -2,9 +2,10 @@
 //! concrete scenario file (every number fixed, its seed recorded) that `run` accepts.
 //!
 //! A case holds one to four people; at most one intends to interact. Intending people approach
-//! — straight, diagonally, on a curve, hesitating, deciding late, after passing by, or as one
-//! of a pair — slow, at a walk or briskly, and stop 0.8–2 m from the robot; the truth's onset is
-//! the start of the action where the grammar's decision falls. The others pass near or far,
+//! — straight, diagonally, on a curve, hesitating, deciding late or after passing by (turning
+//! to the robot without stopping), or as one of a pair — slow, at a walk or briskly, and stop
+//! 0.8–2 m from the robot; the truth's onset is the start of the action where the grammar's
+//! decision falls. The others pass near or far,
 //! look and leave, walk toward the robot and veer off, loiter, stand close looking elsewhere,
 //! wave to someone else or walk away. The cues a detector may lean on — looking at the robot,
 //! smiling, waving — are drawn for every person with the same probabilities whether or not
@@ -198,6 +199,17 @@ impl PersonDraft {
         ))
     }
 
+    /// A walk through `points` that does not stop at the last: the next walk takes over.
+    fn walk_through(&mut self, points: &[(f64, f64)], speed: f64) -> usize {
+        let index = self.walk(points, speed);
+        if let Some(Action(line)) = self.actions.last_mut() {
+            // `walk = { to = [...], speed = S }` → `…, speed = S, through = true }`.
+            line.truncate(line.len() - " }".len());
+            line.push_str(", through = true }");
+        }
+        index
+    }
+
     fn idle(&mut self, seconds: f64) -> usize {
         self.push(format!("idle = {{ duration = {} }}", n(seconds)))
     }
@@ -260,10 +272,6 @@ impl PersonDraft {
             let seconds = rng.random_range(1.0..2.0);
             self.overlays.push(format!("{when}\nwave = {}", n(seconds)));
         }
-    }
-
-    fn turn(&mut self, heading: f64) -> usize {
-        self.push(format!("turn = {{ heading = {} }}", n(heading)))
     }
 
     fn leave(&mut self, to: (f64, f64), speed: f64) -> usize {
@@ -433,11 +441,12 @@ fn intending(behaviour: &str, rng: &mut impl Rng) -> PersonDraft {
             };
             person = PersonDraft::new(behaviour, true, (start.0, start.1, heading(start, turn_at)));
             person.look_ahead();
-            person.walk(&[turn_at], pace);
-            let onset = person.turn(heading(turn_at, stop));
+            // Walks on into the turn toward the robot: the decision needs no stop.
+            let through = person.walk_through(&[turn_at], pace);
             show(&mut person, &cue, rng, [stop.0, stop.1, 1.1]);
             person.walk(&[stop], pace);
-            person.intent_from = Some(onset);
+            // The decision falls where the walk past turns toward the robot.
+            person.intent_from = Some(through + 1);
         }
     }
     person.idle(rng.random_range(2.0..3.0));
@@ -484,7 +493,7 @@ fn not_intending(
             let veer = (rng.random_range(2.4..3.5), s * rng.random_range(0.0..0.6));
             person = PersonDraft::new(behaviour, false, (from.0, from.1, heading(from, veer)));
             show(&mut person, cue, rng, elsewhere);
-            person.walk(&[veer], pace);
+            person.walk_through(&[veer], pace);
             person.look_ahead();
             person.leave((veer.0 + rng.random_range(-0.5..1.0), s * 3.6), pace);
         }
