@@ -298,18 +298,24 @@ pub struct BodySpec {
     /// 0 … 1 (MakeHuman macro).
     #[serde(default = "half")]
     pub weight: N,
-    /// Palette index of the skin tone (any integer; wraps).
-    #[serde(default)]
-    pub skin: u32,
+    /// Palette index of the skin tone (any integer; wraps; a distribution's draw is rounded
+    /// down).
+    #[serde(default = "zero")]
+    pub skin: N,
     /// Palette index of the shirt colour.
-    #[serde(default)]
-    pub shirt: u32,
+    #[serde(default = "zero")]
+    pub shirt: N,
     /// Palette index of the trousers colour.
-    #[serde(default)]
-    pub trousers: u32,
+    #[serde(default = "zero")]
+    pub trousers: N,
     /// Palette index of the hair colour; absent: no hair (the shipped suites' people).
     #[serde(default)]
-    pub hair: Option<u32>,
+    pub hair: Option<N>,
+}
+
+/// A palette index from a drawn number: rounded down, at least 0.
+fn palette(value: f64) -> u32 {
+    value.floor().clamp(0.0, f64::from(u32::MAX)) as u32
 }
 
 fn half() -> N {
@@ -323,9 +329,9 @@ impl Default for BodySpec {
             age: half(),
             height: half(),
             weight: half(),
-            skin: 0,
-            shirt: 0,
-            trousers: 0,
+            skin: zero(),
+            shirt: zero(),
+            trousers: zero(),
             hair: None,
         }
     }
@@ -895,6 +901,16 @@ impl Scenario {
             ] {
                 check(value, what, 0.0, 1.0)?;
             }
+            for (value, what) in [
+                (&b.skin, "body.skin"),
+                (&b.shirt, "body.shirt"),
+                (&b.trousers, "body.trousers"),
+            ]
+            .into_iter()
+            .chain(b.hair.as_ref().map(|h| (h, "body.hair")))
+            {
+                check(value, &format!("{what} (palette index)"), 0.0, 10_000.0)?;
+            }
             check(&person.start.x, "start.x (m)", -50.0, 50.0)?;
             check(&person.start.y, "start.y (m)", -50.0, 50.0)?;
             check(&person.start.heading, "start.heading (deg)", -720.0, 720.0)?;
@@ -945,10 +961,11 @@ impl Scenario {
                 age: draw(&p.body.age),
                 height: draw(&p.body.height),
                 weight: draw(&p.body.weight),
-                skin: p.body.skin,
-                shirt: p.body.shirt,
-                trousers: p.body.trousers,
-                hair: p.body.hair,
+                // Drawn after the body's shape: files with plain indices draw what they did.
+                skin: palette(draw(&p.body.skin)),
+                shirt: palette(draw(&p.body.shirt)),
+                trousers: palette(draw(&p.body.trousers)),
+                hair: p.body.hair.as_ref().map(|h| palette(draw(h))),
             };
             let start = [draw(&p.start.x), draw(&p.start.y)];
             let heading = draw(&p.start.heading).to_radians();
@@ -1085,8 +1102,14 @@ impl Scenario {
                 ("age", &p.body.age),
                 ("height", &p.body.height),
                 ("weight", &p.body.weight),
+                ("skin", &p.body.skin),
+                ("shirt", &p.body.shirt),
+                ("trousers", &p.body.trousers),
             ] {
                 note(format!("{at}.body.{field}"), n);
+            }
+            if let Some(hair) = &p.body.hair {
+                note(format!("{at}.body.hair"), hair);
             }
             note(format!("{at}.start.x"), &p.start.x);
             note(format!("{at}.start.y"), &p.start.y);

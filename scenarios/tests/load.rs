@@ -338,3 +338,30 @@ fn overlays_load_draw_and_refuse_bad_triggers_by_line() {
         assert!(line >= 10, "{overlay}: line {line}");
     }
 }
+
+/// Appearance values may be distributions: each variant draws a palette index (rounded down).
+#[test]
+fn skin_clothes_and_hair_may_be_distributions() {
+    let source = GOOD.replace(
+        "start = {",
+        "body = { skin = { uniform = [0, 6] }, shirt = 2.7, hair = { uniform = [0, 5] } }\nstart = {",
+    );
+    let mut scenario = load_str(&source, Path::new("looks.toml")).unwrap();
+    let names: Vec<String> = scenario.parameters().into_iter().map(|p| p.name).collect();
+    assert_eq!(names, ["person1.body.skin", "person1.body.hair"]);
+    scenario.variants = toml::Spanned::new(0..0, 40);
+    let skins: std::collections::BTreeSet<u32> = scenario
+        .expand()
+        .iter()
+        .map(|c| c.people[0].body.skin)
+        .collect();
+    assert!(
+        skins.len() >= 4 && skins.iter().all(|s| *s <= 6),
+        "{skins:?}"
+    );
+    let case = scenario.case(0);
+    assert_eq!(case.people[0].body.shirt, 2);
+    assert!(case.people[0].body.hair.is_some_and(|h| h <= 5));
+    let (_, _, message) = error_at(&GOOD.replace("start = {", "body = { skin = -1 }\nstart = {"));
+    assert!(message.contains("body.skin (palette index)"), "{message}");
+}
