@@ -15,8 +15,8 @@ mod num;
 pub use error::{Result, ScenarioError};
 pub use model::{
     Action, ActionSpec, BodyCase, BodySpec, Camera, CameraMount, Case, Criteria, DEFAULT_FOV_DEG,
-    Deadline, Effect, ExpressionSpec, Gaze, Overlay, OverlaySpec, Parameter, PersonCase,
-    PersonSpec, RobotSpec, RoomPreset, RoomSpec, Scenario, StartPose, When, WhenSpec, load,
-    load_str, load_suite, scenario_files,
+    Deadline, Effect, ExpressionSpec, Gaze, Light, LightSpec, Overlay, OverlaySpec, Parameter,
+    PersonCase, PersonSpec, RobotSpec, RoomPreset, RoomSpec, Scenario, StartPose, When, WhenSpec,
+    load, load_str, load_suite, scenario_files,
 };
 pub use num::Num;

@@ -47,6 +47,9 @@ pub struct Scenario {
     /// Room.
     #[serde(default)]
     pub room: RoomSpec,
+    /// The key light and the ambient light (absent: the bench's one look).
+    #[serde(default)]
+    pub light: Option<Spanned<LightSpec>>,
     /// Pass criteria.
     #[serde(default = "spanned_default")]
     pub criteria: Spanned<Criteria>,
@@ -140,6 +143,61 @@ pub enum RoomPreset {
 pub struct RoomSpec {
     /// The preset.
     pub preset: RoomPreset,
+}
+
+/// The lighting, as written: a key light from a direction, its strength and colour
+/// temperature, and the ambient light's strength. Each field's default is today's look.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LightSpec {
+    /// Where the key light comes from, degrees about the vertical (0 = from +x, behind the
+    /// people, 90 = from +y).
+    #[serde(default = "light_azimuth")]
+    pub azimuth: N,
+    /// How high it stands, degrees above the horizon.
+    #[serde(default = "light_elevation")]
+    pub elevation: N,
+    /// Key light strength, a factor on today's (1).
+    #[serde(default = "unit")]
+    pub intensity: N,
+    /// Key light colour temperature, K (2 700 warm … 6 500 daylight).
+    #[serde(default = "light_temperature")]
+    pub temperature: N,
+    /// Ambient strength, a factor on today's (1).
+    #[serde(default = "unit")]
+    pub ambient: N,
+}
+
+/// Today's key light comes from above the camera's side: azimuth and elevation of the
+/// direction it travels, `(-0.4, 0.3, -1.0)`, reversed.
+fn light_azimuth() -> N {
+    Spanned::new(
+        0..0,
+        Num::Fixed(0.3f64.atan2(-0.4).to_degrees() + 180.0 - 360.0),
+    )
+}
+
+fn light_elevation() -> N {
+    Spanned::new(0..0, Num::Fixed(1.0f64.atan2(0.5).to_degrees()))
+}
+
+fn light_temperature() -> N {
+    Spanned::new(0..0, Num::Fixed(4_500.0))
+}
+
+/// Concrete lighting (every number drawn).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
+pub struct Light {
+    /// Degrees about the vertical the key light comes from.
+    pub azimuth: f64,
+    /// Degrees above the horizon.
+    pub elevation: f64,
+    /// Key light strength factor.
+    pub intensity: f64,
+    /// Key light colour temperature, K.
+    pub temperature: f64,
+    /// Ambient strength factor.
+    pub ambient: f64,
 }
 
 impl Default for RoomSpec {
@@ -674,6 +732,9 @@ pub struct Case {
     pub robot_start: Option<Vec<f64>>,
     /// Room preset.
     pub room: RoomPreset,
+    /// Lighting, when the file sets it (absent: the bench's one look).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub light: Option<Light>,
     /// Pass criteria.
     pub criteria: Criteria,
     /// Camera faults of the file (`--faults` syntax), if it sets them.
@@ -851,6 +912,14 @@ impl Scenario {
     fn validate(&self) -> std::result::Result<(), Problem> {
         if self.name.trim().is_empty() {
             return Err((0..0, "name: expected a non-empty string".to_owned()));
+        }
+        if let Some(light) = &self.light {
+            let l = light.get_ref();
+            check(&l.azimuth, "light.azimuth (deg)", -720.0, 720.0)?;
+            check(&l.elevation, "light.elevation (deg)", 0.0, 90.0)?;
+            check(&l.intensity, "light.intensity", 0.0, 5.0)?;
+            check(&l.temperature, "light.temperature (K)", 1_500.0, 15_000.0)?;
+            check(&l.ambient, "light.ambient", 0.0, 5.0)?;
         }
         if !(1..=10_000).contains(self.variants.get_ref()) {
             return Err((
@@ -1048,6 +1117,17 @@ impl Scenario {
             });
         }
         let duration = draw(&self.duration);
+        // Drawn last: a file without a light table draws what it always did.
+        let light = self.light.as_ref().map(|l| {
+            let l = l.get_ref();
+            Light {
+                azimuth: draw(&l.azimuth),
+                elevation: draw(&l.elevation),
+                intensity: draw(&l.intensity),
+                temperature: draw(&l.temperature),
+                ambient: draw(&l.ambient),
+            }
+        });
         Case {
             name: if *self.variants.get_ref() > 1 {
                 format!("{}#{variant}", self.name)
@@ -1061,6 +1141,7 @@ impl Scenario {
             camera: self.camera.get_ref().clone(),
             robot_start: self.robot.get_ref().start.clone(),
             room: self.room.preset,
+            light,
             criteria: self.criteria.get_ref().clone(),
             faults: self.faults.clone(),
             people,
@@ -1165,6 +1246,18 @@ impl Scenario {
             }
         }
         note("duration".to_owned(), &self.duration);
+        if let Some(light) = &self.light {
+            let l = light.get_ref();
+            for (field, n) in [
+                ("azimuth", &l.azimuth),
+                ("elevation", &l.elevation),
+                ("intensity", &l.intensity),
+                ("temperature", &l.temperature),
+                ("ambient", &l.ambient),
+            ] {
+                note(format!("light.{field}"), n);
+            }
+        }
         found
     }
 }

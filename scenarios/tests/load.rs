@@ -365,3 +365,28 @@ fn skin_clothes_and_hair_may_be_distributions() {
     let (_, _, message) = error_at(&GOOD.replace("start = {", "body = { skin = -1 }\nstart = {"));
     assert!(message.contains("body.skin (palette index)"), "{message}");
 }
+
+/// A `[light]` table draws its numbers (search parameters `light.*`) and refuses values out of
+/// range by name.
+#[test]
+fn the_light_table_draws_and_refuses_bad_values() {
+    let source = GOOD.replace(
+        "[[person]]",
+        "[light]\nintensity = { uniform = [0.5, 1.5] }\ntemperature = 2700\n\n[[person]]",
+    );
+    let scenario = load_str(&source, Path::new("lit.toml")).unwrap();
+    let names: Vec<String> = scenario.parameters().into_iter().map(|p| p.name).collect();
+    assert_eq!(names, ["light.intensity"]);
+    let light = scenario.case(0).light.unwrap();
+    assert!((0.5..=1.5).contains(&light.intensity) && light.temperature == 2700.0);
+    assert!(
+        load_str(GOOD, Path::new("dark.toml"))
+            .unwrap()
+            .case(0)
+            .light
+            .is_none()
+    );
+    let (_, _, message) =
+        error_at(&GOOD.replace("[[person]]", "[light]\nelevation = 120\n[[person]]"));
+    assert!(message.contains("light.elevation (deg)"), "{message}");
+}

@@ -50,6 +50,46 @@ pub const HAIRS: [[f32; 3]; 5] = [
     [0.42, 0.42, 0.4],
 ];
 
+/// Linear RGB of a key light of colour temperature `kelvin`, relative to white: a
+/// piecewise-linear fit to the black body's colour (2 700 K warm, 6 500 K white, 9 000 K blue).
+fn temperature_rgb(kelvin: f64) -> [f64; 3] {
+    const POINTS: [(f64, [f64; 3]); 5] = [
+        (2_000.0, [1.0, 0.54, 0.17]),
+        (2_700.0, [1.0, 0.70, 0.42]),
+        (4_500.0, [1.0, 0.87, 0.75]),
+        (6_500.0, [1.0, 1.0, 1.0]),
+        (9_000.0, [0.82, 0.88, 1.0]),
+    ];
+    let k = kelvin.clamp(POINTS[0].0, POINTS[POINTS.len() - 1].0);
+    for pair in POINTS.windows(2) {
+        let ((k0, a), (k1, b)) = (pair[0], pair[1]);
+        if k <= k1 {
+            let t = (k - k0) / (k1 - k0);
+            return [0, 1, 2].map(|i| a[i] + t * (b[i] - a[i]));
+        }
+    }
+    POINTS[POINTS.len() - 1].1
+}
+
+/// Lights `scene` as `light` says: the key light's direction, strength and colour (today's at
+/// 4 500 K, intensity 1) and the ambient's strength.
+fn lit(scene: &mut Scene, light: &hri_scenarios::Light) {
+    let (azimuth, elevation) = (light.azimuth.to_radians(), light.elevation.to_radians());
+    // The direction the light travels: from where it stands toward the scene.
+    scene.light_direction = nalgebra::Vector3::new(
+        -(elevation.cos() * azimuth.cos()) as f32,
+        -(elevation.cos() * azimuth.sin()) as f32,
+        -elevation.sin() as f32,
+    );
+    let base = Scene::default();
+    let (now, reference) = (temperature_rgb(light.temperature), temperature_rgb(4_500.0));
+    for i in 0..3 {
+        scene.light_color[i] =
+            (f64::from(base.light_color[i]) * light.intensity * now[i] / reference[i]) as f32;
+        scene.ambient[i] = (f64::from(base.ambient[i]) * light.ambient) as f32;
+    }
+}
+
 /// The room of a preset.
 #[must_use]
 pub fn room_for(preset: RoomPreset) -> Room {
@@ -540,6 +580,9 @@ impl World {
                     ],
                     ..Scene::default()
                 };
+                if let Some(light) = &self.case.light {
+                    lit(&mut scene, light);
+                }
                 scene
                     .meshes
                     .extend(posed.iter().map(|(_, p)| p.mesh.clone()));

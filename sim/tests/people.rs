@@ -552,3 +552,49 @@ fn a_walk_through_keeps_the_person_moving_into_the_next_walk() {
     assert!(slowest_step(true) > 0.04, "{}", slowest_step(true));
     assert!(slowest_step(false) < 0.01, "{}", slowest_step(false));
 }
+
+/// The mean RGB of the first frame of a one-person scene lit by `light` (a `[light]` table's
+/// body, or none).
+fn mean_rgb(light: Option<&str>) -> [f64; 3] {
+    let light = light.map_or(String::new(), |body| format!("[light]\n{body}\n"));
+    let source = format!(
+        "name = \"lit\"\nduration = 1.0\n{light}[[person]]\nstart = {{ x = 2.5, y = 0.0, heading = 180 }}\n"
+    );
+    let scenario = hri_scenarios::load_str(&source, std::path::Path::new("lit.toml")).unwrap();
+    let mut world = hri_sim::World::new(&scenario.case(0), assets(), true).unwrap();
+    let image = world.observe().unwrap().image.unwrap();
+    let mut sum = [0.0; 3];
+    for pixel in image.rgb.chunks(3) {
+        for (s, v) in sum.iter_mut().zip(pixel) {
+            *s += f64::from(*v);
+        }
+    }
+    let n = (image.rgb.len() / 3) as f64;
+    sum.map(|s| s / n)
+}
+
+/// A `[light]` table at its defaults looks as today; a dim light darkens the frame, a warm one
+/// reddens it against its blue.
+#[test]
+fn the_light_table_defaults_to_todays_look_and_changes_it_when_asked() {
+    let today = mean_rgb(None);
+    let defaults = mean_rgb(Some("intensity = 1.0"));
+    for i in 0..3 {
+        assert!(
+            (today[i] - defaults[i]).abs() < 0.5,
+            "{today:?} vs {defaults:?}"
+        );
+    }
+    let dim = mean_rgb(Some("intensity = 0.3\nambient = 0.3"));
+    // Frames are sRGB and the background is unlit: a third of the light is about 3/4 the mean.
+    assert!(
+        dim.iter().sum::<f64>() < 0.85 * today.iter().sum::<f64>(),
+        "{today:?} {dim:?}"
+    );
+    let warm = mean_rgb(Some("temperature = 2700"));
+    let cool = mean_rgb(Some("temperature = 9000"));
+    assert!(
+        warm[0] / warm[2] > cool[0] / cool[2] + 0.05,
+        "{warm:?} {cool:?}"
+    );
+}
