@@ -16,7 +16,7 @@ pub use error::{Result, ScenarioError};
 pub use model::{
     Action, ActionSpec, BodyCase, BodySpec, Camera, CameraMount, Case, Criteria, DEFAULT_FOV_DEG,
     Deadline, Effect, ExpressionSpec, Gaze, Light, LightSpec, Overlay, OverlaySpec, Parameter,
-    PersonCase, PersonSpec, RobotSpec, RoomPreset, RoomSpec, Scenario, StartPose, When, WhenSpec,
-    load, load_str, load_suite, scenario_files,
+    PersonCase, PersonSpec, RobotSpec, RoomPreset, RoomSpec, Scenario, Sensor, SensorSpec,
+    StartPose, When, WhenSpec, load, load_str, load_suite, scenario_files,
 };
 pub use num::Num;

@@ -50,6 +50,9 @@ pub struct Scenario {
     /// The key light and the ambient light (absent: the bench's one look).
     #[serde(default)]
     pub light: Option<Spanned<LightSpec>>,
+    /// The camera sensor's gain and noise (absent: a clean image).
+    #[serde(default)]
+    pub sensor: Option<Spanned<SensorSpec>>,
     /// Pass criteria.
     #[serde(default = "spanned_default")]
     pub criteria: Spanned<Criteria>,
@@ -183,6 +186,32 @@ fn light_elevation() -> N {
 
 fn light_temperature() -> N {
     Spanned::new(0..0, Num::Fixed(4_500.0))
+}
+
+/// The camera sensor, as written: what the image goes through after rendering.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SensorSpec {
+    /// Exposure × gain, a factor on every pixel (1: as rendered).
+    #[serde(default = "unit")]
+    pub gain: N,
+    /// Read noise: Gaussian, σ in 8-bit levels, the same on every pixel.
+    #[serde(default = "zero")]
+    pub read_noise: N,
+    /// Shot noise: Gaussian, σ = this × √(the pixel's level), brighter pixels noisier.
+    #[serde(default = "zero")]
+    pub shot_noise: N,
+}
+
+/// A concrete sensor (every number drawn).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
+pub struct Sensor {
+    /// Gain factor.
+    pub gain: f64,
+    /// Read noise σ, levels.
+    pub read_noise: f64,
+    /// Shot noise factor.
+    pub shot_noise: f64,
 }
 
 /// Concrete lighting (every number drawn).
@@ -735,6 +764,9 @@ pub struct Case {
     /// Lighting, when the file sets it (absent: the bench's one look).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub light: Option<Light>,
+    /// The camera sensor, when the file sets it (absent: a clean image).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sensor: Option<Sensor>,
     /// Pass criteria.
     pub criteria: Criteria,
     /// Camera faults of the file (`--faults` syntax), if it sets them.
@@ -920,6 +952,12 @@ impl Scenario {
             check(&l.intensity, "light.intensity", 0.0, 5.0)?;
             check(&l.temperature, "light.temperature (K)", 1_500.0, 15_000.0)?;
             check(&l.ambient, "light.ambient", 0.0, 5.0)?;
+        }
+        if let Some(sensor) = &self.sensor {
+            let c = sensor.get_ref();
+            check(&c.gain, "sensor.gain", 0.05, 10.0)?;
+            check(&c.read_noise, "sensor.read_noise (levels)", 0.0, 64.0)?;
+            check(&c.shot_noise, "sensor.shot_noise", 0.0, 8.0)?;
         }
         if !(1..=10_000).contains(self.variants.get_ref()) {
             return Err((
@@ -1128,6 +1166,14 @@ impl Scenario {
                 ambient: draw(&l.ambient),
             }
         });
+        let sensor = self.sensor.as_ref().map(|c| {
+            let c = c.get_ref();
+            Sensor {
+                gain: draw(&c.gain),
+                read_noise: draw(&c.read_noise),
+                shot_noise: draw(&c.shot_noise),
+            }
+        });
         Case {
             name: if *self.variants.get_ref() > 1 {
                 format!("{}#{variant}", self.name)
@@ -1142,6 +1188,7 @@ impl Scenario {
             robot_start: self.robot.get_ref().start.clone(),
             room: self.room.preset,
             light,
+            sensor,
             criteria: self.criteria.get_ref().clone(),
             faults: self.faults.clone(),
             people,
@@ -1256,6 +1303,16 @@ impl Scenario {
                 ("ambient", &l.ambient),
             ] {
                 note(format!("light.{field}"), n);
+            }
+        }
+        if let Some(sensor) = &self.sensor {
+            let c = sensor.get_ref();
+            for (field, n) in [
+                ("gain", &c.gain),
+                ("read_noise", &c.read_noise),
+                ("shot_noise", &c.shot_noise),
+            ] {
+                note(format!("sensor.{field}"), n);
             }
         }
         found

@@ -90,6 +90,40 @@ fn lit(scene: &mut Scene, light: &hri_scenarios::Light) {
     }
 }
 
+/// Standard normal draws a sensor's noise picks from (more would cost time for nothing: a
+/// frame draws about a million).
+const NOISE_TABLE: usize = 4096;
+
+/// `rgb` through `sensor`: every level scaled by the gain, then Gaussian read noise and shot
+/// noise (σ² = read² + (shot² × level)), rounded and clamped to 8 bits. Seeded by `seed` (the
+/// case's) and `frame`: the same case gives the same noisy frames.
+fn through_sensor(rgb: &mut [u8], sensor: &hri_scenarios::Sensor, seed: u64, frame: u64) {
+    use rand::{Rng, SeedableRng};
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed ^ 0x5e45_0001);
+    let table: Vec<f64> = (0..NOISE_TABLE)
+        .map(|_| {
+            let u1: f64 = rng.random_range(f64::EPSILON..1.0);
+            let u2: f64 = rng.random();
+            (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+        })
+        .collect();
+    rng.set_stream(frame);
+    let (read, shot) = (
+        sensor.read_noise * sensor.read_noise,
+        sensor.shot_noise * sensor.shot_noise,
+    );
+    let mut bits = 0u64;
+    for (i, value) in rgb.iter_mut().enumerate() {
+        if i % 5 == 0 {
+            bits = rng.random();
+        }
+        let pick = ((bits >> (12 * (i % 5))) as usize) % NOISE_TABLE;
+        let level = f64::from(*value) * sensor.gain;
+        let sigma = (read + shot * level).sqrt();
+        *value = (level + sigma * table[pick]).round().clamp(0.0, 255.0) as u8;
+    }
+}
+
 /// The room of a preset.
 #[must_use]
 pub fn room_for(preset: RoomPreset) -> Room {
@@ -586,14 +620,18 @@ impl World {
                 scene
                     .meshes
                     .extend(posed.iter().map(|(_, p)| p.mesh.clone()));
-                Some(renderer.render(
+                let mut frame = renderer.render(
                     &scene,
                     &camera,
                     RenderOptions {
                         instance_ids: true,
                         depth: true,
                     },
-                )?)
+                )?;
+                if let Some(sensor) = &self.case.sensor {
+                    through_sensor(&mut frame.rgb, sensor, self.case.seed, self.frame);
+                }
+                Some(frame)
             }
             None => None,
         };

@@ -553,24 +553,54 @@ fn a_walk_through_keeps_the_person_moving_into_the_next_walk() {
     assert!(slowest_step(false) < 0.01, "{}", slowest_step(false));
 }
 
+/// The first frame of a one-person scene with `tables` (e.g. a `[light]` table), its RGB.
+fn first_frame(tables: &str) -> Vec<u8> {
+    let source = format!(
+        "name = \"lit\"\nduration = 1.0\n{tables}\n[[person]]\nstart = {{ x = 2.5, y = 0.0, heading = 180 }}\n"
+    );
+    let scenario = hri_scenarios::load_str(&source, std::path::Path::new("lit.toml")).unwrap();
+    let mut world = hri_sim::World::new(&scenario.case(0), assets(), true).unwrap();
+    world.observe().unwrap().image.unwrap().rgb
+}
+
 /// The mean RGB of the first frame of a one-person scene lit by `light` (a `[light]` table's
 /// body, or none).
 fn mean_rgb(light: Option<&str>) -> [f64; 3] {
     let light = light.map_or(String::new(), |body| format!("[light]\n{body}\n"));
-    let source = format!(
-        "name = \"lit\"\nduration = 1.0\n{light}[[person]]\nstart = {{ x = 2.5, y = 0.0, heading = 180 }}\n"
-    );
-    let scenario = hri_scenarios::load_str(&source, std::path::Path::new("lit.toml")).unwrap();
-    let mut world = hri_sim::World::new(&scenario.case(0), assets(), true).unwrap();
-    let image = world.observe().unwrap().image.unwrap();
+    let image = Image(first_frame(&light));
     let mut sum = [0.0; 3];
-    for pixel in image.rgb.chunks(3) {
+    for pixel in image.0.chunks(3) {
         for (s, v) in sum.iter_mut().zip(pixel) {
             *s += f64::from(*v);
         }
     }
-    let n = (image.rgb.len() / 3) as f64;
+    let n = (image.0.len() / 3) as f64;
     sum.map(|s| s / n)
+}
+
+struct Image(Vec<u8>);
+
+/// A `[sensor]` table: its noise is seeded (the same frame twice), zero-mean (the mean level
+/// stays), and its gain brightens.
+#[test]
+fn the_sensor_table_adds_seeded_noise_and_gain() {
+    let clean = first_frame("");
+    let noisy = first_frame("[sensor]\nread_noise = 4.0\nshot_noise = 0.5");
+    assert_eq!(
+        noisy,
+        first_frame("[sensor]\nread_noise = 4.0\nshot_noise = 0.5")
+    );
+    let mean = |rgb: &[u8]| rgb.iter().map(|v| f64::from(*v)).sum::<f64>() / rgb.len() as f64;
+    let spread = clean
+        .iter()
+        .zip(&noisy)
+        .map(|(a, b)| (f64::from(*a) - f64::from(*b)).powi(2))
+        .sum::<f64>()
+        / clean.len() as f64;
+    // σ² ≈ 16 + 0.25 × level (about 120): about 46, less where levels clamp.
+    assert!((20.0..70.0).contains(&spread), "{spread}");
+    assert!((mean(&clean) - mean(&noisy)).abs() < 1.0);
+    assert!(mean(&first_frame("[sensor]\ngain = 1.5")) > mean(&clean) + 20.0);
 }
 
 /// A `[light]` table at its defaults looks as today; a dim light darkens the frame, a warm one
