@@ -15,10 +15,11 @@
 //! Every sampled case is bound before it is kept ([`binding_problems`], the suites'
 //! strictness): a case a detector could not be judged on is drawn again from the same stream.
 //!
-//! Passers show their cues as overlays: a glance held 0.8–2 s, a smile or a wave that starts
-//! as they come near and goes on while they walk past. What the scenario language cannot say
-//! yet is not sampled: a phone or a companion's conversation (a person "busy" looks at a point
-//! beside them).
+//! Every world also draws its light (direction, strength, colour, ambient) and its camera
+//! sensor (gain, read and shot noise). Passers show their cues as overlays: a glance held
+//! 0.8–2 s, a smile or a wave that starts as they come near and goes on while they walk past.
+//! What the scenario language cannot say yet is not sampled: a phone or a companion's
+//! conversation (a person "busy" looks at a point beside them).
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -613,7 +614,26 @@ fn draw_case(
     for draft in &drafts {
         text.push_str(&draft.toml(rng));
     }
+    text.push_str(&sensing(rng));
     (text, drafts.into_iter().map(|d| d.drawn).collect())
+}
+
+/// A generated world's light and camera sensor, drawn last (after the people): a key light
+/// from the camera's side of the room, warm to daylight, dimmer or brighter than the bench's
+/// one look, and a sensor from clean to grainy.
+fn sensing(rng: &mut impl Rng) -> String {
+    format!(
+        "\n[light]\nazimuth = {}\nelevation = {}\nintensity = {}\ntemperature = {}\nambient = {}\n\
+         \n[sensor]\ngain = {}\nread_noise = {}\nshot_noise = {}\n",
+        n(rng.random_range(-90.0..30.0)),
+        n(rng.random_range(35.0..75.0)),
+        n(rng.random_range(0.6..1.3)),
+        n(rng.random_range(3_000.0..6_500.0)),
+        n(rng.random_range(0.7..1.2)),
+        n(rng.random_range(0.8..1.25)),
+        n(rng.random_range(0.0..3.0)),
+        n(rng.random_range(0.0..0.4)),
+    )
 }
 
 /// Samples `options.count` cases, binds each (drawing again when one cannot judge a
@@ -829,6 +849,11 @@ mod tests {
         std::fs::write(&file, &text).unwrap_or_else(|e| panic!("{e}"));
         let cases = load_cases(&file, None, 0).unwrap_or_else(|e| panic!("{e}\n{text}"));
         assert_eq!(cases.len(), 1);
+        // Each world is lit and sensed in its own way.
+        assert!(
+            cases[0].light.is_some() && cases[0].sensor.is_some(),
+            "{text}"
+        );
         assert_eq!(cases[0].people.len(), people.len());
         assert!(is_generated(&file));
         let _ = std::fs::remove_dir_all(&dir);
