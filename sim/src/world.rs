@@ -100,13 +100,9 @@ const NOISE_TABLE: usize = 4096;
 fn through_sensor(rgb: &mut [u8], sensor: &hri_scenarios::Sensor, seed: u64, frame: u64) {
     use rand::{Rng, SeedableRng};
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed ^ 0x5e45_0001);
-    let table: Vec<f64> = (0..NOISE_TABLE)
-        .map(|_| {
-            let u1: f64 = rng.random_range(f64::EPSILON..1.0);
-            let u2: f64 = rng.random();
-            (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
-        })
-        .collect();
+    // The scenario format's own normal draw (Box–Muller), not another copy of it.
+    let standard = hri_scenarios::Num::Normal { normal: [0.0, 1.0] };
+    let table: Vec<f64> = (0..NOISE_TABLE).map(|_| standard.draw(&mut rng)).collect();
     rng.set_stream(frame);
     let (read, shot) = (
         sensor.read_noise * sensor.read_noise,
